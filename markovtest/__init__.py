@@ -1,0 +1,38 @@
+"""markovtest: is a panel of trajectories Markovian, and of which order?
+
+Order-h empirical transition counts over many arms, log-likelihoods, the Anderson–Goodman
+test of order h against h+1, order selection on a common sample with held-out
+likelihood, and nested autoregressions for continuous states.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .arx import ARXOrderResults, arx_order_test
+from .chain import MarkovChainResults, fit_chain
+from .counts import TransitionCounts, transition_counts
+from .discretize import discretize
+from .heldout import heldout_loglik
+from .order import MarkovTestResult, OrderSelectionResults, markov_test, select_order
+from .panel import Panel, as_panel
+
+try:
+    __version__ = version("tari")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0+unknown"
+
+__all__ = [
+    "ARXOrderResults",
+    "MarkovChainResults",
+    "MarkovTestResult",
+    "OrderSelectionResults",
+    "Panel",
+    "TransitionCounts",
+    "arx_order_test",
+    "as_panel",
+    "discretize",
+    "fit_chain",
+    "heldout_loglik",
+    "markov_test",
+    "select_order",
+    "transition_counts",
+]

@@ -1,0 +1,128 @@
+"""Numba kernels for order-h window counts and chain simulation.
+
+Kernels take contiguous arrays and scalars, do no validation and draw no random numbers.
+Each has a plain-numpy twin in the tests (``tests/markovtest/reference.py``).
+
+Context encoding (shared with :mod:`markovtest.counts`): the most recent symbol is the
+least significant digit, so the order-j context of an order-h id is ``id % width(j)``.
+
+* mode 0 (no action):  id = sum_j x[t-1-j] * k**j
+* mode 1 (current a):  id = a[t-1] + 2 * sum_j x[t-1-j] * k**j
+* mode 2 (history):    id = sum_j (2 * x[t-1-j] + a[t-1-j]) * (2k)**j
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_OPTS = {"cache": True, "nogil": True}
+
+
+@njit(**_OPTS)
+def _target_ok(codes, acts, i, t, run, order, mode, start):  # pragma: no cover - jitted
+    """Whether position t of arm i is a target with a complete context."""
+    if t < start or codes[i, t] < 0 or run < order:
+        return False
+    if mode == 1 and (t < 1 or acts[i, t - 1] < 0):
+        return False
+    return True
+
+
+@njit(**_OPTS)
+def window_cells(codes, acts, k, order, mode, start, dense, table, cells):  # pragma: no cover
+    """Count (context, next) cells over all arms; contexts never cross arms or gaps.
+
+    With ``dense`` the counts are added into ``table`` (length n_contexts * k); otherwise
+    the cell ids ``context * k + next`` are written to ``cells``. Returns the number of
+    targets.
+    """
+    n_arms, n_steps = codes.shape
+    base = 2 * k if mode == 2 else k
+    width = 1
+    for _ in range(order):
+        width *= base
+    n = 0
+    for i in range(n_arms):
+        run = 0
+        roll = 0
+        for t in range(n_steps):
+            if _target_ok(codes, acts, i, t, run, order, mode, start):
+                ctx = roll
+                if mode == 1:
+                    ctx = acts[i, t - 1] + 2 * roll
+                cell = ctx * k + codes[i, t]
+                if dense:
+                    table[cell] += 1
+                else:
+                    cells[n] = cell
+                n += 1
+            x = codes[i, t]
+            if x < 0 or (mode == 2 and acts[i, t] < 0):
+                run = 0
+                roll = 0
+            else:
+                digit = 2 * x + acts[i, t] if mode == 2 else x
+                run += 1
+                roll = (roll * base + digit) % width
+    return n
+
+
+@njit(**_OPTS)
+def simulate_chain(codes, acts, k, order, mode, start, sim_order, ctx_sorted, cum_probs,
+                   offsets, uniforms):  # pragma: no cover - jitted
+    """Redraw every target of the order-``order`` sample from a fitted order-``sim_order`` chain.
+
+    Positions that are not targets keep their observed symbols. ``ctx_sorted`` holds the
+    observed contexts of orders ``sim_order, sim_order - 1, ..., 0`` one block after the
+    other (block j between ``offsets[j]`` and ``offsets[j + 1]``, sorted), ``cum_probs``
+    their cumulative next-symbol probabilities; a context unseen at one order backs off to
+    the next lower order (uniform if unseen at order 0). ``uniforms`` has one draw per
+    target in arm-major order. Returns the simulated codes.
+    """
+    out = codes.copy()
+    n_arms, n_steps = codes.shape
+    base = 2 * k if mode == 2 else k
+    width = 1
+    for _ in range(order):
+        width *= base
+    n = 0
+    for i in range(n_arms):
+        run = 0
+        roll = 0
+        for t in range(n_steps):
+            if _target_ok(codes, acts, i, t, run, order, mode, start):
+                ctx = roll
+                if mode == 1:
+                    ctx = acts[i, t - 1] + 2 * roll
+                u = uniforms[n]
+                n += 1
+                drawn = -1
+                w = 1
+                for _ in range(sim_order):
+                    w *= base
+                if mode == 1:
+                    w *= 2
+                for j in range(sim_order + 1):
+                    c = ctx % w
+                    lo = offsets[j]
+                    hi = offsets[j + 1]
+                    pos = lo + np.searchsorted(ctx_sorted[lo:hi], c)
+                    if pos < hi and ctx_sorted[pos] == c:
+                        drawn = 0
+                        while drawn < k - 1 and cum_probs[pos, drawn] <= u:
+                            drawn += 1
+                        break
+                    w //= base
+                if drawn < 0:
+                    drawn = min(int(u * k), k - 1)
+                out[i, t] = drawn
+            x = out[i, t]
+            if x < 0 or (mode == 2 and acts[i, t] < 0):
+                run = 0
+                roll = 0
+            else:
+                digit = 2 * x + acts[i, t] if mode == 2 else x
+                run += 1
+                roll = (roll * base + digit) % width
+    return out

@@ -1,0 +1,14 @@
+"""Literal aliases for every string option of :mod:`markovtest`."""
+
+from typing import Literal
+
+#: How the action enters the context of an order-h chain.
+ActionContext = Literal["auto", "none", "current", "history"]
+#: Parameter-counting convention (see :func:`markovtest.select_order`).
+Parameters = Literal["full", "observed", "nonzero"]
+#: Test statistic of :func:`markovtest.markov_test`.
+TestMethod = Literal["g2", "pearson", "bootstrap"]
+#: Statistic simulated by the bootstrap.
+BootstrapStatistic = Literal["g2", "pearson"]
+#: How the state column is interpreted by :meth:`markovtest.Panel.from_frame`.
+StateType = Literal["auto", "numeric", "categorical"]

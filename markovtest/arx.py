@@ -1,0 +1,177 @@
+"""Markov order of continuous states without discretising: nested ARX regressions."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import statsmodels.api as sm
+
+from .counts import check_order
+from .panel import as_panel
+
+__all__ = ["ARXOrderResults", "arx_order_test"]
+
+
+class ARXOrderResults:
+    """Nested autoregressions of lags 0..max_lag on a common sample.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per lag p: ``nobs``, ``n_params``, ``llf``, ``aic``, ``bic``, ``r2``, and
+        the test of lag p-1 against p: ``f``, ``p_f`` (F test) and ``lr``, ``p_lr``
+        (likelihood ratio, chi-square with 1 df).
+    selected : dict
+        Lag chosen by ``"aic"``, ``"bic"`` and ``"test"`` (the highest p whose F test against
+        p-1 is rejected at ``level``; 0 if none is).
+    models : list of statsmodels RegressionResults
+        The fitted regressions, one per lag.
+    """
+
+    def __init__(self, table: pd.DataFrame, selected: dict[str, int], models: list[Any]) -> None:
+        self.table = table
+        self.selected = selected
+        self.models = models
+
+    def __repr__(self) -> str:
+        return f"ARXOrderResults(max_lag={len(self.models) - 1}, selected={self.selected})"
+
+
+def _design(states: np.ndarray, acts: np.ndarray | None, max_lag: int, start: int,
+            interaction: bool) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    n_arms, n_steps = states.shape
+    ys, cols = [], []
+    for t in range(max(start, 1), n_steps):
+        window = states[:, t - max_lag: t + 1] if max_lag else states[:, t:t + 1]
+        if max_lag > t:
+            continue
+        ok = ~np.isnan(window).any(axis=1)
+        if acts is not None:
+            ok &= acts[:, t - 1] >= 0
+        if not ok.any():
+            continue
+        lags = [states[ok, t - 1 - j] for j in range(max_lag)]
+        extra = []
+        if acts is not None:
+            a = acts[ok, t - 1].astype(float)
+            extra.append(a)
+            if interaction:
+                extra.append(a * states[ok, t - 1])
+        ys.append(states[ok, t])
+        cols.append(np.column_stack(lags + extra) if lags + extra else np.empty((ok.sum(), 0)))
+    names = [f"s[t-{j}]" if j else "s[t]" for j in range(max_lag)]
+    if acts is not None:
+        names.append("a[t]")
+        if interaction:
+            names.append("a[t]*s[t]")
+    if not ys:
+        return np.empty(0), np.empty((0, len(names))), names
+    return np.concatenate(ys), np.vstack(cols), names
+
+
+def arx_order_test(
+    data: Any,
+    actions: Any = None,
+    max_lag: int = 4,
+    interaction: bool = False,
+    start: int | None = None,
+    level: float = 0.05,
+) -> ARXOrderResults:
+    """Test the Markov order of continuous states with nested linear autoregressions.
+
+    For lags p = 0..max_lag, the pooled regression (all arms)
+    ``s[t+1] = c + b_1 s[t] + ... + b_p s[t-p+1] + g a[t] (+ d a[t] s[t]) + e`` is fitted
+    by OLS (statsmodels) on a common sample: targets at index ``>= start`` whose
+    ``max_lag`` previous states (and ``a[t]``) are observed. Adding lag p is tested by an
+    F test and a likelihood-ratio test; AIC and BIC are reported per lag. A Markov
+    process of order h in this linear-Gaussian sense has no significant lag beyond h.
+
+    Parameters
+    ----------
+    data : Panel, sequence, list of sequences or 2-D array
+        Numeric (continuous) states.
+    actions : array-like, optional
+        Actions in {0, 1} with the layout of ``data`` (when ``data`` is not a Panel);
+        a panel's own actions are used when it has them.
+    max_lag : int, default=4
+        Largest number of state lags.
+    interaction : bool, default=False
+        Add the ``a[t] * s[t]`` interaction (an action effect that depends on the state).
+    start : int, optional
+        First target index of every trajectory; default ``max_lag`` (at least 1 when
+        actions are used).
+    level : float, default=0.05
+        Significance level of the sequential F-test choice.
+
+    Returns
+    -------
+    ARXOrderResults
+
+    Raises
+    ------
+    ValueError
+        If the states are categorical, there are too few targets for the largest model,
+        or an argument is invalid.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest import arx_order_test
+    >>> rng = np.random.default_rng(0)
+    >>> s = np.zeros((50, 60))
+    >>> for t in range(2, 60):  # an AR(2) process
+    ...     s[:, t] = 0.5 * s[:, t - 1] + 0.3 * s[:, t - 2] + rng.normal(0, 0.1, 50)
+    >>> res = arx_order_test(s, max_lag=4)
+    >>> res.selected
+    {'aic': 2, 'bic': 2, 'test': 2}
+    >>> res.table[["nobs", "bic", "p_f"]].round(3)
+         nobs       bic    p_f
+    lag
+    0    2800 -2862.533    NaN
+    1    2800 -4758.847  0.000
+    2    2800 -4944.302  0.000
+    3    2800 -4936.382  0.897
+    4    2800 -4928.609  0.685
+    >>> res.models[2].params.round(2)  # const, s[t], s[t-1]
+    array([-0.  ,  0.53,  0.26])
+    """
+    max_lag = check_order(max_lag, "max_lag")
+    panel = as_panel(data, actions)
+    if panel.categories is not None:
+        raise ValueError("arx_order_test needs numeric states; got categorical labels")
+    start = max_lag if start is None else check_order(start, "start")
+    if start < max_lag:
+        raise ValueError(f"start ({start}) must be at least max_lag ({max_lag})")
+    if not 0 < level < 1:
+        raise ValueError(f"level must be in (0, 1); got {level!r}")
+    acts = panel.actions
+    y, x, names = _design(panel.states, acts, max_lag, start, interaction)
+    n_exog = len(names) - max_lag
+    if len(y) <= len(names) + 1:
+        raise ValueError(
+            f"too few targets ({len(y)}) with {max_lag} observed lags for "
+            f"{len(names) + 1} coefficients; lower max_lag"
+        )
+    models, rows = [], []
+    for p in range(max_lag + 1):
+        cols = list(range(p)) + list(range(max_lag, max_lag + n_exog))
+        exog = sm.add_constant(x[:, cols], has_constant="add")
+        fit = sm.OLS(y, exog).fit()
+        row: dict[str, Any] = {
+            "nobs": int(fit.nobs), "n_params": int(fit.df_model + 1), "llf": fit.llf,
+            "aic": fit.aic, "bic": fit.bic, "r2": fit.rsquared,
+            "f": np.nan, "p_f": np.nan, "lr": np.nan, "p_lr": np.nan,
+        }
+        if p:
+            f, pf, _ = fit.compare_f_test(models[-1])
+            lr, plr, _ = fit.compare_lr_test(models[-1])
+            row.update(f=f, p_f=pf, lr=lr, p_lr=plr)
+        models.append(fit)
+        rows.append(row)
+    table = pd.DataFrame(rows, index=pd.RangeIndex(max_lag + 1, name="lag"))
+    rejected = [p for p in range(1, max_lag + 1) if table.loc[p, "p_f"] < level]
+    selected = {"aic": int(table["aic"].idxmin()), "bic": int(table["bic"].idxmin()),
+                "test": max(rejected, default=0)}
+    return ARXOrderResults(table, selected, models)

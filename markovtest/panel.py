@@ -1,0 +1,669 @@
+"""Trajectories of many arms: the :class:`Panel` and the conversion of user input to one."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ._typing import StateType
+
+__all__ = ["Panel", "as_panel"]
+
+_TRUE = {"1", "true", "t", "yes"}
+_FALSE = {"0", "false", "f", "no"}
+# A dense panel above this many cells is refused rather than allocated (integer time gaps).
+_MAX_CELLS = 500_000_000
+
+
+def _is_missing(values: np.ndarray) -> np.ndarray:
+    return np.asarray(pd.isna(values), dtype=bool)
+
+
+def _where(arms: np.ndarray, steps: np.ndarray, mask: np.ndarray) -> str:
+    i, j = np.argwhere(mask)[0]
+    return f"arm {arms[i]!r}, time {steps[j]!r}"
+
+
+def _parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarray:
+    """Map bool / 0-1 numbers / 'True'-'False' text to int8 with -1 for missing."""
+    values = np.asarray(values, dtype=object) if values.dtype.kind in "OUS" else np.asarray(values)
+    missing = _is_missing(values)
+    out = np.full(values.shape, -1, dtype=np.int8)
+    if values.dtype.kind == "b":
+        out[:] = values.astype(np.int8)
+        return out
+    if values.dtype.kind in "iuf":
+        bad = ~missing & ~np.isin(values, (0, 1))
+        if bad.any():
+            first = values[bad].flat[0]
+            where = f" ({locate(bad)})" if locate else ""
+            raise ValueError(
+                f"{name} must be 0 or 1 (or True/False); found {first!r}{where}"
+            )
+        out[~missing] = values[~missing].astype(np.int8)
+        return out
+    flat = values.ravel()
+    res = out.ravel()
+    for idx in np.flatnonzero(~missing.ravel()):
+        v = flat[idx]
+        key = str(v).strip().lower()
+        if isinstance(v, (bool, np.bool_)):
+            res[idx] = int(v)
+        elif isinstance(v, (int, float, np.integer, np.floating)) and v in (0, 1):
+            res[idx] = int(v)
+        elif key in _TRUE:
+            res[idx] = 1
+        elif key in _FALSE:
+            res[idx] = 0
+        else:
+            bad = np.zeros(values.shape, dtype=bool)
+            bad.ravel()[idx] = True
+            where = f" ({locate(bad)})" if locate else ""
+            raise ValueError(f"{name} must be 0 or 1 (or True/False); found {v!r}{where}")
+    return res.reshape(values.shape)
+
+
+def _parse_states(
+    values: np.ndarray, name: str, state_type: StateType
+) -> tuple[np.ndarray, tuple[Any, ...] | None]:
+    """Return float states (NaN missing) and, for categorical input, the labels."""
+    if state_type not in ("auto", "numeric", "categorical"):
+        raise ValueError(
+            f"state_type must be 'auto', 'numeric' or 'categorical'; got {state_type!r}"
+        )
+    values = np.asarray(values)
+    missing = _is_missing(values)
+    if values.dtype.kind == "b":
+        values = values.astype(float)
+    if state_type != "categorical" and values.dtype.kind in "iuf":
+        out = values.astype(float)
+        if np.isinf(out).any():
+            raise ValueError(f"{name} contains infinite values")
+        return out, None
+    obj = values.astype(object)
+    present = obj[~missing]
+    if state_type != "categorical":
+        parsed = pd.to_numeric(pd.Series(present, dtype=object), errors="coerce").to_numpy(float)
+        ok = ~np.isnan(parsed)
+        if ok.all():
+            out = np.full(values.shape, np.nan)
+            out[~missing] = parsed
+            return out, None
+        if state_type == "numeric" or ok.any():
+            bad = present[~ok][0]
+            kind = "must be numeric" if state_type == "numeric" else "mixes numbers and text"
+            raise ValueError(
+                f"{name} {kind}: found {bad!r}; pass state_type='categorical' to treat "
+                "every value as a label"
+            )
+    try:
+        labels = tuple(sorted(set(present.tolist())))
+    except TypeError:
+        labels = tuple(sorted(set(present.tolist()), key=str))
+    lookup = {lab: i for i, lab in enumerate(labels)}
+    out = np.full(values.shape, np.nan)
+    out[~missing] = [lookup[v] for v in present]
+    return out, labels
+
+
+class Panel:
+    """Trajectories of many arms on a common time grid.
+
+    A panel holds the state and action of every arm at every step as dense arrays padded
+    with missing values: ragged trajectories and gaps stay missing, they are never
+    truncated, concatenated or filled.
+
+    Parameters
+    ----------
+    states : array-like of shape (n_arms, n_steps)
+        States as floats, ``NaN`` for missing. For categorical states these are the
+        integer codes ``0 .. len(categories) - 1``.
+    actions : array-like of shape (n_arms, n_steps), optional
+        Actions in {0, 1}, ``-1`` (or ``NaN``) for missing.
+    arms : array-like of shape (n_arms,), optional
+        Arm identifiers; default ``0 .. n_arms - 1``.
+    times : array-like of shape (n_steps,), optional
+        Time labels of the columns; default ``0 .. n_steps - 1``.
+    features : pandas.DataFrame, optional
+        Static features, one row per arm, in the order of ``arms``.
+    categories : sequence, optional
+        Labels of the states when they are categorical (codes index into it); this also
+        fixes the alphabet of the chain, including labels that never occur.
+    present : array-like of bool of shape (n_arms, n_steps), optional
+        Which (arm, time) rows existed in the input (used by :meth:`to_frame`); default:
+        where the state or the action is observed.
+    names : dict, optional
+        Column names for :meth:`to_frame`, keys ``"arm"``, ``"time"``, ``"state"``,
+        ``"action"``.
+
+    Attributes
+    ----------
+    n_arms, n_steps : int
+        Shape of the panel.
+
+    See Also
+    --------
+    as_panel : Build a panel from a sequence, a list of sequences or a 2-D array.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from markovtest import Panel
+    >>> df = pd.DataFrame({"id": [1, 1, 1, 2, 2], "week": [0, 1, 3, 0, 1],
+    ...                    "secs": [0.9, 0.2, 0.4, 0.1, 0.0], "called": [0, 1, 0, 0, 0]})
+    >>> panel = Panel.from_frame(df, arm="id", time="week", state="secs", action="called")
+    >>> panel
+    Panel(n_arms=2, n_steps=4, observed states=5, actions=yes, features=none)
+    >>> panel.states
+    array([[0.9, 0.2, nan, 0.4],
+           [0.1, 0. , nan, nan]])
+    >>> panel.to_frame().shape
+    (5, 4)
+    """
+
+    def __init__(
+        self,
+        states: Any,
+        actions: Any = None,
+        arms: Any = None,
+        times: Any = None,
+        features: pd.DataFrame | None = None,
+        categories: Sequence[Any] | None = None,
+        present: Any = None,
+        names: dict[str, str] | None = None,
+    ) -> None:
+        states = np.array(states, dtype=float, ndmin=2)
+        if states.ndim != 2:
+            raise ValueError(f"states must be 2-D (n_arms, n_steps); got shape {states.shape}")
+        if states.size == 0:
+            raise ValueError("the panel is empty: no arms or no steps")
+        if np.isinf(states).any():
+            raise ValueError("states contain infinite values")
+        n_arms, n_steps = states.shape
+        if actions is not None:
+            actions = np.asarray(actions)
+            if actions.shape != states.shape:
+                raise ValueError(
+                    f"actions have shape {actions.shape} but states have shape {states.shape}"
+                )
+            if actions.dtype.kind in "iu":
+                actions = np.where(actions == -1, np.nan, actions)
+            actions = _parse_actions(actions, "actions")
+        self.states: np.ndarray = states
+        self.actions: np.ndarray | None = actions
+        self.arms: np.ndarray = np.arange(n_arms) if arms is None else np.asarray(arms)
+        self.times: np.ndarray = np.arange(n_steps) if times is None else np.asarray(times)
+        if self.arms.shape != (n_arms,):
+            raise ValueError(f"arms must have length {n_arms}; got shape {self.arms.shape}")
+        if len(pd.unique(self.arms)) != n_arms:
+            raise ValueError("arms must be unique")
+        if self.times.shape != (n_steps,):
+            raise ValueError(f"times must have length {n_steps}; got shape {self.times.shape}")
+        if features is not None:
+            features = pd.DataFrame(features)
+            if len(features) != n_arms:
+                raise ValueError(f"features must have {n_arms} rows; got {len(features)}")
+            features.index = pd.Index(self.arms, name=(names or {}).get("arm", "arm"))
+        self.features: pd.DataFrame | None = features
+        self.categories: tuple[Any, ...] | None = None
+        if categories is not None:
+            self.categories = tuple(categories)
+            obs = states[~np.isnan(states)]
+            k = len(self.categories)
+            if obs.size and (np.any(obs != np.round(obs)) or obs.min() < 0 or obs.max() >= k):
+                raise ValueError(f"categorical states must be integer codes in 0..{k - 1}")
+        if present is None:
+            present = ~np.isnan(states)
+            if actions is not None:
+                present |= actions >= 0
+        self.present: np.ndarray = np.asarray(present, dtype=bool)
+        self.names: dict[str, str] = {
+            "arm": "arm", "time": "time", "state": "state", "action": "action", **(names or {})
+        }
+
+    @property
+    def n_arms(self) -> int:
+        """Number of arms (rows)."""
+        return int(self.states.shape[0])
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps on the time grid (columns)."""
+        return int(self.states.shape[1])
+
+    def __repr__(self) -> str:
+        feats = "none" if self.features is None else ", ".join(map(str, self.features.columns))
+        return (
+            f"Panel(n_arms={self.n_arms}, n_steps={self.n_steps}, "
+            f"observed states={int(np.sum(~np.isnan(self.states)))}, "
+            f"actions={'no' if self.actions is None else 'yes'}, features={feats})"
+        )
+
+    @classmethod
+    def from_frame(
+        cls,
+        df: pd.DataFrame,
+        arm: str,
+        time: str,
+        state: str,
+        action: str | None = None,
+        features: Sequence[str] | None = None,
+        state_type: StateType = "auto",
+    ) -> Panel:
+        """Build a panel from a long-format frame, one row per (arm, time).
+
+        Parameters
+        ----------
+        df : pandas.DataFrame
+            Long-format data.
+        arm, time, state : str
+            Column names of the arm identifier, the time step and the state.
+        action : str, optional
+            Column name of the action (0/1, True/False; missing allowed).
+        features : sequence of str, optional
+            Columns of static per-arm features; each must be constant within an arm.
+        state_type : {"auto", "numeric", "categorical"}, default="auto"
+            ``"auto"`` reads numbers (also numbers written as text) as numeric states,
+            a column of text as labels, and refuses a column that mixes the two.
+
+        Returns
+        -------
+        Panel
+
+        Raises
+        ------
+        ValueError
+            If a column is missing, (arm, time) rows are duplicated, time or actions are
+            invalid, a feature varies within an arm, or the frame is empty.
+
+        Notes
+        -----
+        When the time column holds integers, the grid is every integer from the smallest to
+        the largest time: a skipped week is a missing step. Other time values (dates, text)
+        form a grid of their sorted distinct values.
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> from markovtest import Panel
+        >>> df = pd.DataFrame({"arm": ["a", "a", "b"], "t": [0, 1, 0],
+        ...                    "s": ["low", "high", "low"]})
+        >>> p = Panel.from_frame(df, arm="arm", time="t", state="s")
+        >>> p.categories, p.states.tolist()
+        (('high', 'low'), [[1.0, 0.0], [1.0, nan]])
+        """
+        if not isinstance(df, pd.DataFrame):
+            raise TypeError(f"df must be a pandas DataFrame; got {type(df).__name__}")
+        wanted = [arm, time, state] + ([action] if action else []) + list(features or [])
+        missing_cols = [c for c in wanted if c not in df.columns]
+        if missing_cols:
+            raise ValueError(
+                f"column(s) {', '.join(map(repr, missing_cols))} not found; the data has "
+                f"columns {', '.join(map(repr, map(str, df.columns)))}"
+            )
+        if len(df) == 0:
+            raise ValueError("the data are empty: no rows")
+        for col in (arm, time):
+            if df[col].isna().any():
+                row = int(np.flatnonzero(df[col].isna().to_numpy())[0])
+                raise ValueError(f"column {col!r} has a missing value (row {row})")
+        dup = df.duplicated([arm, time], keep=False).to_numpy()
+        if dup.any():
+            rows = np.flatnonzero(dup)[:2]
+            a, t = df[arm].iloc[rows[0]], df[time].iloc[rows[0]]
+            raise ValueError(
+                f"duplicate (arm, time) rows: {arm}={a!r}, {time}={t!r} appears "
+                f"{int(((df[arm] == a) & (df[time] == t)).sum())} times (rows "
+                f"{', '.join(map(str, rows))}, ...)"
+            )
+        arm_codes, arm_ids = pd.factorize(df[arm], sort=True)
+        tcol = df[time]
+        if pd.api.types.is_bool_dtype(tcol) or not (
+            pd.api.types.is_numeric_dtype(tcol) or pd.api.types.is_datetime64_any_dtype(tcol)
+        ):
+            parsed = pd.to_numeric(tcol, errors="coerce")
+            if parsed.notna().all():
+                tcol = parsed
+        if pd.api.types.is_numeric_dtype(tcol) and not pd.api.types.is_bool_dtype(tcol):
+            tv = tcol.to_numpy(dtype=float)
+            if np.all(tv == np.round(tv)):
+                lo, hi = int(tv.min()), int(tv.max())
+                times = np.arange(lo, hi + 1)
+                step_codes = (tv - lo).astype(np.int64)
+            else:
+                step_codes, times = pd.factorize(tcol, sort=True)
+                times = np.asarray(times)
+        else:
+            step_codes, times = pd.factorize(tcol, sort=True)
+            times = np.asarray(times)
+        n_arms, n_steps = len(arm_ids), len(times)
+        if n_arms * n_steps > _MAX_CELLS:
+            raise ValueError(
+                f"the time grid of {time!r} spans {n_steps} steps for {n_arms} arms; "
+                "re-index time to consecutive steps"
+            )
+        where = np.asarray(arm_ids), np.asarray(times)
+
+        def locate(mask: np.ndarray) -> str:
+            i = int(np.flatnonzero(mask)[0])
+            return f"arm {where[0][arm_codes[i]]!r}, {time}={df[time].iloc[i]!r}"
+
+        s_values, categories = _parse_states(df[state].to_numpy(), f"state column {state!r}",
+                                             state_type)
+        states = np.full((n_arms, n_steps), np.nan)
+        states[arm_codes, step_codes] = s_values
+        acts = None
+        if action:
+            a_values = _parse_actions(df[action].to_numpy(), f"action column {action!r}", locate)
+            acts = np.full((n_arms, n_steps), -1, dtype=np.int8)
+            acts[arm_codes, step_codes] = a_values
+        present = np.zeros((n_arms, n_steps), dtype=bool)
+        present[arm_codes, step_codes] = True
+        feats = None
+        if features:
+            grouped = df[list(features)].groupby(arm_codes, sort=True)
+            varying = grouped.nunique(dropna=False).max()
+            bad = [c for c in features if varying[c] > 1]
+            if bad:
+                raise ValueError(
+                    f"feature column {bad[0]!r} varies within an arm; features must be "
+                    "static per arm"
+                )
+            feats = grouped.first()
+            feats.index = pd.Index(arm_ids, name=arm)
+        return cls(
+            states, acts, arms=np.asarray(arm_ids), times=times, features=feats,
+            categories=categories, present=present,
+            names={"arm": arm, "time": time, "state": state, "action": action or "action"},
+        )
+
+    @classmethod
+    def read(cls, path: str | os.PathLike[str], **kwargs: Any) -> Panel:
+        """Read a long-format CSV or Parquet file into a panel.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A ``.csv`` (or ``.csv.gz``/``.txt``) or ``.parquet`` file.
+        **kwargs
+            Passed to :meth:`from_frame` (``arm``, ``time``, ``state``, ...).
+
+        Returns
+        -------
+        Panel
+
+        Raises
+        ------
+        ValueError
+            If the file cannot be read as a table or the columns are wrong.
+
+        Examples
+        --------
+        >>> from markovtest import Panel
+        >>> from markovtest.datasets import heartsteps_path
+        >>> Panel.read(heartsteps_path(), arm="user.index", time="decision.index",
+        ...            state="jbsteps30", action="send")
+        Panel(n_arms=37, n_steps=309, observed states=7233, actions=yes, features=none)
+        """
+        df = read_table(path)
+        return cls.from_frame(df, **kwargs)
+
+    def to_frame(self) -> pd.DataFrame:
+        """Return the panel in long format, one row per (arm, time) present in the input.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns arm, time, state (labels for categorical panels), action (if any,
+            nullable integer) and the features.
+
+        Examples
+        --------
+        >>> from markovtest import as_panel
+        >>> as_panel([[0, 1, 1], [1, 0]]).to_frame()
+           arm  time  state
+        0    0     0    0.0
+        1    0     1    1.0
+        2    0     2    1.0
+        3    1     0    1.0
+        4    1     1    0.0
+        """
+        ii, jj = np.nonzero(self.present)
+        n = self.names
+        out = pd.DataFrame({n["arm"]: self.arms[ii], n["time"]: self.times[jj]})
+        svals = self.states[ii, jj]
+        if self.categories is not None:
+            labels = np.asarray(self.categories, dtype=object)
+            col = np.full(len(svals), None, dtype=object)
+            ok = ~np.isnan(svals)
+            col[ok] = labels[svals[ok].astype(int)]
+            out[n["state"]] = col
+        else:
+            out[n["state"]] = svals
+        if self.actions is not None:
+            a = self.actions[ii, jj]
+            out[n["action"]] = pd.array(np.where(a >= 0, a, 0), dtype="Int8")
+            out.loc[a < 0, n["action"]] = pd.NA
+        if self.features is not None:
+            f = self.features.iloc[ii].reset_index(drop=True)
+            out = pd.concat([out, f], axis=1)
+        return out
+
+    def subset(self, rows: Any) -> Panel:
+        """Return the panel restricted to the arms at positions ``rows``.
+
+        Parameters
+        ----------
+        rows : array-like of int or bool
+            Positions (or a mask) of the arms to keep.
+
+        Returns
+        -------
+        Panel
+
+        Examples
+        --------
+        >>> from markovtest import as_panel
+        >>> as_panel([[0, 1], [1, 1], [0, 0]]).subset([0, 2]).arms
+        array([0, 2])
+        """
+        rows = np.asarray(rows)
+        if rows.dtype == bool:
+            rows = np.flatnonzero(rows)
+        return Panel(
+            self.states[rows], None if self.actions is None else self.actions[rows],
+            arms=self.arms[rows], times=self.times,
+            features=None if self.features is None else self.features.iloc[rows],
+            categories=self.categories, present=self.present[rows], names=self.names,
+        )
+
+    def symbols(self) -> tuple[np.ndarray, tuple[Any, ...]]:
+        """Integer codes of discrete states and their labels.
+
+        Returns
+        -------
+        codes : numpy.ndarray of int64, shape (n_arms, n_steps)
+            ``0 .. k - 1``, ``-1`` for missing.
+        labels : tuple
+            The k symbols: the panel's categories, or the sorted distinct observed values.
+
+        Raises
+        ------
+        ValueError
+            If the states are continuous (not all integer-valued): discretise them first.
+
+        Examples
+        --------
+        >>> from markovtest import as_panel
+        >>> codes, labels = as_panel([3, 5, 5, 3]).symbols()
+        >>> codes.tolist(), labels
+        ([[0, 1, 1, 0]], (3, 5))
+        """
+        miss = np.isnan(self.states)
+        codes = np.full(self.states.shape, -1, dtype=np.int64)
+        if self.categories is not None:
+            codes[~miss] = self.states[~miss].astype(np.int64)
+            return codes, self.categories
+        obs = self.states[~miss]
+        if obs.size == 0:
+            raise ValueError("the panel has no observed states")
+        frac = obs != np.round(obs)
+        if frac.any():
+            raise ValueError(
+                f"states are continuous (e.g. {obs[frac][0]!r} at "
+                f"{_where(self.arms, self.times, ~miss & (self.states != np.round(self.states)))}"
+                "); discretise them first with markovtest.discretize (threshold, bins or "
+                "quantiles)"
+            )
+        values = np.unique(obs)
+        codes[~miss] = np.searchsorted(values, obs)
+        labels = tuple(int(v) for v in values)
+        return codes, labels
+
+
+def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """Read a CSV or Parquet file, with a clear error for what cannot be read.
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.parquet``/``.pq`` files are read with pyarrow; anything else as CSV.
+
+    Returns
+    -------
+    pandas.DataFrame
+
+    Raises
+    ------
+    ValueError
+        If the file does not exist, is empty, or is not a table.
+
+    Examples
+    --------
+    >>> from markovtest.panel import read_table
+    >>> from markovtest.datasets import heartsteps_path
+    >>> read_table(heartsteps_path()).shape
+    (8274, 7)
+    """
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise ValueError(f"file {path!r} does not exist")
+    try:
+        if path.lower().endswith((".parquet", ".pq")):
+            df = pd.read_parquet(path)
+        else:
+            df = pd.read_csv(path)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"file {path!r} is not UTF-8 text: {exc.reason}") from None
+    except pd.errors.EmptyDataError:
+        raise ValueError(f"file {path!r} is empty") from None
+    except (pd.errors.ParserError, OSError, ValueError, ImportError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ValueError(f"cannot read {path!r} as a table: {msg}") from None
+    if df.shape[1] == 1 and df.columns[0].count(";") + df.columns[0].count("\t") > 0:
+        raise ValueError(
+            f"file {path!r} has a single column {df.columns[0]!r}: is it comma-separated?"
+        )
+    return df
+
+
+def as_panel(data: Any, actions: Any = None) -> Panel:
+    """Turn any accepted input into a :class:`Panel`.
+
+    Parameters
+    ----------
+    data : Panel, 1-D sequence, list of sequences, or 2-D array
+        A 1-D sequence is one arm; a list of sequences (ragged allowed) or a 2-D array has
+        one arm per row. Missing values (``None``/``NaN``) stay missing. Symbols may be
+        numbers or labels (strings).
+    actions : same layout as ``data``, optional
+        Actions in {0, 1}; only allowed when ``data`` is not already a panel.
+
+    Returns
+    -------
+    Panel
+
+    Raises
+    ------
+    ValueError
+        If the input is empty, the actions do not match the states, or an action is not
+        0/1.
+
+    Examples
+    --------
+    >>> from markovtest import as_panel
+    >>> as_panel(["a", "b", "b"])
+    Panel(n_arms=1, n_steps=3, observed states=3, actions=no, features=none)
+    >>> as_panel([[0, 1, 1], [1]], actions=[[1, 0, 0], [0]]).actions
+    array([[ 1,  0,  0],
+           [ 0, -1, -1]], dtype=int8)
+    """
+    if isinstance(data, Panel):
+        if actions is not None:
+            raise ValueError("actions must not be given separately when data is a Panel")
+        return data
+    if isinstance(data, pd.DataFrame):
+        raise TypeError(
+            "a DataFrame must be converted with Panel.from_frame(df, arm=..., time=..., "
+            "state=...)"
+        )
+    rows = _rows(data, "data")
+    width = max(len(r) for r in rows)
+    if width == 0:
+        raise ValueError("data are empty: no observations")
+    padded = np.full((len(rows), width), np.nan, dtype=object)
+    for i, r in enumerate(rows):
+        padded[i, : len(r)] = r
+    missing = _is_missing(padded)
+    padded[missing] = np.nan
+    flat = padded[~missing]
+    if flat.size and all(isinstance(v, (int, float, np.integer, np.floating, bool, np.bool_))
+                         for v in flat.tolist()):
+        states, categories = padded.astype(float), None
+    else:
+        states, categories = _parse_states(padded, "states", "auto")
+    acts = None
+    if actions is not None:
+        arows = _rows(actions, "actions")
+        if len(arows) != len(rows) or any(len(a) != len(r) for a, r in zip(arows, rows)):
+            raise ValueError("actions must have the same layout (arms and lengths) as data")
+        acts_obj = np.full((len(rows), width), np.nan, dtype=object)
+        for i, r in enumerate(arows):
+            acts_obj[i, : len(r)] = r
+        acts = _parse_actions(acts_obj, "actions")
+    present = np.zeros(states.shape, dtype=bool)
+    for i, r in enumerate(rows):
+        present[i, : len(r)] = True
+    return Panel(states, acts, categories=categories, present=present)
+
+
+def _rows(data: Any, name: str) -> list[list[Any]]:
+    if isinstance(data, (str, bytes)):
+        raise TypeError(f"{name} must be a sequence of symbols, not a single string")
+    if isinstance(data, pd.Series):
+        data = data.to_numpy()
+    if isinstance(data, np.ndarray):
+        if data.ndim == 1:
+            return [data.tolist()]
+        if data.ndim == 2:
+            return [list(r) for r in data.tolist()]
+        raise ValueError(f"{name} must be 1-D or 2-D; got {data.ndim} dimensions")
+    try:
+        items = list(data)
+    except TypeError:
+        raise TypeError(
+            f"{name} must be a Panel, a sequence, a list of sequences or a 2-D array; got "
+            f"{type(data).__name__}"
+        ) from None
+    if len(items) == 0:
+        raise ValueError(f"{name} are empty: no observations")
+    nested = [not isinstance(x, (str, bytes)) and np.ndim(x) == 1 for x in items]
+    if all(nested):
+        return [list(x.tolist() if isinstance(x, (np.ndarray, pd.Series)) else x) for x in items]
+    if any(nested):
+        raise ValueError(f"{name} mixes sequences and single symbols")
+    return [items]
