@@ -23,9 +23,14 @@ def _is_missing(values: np.ndarray) -> np.ndarray:
     return np.asarray(pd.isna(values), dtype=bool)
 
 
+def _show(value: Any) -> Any:
+    """A numpy scalar as its Python value, for messages."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
 def _where(arms: np.ndarray, steps: np.ndarray, mask: np.ndarray) -> str:
     i, j = np.argwhere(mask)[0]
-    return f"arm {arms[i]!r}, time {steps[j]!r}"
+    return f"arm {_show(arms[i])!r}, time {_show(steps[j])!r}"
 
 
 def _parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarray:
@@ -39,7 +44,7 @@ def _parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndar
     if values.dtype.kind in "iuf":
         bad = ~missing & ~np.isin(values, (0, 1))
         if bad.any():
-            first = values[bad].flat[0]
+            first = _show(values[bad].flat[0])
             where = f" ({locate(bad)})" if locate else ""
             raise ValueError(
                 f"{name} must be 0 or 1 (or True/False); found {first!r}{where}"
@@ -314,7 +319,7 @@ class Panel:
         dup = df.duplicated([arm, time], keep=False).to_numpy()
         if dup.any():
             rows = np.flatnonzero(dup)[:2]
-            a, t = df[arm].iloc[rows[0]], df[time].iloc[rows[0]]
+            a, t = _show(df[arm].iloc[rows[0]]), _show(df[time].iloc[rows[0]])
             raise ValueError(
                 f"duplicate (arm, time) rows: {arm}={a!r}, {time}={t!r} appears "
                 f"{int(((df[arm] == a) & (df[time] == t)).sum())} times (rows "
@@ -350,7 +355,7 @@ class Panel:
 
         def locate(mask: np.ndarray) -> str:
             i = int(np.flatnonzero(mask)[0])
-            return f"arm {where[0][arm_codes[i]]!r}, {time}={df[time].iloc[i]!r}"
+            return f"arm {_show(where[0][arm_codes[i]])!r}, {time}={_show(df[time].iloc[i])!r}"
 
         s_values, categories = _parse_states(df[state].to_numpy(), f"state column {state!r}",
                                              state_type)
@@ -514,7 +519,7 @@ class Panel:
         frac = obs != np.round(obs)
         if frac.any():
             raise ValueError(
-                f"states are continuous (e.g. {obs[frac][0]!r} at "
+                f"states are continuous (e.g. {_show(obs[frac][0])!r} at "
                 f"{_where(self.arms, self.times, ~miss & (self.states != np.round(self.states)))}"
                 "); discretise them first with markovtest.discretize (threshold, bins or "
                 "quantiles)"
@@ -624,8 +629,14 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
     if flat.size and all(isinstance(v, (int, float, np.integer, np.floating, bool, np.bool_))
                          for v in flat.tolist()):
         states, categories = padded.astype(float), None
+    elif all(isinstance(v, str) for v in flat.tolist()):
+        states, categories = _parse_states(padded, "states", "categorical")
     else:
-        states, categories = _parse_states(padded, "states", "auto")
+        raise ValueError(
+            "states mix numbers and text (e.g. "
+            f"{next(v for v in flat.tolist() if isinstance(v, str))!r}); give all symbols "
+            "as numbers or all as labels"
+        )
     acts = None
     if actions is not None:
         arows = _rows(actions, "actions")

@@ -1,0 +1,104 @@
+"""Brute-force twins of markovtest's counting, likelihoods and tests (plain Python loops).
+
+Independent of the package: trajectories are lists with None for missing; contexts are
+tuples (oldest state first, then the action(s)).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter, defaultdict
+
+
+def window_ok(x, a, t, order, mode):
+    """Whether target t has a complete order-``order`` context."""
+    if t - order < 0 or x[t] is None:
+        return False
+    if any(x[j] is None for j in range(t - order, t)):
+        return False
+    if mode == "current" and (t < 1 or a[t - 1] is None):
+        return False
+    if mode == "history" and any(a[j] is None for j in range(t - order, t)):
+        return False
+    return True
+
+
+def context(x, a, t, order, mode):
+    states = tuple(x[t - order: t])
+    if mode == "current":
+        return states + (a[t - 1],)
+    if mode == "history":
+        return states + tuple(a[t - order: t])
+    return states
+
+
+def counts(seqs, acts, order, mode="none", start=None, sample_order=None):
+    """{context: Counter(next)} over every target valid at ``sample_order`` (>= order)."""
+    sample_order = order if sample_order is None else sample_order
+    start = sample_order if start is None else start
+    out = defaultdict(Counter)
+    for i, x in enumerate(seqs):
+        a = acts[i] if acts is not None else [None] * len(x)
+        for t in range(start, len(x)):
+            if window_ok(x, a, t, sample_order, mode):
+                out[context(x, a, t, order, mode)][x[t]] += 1
+    return out
+
+
+def loglik(table):
+    total = 0.0
+    for row in table.values():
+        n = sum(row.values())
+        total += sum(c * math.log(c / n) for c in row.values() if c)
+    return total
+
+
+def suffix(ctx, order, mode):
+    """Order-(order-1) context of an order-``order`` context."""
+    if mode == "current":
+        return ctx[1:order] + ctx[order:]
+    if mode == "history":
+        return ctx[1:order] + ctx[order + 1:]
+    return ctx[1:]
+
+
+def nested_test(seqs, acts, order, mode="none", start=None):
+    """G², X² and the 'observed' df of order ``order`` against ``order + 1``."""
+    high = counts(seqs, acts, order + 1, mode, start)
+    low = counts(seqs, acts, order, mode, start, sample_order=order + 1)
+    g2 = 2 * (loglik(high) - loglik(low))
+    x2 = 0.0
+    ext = defaultdict(set)
+    for c_high, row in high.items():
+        c_low = suffix(c_high, order + 1, mode)
+        ext[c_low].add(c_high)
+        n_high = sum(row.values())
+        lrow = low[c_low]
+        n_low = sum(lrow.values())
+        for sym, n_sym in lrow.items():
+            e = n_high * n_sym / n_low
+            x2 += (row.get(sym, 0) - e) ** 2 / e
+    df = sum((len(ext[c]) - 1) * (len([s for s, v in low[c].items() if v]) - 1) for c in low)
+    return g2, x2, df
+
+
+def heldout(train_seqs, train_acts, test_seqs, test_acts, order, max_order, mode, alpha, k):
+    """Held-out log-likelihood with additive smoothing and back-off to shorter contexts."""
+    tables = [counts(train_seqs, train_acts, h, mode, max_order, max_order)
+              for h in range(order + 1)]
+    symbols = sorted({s for x in train_seqs + test_seqs for s in x if s is not None})
+    total = 0.0
+    for i, x in enumerate(test_seqs):
+        a = test_acts[i] if test_acts is not None else [None] * len(x)
+        for t in range(max_order, len(x)):
+            if not window_ok(x, a, t, max_order, mode):
+                continue
+            p = 1.0 / k
+            for h in range(order + 1):   # from order 0 up: the longest seen context wins
+                row = tables[h].get(context(x, a, t, h, mode))
+                if row:
+                    n = sum(row.values())
+                    p = (row.get(x[t], 0) + alpha) / (n + k * alpha)
+            total += math.log(p)
+    del symbols
+    return total
