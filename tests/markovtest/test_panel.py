@@ -1,0 +1,137 @@
+import numpy as np
+import pandas as pd
+import pytest
+
+from markovtest import Panel, as_panel
+from markovtest.datasets import load_heartsteps
+from markovtest.panel import read_table
+
+
+def frame(**cols):
+    base = {"id": [1, 1, 1, 2, 2], "week": [0, 1, 2, 0, 1],
+            "secs": [0.5, 0.2, 0.9, 0.1, 0.0], "called": [0, 1, 0, 0, 1]}
+    base.update(cols)
+    return pd.DataFrame(base)
+
+
+def test_from_frame_ragged_and_roundtrip():
+    df = frame(week=[0, 1, 3, 0, 1])
+    p = Panel.from_frame(df, arm="id", time="week", state="secs", action="called")
+    assert p.states.shape == (2, 4)
+    assert np.isnan(p.states[0, 2]) and np.isnan(p.states[1, 2:]).all()
+    assert p.actions.tolist() == [[0, 1, -1, 0], [0, 1, -1, -1]]
+    back = p.to_frame()
+    pd.testing.assert_frame_equal(back[["id", "week", "secs"]], df[["id", "week", "secs"]],
+                                  check_dtype=False)
+    assert back["called"].tolist() == df["called"].tolist()
+
+
+def test_from_frame_missing_values_and_true_false_text():
+    df = frame(called=["True", "False", None, "true", "0"], secs=[0.5, None, 0.9, 0.1, 0.0])
+    p = Panel.from_frame(df, arm="id", time="week", state="secs", action="called")
+    assert p.actions.tolist() == [[1, 0, -1], [1, 0, -1]]
+    assert np.isnan(p.states[0, 1])
+    rt = Panel.from_frame(p.to_frame(), arm="id", time="week", state="secs", action="called")
+    np.testing.assert_array_equal(rt.actions, p.actions)
+    np.testing.assert_array_equal(rt.states, p.states)
+
+
+def test_from_frame_features_and_labels():
+    df = frame(secs=["lo", "hi", "hi", "lo", "lo"], group=["a", "a", "a", "b", "b"])
+    p = Panel.from_frame(df, arm="id", time="week", state="secs", features=["group"])
+    assert p.categories == ("hi", "lo")
+    assert p.features["group"].tolist() == ["a", "b"]
+    assert p.to_frame()["secs"].tolist() == df["secs"].tolist()
+
+
+def test_numbers_written_as_text_are_numeric():
+    p = Panel.from_frame(frame(secs=["0.5", "0.2", "0.9", "0.1", "0"]), arm="id", time="week",
+                         state="secs")
+    assert p.categories is None and p.states[0, 0] == 0.5
+
+
+@pytest.mark.parametrize(
+    ("df", "kwargs", "match"),
+    [
+        (frame(), {"state": "sec"}, r"column\(s\) 'sec' not found; the data has columns 'id'"),
+        (frame(), {"action": "call"}, r"column\(s\) 'call' not found"),
+        (frame(id=[1, 1, 1, 2, 1], week=[0, 1, 2, 0, 1]), {},
+         r"duplicate \(arm, time\) rows: id=1, week=1 appears 2 times"),
+        (frame(called=[0, 1, 2, 0, 1]), {}, r"action column 'called' must be 0 or 1 .*found 2 "
+         r"\(arm 1, week=2\)"),
+        (frame(called=["no call", 1, 0, 0, 1]), {}, "must be 0 or 1 .*found 'no call'"),
+        (frame(secs=[0.5, "fast", 0.9, 0.1, 0.0]), {},
+         "state column 'secs' mixes numbers and text: found 'fast'"),
+        (frame(id=[1, None, 1, 2, 2]), {}, "column 'id' has a missing value"),
+        (frame().iloc[:0], {}, "the data are empty"),
+        (frame(group=[1, 2, 1, 3, 3]), {"features": ["group"]}, "feature column 'group' varies"),
+    ],
+)
+def test_from_frame_bad_input(df, kwargs, match):
+    args = {"arm": "id", "time": "week", "state": "secs", "action": "called", **kwargs}
+    with pytest.raises(ValueError, match=match):
+        Panel.from_frame(df, **args)
+
+
+def test_numeric_state_type_refuses_text():
+    with pytest.raises(ValueError, match="must be numeric: found 'x'"):
+        Panel.from_frame(frame(secs=["x", "y", "x", "y", "x"]), arm="id", time="week",
+                         state="secs", state_type="numeric")
+
+
+def test_as_panel_inputs():
+    assert as_panel(np.array([[0, 1], [1, 1]])).n_arms == 2
+    assert as_panel(pd.Series([0, 1, 1])).n_arms == 1
+    assert as_panel([np.array([0, 1]), [1]]).states.shape == (2, 2)
+    with pytest.raises(ValueError, match="data are empty"):
+        as_panel([])
+    with pytest.raises(ValueError, match="mixes sequences and single symbols"):
+        as_panel([[0, 1], 1])
+    with pytest.raises(ValueError, match="states mix numbers and text"):
+        as_panel([0, "a", 1])
+    with pytest.raises(ValueError, match="actions must be 0 or 1"):
+        as_panel([0, 1, 1], actions=[0, 1, 5])
+    with pytest.raises(ValueError, match="same layout"):
+        as_panel([0, 1, 1], actions=[0, 1])
+    with pytest.raises(TypeError, match="Panel.from_frame"):
+        as_panel(frame())
+    with pytest.raises(ValueError, match="must not be given separately"):
+        as_panel(as_panel([0, 1]), actions=[0, 1])
+    with pytest.raises(ValueError, match="states contain infinite values"):
+        Panel([[0.0, np.inf]])
+
+
+def test_read_table_errors(tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        read_table(tmp_path / "nope.csv")
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    with pytest.raises(ValueError, match="is empty"):
+        read_table(empty)
+    semi = tmp_path / "semi.csv"
+    semi.write_text("id;week;secs\n1;0;0.5\n")
+    with pytest.raises(ValueError, match="single column 'id;week;secs': is it comma-separated"):
+        read_table(semi)
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes("id,s\n1,caf\xe9\n".encode("latin-1"))
+    with pytest.raises(ValueError, match="is not UTF-8 text"):
+        read_table(latin)
+    pq = tmp_path / "bad.parquet"
+    pq.write_bytes(b"not parquet")
+    with pytest.raises(ValueError, match="cannot read .* as a table"):
+        read_table(pq)
+
+
+def test_parquet_roundtrip(tmp_path):
+    pytest.importorskip("pyarrow")
+    frame().to_parquet(tmp_path / "x.parquet")
+    p = Panel.read(tmp_path / "x.parquet", arm="id", time="week", state="secs", action="called")
+    assert p.n_arms == 2
+
+
+def test_heartsteps_panel_facts():
+    p = load_heartsteps()
+    df = load_heartsteps(as_frame=True)
+    assert p.n_arms == 37 and int(p.present.sum()) == len(df) == 8274
+    assert int(np.isnan(p.states[p.present]).sum()) == int(df["jbsteps30"].isna().sum())
+    assert int((p.actions[p.present] < 0).sum()) == int(df["send"].isna().sum()) == 735
