@@ -347,6 +347,8 @@ class OrderSelectionResults:
             if h >= 1:
                 ax.plot([h], [100 * t.loc[h, "rel_nll_improvement"]], marker, ms=11,
                         mfc="none", label=f"{name.upper()} choice (h={h})")
+            else:  # order 0 is off this plot's axis; say so in the legend
+                ax.plot([], [], marker, mfc="none", label=f"{name.upper()} choice (h=0)")
         ax.axhline(0, color="0.6", lw=0.8)
         ax.set_xlabel("order h")
         ax.set_ylabel("relative NLL improvement vs order 1 (%)")

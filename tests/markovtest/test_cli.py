@@ -1,0 +1,93 @@
+import json
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from markovtest.cli import main
+
+
+def run(args, capsys):
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture
+def csv(tmp_path):
+    df = pd.DataFrame({
+        "id": [1] * 6 + [2] * 6, "week": list(range(6)) * 2,
+        "secs": [0.9, 0.1, 0.8, 0.2, 0.7, 0.1, 0.3, 0.6, 0.2, 0.9, 0.1, 0.8],
+        "called": [0, 1, 0, 0, 1, 0, 1, 0, 0, 1, 0, 0],
+    })
+    path = tmp_path / "data.csv"
+    df.to_csv(path, index=False)
+    return path
+
+
+def test_heartsteps_table(capsys):
+    code, out, err = run(["--dataset", "heartsteps", "--threshold", "100", "--max-order", "3",
+                          "--cv", "3"], capsys)
+    assert code == 0 and err == ""
+    assert "common sample: 5926 targets from 37 arms" in out
+    assert "selected order:" in out and "cv" in out
+
+
+def test_csv_json_output_and_plot(csv, tmp_path, capsys):
+    base = [str(csv), "--arm", "id", "--time", "week", "--state", "secs", "--action", "called",
+            "--threshold", "0.5", "--max-order", "2"]
+    code, out, _ = run(base + ["--format", "csv"], capsys)
+    table = pd.read_csv(pd.io.common.StringIO(out), index_col="order")
+    assert code == 0 and list(table.index) == [0, 1, 2]
+    code, out, _ = run(base + ["--format", "json", "--plot", str(tmp_path / "p.png")], capsys)
+    doc = json.loads(out)
+    assert doc["nobs"] == 8 and doc["action_context"] == "current"
+    assert doc["table"][1]["n_params"] == 4
+    assert (tmp_path / "p.png").stat().st_size > 1000
+    code, out, _ = run(base + ["--output", str(tmp_path / "o.txt")], capsys)
+    assert out == "" and "Markov order selection" in (tmp_path / "o.txt").read_text()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--arm", "id", "--time", "week", "--state", "sec"], "column(s) 'sec' not found"),
+        (["--arm", "id", "--time", "week", "--state", "secs"], "states are continuous"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--max-order", "9"], "no targets"),
+        (["--arm", "id", "--state", "secs"], "missing required option(s) --time"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "abc"],
+         "invalid threshold 'abc'"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--bins", "2", "--threshold",
+          "1"], "not allowed with argument"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5", "--cv",
+          "5", "--max-order", "2"], "cv=5 folds need at least 5 arms"),
+    ],
+)
+def test_errors_are_one_line_exit_2(csv, tmp_path, args, message, capsys):
+    out_file = tmp_path / "out.csv"
+    code = main([str(csv), *args, "--output", str(out_file)])
+    out, err = capsys.readouterr()
+    assert code == 2
+    assert message in err and err.count("\n") == 1 and out == ""
+    assert not out_file.exists()
+    assert list(tmp_path.iterdir()) == [csv]   # no partial or temporary file left
+
+
+def test_bad_files(tmp_path, capsys):
+    bad = tmp_path / "x.csv"
+    bad.write_bytes(b"\xff\xfe\x00garbage")
+    code, _, err = run([str(bad), "--arm", "a", "--time", "t", "--state", "s"], capsys)
+    assert code == 2 and err.startswith("markovtest: error:") and err.count("\n") == 1
+    code, _, err = run(["--dataset", "heartsteps", str(bad)], capsys)
+    assert code == 2 and "not both" in err
+
+
+def test_console_script_runs():
+    proc = subprocess.run([sys.executable, "-m", "markovtest.cli", "--help"],
+                          capture_output=True, text=True, check=True)
+    assert "Is a panel of trajectories Markovian" in proc.stdout
+    proc = subprocess.run([sys.executable, "-m", "markovtest.cli", "--max-order", "x"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
