@@ -126,3 +126,39 @@ def simulate_chain(codes, acts, k, order, mode, start, sim_order, ctx_sorted, cu
                 run += 1
                 roll = (roll * base + digit) % width
     return out
+
+
+@njit(**_OPTS)
+def integer_range(states):  # pragma: no cover - jitted
+    """One pass over observed (non-NaN) states: (all integer-valued, min, max, n observed)."""
+    lo = np.inf
+    hi = -np.inf
+    n = 0
+    integer = True
+    for v in states.ravel():
+        if v == v:
+            n += 1
+            if v != np.floor(v):
+                integer = False
+            lo = min(lo, v)
+            hi = max(hi, v)
+    return integer, lo, hi, n
+
+
+@njit(**_OPTS)
+def lookup_codes(states, lo, lookup):  # pragma: no cover - jitted
+    """Integer codes ``lookup[state - lo]`` of integer-valued states, -1 for NaN."""
+    flat = states.ravel()
+    out = np.empty(flat.size, dtype=np.int64)
+    for i in range(flat.size):
+        v = flat[i]
+        out[i] = lookup[int(v - lo)] if v == v else -1
+    return out.reshape(states.shape)
+
+
+@njit(**_OPTS)
+def mark_seen(states, lo, seen):  # pragma: no cover - jitted
+    """Set ``seen[state - lo]`` for every observed integer-valued state."""
+    for v in states.ravel():
+        if v == v:
+            seen[int(v - lo)] = True

@@ -181,7 +181,7 @@ class Panel:
         present: Any = None,
         names: dict[str, str] | None = None,
     ) -> None:
-        states = np.array(states, dtype=float, ndmin=2)
+        states = np.atleast_2d(np.asarray(states, dtype=float))
         if states.ndim != 2:
             raise ValueError(f"states must be 2-D (n_arms, n_steps); got shape {states.shape}")
         if states.size == 0:
@@ -195,7 +195,7 @@ class Panel:
                 raise ValueError(
                     f"actions have shape {actions.shape} but states have shape {states.shape}"
                 )
-            if actions.dtype.kind in "iu":
+            if actions.dtype.kind in "iuf":  # -1 is the panel's code for missing
                 actions = np.where(actions == -1, np.nan, actions)
             actions = _parse_actions(actions, "actions")
         self.states: np.ndarray = states
@@ -508,24 +508,32 @@ class Panel:
         >>> codes.tolist(), labels
         ([[0, 1, 1, 0]], (3, 5))
         """
-        miss = np.isnan(self.states)
-        codes = np.full(self.states.shape, -1, dtype=np.int64)
+        from ._count_kernels import integer_range, lookup_codes, mark_seen
+
+        states = np.ascontiguousarray(self.states)
         if self.categories is not None:
-            codes[~miss] = self.states[~miss].astype(np.int64)
+            codes = np.where(np.isnan(states), -1, states).astype(np.int64)
             return codes, self.categories
-        obs = self.states[~miss]
-        if obs.size == 0:
+        integer, lo, hi, n_obs = integer_range(states)
+        if n_obs == 0:
             raise ValueError("the panel has no observed states")
-        frac = obs != np.round(obs)
-        if frac.any():
+        if not integer:
+            frac = ~np.isnan(states) & (states != np.round(states))
             raise ValueError(
-                f"states are continuous (e.g. {_show(obs[frac][0])!r} at "
-                f"{_where(self.arms, self.times, ~miss & (self.states != np.round(self.states)))}"
-                "); discretise them first with markovtest.discretize (threshold, bins or "
-                "quantiles)"
+                f"states are continuous (e.g. {_show(states[frac][0])!r} at "
+                f"{_where(self.arms, self.times, frac)}); discretise them first with "
+                "markovtest.discretize (threshold, bins or quantiles)"
             )
-        values = np.unique(obs)
-        codes[~miss] = np.searchsorted(values, obs)
+        if hi - lo <= 1_000_000:  # small integer range: a lookup table instead of a sort
+            seen = np.zeros(int(hi - lo) + 1, dtype=bool)
+            mark_seen(states, lo, seen)
+            codes = lookup_codes(states, lo, np.cumsum(seen) - 1)
+            values = np.flatnonzero(seen) + lo
+        else:
+            miss = np.isnan(states)
+            values = np.unique(states[~miss])
+            codes = np.full(states.shape, -1, dtype=np.int64)
+            codes[~miss] = np.searchsorted(values, states[~miss])
         labels = tuple(int(v) for v in values)
         return codes, labels
 
@@ -616,6 +624,21 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
             "a DataFrame must be converted with Panel.from_frame(df, arm=..., time=..., "
             "state=...)"
         )
+    if isinstance(data, pd.Series):
+        data = data.to_numpy()
+    if isinstance(data, np.ndarray) and data.dtype.kind in "biuf" and data.ndim in (1, 2):
+        if data.size == 0:
+            raise ValueError("data are empty: no observations")
+        states2d = np.atleast_2d(data).astype(float)
+        acts2d = None
+        if actions is not None:
+            acts2d = np.atleast_2d(np.asarray(actions, dtype=float))
+            if acts2d.shape != states2d.shape:
+                raise ValueError(
+                    "actions must have the same layout (arms and lengths) as data; got shape "
+                    f"{acts2d.shape} for states of shape {states2d.shape}"
+                )
+        return Panel(states2d, acts2d, present=np.ones(states2d.shape, dtype=bool))
     rows = _rows(data, "data")
     width = max(len(r) for r in rows)
     if width == 0:
