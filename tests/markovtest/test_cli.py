@@ -82,6 +82,17 @@ def test_bad_files(tmp_path, capsys):
     assert code == 2 and err.startswith("markovtest: error:") and err.count("\n") == 1
     code, _, err = run(["--dataset", "heartsteps", str(bad)], capsys)
     assert code == 2 and "not both" in err
+    dup = tmp_path / "dup.csv"
+    dup.write_text("id,week,secs,called\n1,0,0.5,0\n1,0,0.7,1\n")
+    code, _, err = run([str(dup), "--arm", "id", "--time", "week", "--state", "secs",
+                        "--threshold", "0.5"], capsys)
+    assert code == 2 and "duplicate (arm, time) rows: id=1, week=0" in err
+    text = tmp_path / "text.csv"
+    text.write_text("id,week,secs,called\n1,0,0.5,yes please\n1,1,0.7,1\n")
+    code, _, err = run([str(text), "--arm", "id", "--time", "week", "--state", "secs",
+                        "--action", "called", "--threshold", "0.5"], capsys)
+    assert code == 2 and "action column 'called' must be 0 or 1" in err
+    assert "'yes please'" in err
 
 
 def test_console_script_runs():

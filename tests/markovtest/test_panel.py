@@ -99,6 +99,8 @@ def test_as_panel_inputs():
         as_panel(as_panel([0, 1]), actions=[0, 1])
     with pytest.raises(ValueError, match="states contain infinite values"):
         Panel([[0.0, np.inf]])
+    with pytest.raises(ValueError, match=r"categorical states must be integer codes in 0..1"):
+        Panel([[0.0, 2.0]], categories=["a", "b"])
 
 
 def test_read_table_errors(tmp_path):

@@ -1,0 +1,86 @@
+"""Generate the outputs shown in docs/user_guide/markov_assumption.rst (run by conf.py).
+
+Every number and plot on that page comes from this script, run at each docs build:
+
+    python docs/scripts/markov_heartsteps.py docs/_generated
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import numpy as np  # noqa: E402
+
+from markovtest import arx_order_test, discretize, markov_test, select_order  # noqa: E402
+from markovtest.datasets import load_heartsteps  # noqa: E402
+
+THRESHOLD = 100  # steps in the 30 minutes after a decision point
+
+
+def main(out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    panel = load_heartsteps()
+    binary = discretize(panel, threshold=THRESHOLD)
+    obs = panel.states[~np.isnan(panel.states)]
+    facts = [
+        f"arms: {panel.n_arms}, decision points: {int(panel.present.sum())}, observed states: "
+        f"{obs.size}, missing states: {int(np.isnan(panel.states[panel.present]).sum())}",
+        f"median steps: {np.median(obs):.0f}; share >= {THRESHOLD} steps: "
+        f"{np.mean(obs >= THRESHOLD):.3f}; share of zero steps: {np.mean(obs == 0):.3f}",
+    ]
+    (out / "heartsteps_facts.txt").write_text("\n".join(facts) + "\n")
+
+    res = select_order(binary, max_order=7, cv=5, random_state=0)
+    (out / "heartsteps_order.txt").write_text(res.summary() + "\n")
+    cols = ["rel_nll_improvement", "cv_rel_nll_improvement", "aic", "bic", "p_g2"]
+    (out / "heartsteps_curve.txt").write_text(
+        res.table.loc[1:, cols].to_string(float_format=lambda v: f"{v:.4f}") + "\n"
+        + f"selected: {res.selected}\n"
+    )
+    ax = res.plot()
+    ax.set_title(f"HeartSteps, >= {THRESHOLD} steps, action as context: {res.nobs} targets, "
+                 f"{res.counts.n_arms} arms", fontsize="medium")
+    ax.figure.savefig(out / "heartsteps_order.png", dpi=110)
+
+    lines = []
+    for method in ("g2", "pearson", "bootstrap"):
+        for order in (1, 4):
+            r = markov_test(binary, order=order, method=method, n_boot=999, random_state=0)
+            lines.append(f"order {order} vs {order + 1}  {method:9s}  statistic={r.statistic:8.3f}"
+                         f"  df={r.df:3d}  p={r.pvalue:.4g}  (n={r.nobs})")
+    (out / "heartsteps_tests.txt").write_text("\n".join(lines) + "\n")
+
+    lines = []
+    for parameters in ("observed", "full", "nonzero"):
+        r = markov_test(binary, order=4, parameters=parameters, action_context="history")
+        lines.append(f"order 4 vs 5, actions in history, parameters={parameters:8s}: "
+                     f"G2={r.statistic:.2f}  df={r.df:4d}  p={r.pvalue:.4g}")
+    (out / "heartsteps_conventions.txt").write_text("\n".join(lines) + "\n")
+
+    scaled = load_heartsteps()
+    scaled.states = np.log1p(scaled.states) / np.log1p(np.nanmax(scaled.states))
+    arx = arx_order_test(scaled, max_lag=7)
+    (out / "heartsteps_arx.txt").write_text(
+        arx.table.to_string(float_format=lambda v: f"{v:.4g}") + f"\nselected: {arx.selected}\n"
+    )
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        text = subprocess.run([sys.executable, "-m", "markovtest.cli", "--help"],
+                              capture_output=True, text=True, check=True).stdout
+    (out / "markovtest_help.txt").write_text(text)
+    cmd = ["--dataset", "heartsteps", "--threshold", str(THRESHOLD), "--max-order", "7",
+           "--cv", "5"]
+    text = subprocess.run([sys.executable, "-m", "markovtest.cli", *cmd],
+                          capture_output=True, text=True, check=True).stdout
+    (out / "markovtest_heartsteps.txt").write_text("$ markovtest " + " ".join(cmd) + "\n" + text)
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).parents[1] / "_generated")
