@@ -80,8 +80,8 @@ def main() -> None:
     rows = []
     for n in (int(float(s)) for s in args.sizes.split(",")):
         x = order3_chain(n)
-        t_ref, ref = best_of(lambda: numpy_reference(x), args.repeat)
-        t_ours, ours = best_of(lambda: select_order(x, max_order=7), args.repeat)
+        t_ref, ref = best_of(lambda x=x: numpy_reference(x), args.repeat)
+        t_ours, ours = best_of(lambda x=x: select_order(x, max_order=7), args.repeat)
         diff = np.max(np.abs(ours.table[["llf", "aic", "bic"]].to_numpy() - ref.to_numpy()))
         assert diff < 1e-6 * max(1.0, abs(ref["llf"]).max()), diff
         assert ours.selected["bic"] == 3

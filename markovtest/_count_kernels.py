@@ -16,10 +16,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-_OPTS = {"cache": True, "nogil": True}
+# the one place that sets the kernels' options (no fastmath: log-likelihoods meet log 0)
+jit = njit(cache=True, nogil=True)
 
 
-@njit(**_OPTS)
+@jit
 def _target_ok(codes, acts, i, t, run, order, mode, start):  # pragma: no cover - jitted
     """Whether position t of arm i is a target with a complete context."""
     if t < start or codes[i, t] < 0 or run < order:
@@ -29,7 +30,33 @@ def _target_ok(codes, acts, i, t, run, order, mode, start):  # pragma: no cover 
     return True
 
 
-@njit(**_OPTS)
+@jit
+def _context(acts, i, t, roll, mode):  # pragma: no cover - jitted
+    """Context id of target t from the rolling state digits."""
+    if mode == 1:
+        return acts[i, t - 1] + 2 * roll
+    return roll
+
+
+@jit
+def _advance(x, a, run, roll, base, width, mode):  # pragma: no cover - jitted
+    """Push position (x, a) into the rolling context; a missing value resets it."""
+    if x < 0 or (mode == 2 and a < 0):
+        return 0, 0
+    digit = 2 * x + a if mode == 2 else x
+    return run + 1, (roll * base + digit) % width
+
+
+@jit
+def _width(k, order, mode):  # pragma: no cover - jitted
+    base = 2 * k if mode == 2 else k
+    width = 1
+    for _ in range(order):
+        width *= base
+    return base, width
+
+
+@jit
 def window_cells(codes, acts, k, order, mode, start, dense, table, cells):  # pragma: no cover
     """Count (context, next) cells over all arms; contexts never cross arms or gaps.
 
@@ -38,37 +65,24 @@ def window_cells(codes, acts, k, order, mode, start, dense, table, cells):  # pr
     targets.
     """
     n_arms, n_steps = codes.shape
-    base = 2 * k if mode == 2 else k
-    width = 1
-    for _ in range(order):
-        width *= base
+    base, width = _width(k, order, mode)
     n = 0
     for i in range(n_arms):
         run = 0
         roll = 0
         for t in range(n_steps):
             if _target_ok(codes, acts, i, t, run, order, mode, start):
-                ctx = roll
-                if mode == 1:
-                    ctx = acts[i, t - 1] + 2 * roll
-                cell = ctx * k + codes[i, t]
+                cell = _context(acts, i, t, roll, mode) * k + codes[i, t]
                 if dense:
                     table[cell] += 1
                 else:
                     cells[n] = cell
                 n += 1
-            x = codes[i, t]
-            if x < 0 or (mode == 2 and acts[i, t] < 0):
-                run = 0
-                roll = 0
-            else:
-                digit = 2 * x + acts[i, t] if mode == 2 else x
-                run += 1
-                roll = (roll * base + digit) % width
+            run, roll = _advance(codes[i, t], acts[i, t], run, roll, base, width, mode)
     return n
 
 
-@njit(**_OPTS)
+@jit
 def simulate_chain(codes, acts, k, order, mode, start, sim_order, ctx_sorted, cum_probs,
                    offsets, uniforms):  # pragma: no cover - jitted
     """Redraw every target of the order-``order`` sample from a fitted order-``sim_order`` chain.
@@ -82,27 +96,19 @@ def simulate_chain(codes, acts, k, order, mode, start, sim_order, ctx_sorted, cu
     """
     out = codes.copy()
     n_arms, n_steps = codes.shape
-    base = 2 * k if mode == 2 else k
-    width = 1
-    for _ in range(order):
-        width *= base
+    base, width = _width(k, order, mode)
+    top = _width(k, sim_order, mode)[1] * (2 if mode == 1 else 1)
     n = 0
     for i in range(n_arms):
         run = 0
         roll = 0
         for t in range(n_steps):
             if _target_ok(codes, acts, i, t, run, order, mode, start):
-                ctx = roll
-                if mode == 1:
-                    ctx = acts[i, t - 1] + 2 * roll
+                ctx = _context(acts, i, t, roll, mode)
                 u = uniforms[n]
                 n += 1
                 drawn = -1
-                w = 1
-                for _ in range(sim_order):
-                    w *= base
-                if mode == 1:
-                    w *= 2
+                w = top
                 for j in range(sim_order + 1):
                     c = ctx % w
                     lo = offsets[j]
@@ -117,18 +123,11 @@ def simulate_chain(codes, acts, k, order, mode, start, sim_order, ctx_sorted, cu
                 if drawn < 0:
                     drawn = min(int(u * k), k - 1)
                 out[i, t] = drawn
-            x = out[i, t]
-            if x < 0 or (mode == 2 and acts[i, t] < 0):
-                run = 0
-                roll = 0
-            else:
-                digit = 2 * x + acts[i, t] if mode == 2 else x
-                run += 1
-                roll = (roll * base + digit) % width
+            run, roll = _advance(out[i, t], acts[i, t], run, roll, base, width, mode)
     return out
 
 
-@njit(**_OPTS)
+@jit
 def integer_range(states):  # pragma: no cover - jitted
     """One pass over observed (non-NaN) states: (all integer-valued, min, max, n observed)."""
     lo = np.inf
@@ -145,7 +144,7 @@ def integer_range(states):  # pragma: no cover - jitted
     return integer, lo, hi, n
 
 
-@njit(**_OPTS)
+@jit
 def lookup_codes(states, lo, lookup):  # pragma: no cover - jitted
     """Integer codes ``lookup[state - lo]`` of integer-valued states, -1 for NaN."""
     flat = states.ravel()
@@ -156,7 +155,7 @@ def lookup_codes(states, lo, lookup):  # pragma: no cover - jitted
     return out.reshape(states.shape)
 
 
-@njit(**_OPTS)
+@jit
 def mark_seen(states, lo, seen):  # pragma: no cover - jitted
     """Set ``seen[state - lo]`` for every observed integer-valued state."""
     for v in states.ravel():

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import statsmodels.api as sm
 
-from .counts import check_order
+from .counts import check_order, check_start
 from .panel import as_panel
 
 __all__ = ["ARXOrderResults", "arx_order_test"]
@@ -141,9 +141,7 @@ def arx_order_test(
     panel = as_panel(data, actions)
     if panel.categories is not None:
         raise ValueError("arx_order_test needs numeric states; got categorical labels")
-    start = max_lag if start is None else check_order(start, "start")
-    if start < max_lag:
-        raise ValueError(f"start ({start}) must be at least max_lag ({max_lag})")
+    start = check_start(start, max_lag, "max_lag")
     if not 0 < level < 1:
         raise ValueError(f"level must be in (0, 1); got {level!r}")
     acts = panel.actions
@@ -154,7 +152,8 @@ def arx_order_test(
             f"too few targets ({len(y)}) with {max_lag} observed lags for "
             f"{len(names) + 1} coefficients; lower max_lag"
         )
-    models, rows = [], []
+    models: list[Any] = []
+    rows: list[dict[str, Any]] = []
     for p in range(max_lag + 1):
         cols = list(range(p)) + list(range(max_lag, max_lag + n_exog))
         exog = sm.add_constant(x[:, cols], has_constant="add")

@@ -2,24 +2,24 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
 
 from ._typing import ActionContext, Parameters
-from .counts import TransitionCounts, check_order, count, encode
+from .counts import TransitionCounts, check_order, check_start, count, encode
 
 __all__ = ["MarkovChainResults", "fit_chain"]
 
 
-def check_parameters(parameters: Any) -> str:
+def check_parameters(parameters: Any) -> Parameters:
     """Validate a parameter-counting convention."""
     if parameters not in ("full", "observed", "nonzero"):
         raise ValueError(
             f"parameters must be 'full', 'observed' or 'nonzero'; got {parameters!r}"
         )
-    return str(parameters)
+    return cast(Parameters, parameters)
 
 
 class MarkovChainResults:
@@ -152,9 +152,7 @@ def fit_chain(
     """
     order = check_order(order)
     parameters = check_parameters(parameters)
-    start = order if start is None else check_order(start, "start")
-    if start < order:
-        raise ValueError(f"start ({start}) must be at least order ({order})")
+    start = check_start(start, order, "order")
     counts = count(encode(data, actions, action_context), order, start)
     if counts.n_targets == 0:
         raise ValueError(

@@ -65,6 +65,16 @@ def check_order(order: Any, name: str = "order") -> int:
     return int(order)
 
 
+def check_start(start: Any, minimum: int, what: str) -> int:
+    """Validate ``start`` (default ``minimum``): the first target index of each trajectory."""
+    if start is None:
+        return minimum
+    start = check_order(start, "start")
+    if start < minimum:
+        raise ValueError(f"start ({start}) must be at least {what} ({minimum})")
+    return start
+
+
 def context_width(k: int, order: int, mode: str) -> int:
     """Number of possible contexts of an order-``order`` chain."""
     if mode == "history":
@@ -133,7 +143,7 @@ class TransitionCounts:
 
     @property
     def n_possible_contexts(self) -> int:
-        """All contexts the order allows: k^h, 2 k^h with the current action, (2k)^h with history."""
+        """All possible contexts: k^h, or 2 k^h with the current action, (2k)^h with history."""
         return context_width(self.k, self.order, self.action_context)
 
     def marginalize(self, order: int) -> TransitionCounts:
@@ -312,7 +322,5 @@ def transition_counts(
     b       1  1
     """
     order = check_order(order)
-    start = order if start is None else check_order(start, "start")
-    if start < order:
-        raise ValueError(f"start ({start}) must be at least order ({order})")
+    start = check_start(start, order, "order")
     return count(encode(data, actions, action_context), order, start)

@@ -118,7 +118,7 @@ def discretize(
     edges = [-np.inf, *cuts.tolist(), np.inf]
     labels = tuple(
         f"({_fmt(a)}, {_fmt(b)})" if a == -np.inf else f"[{_fmt(a)}, {_fmt(b)})"
-        for a, b in zip(edges[:-1], edges[1:])
+        for a, b in zip(edges[:-1], edges[1:], strict=True)
     )
     return Panel(
         codes, panel.actions, arms=panel.arms, times=panel.times, features=panel.features,

@@ -8,7 +8,15 @@ import numpy as np
 import pandas as pd
 
 from ._typing import ActionContext
-from .counts import Encoded, TransitionCounts, check_order, context_width, count, encode
+from .counts import (
+    Encoded,
+    TransitionCounts,
+    check_order,
+    check_start,
+    context_width,
+    count,
+    encode,
+)
 
 __all__ = ["heldout_loglik"]
 
@@ -160,9 +168,7 @@ def heldout_loglik(
     2     -666.099        0.694   960
     """
     max_order = check_order(max_order, "max_order")
-    start = max_order if start is None else check_order(start, "start")
-    if start < max_order:
-        raise ValueError(f"start ({start}) must be at least max_order ({max_order})")
+    start = check_start(start, max_order, "max_order")
     alpha = check_alpha(alpha)
     enc = encode(data, actions, action_context)
     llf, n = cv_loglik(enc, max_order, start, cv, alpha, random_state)

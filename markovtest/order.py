@@ -12,7 +12,16 @@ from scipy import stats
 from . import _count_kernels as kern
 from ._typing import ActionContext, BootstrapStatistic, Parameters, TestMethod
 from .chain import check_parameters
-from .counts import _MODES, Encoded, TransitionCounts, check_order, context_width, count, encode
+from .counts import (
+    _MODES,
+    Encoded,
+    TransitionCounts,
+    check_order,
+    check_start,
+    context_width,
+    count,
+    encode,
+)
 from .heldout import check_alpha, cv_loglik
 
 __all__ = ["MarkovTestResult", "OrderSelectionResults", "markov_test", "select_order"]
@@ -220,9 +229,7 @@ def markov_test(
         raise ValueError(f"method must be 'g2', 'pearson' or 'bootstrap'; got {method!r}")
     if statistic not in ("g2", "pearson"):
         raise ValueError(f"statistic must be 'g2' or 'pearson'; got {statistic!r}")
-    start = order + 1 if start is None else check_order(start, "start")
-    if start < order + 1:
-        raise ValueError(f"start ({start}) must be at least order + 1 ({order + 1})")
+    start = check_start(start, order + 1, "order + 1")
     enc = encode(data, actions, action_context)
     high = count(enc, order + 1, start)
     if high.n_targets == 0:
@@ -293,7 +300,8 @@ class OrderSelectionResults:
         >>> x = [0, 0, 1, 1] * 10
         >>> print(select_order(x, max_order=2).summary())  # doctest: +ELLIPSIS
         Markov order selection: 2 states, actions none, orders 0..2
-        common sample: 38 targets from 1 arms (first 2 observations of each trajectory conditioned on); parameters: observed
+        common sample: 38 targets from 1 arms, after the first 2 observations of each
+        parameters: observed
         ...
         selected order: aic 2, bic 2, test 2
         """
@@ -302,8 +310,9 @@ class OrderSelectionResults:
         head = [
             f"Markov order selection: {c.k} states, actions {c.action_context}, "
             f"orders 0..{c.order}",
-            f"common sample: {self.nobs} targets from {c.n_arms} arms (first {self.start} "
-            f"observations of each trajectory conditioned on); parameters: {self.parameters}",
+            f"common sample: {self.nobs} targets from {c.n_arms} arms, after the first "
+            f"{self.start} observations of each",
+            f"parameters: {self.parameters}",
         ]
         if self.cv:
             head.append(f"held-out: {self.cv}-fold by arm, additive smoothing with back-off")
@@ -444,9 +453,7 @@ def select_order(
     """
     max_order = check_order(max_order, "max_order")
     parameters = check_parameters(parameters)
-    start = max_order if start is None else check_order(start, "start")
-    if start < max_order:
-        raise ValueError(f"start ({start}) must be at least max_order ({max_order})")
+    start = check_start(start, max_order, "max_order")
     if not 0 < level < 1:
         raise ValueError(f"level must be in (0, 1); got {level!r}")
     alpha = check_alpha(alpha)

@@ -663,7 +663,10 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
     acts = None
     if actions is not None:
         arows = _rows(actions, "actions")
-        if len(arows) != len(rows) or any(len(a) != len(r) for a, r in zip(arows, rows)):
+        same = len(arows) == len(rows) and all(
+            len(a) == len(r) for a, r in zip(arows, rows, strict=True)
+        )
+        if not same:
             raise ValueError("actions must have the same layout (arms and lengths) as data")
         acts_obj = np.full((len(rows), width), np.nan, dtype=object)
         for i, r in enumerate(arows):

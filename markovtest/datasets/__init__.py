@@ -72,4 +72,6 @@ def load_heartsteps(as_frame: bool = False) -> Panel | pd.DataFrame:
     df = pd.read_csv(heartsteps_path())
     if as_frame:
         return df
-    return Panel.from_frame(df, **HEARTSTEPS_COLUMNS)
+    c = HEARTSTEPS_COLUMNS
+    return Panel.from_frame(df, arm=c["arm"], time=c["time"], state=c["state"],
+                            action=c["action"])

@@ -3,8 +3,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from markovtest import as_panel, fit_chain, transition_counts
 from markovtest import _count_kernels as kern
+from markovtest import as_panel, fit_chain, transition_counts
 from markovtest import counts as counts_mod
 
 from . import brute
@@ -18,7 +18,7 @@ def as_dict(tc):
     ctx = tc.context_frame()
     out = {}
     for i, row in enumerate(ctx.itertuples(index=False)):
-        out[tuple(row)] = {lab: int(n) for lab, n in zip(tc.labels, tc.counts[i]) if n}
+        out[tuple(row)] = {lab: int(n) for lab, n in zip(tc.labels, tc.counts[i], strict=True) if n}
     return out
 
 

@@ -51,7 +51,7 @@ def test_heldout_penalises_overfitting_that_in_sample_rewards():
 def test_folds_are_seeded_partitions():
     a = folds_by_arm(10, 3, 42)
     b = folds_by_arm(10, 3, 42)
-    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
     assert sorted(np.concatenate(a).tolist()) == list(range(10))
 
 

@@ -17,7 +17,8 @@ HERE = Path(__file__).parent / "reference"
 REF = pd.read_csv(HERE / "markovchain_reference.csv")
 
 
-@pytest.mark.parametrize("row", REF.to_dict("records"), ids=lambda r: f"{r['dataset']}-{r['method']}")
+@pytest.mark.parametrize("row", REF.to_dict("records"),
+                         ids=lambda r: f"{r['dataset']}-{r['method']}")
 def test_equals_r_markovchain_verifymarkovproperty(row):
     x = pd.read_csv(HERE / f"{row['dataset']}.csv", dtype=str)["x"].tolist()
     assert len(x) == row["n"]
