@@ -29,7 +29,9 @@ templates_path = ["_templates"]
 exclude_patterns = ["_build", "_generated", "scripts"]
 html_theme = "pydata_sphinx_theme"
 html_title = "tari"
-html_static_path: list[str] = []
+html_static_path = ["_static"]
+html_css_files = ["custom.css"]
+html_sidebars = {"**": []}  # pages are short; the "on this page" column is enough
 html_theme_options = {"navigation_depth": 2, "show_toc_level": 2}
 nitpicky = False
 

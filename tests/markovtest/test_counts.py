@@ -17,7 +17,7 @@ def as_dict(tc):
     """TransitionCounts -> {context tuple: {label: count}} in brute's layout."""
     ctx = tc.context_frame()
     out = {}
-    for i, row in enumerate(ctx.itertuples(index=False)):
+    for i, row in enumerate(ctx.to_numpy().tolist()):  # rows of no columns at order 0
         out[tuple(row)] = {lab: int(n) for lab, n in zip(tc.labels, tc.counts[i], strict=True) if n}
     return out
 
