@@ -1,3 +1,28 @@
-"""forecast: next-state forecasters (ARX, gradient boosting, kNN) and rollout; built in a later issue."""
+"""forecast: next-state forecasters behind one interface, batched rollout, walk-forward evaluation."""
 
-__all__: list[str] = []
+from .evaluation import WalkForwardResults, walk_forward
+from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
+from .persistence import load_model, save_model
+from .regressors import ARXRegressor
+from .rollout import History, RolloutResult, history_from_panel, rollout
+from .windows import WindowLayout, Windows, sliding_windows, split_arms
+
+__all__ = [
+    "ARXForecaster",
+    "ARXRegressor",
+    "GBMForecaster",
+    "History",
+    "KNNForecaster",
+    "NextStateForecaster",
+    "RolloutResult",
+    "WalkForwardResults",
+    "WindowLayout",
+    "Windows",
+    "history_from_panel",
+    "load_model",
+    "rollout",
+    "save_model",
+    "sliding_windows",
+    "split_arms",
+    "walk_forward",
+]

@@ -458,6 +458,17 @@ class Panel:
             out = pd.concat([out, f], axis=1)
         return out
 
+    def where(self, row: int, col: int) -> str:
+        """Describe a cell for messages: ``"arm <id>, time <time>"``.
+
+        Examples
+        --------
+        >>> from markovtest import as_panel
+        >>> as_panel([[0, 1], [1, 1]]).where(1, 0)
+        'arm 1, time 0'
+        """
+        return f"arm {_show(self.arms[row])!r}, time {_show(self.times[col])!r}"
+
     def subset(self, rows: Any) -> Panel:
         """Return the panel restricted to the arms at positions ``rows``.
 

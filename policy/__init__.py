@@ -1,3 +1,5 @@
-"""policy: TARI, the Whittle index, baselines and simulations; built in a later issue."""
+"""policy: TARI, the Whittle index, baselines and simulations (the synthetic agents so far)."""
 
-__all__: list[str] = []
+from .synthetic import AGENT_TYPES, SyntheticAgents, SyntheticConfig, make_agents, simulate
+
+__all__ = ["AGENT_TYPES", "SyntheticAgents", "SyntheticConfig", "make_agents", "simulate"]

@@ -1,0 +1,199 @@
+"""Walk-forward evaluation: re-create held-out trajectories from their first observations."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from markovtest import Panel
+
+from .forecasters import NextStateForecaster
+from .windows import check_unit_states, feature_matrix, require_actions, sliding_windows
+
+__all__ = ["WalkForwardResults", "walk_forward"]
+
+
+class WalkForwardResults:
+    """One-step and whole-trajectory errors of a forecaster on a panel.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per arm: ``n_1``, ``mae_1`` (one step ahead from the true history),
+        ``start`` (step the recursion starts from), ``n_end``, ``mae_end`` (mean absolute
+        error over the recursive trajectory).
+    mae_1, mae_end : float
+        Pooled over all arms and steps (the paper's MAE@1step and MAE@end).
+    paths : numpy.ndarray, shape (n_arms, n_steps)
+        The recursive forecasts (NaN where none was made).
+    panel : markovtest.Panel
+        The evaluated panel.
+    """
+
+    def __init__(self, table: pd.DataFrame, mae_1: float, mae_end: float, paths: np.ndarray,
+                 panel: Panel) -> None:
+        self.table = table
+        self.mae_1 = mae_1
+        self.mae_end = mae_end
+        self.paths = paths
+        self.panel = panel
+
+    def __repr__(self) -> str:
+        return (f"WalkForwardResults(n_arms={len(self.table)}, mae_1={self.mae_1:.4f}, "
+                f"mae_end={self.mae_end:.4f})")
+
+    def plot(self, arms: Any = None, n_arms: int = 6, threshold: float | None = None,
+             axes: Any = None) -> Any:
+        """True against forecast trajectories, one panel per arm.
+
+        Parameters
+        ----------
+        arms : sequence of int, optional
+            Rows of the arms to show; default the first ``n_arms``.
+        n_arms : int, default=6
+        threshold : float, optional
+            Draw the engagement threshold.
+        axes : array of matplotlib.axes.Axes, optional
+
+        Returns
+        -------
+        numpy.ndarray of matplotlib.axes.Axes
+
+        Examples
+        --------
+        >>> import matplotlib
+        >>> matplotlib.use("Agg")
+        >>> from forecast import ARXForecaster, walk_forward
+        >>> from policy.synthetic import make_agents, simulate
+        >>> panel = simulate(make_agents(30, random_state=0), random_state=0)
+        >>> res = walk_forward(ARXForecaster(history=3).fit(panel), panel)
+        >>> res.plot(n_arms=2).shape
+        (2,)
+        """
+        import matplotlib.pyplot as plt
+
+        rows = list(range(min(n_arms, self.panel.n_arms))) if arms is None else list(arms)
+        if axes is None:
+            ncol = min(3, len(rows))
+            nrow = int(np.ceil(len(rows) / ncol))
+            fig, ax = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.6 * nrow),
+                                   squeeze=False, sharey=True, layout="constrained")
+            axes = ax.ravel()[: len(rows)]
+            for extra in ax.ravel()[len(rows):]:
+                extra.remove()
+        t = np.arange(self.panel.n_steps)
+        for a, i in zip(axes, rows, strict=True):
+            a.plot(t, self.panel.states[i], "-", color="0.2", lw=1.2, label="observed")
+            a.plot(t, self.paths[i], "--", color="C1", lw=1.2, label="forecast")
+            acts = np.flatnonzero(require_actions(self.panel)[i] == 1)
+            a.plot(acts, np.full(acts.size, 1.02), "v", color="C2", ms=4, label="action")
+            if threshold is not None:
+                a.axhline(threshold, color="C3", lw=0.8, ls=":")
+            a.set_title(f"arm {self.panel.arms[i]}: MAE@end "
+                        f"{self.table['mae_end'].iloc[i]:.3f}", fontsize="small")
+            a.set_ylim(-0.05, 1.08)
+        axes[0].legend(fontsize="x-small", loc="lower left")
+        return np.asarray(axes)
+
+
+def walk_forward(forecaster: NextStateForecaster, panel: Panel) -> WalkForwardResults:
+    """Re-create each trajectory from its first ``history`` observations under its real actions.
+
+    * **MAE@1**: every window of the panel (true history), one step ahead.
+    * **MAE@end**: from the first window of ``history`` observed states (and actions) of
+      each arm, the forecasts are fed back recursively with the arm's real actions to the
+      end of its trajectory; the error is the mean over that whole path, at the steps
+      whose true state is observed.
+
+    Parameters
+    ----------
+    forecaster : NextStateForecaster
+        A fitted forecaster.
+    panel : markovtest.Panel
+        Held-out trajectories (states in [0, 1], with actions).
+
+    Returns
+    -------
+    WalkForwardResults
+
+    Raises
+    ------
+    ValueError
+        If an action is missing after the start of an arm's recursion (the recursion
+        cannot go on; say what the missing action means and fill it first), or no arm has
+        a full first window.
+
+    Examples
+    --------
+    >>> from forecast import ARXForecaster, walk_forward
+    >>> from policy.synthetic import make_agents, simulate
+    >>> train = simulate(make_agents(90, random_state=0), random_state=0)
+    >>> test = simulate(make_agents(30, random_state=1), random_state=1)
+    >>> walk_forward(ARXForecaster(history=3).fit(train), test)
+    WalkForwardResults(n_arms=30, mae_1=0.1251, mae_end=0.2304)
+    """
+    if not hasattr(forecaster, "layout_"):
+        raise ValueError("the forecaster is not fitted; call fit first")
+    layout = forecaster.layout_
+    check_unit_states(panel)
+    acts = require_actions(panel)
+    feats = feature_matrix(panel, layout)
+    s = panel.states
+    n, T = s.shape
+    h = layout.history
+
+    w = sliding_windows(panel, layout)
+    err1 = np.abs(forecaster._predict(w.X) - w.y)
+    n1 = np.bincount(w.arm, minlength=n)
+    mae1_arm = np.bincount(w.arm, weights=err1, minlength=n) / np.maximum(n1, 1)
+
+    # start of each recursion: the first step t with a full window ending at t
+    ok = ~np.isnan(s)
+    valid = np.zeros((n, T), dtype=bool)
+    for t in range(h - 1, T - 1):
+        valid[:, t] = ok[:, t - h + 1: t + 1].all(axis=1)
+        if layout.action_history:
+            valid[:, t] &= (acts[:, t - h + 1: t] >= 0).all(axis=1)
+    start = np.where(valid.any(axis=1), np.argmax(valid, axis=1), -1)
+    present_end = np.where(panel.present.any(axis=1),
+                           T - 1 - np.argmax(panel.present[:, ::-1], axis=1), -1)
+    paths = np.full((n, T), np.nan)
+    S = np.zeros((n, h))
+    A = np.zeros((n, max(h - 1, 0)))
+    for t in range(max(start.min(), 0), T - 1):
+        begin = np.flatnonzero(start == t)
+        if begin.size:
+            S[begin] = s[begin, t - h + 1: t + 1][:, ::-1]
+            if h > 1:
+                A[begin] = acts[begin, t - h + 1: t][:, ::-1]
+        act = np.flatnonzero((start >= 0) & (start <= t) & (t < present_end))
+        if act.size == 0:
+            continue
+        a_now = acts[act, t]
+        if (a_now < 0).any():
+            i = act[np.flatnonzero(a_now < 0)[0]]
+            raise ValueError(
+                f"{panel.where(i, t)}: no action after the start of the recursion; fill the "
+                "missing actions (say what they mean) first"
+            )
+        X = layout.assemble(S[act], A[act], a_now, None if feats is None else feats[act],
+                            np.full(act.size, t))
+        pred = forecaster._predict(X)
+        paths[act, t + 1] = pred
+        S[act] = np.hstack([pred[:, None], S[act, :-1]])
+        if h > 1:
+            A[act] = np.hstack([a_now[:, None].astype(float), A[act, :-1]])
+    if (start < 0).all():
+        raise ValueError(f"no arm has {h} consecutive observed states to start from")
+    err_end = np.abs(paths - s)
+    scored = ~np.isnan(err_end)
+    n_end = scored.sum(axis=1)
+    mae_end_arm = np.where(n_end > 0, np.nansum(err_end, axis=1) / np.maximum(n_end, 1), np.nan)
+    table = pd.DataFrame({
+        "n_1": n1, "mae_1": np.where(n1 > 0, mae1_arm, np.nan),
+        "start": start, "n_end": n_end, "mae_end": mae_end_arm,
+    }, index=pd.Index(panel.arms, name=panel.names["arm"]))
+    return WalkForwardResults(table, float(err1.mean()), float(err_end[scored].mean()), paths,
+                              panel)

@@ -1,0 +1,216 @@
+"""Iterated multi-step forecasts for all arms at once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from markovtest import Panel
+
+from .forecasters import NextStateForecaster
+from .windows import check_unit_states, feature_matrix, require_actions
+
+__all__ = ["History", "RolloutResult", "history_from_panel", "rollout"]
+
+
+@dataclass(frozen=True)
+class History:
+    """The windows every arm's forecast starts from (all blocks most recent first).
+
+    Attributes
+    ----------
+    states : numpy.ndarray, shape (n_arms, history)
+        ``s[t], s[t-1], ...``.
+    actions : numpy.ndarray, shape (n_arms, history - 1)
+        ``a[t-1], a[t-2], ...``.
+    features : numpy.ndarray, shape (n_arms, n_features), optional
+    step : numpy.ndarray of int, shape (n_arms,)
+        The current step t of each arm.
+    arms : numpy.ndarray, shape (n_arms,)
+        Arm identifiers.
+    """
+
+    states: np.ndarray
+    actions: np.ndarray
+    features: np.ndarray | None
+    step: np.ndarray
+    arms: np.ndarray
+
+
+def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History:
+    """Each arm's last ``history`` observed states and actions, ending at its last observed state.
+
+    Parameters
+    ----------
+    forecaster : NextStateForecaster
+        A fitted forecaster (its layout says how much history is needed).
+    panel : markovtest.Panel
+        Trajectories up to now.
+
+    Returns
+    -------
+    History
+
+    Raises
+    ------
+    ValueError
+        If an arm's history is too short or has a gap (the first such arms are named).
+
+    Examples
+    --------
+    >>> from markovtest import as_panel
+    >>> from forecast import ARXForecaster, history_from_panel
+    >>> p = as_panel([[0.9, 0.8, 0.7], [0.6, 0.5, None]], actions=[[0, 1, 0], [1, 0, 0]])
+    >>> f = ARXForecaster(history=2).fit(as_panel([[0.9, 0.8, 0.7, 0.6]] * 3,
+    ...                                           actions=[[0, 1, 0, 0]] * 3))
+    >>> h = history_from_panel(f, p)
+    >>> h.states.tolist(), h.actions.tolist(), h.step.tolist()
+    ([[0.7, 0.8], [0.5, 0.6]], [[1.0], [1.0]], [2, 1])
+    """
+    layout = forecaster.layout_
+    check_unit_states(panel)
+    acts = require_actions(panel)
+    h = layout.history
+    observed = ~np.isnan(panel.states)
+    has = observed.any(axis=1)
+    last = np.where(has, panel.n_steps - 1 - np.argmax(observed[:, ::-1], axis=1), -1)
+    cols = last[:, None] - np.arange(h)[None, :]
+    ok = has & (last >= h - 1)
+    rows = np.arange(panel.n_arms)[:, None]
+    safe = np.clip(cols, 0, None)
+    states = panel.states[rows, safe]
+    ok &= ~np.isnan(states).any(axis=1)
+    actions = acts[rows, safe[:, 1:]].astype(float) if h > 1 else np.empty((panel.n_arms, 0))
+    if layout.action_history:
+        ok &= (actions >= 0).all(axis=1)
+    if not ok.all():
+        bad = panel.arms[~ok]
+        raise ValueError(
+            f"{len(bad)} arm(s) lack {h} consecutive observed states"
+            f"{' and actions' if layout.action_history else ''} ending at their last "
+            f"observation (e.g. arm {', '.join(map(repr, bad[:3].tolist()))}); the history is "
+            "too short"
+        )
+    return History(states, actions, feature_matrix(panel, layout), last, panel.arms)
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """Forecast paths of every arm under its action plan.
+
+    Attributes
+    ----------
+    paths : numpy.ndarray, shape (n_arms, horizon)
+        ``paths[i, j]`` forecasts ``s[t+j+1]``; NaN after an arm stopped.
+    stopped_at : numpy.ndarray of int, shape (n_arms,)
+        The step ``j + 1`` of the first forecast below ``stop_below`` (``horizon + 1`` if
+        none, or when ``stop_below`` is None).
+    arms : numpy.ndarray
+        Arm identifiers.
+    """
+
+    paths: np.ndarray
+    stopped_at: np.ndarray
+    arms: np.ndarray
+
+
+def _plan(plan: Any, n_arms: int, horizon: int) -> np.ndarray:
+    if isinstance(plan, str):
+        if plan == "never":
+            return np.zeros((n_arms, horizon))
+        if plan == "act-once":
+            out = np.zeros((n_arms, horizon))
+            out[:, 0] = 1
+            return out
+        raise ValueError(f"plan must be 'act-once', 'never' or an array; got {plan!r}")
+    arr = np.asarray(plan, dtype=float)
+    if arr.ndim == 1:
+        arr = np.broadcast_to(arr, (n_arms, len(arr)))
+    if arr.shape != (n_arms, horizon):
+        raise ValueError(f"plan must have shape ({n_arms}, {horizon}); got {arr.shape}")
+    if not np.isin(arr, (0, 1)).all():
+        raise ValueError("plan actions must be 0 or 1")
+    return arr
+
+
+def rollout(
+    forecaster: NextStateForecaster,
+    history: Panel | History,
+    plan: Any = "never",
+    horizon: int = 52,
+    stop_below: float | None = None,
+) -> RolloutResult:
+    """Iterated multi-step forecasts for all arms at once under per-arm action plans.
+
+    Each step makes one ``predict`` call on an (n_active_arms, n_columns) matrix, feeds the
+    forecasts back as the newest states and the planned actions as the newest actions.
+    With ``stop_below`` an arm leaves the batch after its first forecast below it (TARI's
+    "steps until disengagement").
+
+    Parameters
+    ----------
+    forecaster : NextStateForecaster
+        A fitted forecaster.
+    history : markovtest.Panel or History
+        Trajectories up to now (each arm starts from its last observed state), or windows.
+    plan : {"never", "act-once"} or array-like of shape (n_arms, horizon) or (horizon,)
+        Actions ``a[t], a[t+1], ...``; ``"act-once"`` acts at the first step only.
+    horizon : int, default=52
+        Number of forecast steps.
+    stop_below : float, optional
+        Engagement threshold s*.
+
+    Returns
+    -------
+    RolloutResult
+
+    Raises
+    ------
+    ValueError
+        If the forecaster is not fitted, the history is too short, the plan is malformed,
+        or the horizon is not a positive integer.
+
+    Examples
+    --------
+    >>> from markovtest import as_panel
+    >>> from forecast import ARXForecaster, rollout
+    >>> train = as_panel([[0.9, 0.8, 0.7, 0.6, 0.5, 0.4]] * 4, actions=[[0] * 6] * 4)
+    >>> f = ARXForecaster(history=1, interactions=False).fit(train)
+    >>> res = rollout(f, as_panel([[0.55]], actions=[[0]]), "never", horizon=4,
+    ...               stop_below=0.35)
+    >>> res.paths.round(2).tolist(), res.stopped_at.tolist()
+    ([[0.45, 0.35, 0.25, nan]], [3])
+    """
+    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
+        raise ValueError(f"horizon must be a positive integer; got {horizon!r}")
+    if not hasattr(forecaster, "layout_"):
+        raise ValueError("the forecaster is not fitted; call fit first")
+    hist = history_from_panel(forecaster, history) if isinstance(history, Panel) else history
+    layout = forecaster.layout_
+    n = len(hist.states)
+    actions_plan = _plan(plan, n, horizon)
+    S = np.array(hist.states, dtype=float)
+    A = np.array(hist.actions, dtype=float)
+    step = np.asarray(hist.step, dtype=float).copy()
+    paths = np.full((n, horizon), np.nan)
+    stopped = np.full(n, horizon + 1, dtype=np.int64)
+    active = np.arange(n)
+    for j in range(horizon):
+        if active.size == 0:
+            break
+        a_now = actions_plan[active, j]
+        X = layout.assemble(S, A, a_now, None if hist.features is None else
+                            hist.features[active], step)
+        pred = forecaster._predict(X)
+        paths[active, j] = pred
+        S = np.hstack([pred[:, None], S[:, :-1]])
+        A = np.hstack([a_now[:, None], A[:, :-1]]) if A.shape[1] else A
+        step = step + 1
+        if stop_below is not None:
+            below = pred < stop_below
+            stopped[active[below]] = j + 1
+            keep = ~below
+            active, S, A, step = active[keep], S[keep], A[keep], step[keep]
+    return RolloutResult(paths, stopped, np.asarray(hist.arms))

@@ -1,0 +1,58 @@
+import numpy as np
+import pytest
+
+from forecast import ARXForecaster, KNNForecaster, walk_forward
+from markovtest import as_panel
+
+
+def brute_walk_forward(f, panel):
+    h = f.layout_.history
+    err1, err_end = [], []
+    for i in range(panel.n_arms):
+        s, a = panel.states[i], panel.actions[i]
+        for t in range(h - 1, panel.n_steps - 1):
+            row = [s[t - k] for k in range(h)] + [a[t - k] for k in range(1, h)] + [a[t]]
+            row += [float(panel.features["feature"].iloc[i])]
+            err1.append(abs(f.predict_next([row])[0] - s[t + 1]))
+        hist = list(s[:h])
+        for t in range(h - 1, panel.n_steps - 1):
+            row = [hist[-1 - k] for k in range(h)] + [a[t - k] for k in range(1, h)] + [a[t]]
+            row += [float(panel.features["feature"].iloc[i])]
+            nxt = f.predict_next([row])[0]
+            hist.append(nxt)
+            err_end.append(abs(nxt - s[t + 1]))
+    return np.mean(err1), np.mean(err_end)
+
+
+@pytest.mark.parametrize("model", [ARXForecaster(history=3, features=("feature",)),
+                                   KNNForecaster(history=4, features=("feature",))])
+def test_walk_forward_matches_per_arm_loop(model, synthetic_train, synthetic_test):
+    f = model.fit(synthetic_train)
+    test = synthetic_test.subset(np.arange(10))
+    res = walk_forward(f, test)
+    mae1, mae_end = brute_walk_forward(f, test)
+    assert res.mae_1 == pytest.approx(mae1, abs=1e-12)
+    assert res.mae_end == pytest.approx(mae_end, abs=1e-12)
+    assert (res.table["start"] == f.layout_.history - 1).all()
+    assert "WalkForwardResults" in repr(res)
+
+
+def test_walk_forward_gaps_and_missing_actions(synthetic_train):
+    f = ARXForecaster(history=2).fit(synthetic_train)
+    p = as_panel([[0.9, None, 0.8, 0.7, 0.6, None, 0.5]], actions=[[0, 0, 0, 1, 0, 0, 0]])
+    res = walk_forward(f, p)
+    assert res.table["start"].iloc[0] == 3          # first full window ends at step 3
+    assert np.isnan(res.paths[0, :4]).all() and not np.isnan(res.paths[0, 4:]).any()
+    assert res.table["n_end"].iloc[0] == 2          # steps 4 and 6 have a true state
+    q = as_panel([[0.9, 0.8, 0.7, 0.6]], actions=[[0, 0, None, 0]])
+    with pytest.raises(ValueError, match="arm 0, time 2: no action after the start"):
+        walk_forward(f, q)
+
+
+def test_plot(synthetic_train, synthetic_test):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    f = ARXForecaster(history=3).fit(synthetic_train)
+    axes = walk_forward(f, synthetic_test).plot(n_arms=4, threshold=0.25)
+    assert len(axes) == 4 and len(axes[0].get_lines()) >= 3
