@@ -1,4 +1,4 @@
-"""forecast: next-state forecasters behind one interface, batched rollout, walk-forward evaluation."""
+"""forecast: next-state forecasters behind one interface, batched rollout, walk-forward tests."""
 
 from .evaluation import WalkForwardResults, walk_forward
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster

@@ -55,7 +55,7 @@ class ARXRegressor(RegressorMixin, BaseEstimator):
         cols = tuple(self.interaction_columns)
         if not cols:
             return X
-        inter = X[:, list(cols)] * X[:, [self.action_column]]
+        inter = X[:, list(cols)] * X[:, [int(self.action_column or 0)]]
         return np.hstack([X, inter])
 
     def fit(self, X: Any, y: Any) -> ARXRegressor:

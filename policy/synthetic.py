@@ -187,7 +187,7 @@ def _noisy(rng: np.random.Generator, centre: float, width: float, n: int,
 
 def make_agents(n_agents: int, config: SyntheticConfig | None = None,
                 random_state: Any = None) -> SyntheticAgents:
-    """Draw ``n_agents`` agents, the three types in equal numbers (in turn: habit, motivation, random).
+    """Draw ``n_agents`` agents, the three types in equal numbers (habit, motivation, random).
 
     Parameters
     ----------

@@ -59,7 +59,8 @@ def test_any_regressor_plugs_in_and_change_target(synthetic_train):
 
 def test_forecaster_bad_input(synthetic_train):
     f = ARXForecaster(history=2).fit(synthetic_train)
-    with pytest.raises(ValueError, match=r"X must have 4 columns \(s\[t\], s\[t-1\], a\[t-1\], a\[t\]\)"):
+    with pytest.raises(ValueError,
+                       match=r"X must have 4 columns \(s\[t\], s\[t-1\], a\[t-1\], a\[t\]\)"):
         f.predict_next([[0.5, 0.5, 1]])
     with pytest.raises(ValueError, match=r"X contains NaN \(row 0, column 's\[t-1\]'\)"):
         f.predict_next([[0.5, np.nan, 0, 1]])

@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 import skops.io as sio
 
-from forecast import ARXForecaster, GBMForecaster, load_model, save_model
-from forecast import persistence
+from forecast import ARXForecaster, GBMForecaster, load_model, persistence, save_model
 
 
 @pytest.fixture

@@ -74,7 +74,8 @@ def test_window_bad_input():
     with pytest.raises(ValueError, match="requested but the panel has no features"):
         sliding_windows(p, WindowLayout(1, features=("age",)))
     p.features = pd.DataFrame({"age": [30.0]}, index=p.arms)
-    with pytest.raises(ValueError, match=r"unknown feature column\(s\) 'agee'; the panel has 'age'"):
+    with pytest.raises(ValueError,
+                       match=r"unknown feature column\(s\) 'agee'; the panel has 'age'"):
         sliding_windows(p, WindowLayout(1, features=("agee",)))
     with pytest.raises(ValueError, match="no actions"):
         sliding_windows(as_panel([[0.5, 0.4, 0.3]]), WindowLayout(1))
