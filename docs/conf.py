@@ -38,9 +38,10 @@ nitpicky = False
 
 def _generate(app) -> None:  # noqa: ANN001 - sphinx hook
     """Run the scripts whose output the user guide shows: every number is from this build."""
-    runpy.run_path(str(HERE / "scripts" / "markov_heartsteps.py"), run_name="docs")["main"](
-        HERE / "_generated"
-    )
+    for script in ("markov_heartsteps.py", "forecast_experiments.py"):
+        runpy.run_path(str(HERE / "scripts" / script), run_name="docs")["main"](
+            HERE / "_generated"
+        )
 
 
 def setup(app) -> None:  # noqa: ANN001 - sphinx hook

@@ -29,7 +29,7 @@ class ARXRegressor(RegressorMixin, BaseEstimator):
 
     Attributes
     ----------
-    coef_ : numpy.ndarray, shape (n_features_in_ + len(interaction_columns),)
+    coef_ : numpy.ndarray, shape (``n_features_in_ + len(interaction_columns)``,)
         Coefficients of the columns of X, then of the interactions.
     intercept_ : float
     n_features_in_ : int

@@ -235,26 +235,28 @@ def check_unit_states(panel: Panel) -> None:
         )
 
 
-def split_arms(panel: Panel, fractions: tuple[float, float, float] = (0.64, 0.16, 0.20),
-               random_state: Any = None) -> tuple[Panel, Panel, Panel]:
-    """Split the arms at random into train, validation and test panels (paper: 64/16/20).
+def split_arms(panel: Panel, fractions: tuple[float, ...] = (0.64, 0.16, 0.20),
+               random_state: Any = None) -> tuple[Panel, ...]:
+    """Split the arms at random into parts, by default train, validation and test (64/16/20).
 
     Parameters
     ----------
     panel : markovtest.Panel
-    fractions : (float, float, float), default=(0.64, 0.16, 0.20)
-        Shares of the arms; they must sum to 1.
+    fractions : tuple of float, default=(0.64, 0.16, 0.20)
+        Positive shares of the arms, two or more, summing to 1; the first part takes the
+        arms left over by rounding down.
     random_state : int or numpy.random.Generator, optional
         Seed.
 
     Returns
     -------
-    train, validation, test : markovtest.Panel
+    tuple of markovtest.Panel
+        One panel per share (train, validation, test with the default).
 
     Raises
     ------
     ValueError
-        If the fractions are not three non-negative numbers summing to 1, or a part
+        If the fractions are not two or more positive numbers summing to 1, or a part
         would be empty.
 
     Examples
@@ -266,14 +268,16 @@ def split_arms(panel: Panel, fractions: tuple[float, float, float] = (0.64, 0.16
     [16, 4, 5]
     """
     f = np.asarray(fractions, dtype=float)
-    if f.shape != (3,) or (f < 0).any() or not np.isclose(f.sum(), 1.0):
-        raise ValueError(f"fractions must be three shares summing to 1; got {fractions!r}")
+    if f.ndim != 1 or len(f) < 2 or (f <= 0).any() or not np.isclose(f.sum(), 1.0):
+        raise ValueError(
+            f"fractions must be two or more positive shares summing to 1; got {fractions!r}"
+        )
     n = panel.n_arms
     sizes = np.floor(f * n).astype(int)
     sizes[0] += n - sizes.sum()
-    if (sizes[f > 0] == 0).any():
+    if (sizes == 0).any():
         raise ValueError(f"{n} arms are too few to split {fractions!r}: a part would be empty")
     perm = np.random.default_rng(random_state).permutation(n)
     cuts = np.cumsum(sizes)[:-1]
     parts = np.split(perm, cuts)
-    return tuple(panel.subset(np.sort(p)) for p in parts)  # type: ignore[return-value]
+    return tuple(panel.subset(np.sort(p)) for p in parts)

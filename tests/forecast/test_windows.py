@@ -57,7 +57,8 @@ def test_split_by_arm_is_seeded_and_disjoint():
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
-    [({"fractions": (0.5, 0.5, 0.5)}, "three shares summing to 1"),
+    [({"fractions": (0.5, 0.5, 0.5)}, "two or more positive shares summing to 1"),
+     ({"fractions": (1.0, 0.0)}, "two or more positive shares"),
      ({"fractions": (0.98, 0.01, 0.01)}, "too few to split")],
 )
 def test_split_bad_input(kwargs, match):

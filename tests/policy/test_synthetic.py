@@ -1,0 +1,75 @@
+import numpy as np
+import pytest
+
+from policy.synthetic import SyntheticConfig, make_agents, schedule_actions, simulate
+
+
+def test_parameters_follow_the_appendix():
+    a = make_agents(3000, random_state=0)
+    t = make_agents(3000, config=SyntheticConfig.test(), random_state=0)
+    habit, mot = a.types == "habit", a.types == "motivation"
+    assert habit.sum() == mot.sum() == 1000
+    assert a.start[habit].min() >= 0.55 and a.start[habit].max() <= 0.95
+    assert a.start[mot].min() >= 0.8 and a.start[mot].max() <= 1.0
+    assert a.drop[habit].min() >= 0.01 and a.drop[habit].max() <= 0.06
+    assert a.drop[mot].min() >= 0.01 and a.drop[mot].max() <= 0.10
+    assert np.isclose(a.drop[habit].min(), 0.01)          # the floor binds
+    assert a.gain[habit].min() >= 0.2 and a.gain[habit].max() <= 0.4
+    assert set(np.unique(a.duration[habit])) == set(range(8, 13))
+    assert t.drop[t.types == "habit"].min() >= 0.05 and t.drop[t.types == "habit"].max() <= 0.15
+    assert t.gain[t.types == "habit"].max() <= 0.3
+    assert t.drop[t.types == "motivation"].min() >= 0.05
+    corr = np.corrcoef(a.feature, [("habit", "motivation", "random").index(x) for x in a.types])
+    assert 0.7 < corr[0, 1] < 0.95                         # noisy, but related to the type
+
+
+def test_dynamics_rules():
+    a = make_agents(3, random_state=1)
+    rng = np.random.default_rng(0)
+    s = np.array([0.5, 0.7, 0.3])
+    left = np.zeros(3, dtype=int)
+    nxt, _ = a.step(s, np.array([0, 0, 0]), left, rng)
+    assert nxt[0] == pytest.approx(0.5 - a.drop[0])        # additive drop
+    assert nxt[1] == pytest.approx(0.7 - a.drop[1])
+    nxt, _ = a.step(s, np.array([1, 1, 1]), left, rng)
+    assert nxt[0] == pytest.approx(0.5 * (1 + a.gain[0]))  # multiplicative growth
+    assert nxt[1] == pytest.approx(a.start[1])             # back to baseline
+    # a habit at 1 holds for its duration whatever the action, then drops
+    s = np.array([0.99, 0.7, 0.3])
+    nxt, left = a.step(s, np.array([1, 0, 0]), np.zeros(3, int), rng)
+    assert nxt[0] == 1.0 and left[0] == a.duration[0]
+    for _ in range(a.duration[0]):
+        nxt, left = a.step(nxt, np.array([0, 0, 0]), left, rng)
+        assert nxt[0] == 1.0
+    nxt, left = a.step(nxt, np.array([0, 0, 0]), left, rng)
+    assert nxt[0] == pytest.approx(1 - a.drop[0])
+
+
+def test_random_agents_ignore_actions():
+    a = make_agents(30, random_state=2)
+    acts = np.ones((30, 52), dtype=np.int8)
+    p1 = simulate(a, actions=acts, random_state=5)
+    p0 = simulate(a, actions=np.zeros_like(acts), random_state=5)
+    rnd = a.types == "random"
+    np.testing.assert_array_equal(p1.states[rnd], p0.states[rnd])
+    assert not np.allclose(p1.states[~rnd], p0.states[~rnd])
+
+
+def test_schedules():
+    rng = np.random.default_rng(0)
+    acts = schedule_actions(2000, 52, rng)
+    counts = acts.sum(axis=1)
+    assert counts.min() >= 3 and counts.max() <= 24   # 14 apart from offset 13: 13, 27, 41
+    for row in acts[:200]:
+        gaps = np.diff(np.flatnonzero(row))
+        assert len(set(gaps.tolist())) <= 1 and (gaps.size == 0 or 1 <= gaps[0] <= 14)
+
+
+def test_reproducible_and_bad_input():
+    a = simulate(make_agents(12, random_state=3), random_state=4)
+    b = simulate(make_agents(12, random_state=3), random_state=4)
+    np.testing.assert_array_equal(a.states, b.states)
+    with pytest.raises(ValueError, match="n_agents must be a positive integer"):
+        make_agents(0)
+    with pytest.raises(ValueError, match=r"actions must have shape \(3, 52\)"):
+        simulate(make_agents(3), actions=np.zeros((3, 10)))
