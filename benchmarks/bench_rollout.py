@@ -14,26 +14,15 @@ Prints the times and the ratio skforecast / ours; writes benchmarks/results/roll
 from __future__ import annotations
 
 import argparse
-import os
-import time
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from _timing import best_of, report
 from sklearn.linear_model import LinearRegression
 
 from forecast import NextStateForecaster, rollout
 from policy.synthetic import make_agents, simulate
-
-
-def best_of(fn, repeat):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def main() -> None:
@@ -72,12 +61,7 @@ def main() -> None:
     table = pd.DataFrame([{"arms": args.arms, "steps": args.steps,
                            "skforecast_s": round(t_sk, 4), "rollout_s": round(t_ours, 4),
                            "ratio": round(t_sk / t_ours, 1), "max_abs_diff": diff}])
-    print(f"threads: OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}, "
-          f"cpus={os.cpu_count()}")
-    print(table.to_string(index=False))
-    out = Path(__file__).parent / "results"
-    out.mkdir(exist_ok=True)
-    table.to_csv(out / "rollout.csv", index=False)
+    report(table, "rollout")
 
 
 if __name__ == "__main__":

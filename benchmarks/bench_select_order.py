@@ -16,12 +16,10 @@ reference / ours; the results must agree to 1e-6.
 from __future__ import annotations
 
 import argparse
-import os
-import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from _timing import best_of, report
 from numba import njit
 
 from markovtest import select_order
@@ -62,15 +60,6 @@ def numpy_reference(x: np.ndarray, max_order: int = 7) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def best_of(fn, repeat: int) -> tuple[float, object]:
-    out, best = None, np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="1e6,1e7")
@@ -88,13 +77,7 @@ def main() -> None:
         rows.append({"symbols": n, "numpy_bincount_s": round(t_ref, 4),
                      "markovtest_s": round(t_ours, 4), "ratio": round(t_ref / t_ours, 2),
                      "bic_order": ours.selected["bic"], "max_abs_diff": diff})
-    table = pd.DataFrame(rows)
-    print(f"threads: OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS', 'unset')}, "
-          f"cpus={os.cpu_count()}")
-    print(table.to_string(index=False))
-    out = Path(__file__).parent / "results"
-    out.mkdir(exist_ok=True)
-    table.to_csv(out / "select_order.csv", index=False)
+    report(pd.DataFrame(rows), "select_order")
 
 
 if __name__ == "__main__":
