@@ -1,0 +1,142 @@
+"""The Whittle index of restless arms: exact (parametric sweep) and bisection + value iteration."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from . import _whittle_kernels as kern
+from .exceptions import NonIndexableWarning
+
+__all__ = ["WhittleResult", "whittle_index"]
+
+
+@dataclass(frozen=True)
+class WhittleResult:
+    """Whittle indices of every state of every arm.
+
+    Attributes
+    ----------
+    indices : numpy.ndarray, shape (n_states,) or (n_arms, n_states)
+        The index of each state: the passive subsidy at which passive and active are
+        equally good. NaN for a state the sweep never turned passive (non-indexable arm).
+    indexable : bool or numpy.ndarray of bool, shape (n_arms,)
+        Whether each arm is indexable (its passive set grows with the subsidy).
+    method : str
+    discount : float
+    """
+
+    indices: np.ndarray
+    indexable: np.ndarray | bool
+    method: str
+    discount: float
+
+
+def _check_model(P: np.ndarray, R: np.ndarray, discount: float) -> tuple[np.ndarray, ...]:
+    P = np.asarray(P, dtype=float)
+    R = np.asarray(R, dtype=float)
+    single = P.ndim == 3
+    if single:
+        P = P[None]
+    if P.ndim != 4 or P.shape[1] != 2 or P.shape[2] != P.shape[3]:
+        raise ValueError(
+            "P must have shape (2, n, n) (passive, active) or (n_arms, 2, n, n); got "
+            f"{np.shape(P)}"
+        )
+    n_arms, _, n, _ = P.shape
+    if R.ndim == 1:
+        R = np.broadcast_to(R, (n_arms, R.shape[0]))
+    if R.shape != (n_arms, n):
+        raise ValueError(f"R must have shape ({n},) or ({n_arms}, {n}); got {np.shape(R)}")
+    if not np.isfinite(P).all() or not np.isfinite(R).all():
+        raise ValueError("P and R must be finite")
+    if (P < 0).any():
+        raise ValueError("P has negative transition probabilities")
+    sums = P.sum(axis=3)
+    bad = np.abs(sums - 1) > 1e-8
+    if bad.any():
+        arm, act, state = np.argwhere(bad)[0]
+        raise ValueError(
+            f"rows of P must sum to 1: arm {arm}, action {act}, state {state} sums to "
+            f"{sums[arm, act, state]:.6g}"
+        )
+    if isinstance(discount, bool) or not isinstance(discount, (int, float)) or \
+            not 0 <= discount < 1:
+        raise ValueError(f"discount must be in [0, 1); got {discount!r}")
+    return (np.ascontiguousarray(P[:, 0]), np.ascontiguousarray(P[:, 1]),
+            np.ascontiguousarray(R), np.array(single))
+
+
+def whittle_index(
+    P: np.ndarray,
+    R: np.ndarray,
+    discount: float = 0.95,
+    method: Literal["exact", "bisection"] = "exact",
+    tol: float = 1e-10,
+) -> WhittleResult:
+    """Whittle indices of discounted restless arms with a reward on the current state.
+
+    For subsidy m, ``Q_m(s, 0) = R(s) + m + discount P0[s] . V`` and
+    ``Q_m(s, 1) = R(s) + discount P1[s] . V``; the index of s is the smallest m at which
+    the passive action is optimal in s (the paper's appendix).
+
+    Parameters
+    ----------
+    P : array-like, shape (2, n, n) or (n_arms, 2, n, n)
+        Transition matrices, passive first, rows summing to 1.
+    R : array-like, shape (n,) or (n_arms, n)
+        Reward of each state (for example the share of engaging observations in a bin).
+    discount : float, default=0.95
+        Discount factor in [0, 1).
+    method : {"exact", "bisection"}, default="exact"
+        ``"exact"``: a parametric sweep in m with Sherman–Morrison updates, O(n^3) per
+        arm, numba-compiled and parallel over arms. ``"bisection"``: for each state,
+        bisection on m with value iteration inside (the textbook reference; slow).
+    tol : float, default=1e-10
+        Numerical tolerance (relative to ``max|R| / (1 - discount)``; the bisection
+        interval width).
+
+    Returns
+    -------
+    WhittleResult
+
+    Raises
+    ------
+    ValueError
+        If the shapes are wrong, a row of P does not sum to 1 or has negative entries,
+        the discount is not in [0, 1), or the method is unknown.
+
+    Warns
+    -----
+    NonIndexableWarning
+        When an arm is not indexable; its flag in ``indexable`` is False.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from policy import whittle_index
+    >>> P = np.array([[[0.9, 0.1], [0.3, 0.7]],     # passive
+    ...               [[0.5, 0.5], [0.1, 0.9]]])    # active
+    >>> res = whittle_index(P, R=[0.0, 1.0], discount=0.95)
+    >>> res.indices.round(6), res.indexable
+    (array([0.883721, 0.306452]), True)
+    """
+    if method not in ("exact", "bisection"):
+        raise ValueError(f"method must be 'exact' or 'bisection'; got {method!r}")
+    P0, P1, Rb, single = _check_model(P, R, discount)
+    out = np.empty(Rb.shape)
+    ok = np.empty(Rb.shape[0], dtype=np.bool_)
+    kernel = kern.exact_batch if method == "exact" else kern.bisection_batch
+    kernel(P0, P1, Rb, float(discount), float(tol), out, ok)
+    if not ok.all():
+        warnings.warn(
+            f"{int((~ok).sum())} of {ok.size} arm(s) are not indexable; their indices do not "
+            "define a Whittle policy (see WhittleResult.indexable)",
+            NonIndexableWarning, stacklevel=2,
+        )
+    if single:
+        return WhittleResult(out[0], bool(ok[0]), method, float(discount))
+    return WhittleResult(out, ok, method, float(discount))
