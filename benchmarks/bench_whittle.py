@@ -18,8 +18,8 @@ import argparse
 
 import numpy as np
 import pandas as pd
-
 from _timing import best_of, report
+
 from policy import whittle_index
 
 

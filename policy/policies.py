@@ -1,0 +1,397 @@
+"""Scheduling policies behind one interface: TARI, Whittle, myopic and the simple baselines."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+from sklearn.cluster import KMeans
+from sklearn.preprocessing import StandardScaler
+
+from forecast import NextStateForecaster, history_from_panel
+from markovtest import Panel, discretize, transition_counts
+
+from .exceptions import NonIndexableWarning
+from .tari import check_budget, select_top, tari_index
+from .whittle import whittle_index
+
+__all__ = [
+    "ControlPolicy",
+    "MyopicPolicy",
+    "Policy",
+    "RandomPolicy",
+    "RoundRobinPolicy",
+    "TARIPolicy",
+    "WhittlePolicy",
+]
+
+
+class Policy:
+    """A scheduling policy: learn from history (``fit``), then pick arms each step (``choose``).
+
+    ``choose(panel, budget, rng)`` gets every arm's trajectory up to now (the current
+    state observed, its action not yet taken) and returns the positions of the arms to act
+    on, at most ``budget`` of them.
+    """
+
+    name = "policy"
+
+    def fit(self, history: Panel) -> Policy:
+        """Learn from historical trajectories (no-op for the simple baselines)."""
+        return self
+
+    def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
+        """Positions of the arms to act on now."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+def _cooldown_eligible(panel: Panel, cooldown: int) -> np.ndarray | None:
+    """Arms not acted on within the last ``cooldown`` steps (None when there is no cool-down)."""
+    if cooldown <= 0 or panel.actions is None:
+        return None
+    recent = panel.actions[:, -cooldown - 1:-1] if panel.n_steps > 1 else panel.actions[:, :0]
+    return ~(recent == 1).any(axis=1)
+
+
+class TARIPolicy(Policy):
+    """Act on the arms with the largest TARI index (Algorithm 1), ties at random.
+
+    Parameters
+    ----------
+    forecaster : NextStateForecaster
+        Fitted by :meth:`fit` on the historical trajectories (unless already fitted and
+        ``refit=False``).
+    threshold : float, default=0.25
+        Engagement threshold s*.
+    horizon : int, default=52
+        Forecast horizon H.
+    cooldown : int, default=0
+        An arm called within the last ``cooldown`` steps is not called again (real
+        programmes call a person at most once in a while).
+    refit : bool, default=True
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from forecast import KNNForecaster
+    >>> from policy import TARIPolicy, make_agents, simulate
+    >>> hist = simulate(make_agents(300, random_state=0), random_state=0)
+    >>> pol = TARIPolicy(KNNForecaster(features=("feature",)), horizon=20).fit(hist)
+    >>> now = simulate(make_agents(9, random_state=1), n_steps=10, random_state=1)
+    >>> pol.choose(now, budget=2, rng=np.random.default_rng(0)).tolist()
+    [5, 7]
+    """
+
+    name = "TARI"
+
+    def __init__(self, forecaster: NextStateForecaster, threshold: float = 0.25,
+                 horizon: int = 52, cooldown: int = 0, refit: bool = True) -> None:
+        self.forecaster = forecaster
+        self.threshold = threshold
+        self.horizon = horizon
+        self.cooldown = cooldown
+        self.refit = refit
+
+    def fit(self, history: Panel) -> TARIPolicy:
+        """Fit the forecaster on historical trajectories."""
+        if self.refit or not hasattr(self.forecaster, "layout_"):
+            self.forecaster.fit(history)
+        return self
+
+    def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
+        """The ``budget`` arms with the largest TARI index."""
+        check_budget(budget, panel.n_arms)
+        idx = tari_index(self.forecaster, panel, self.threshold, self.horizon)
+        return select_top(idx.index, budget, rng, _cooldown_eligible(panel, self.cooldown))
+
+
+class MyopicPolicy(Policy):
+    """Act on the arms whose one-step forecast gains most from acting now.
+
+    Parameters
+    ----------
+    forecaster : NextStateForecaster
+    cooldown : int, default=0
+    refit : bool, default=True
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from forecast import ARXForecaster
+    >>> from policy import MyopicPolicy, make_agents, simulate
+    >>> hist = simulate(make_agents(90, random_state=0), random_state=0)
+    >>> pol = MyopicPolicy(ARXForecaster()).fit(hist)
+    >>> now = simulate(make_agents(9, random_state=1), n_steps=10, random_state=1)
+    >>> len(pol.choose(now, budget=3, rng=np.random.default_rng(0)))
+    3
+    """
+
+    name = "myopic"
+
+    def __init__(self, forecaster: NextStateForecaster, cooldown: int = 0,
+                 refit: bool = True) -> None:
+        self.forecaster = forecaster
+        self.cooldown = cooldown
+        self.refit = refit
+
+    def fit(self, history: Panel) -> MyopicPolicy:
+        """Fit the forecaster on historical trajectories."""
+        if self.refit or not hasattr(self.forecaster, "layout_"):
+            self.forecaster.fit(history)
+        return self
+
+    def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
+        """The ``budget`` arms with the largest one-step gain."""
+        check_budget(budget, panel.n_arms)
+        f = self.forecaster
+        hist = history_from_panel(f, panel)
+        n = panel.n_arms
+
+        def one_step(a: float) -> np.ndarray:
+            X = f.layout_.assemble(hist.states, hist.actions, np.full(n, a), hist.features,
+                                   hist.step)
+            return f.predict_next(X)
+
+        gain = one_step(1.0) - one_step(0.0)
+        return select_top(gain, budget, rng, _cooldown_eligible(panel, self.cooldown))
+
+
+class RoundRobinPolicy(Policy):
+    """Act on arms in turn, ``budget`` a step, in the order of the panel.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest import as_panel
+    >>> from policy import RoundRobinPolicy
+    >>> pol, p, rng = RoundRobinPolicy(), as_panel([[0.5]] * 5), np.random.default_rng(0)
+    >>> [pol.choose(p, 2, rng).tolist() for _ in range(3)]
+    [[0, 1], [2, 3], [4, 0]]
+    """
+
+    name = "round-robin"
+
+    def __init__(self) -> None:
+        self._next = 0
+
+    def fit(self, history: Panel) -> RoundRobinPolicy:
+        """Reset the turn."""
+        self._next = 0
+        return self
+
+    def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
+        """The next ``budget`` arms in turn."""
+        check_budget(budget, panel.n_arms)
+        out = (self._next + np.arange(budget)) % panel.n_arms
+        self._next = (self._next + budget) % panel.n_arms
+        return out
+
+
+class RandomPolicy(Policy):
+    """Act on ``budget`` arms drawn uniformly at random.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest import as_panel
+    >>> from policy import RandomPolicy
+    >>> RandomPolicy().choose(as_panel([[0.5]] * 5), 2, np.random.default_rng(0)).tolist()
+    [3, 4]
+    """
+
+    name = "random"
+
+    def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
+        """``budget`` arms at random."""
+        check_budget(budget, panel.n_arms)
+        return rng.choice(panel.n_arms, size=budget, replace=False)
+
+
+class ControlPolicy(Policy):
+    """Never act (the control arm of a trial).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest import as_panel
+    >>> from policy import ControlPolicy
+    >>> ControlPolicy().choose(as_panel([[0.5]] * 5), 2, np.random.default_rng(0)).tolist()
+    []
+    """
+
+    name = "control"
+
+    def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
+        """No arm."""
+        check_budget(budget, panel.n_arms)
+        return np.empty(0, dtype=np.int64)
+
+
+class WhittlePolicy(Policy):
+    """The two-stage Whittle baseline: estimate transitions per cluster of arms, then plan.
+
+    1. Discretise the states: binary at ``threshold`` (``bins=None``) or ``bins`` equal
+       bins of [0, 1]; the reward of a bin is the share of its training observations at or
+       above the threshold.
+    2. With ``history = h``, the state is the last h symbols (``bins^h`` states, a shift
+       register); transitions come from :func:`markovtest.transition_counts` of order h
+       with the current action, per cluster of arms.
+    3. Arms are clustered by k-means on their standardised ``features`` (one cluster
+       without features); a new arm goes to the nearest centroid.
+    4. Unseen (context, action) pairs of a cluster are filled by the pooled estimate of all
+       arms: ``p = (N_cluster + alpha p_pool) / (N_cluster_total + alpha)``, with
+       ``p_pool`` additively smoothed (uniform if never seen at all).
+    5. Whittle indices per cluster by :func:`policy.whittle_index` (exact); each step the
+       arms with the largest index of their current state are acted on, ties at random.
+       Non-indexable clusters are reported by a :class:`NonIndexableWarning` at ``fit``
+       and in ``nonindexable_``; their arms are ranked by the sweep's values.
+
+    Parameters
+    ----------
+    threshold : float, default=0.25
+    bins : int, optional
+    history : int, default=1
+    features : tuple of str, default=()
+    n_clusters : int, default=3
+    discount : float, default=0.95
+    alpha : float, default=1.0
+    cooldown : int, default=0
+    random_state : int, default=0
+        Seed of k-means.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from policy import WhittlePolicy, make_agents, simulate
+    >>> hist = simulate(make_agents(300, random_state=0), random_state=0)
+    >>> pol = WhittlePolicy(features=("feature",)).fit(hist)
+    >>> pol.indices_.shape            # 3 clusters x 2 states
+    (3, 2)
+    >>> now = simulate(make_agents(9, random_state=1), n_steps=10, random_state=1)
+    >>> len(pol.choose(now, budget=2, rng=np.random.default_rng(0)))
+    2
+    """
+
+    name = "Whittle"
+
+    def __init__(self, threshold: float = 0.25, bins: int | None = None, history: int = 1,
+                 features: tuple[str, ...] = (), n_clusters: int = 3, discount: float = 0.95,
+                 alpha: float = 1.0, cooldown: int = 0, random_state: int = 0) -> None:
+        self.threshold = threshold
+        self.bins = bins
+        self.history = history
+        self.features = features
+        self.n_clusters = n_clusters
+        self.discount = discount
+        self.alpha = alpha
+        self.cooldown = cooldown
+        self.random_state = random_state
+
+    def _symbols(self, panel: Panel) -> Panel:
+        if self.bins is None:
+            return discretize(panel, threshold=self.threshold)
+        return discretize(panel, bins=self.bins, value_range=(0.0, 1.0))
+
+    def _features(self, panel: Panel) -> np.ndarray:
+        if not self.features:
+            return np.zeros((panel.n_arms, 1))
+        if panel.features is None or any(f not in panel.features for f in self.features):
+            raise ValueError(f"the panel lacks the feature column(s) {self.features!r}")
+        return panel.features[list(self.features)].to_numpy(dtype=float)
+
+    def fit(self, history: Panel) -> WhittlePolicy:
+        """Estimate transitions and rewards per cluster and compute the indices."""
+        sym = self._symbols(history)
+        k = len(sym.categories or ())
+        h = self.history
+        codes, _ = sym.symbols()
+        obs = ~np.isnan(history.states)
+        engaged = history.states >= self.threshold
+        reward = np.array([engaged[obs & (codes == b)].mean() if (obs & (codes == b)).any()
+                           else (b + 0.5) / k for b in range(k)])
+        X = self._features(history)
+        n_clusters = min(self.n_clusters, history.n_arms) if self.features else 1
+        self.scaler_ = StandardScaler().fit(X)
+        self.kmeans_ = KMeans(n_clusters=n_clusters, n_init=10,
+                              random_state=self.random_state).fit(self.scaler_.transform(X))
+        labels = self.kmeans_.labels_
+        n_states = k**h
+
+        def dense(panel: Panel) -> np.ndarray:
+            c = transition_counts(panel, order=h, action_context="current")
+            N = np.zeros((2, n_states, k))
+            N[c.contexts % 2, c.contexts // 2] = c.counts
+            return N
+
+        pooled = dense(sym)
+        p_pool = (pooled + 1.0 / k) / (pooled.sum(axis=2, keepdims=True) + 1.0)
+        nxt = (np.arange(n_states)[:, None] * k + np.arange(k)[None, :]) % n_states
+        P = np.zeros((n_clusters, 2, n_states, n_states))
+        for c in range(n_clusters):
+            rows = np.flatnonzero(labels == c)
+            N = dense(sym.subset(rows)) if rows.size else np.zeros_like(pooled)
+            p = (N + self.alpha * p_pool) / (N.sum(axis=2, keepdims=True) + self.alpha)
+            for a in range(2):
+                for x in range(k):
+                    np.add.at(P[c, a], (np.arange(n_states), nxt[:, x]), p[a, :, x])
+        R = reward[np.arange(n_states) % k]
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", NonIndexableWarning)
+            res = whittle_index(P, R, discount=self.discount)
+        self.indices_ = res.indices
+        self.nonindexable_ = np.flatnonzero(~np.asarray(res.indexable))
+        if caught:
+            warnings.warn(
+                f"{len(self.nonindexable_)} of {n_clusters} cluster(s) are not indexable "
+                f"(clusters {self.nonindexable_.tolist()}); their arms are ranked by the "
+                "sweep's values", NonIndexableWarning, stacklevel=2)
+        self.transitions_, self.rewards_ = P, R
+        self.n_symbols_ = k
+        return self
+
+    def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
+        """The ``budget`` arms with the largest Whittle index of their current state."""
+        check_budget(budget, panel.n_arms)
+        codes, _ = self._symbols(panel).symbols()
+        h, k = self.history, self.n_symbols_
+        last = panel.n_steps - 1 - np.argmax((codes >= 0)[:, ::-1], axis=1)
+        state = np.zeros(panel.n_arms, dtype=np.int64)
+        for j in range(h):
+            col = np.clip(last - j, 0, None)
+            digit = codes[np.arange(panel.n_arms), col]
+            if (digit < 0).any() or (last - j < 0).any():
+                raise ValueError(f"arms need {h} observed states for the Whittle state")
+            state += digit * k**j
+        cluster = self.kmeans_.predict(self.scaler_.transform(self._features(panel)))
+        idx = self.indices_[cluster, state]
+        idx = np.where(np.isnan(idx), -np.inf, idx)
+        return select_top(idx, budget, rng, _cooldown_eligible(panel, self.cooldown))
+
+
+def make_policy(name: str, **kwargs: Any) -> Policy:
+    """A policy by name: tari, whittle, myopic, round-robin, random or control.
+
+    Examples
+    --------
+    >>> from policy import make_policy
+    >>> make_policy("round-robin").name
+    'round-robin'
+    """
+    from forecast import KNNForecaster
+
+    feats = kwargs.pop("features", ("feature",))
+    table = {
+        "tari": lambda: TARIPolicy(KNNForecaster(features=feats), **kwargs),
+        "whittle": lambda: WhittlePolicy(features=feats, **kwargs),
+        "myopic": lambda: MyopicPolicy(KNNForecaster(features=feats)),
+        "round-robin": RoundRobinPolicy,
+        "random": RandomPolicy,
+        "control": ControlPolicy,
+    }
+    if name not in table:
+        raise ValueError(f"unknown policy {name!r}; choose from {', '.join(table)}")
+    return table[name]()

@@ -1,0 +1,137 @@
+"""TARI: the Time-series Arm Ranking Index (Algorithm 1 of the paper), batched over arms."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from forecast import History, NextStateForecaster, rollout
+from markovtest import Panel
+
+__all__ = ["TARIIndex", "select_top", "tari_index"]
+
+
+@dataclass(frozen=True)
+class TARIIndex:
+    """TARI indices of a batch of arms.
+
+    Attributes
+    ----------
+    index : numpy.ndarray, shape (n_arms,)
+        ``u / v``.
+    u : numpy.ndarray of int
+        Steps until the forecast falls below the threshold if we act now and never again
+        (``horizon + 1`` if it never does within the horizon).
+    v : numpy.ndarray of int
+        The same if we never act.
+    arms : numpy.ndarray
+        Arm identifiers.
+    """
+
+    index: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    arms: np.ndarray
+
+
+def tari_index(forecaster: NextStateForecaster, history: Panel | History,
+               threshold: float = 0.25, horizon: int = 52) -> TARIIndex:
+    """TARI index of every arm: steps engaged if called once now, over steps if never called.
+
+    Algorithm 1 of the paper for all arms at once: two batched rollouts (act now then
+    never; never), each arm leaving its batch at its first forecast below ``threshold``.
+    ``u`` and ``v`` start at 1 and stop at ``horizon + 1``, as in the algorithm.
+
+    Parameters
+    ----------
+    forecaster : NextStateForecaster
+        A fitted next-state forecaster.
+    history : markovtest.Panel or forecast.History
+        Each arm's trajectory up to now.
+    threshold : float, default=0.25
+        Engagement threshold s*.
+    horizon : int, default=52
+        Forecast at most this far (H).
+
+    Returns
+    -------
+    TARIIndex
+
+    Raises
+    ------
+    ValueError
+        If an arm's history is too short, or the threshold is not in [0, 1].
+
+    Examples
+    --------
+    >>> from forecast import KNNForecaster
+    >>> from policy import make_agents, simulate, tari_index
+    >>> train = simulate(make_agents(300, random_state=0), random_state=0)
+    >>> f = KNNForecaster(history=7, features=("feature",)).fit(train)
+    >>> now = simulate(make_agents(6, random_state=1), n_steps=10, random_state=1)
+    >>> res = tari_index(f, now, threshold=0.25, horizon=20)
+    >>> res.u.tolist(), res.v.tolist()
+    ([21, 18, 14, 20, 12, 19], [13, 10, 11, 21, 12, 8])
+    """
+    if not 0 <= threshold <= 1:
+        raise ValueError(f"threshold must be in [0, 1]; got {threshold!r}")
+    once = rollout(forecaster, history, "act-once", horizon=horizon, stop_below=threshold)
+    never = rollout(forecaster, history, "never", horizon=horizon, stop_below=threshold)
+    u, v = once.stopped_at, never.stopped_at
+    return TARIIndex(u / v, u, v, once.arms)
+
+
+def select_top(index: np.ndarray, budget: int, rng: np.random.Generator,
+               eligible: np.ndarray | None = None) -> np.ndarray:
+    """Positions of the ``budget`` largest indices, ties broken at random.
+
+    Parameters
+    ----------
+    index : numpy.ndarray, shape (n_arms,)
+    budget : int
+        Number of arms to act on (at most the number of eligible arms).
+    rng : numpy.random.Generator
+        Breaks ties.
+    eligible : numpy.ndarray of bool, optional
+        Arms that may be chosen (e.g. outside a cool-down); others never are.
+
+    Returns
+    -------
+    numpy.ndarray of int
+        Chosen positions, best first.
+
+    Raises
+    ------
+    ValueError
+        If the budget is negative or larger than the number of arms.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from policy.tari import select_top
+    >>> select_top(np.array([1.0, 3.0, 2.0, 3.0]), 2, np.random.default_rng(0)).tolist()
+    [1, 3]
+    """
+    n = len(index)
+    check_budget(budget, n)
+    order = rng.permutation(n)
+    score = np.asarray(index, dtype=float)[order]
+    if eligible is not None:
+        score = np.where(np.asarray(eligible)[order], score, -np.inf)
+    ranked = order[np.argsort(-score, kind="stable")]
+    if eligible is not None:
+        ranked = ranked[np.asarray(eligible)[ranked]]
+    return ranked[:budget]
+
+
+def check_budget(budget: Any, n_arms: int) -> int:
+    """The budget must be an integer in [0, n_arms]."""
+    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)):
+        raise ValueError(f"budget must be an integer number of arms; got {budget!r}")
+    if budget < 0:
+        raise ValueError(f"budget must be >= 0; got {budget}")
+    if budget > n_arms:
+        raise ValueError(f"budget ({budget}) is larger than the population ({n_arms} arms)")
+    return int(budget)

@@ -1,0 +1,161 @@
+import numpy as np
+import pytest
+
+from forecast import ARXForecaster, GBMForecaster, KNNForecaster
+from markovtest import as_panel
+from policy import (
+    ControlPolicy,
+    MyopicPolicy,
+    RandomPolicy,
+    RoundRobinPolicy,
+    TARIPolicy,
+    WhittlePolicy,
+    compare_policies,
+    make_agents,
+    make_policy,
+    select_top,
+    simulate,
+    tari_index,
+    whittle_index,
+)
+
+
+def algorithm1(model, panel, threshold, H):
+    """Algorithm 1 of the paper, literally: one arm at a time, one forecast at a time."""
+    h = model.layout_.history
+    feats = model.layout_.features
+    out = []
+    for i in range(panel.n_arms):
+        t = int(np.flatnonzero(~np.isnan(panel.states[i]))[-1])
+        base_s = list(panel.states[i, : t + 1])
+        base_a = list(panel.actions[i, :t].astype(float))
+
+        def M(states, actions, a, step, i=i):
+            row = [states[-1 - k] for k in range(h)]
+            if model.layout_.action_history:
+                row += [actions[-1 - k] for k in range(h - 1)]
+            row.append(a)
+            row += [float(panel.features[f].iloc[i]) for f in feats]
+            if model.layout_.step_index:
+                row.append(step)
+            return float(model.predict_next([row])[0])
+
+        counts = []
+        for first in (1, 0):
+            a, n, states, actions = first, 1, list(base_s), list(base_a)
+            s_next = M(states, actions, a, t)
+            while s_next >= threshold and n <= H:
+                actions.append(a)
+                states.append(s_next)
+                a, n = 0, n + 1
+                s_next = M(states, actions, a, t + n - 1)
+            counts.append(n)
+        out.append(counts)
+    u, v = np.array(out).T
+    return u, v
+
+
+@pytest.fixture(scope="module")
+def training():
+    return simulate(make_agents(240, random_state=0), random_state=0)
+
+
+@pytest.mark.parametrize("model", [ARXForecaster(features=("feature",)),
+                                   KNNForecaster(history=5, features=("feature",)),
+                                   GBMForecaster(history=3, max_iter=30, step_index=True)])
+def test_batched_tari_equals_literal_algorithm_1(model, training):
+    f = model.fit(training)
+    now = simulate(make_agents(25, random_state=4), n_steps=12, random_state=4)
+    res = tari_index(f, now, threshold=0.25, horizon=15)
+    u, v = algorithm1(f, now, 0.25, 15)
+    np.testing.assert_array_equal(res.u, u)
+    np.testing.assert_array_equal(res.v, v)
+    np.testing.assert_array_equal(res.index, u / v)
+    assert res.u.max() <= 16 and res.v.min() >= 1
+
+
+def test_select_top_ties_at_random_and_seeded():
+    idx = np.array([2.0, 1.0, 2.0, 2.0, 0.5])
+    picks = {tuple(select_top(idx, 2, np.random.default_rng(s)).tolist()) for s in range(40)}
+    assert all(set(p) <= {0, 2, 3} for p in picks) and len(picks) > 1
+    a = select_top(idx, 3, np.random.default_rng(9))
+    b = select_top(idx, 3, np.random.default_rng(9))
+    assert a.tolist() == b.tolist()
+    eligible = np.array([False, True, True, True, True])
+    assert 0 not in select_top(idx, 4, np.random.default_rng(0), eligible).tolist()
+    assert len(select_top(idx, 5, np.random.default_rng(0), eligible)) == 4
+
+
+@pytest.mark.parametrize(("budget", "match"), [(-1, "budget must be >= 0"),
+                                               (6, r"budget \(6\) is larger than the population"),
+                                               (1.5, "budget must be an integer")])
+def test_budget_errors(budget, match):
+    with pytest.raises(ValueError, match=match):
+        select_top(np.zeros(5), budget, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=match):
+        RandomPolicy().choose(as_panel([[0.5]] * 5), budget, np.random.default_rng(0))
+
+
+def test_cooldown_blocks_recent_calls(training):
+    pol = TARIPolicy(ARXForecaster(), cooldown=3, horizon=10).fit(training)
+    now = simulate(make_agents(10, random_state=2), n_steps=10, random_state=2)
+    now.actions[:, -4:] = 0
+    now.actions[[1, 4], -3] = 1            # called two steps ago
+    chosen = pol.choose(now, 8, np.random.default_rng(0))
+    assert not {1, 4} & set(chosen.tolist()) and len(chosen) == 8
+
+
+def test_simple_baselines():
+    p = as_panel([[0.5]] * 6)
+    rng = np.random.default_rng(0)
+    rr = RoundRobinPolicy()
+    seen = np.concatenate([rr.choose(p, 4, rng) for _ in range(3)])
+    assert np.bincount(seen, minlength=6).tolist() == [2] * 6
+    assert len(set(RandomPolicy().choose(p, 4, rng).tolist())) == 4
+    assert ControlPolicy().choose(p, 4, rng).size == 0
+    with pytest.raises(ValueError, match="unknown policy 'best'"):
+        make_policy("best")
+
+
+def test_myopic_picks_the_largest_one_step_gain(training):
+    f = ARXForecaster().fit(training)
+    pol = MyopicPolicy(f, refit=False)
+    now = simulate(make_agents(12, random_state=3), n_steps=10, random_state=3)
+    chosen = pol.choose(now, 3, np.random.default_rng(0))
+    from forecast import history_from_panel
+
+    h = history_from_panel(f, now)
+    gain = [f.predict_next(f.layout_.assemble(h.states, h.actions, np.full(12, a), h.features,
+                                              h.step)) for a in (1.0, 0.0)]
+    assert set(chosen.tolist()) == set(np.argsort(-(gain[0] - gain[1]))[:3].tolist())
+
+
+@pytest.mark.parametrize(("bins", "history"), [(None, 1), (5, 1), (None, 3)])
+def test_whittle_policy_model(bins, history, training):
+    pol = WhittlePolicy(bins=bins, history=history, features=("feature",)).fit(training)
+    k = 2 if bins is None else bins
+    n = k**history
+    P = pol.transitions_
+    assert P.shape == (3, 2, n, n)
+    np.testing.assert_allclose(P.sum(axis=3), 1.0)
+    # shift register: from state e only states (e * k + x) % n are reachable
+    for e in range(n):
+        reach = set(np.flatnonzero(P[0, 0, e]).tolist())
+        assert reach <= {(e * k + x) % n for x in range(k)}
+    res = whittle_index(P, pol.rewards_, discount=0.95)
+    np.testing.assert_allclose(pol.indices_, res.indices)
+    now = simulate(make_agents(9, random_state=5), n_steps=8, random_state=5)
+    assert len(pol.choose(now, 3, np.random.default_rng(0))) == 3
+
+
+def test_compare_policies_is_reproducible():
+    kw = {"n_arms": 12, "budget": 2, "horizon": 6, "runs": 2, "n_train": 120, "seed": 3}
+    a = compare_policies(["tari", "round-robin", "control"], **kw)
+    b = compare_policies(["tari", "round-robin", "control"], **kw)
+    for name in a.engagement:
+        np.testing.assert_array_equal(a.engagement[name], b.engagement[name])
+    imp = a.improvement()
+    assert list(imp.index) == ["round-robin", "control"]
+    assert {"mean", "ci_low", "ci_high", "max"} <= set(imp.columns)
+    with pytest.raises(ValueError, match=r"budget \(20\) is larger than the population"):
+        compare_policies(["control"], n_arms=12, budget=20)
