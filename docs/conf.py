@@ -38,7 +38,7 @@ nitpicky = False
 
 def _generate(app) -> None:  # noqa: ANN001 - sphinx hook
     """Run the scripts whose output the user guide shows: every number is from this build."""
-    for script in ("markov_heartsteps.py", "forecast_experiments.py"):
+    for script in ("markov_heartsteps.py", "forecast_experiments.py", "scheduling.py"):
         runpy.run_path(str(HERE / "scripts" / script), run_name="docs")["main"](
             HERE / "_generated"
         )

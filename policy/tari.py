@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from forecast import History, NextStateForecaster, rollout
+from forecast import History, NextStateForecaster, history_from_panel, rollout
 from markovtest import Panel
 
 __all__ = ["TARIIndex", "select_top", "tari_index"]
@@ -77,10 +77,21 @@ def tari_index(forecaster: NextStateForecaster, history: Panel | History,
     """
     if not 0 <= threshold <= 1:
         raise ValueError(f"threshold must be in [0, 1]; got {threshold!r}")
-    once = rollout(forecaster, history, "act-once", horizon=horizon, stop_below=threshold)
-    never = rollout(forecaster, history, "never", horizon=horizon, stop_below=threshold)
-    u, v = once.stopped_at, never.stopped_at
-    return TARIIndex(u / v, u, v, once.arms)
+    if not hasattr(forecaster, "layout_"):
+        raise ValueError("the forecaster is not fitted; call fit first")
+    hist = history_from_panel(forecaster, history) if isinstance(history, Panel) else history
+    n = len(hist.states)
+    # both plans in one batch: rows 0..n-1 act now then never, rows n..2n-1 never act
+    both = History(
+        np.vstack([hist.states, hist.states]), np.vstack([hist.actions, hist.actions]),
+        None if hist.features is None else np.vstack([hist.features, hist.features]),
+        np.concatenate([hist.step, hist.step]), np.concatenate([hist.arms, hist.arms]),
+    )
+    plan = np.zeros((2 * n, 1 if horizon < 1 else horizon))
+    plan[:n, 0] = 1
+    res = rollout(forecaster, both, plan, horizon=horizon, stop_below=threshold)
+    u, v = res.stopped_at[:n], res.stopped_at[n:]
+    return TARIIndex(u / v, u, v, np.asarray(hist.arms))
 
 
 def select_top(index: np.ndarray, budget: int, rng: np.random.Generator,

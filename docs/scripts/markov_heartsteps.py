@@ -75,6 +75,10 @@ def main(out: Path) -> None:
         text = subprocess.run([sys.executable, "-m", "markovtest.cli", "--help"],
                               capture_output=True, text=True, check=True).stdout
     (out / "markovtest_help.txt").write_text(text)
+    for name, args in (("tari_help", ["--help"]), ("tari_simulate_help", ["simulate", "--help"])):
+        text = subprocess.run([sys.executable, "-m", "policy.cli", *args], capture_output=True,
+                              text=True, check=True).stdout
+        (out / f"{name}.txt").write_text(text)
     cmd = ["--dataset", "heartsteps", "--threshold", str(THRESHOLD), "--max-order", "7",
            "--cv", "5"]
     text = subprocess.run([sys.executable, "-m", "markovtest.cli", *cmd],

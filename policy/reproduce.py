@@ -1,0 +1,137 @@
+"""Reproduction of the paper's synthetic experiments (appendix tables), with its numbers beside."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from forecast import KNNForecaster
+
+from .policies import (
+    ControlPolicy,
+    MyopicPolicy,
+    Policy,
+    RandomPolicy,
+    RoundRobinPolicy,
+    TARIPolicy,
+    WhittlePolicy,
+)
+from .simulation import SimulationResults, compare_policies
+
+__all__ = ["PAPER", "main_comparison", "write_report"]
+
+#: The paper's appendix, synthetic data, N = 90, k = 9: relative improvement of TARI (%).
+PAPER = {
+    "algorithms": pd.DataFrame(
+        {"mean": [44.2, 102.5, 128.6], "max": [107.3, 174.6, 186.6]},
+        index=pd.Index(["Whittle", "round-robin", "random"], name="vs"),
+    ),
+    "bins": pd.DataFrame({"mean": [44.2, 114.8, 138.1], "max": [107.3, 248.8, 345.8]},
+                         index=pd.Index(["Whittle", "Whittle 5 bins", "Whittle 9 bins"],
+                                        name="vs")),
+    "history": pd.DataFrame({"mean": [44.2, 67.0, 69.6, 144.2],
+                             "max": [107.3, 322.7, 145.7, 467.3]},
+                            index=pd.Index(["Whittle", "Whittle h=2", "Whittle h=3",
+                                            "Whittle h=5"], name="vs")),
+}
+PAPER_NOTE = (
+    "Paper: appendix tables 'synthetic algos', 'synthetic bins' and 'synthetic history' "
+    "(N = 90, k = 9). The paper does not define its mean and max precisely; ours are "
+    "defined in SimulationResults.improvement."
+)
+
+
+def policies(features: tuple[str, ...] = ("feature",), horizon: int = 52) -> dict[str, Policy]:
+    """TARI, the baselines and the Whittle variants of the appendix, by display name."""
+    out: dict[str, Policy] = {
+        "TARI": TARIPolicy(KNNForecaster(features=features), horizon=horizon),
+        "Whittle": WhittlePolicy(features=features),
+        "Whittle 5 bins": WhittlePolicy(bins=5, features=features),
+        "Whittle 9 bins": WhittlePolicy(bins=9, features=features),
+        "Whittle h=2": WhittlePolicy(history=2, features=features),
+        "Whittle h=3": WhittlePolicy(history=3, features=features),
+        "Whittle h=5": WhittlePolicy(history=5, features=features),
+        "myopic": MyopicPolicy(KNNForecaster(features=features)),
+        "round-robin": RoundRobinPolicy(),
+        "random": RandomPolicy(),
+        "control": ControlPolicy(),
+    }
+    return out
+
+
+def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9,
+                    progress: bool = False, **kwargs: Any) -> SimulationResults:
+    """The N = 90, k = 9 experiment with every baseline and Whittle variant in one run.
+
+    Examples
+    --------
+    >>> from policy.reproduce import main_comparison
+    >>> res = main_comparison(runs=1, n_arms=12, budget=2, horizon=4, n_train=120)
+    >>> sorted(res.engagement)[:3]
+    ['TARI', 'Whittle', 'Whittle 5 bins']
+    """
+    return compare_policies(policies(), n_arms=n_arms, budget=budget, runs=runs, seed=seed,
+                            progress=progress, **kwargs)
+
+
+def markdown_table(df: pd.DataFrame) -> str:
+    """A DataFrame as a GitHub Markdown table (numbers to one decimal, blanks for NaN).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from policy.reproduce import markdown_table
+    >>> print(markdown_table(pd.DataFrame({"mean": [44.2]}, index=["Whittle"])))
+    |  | mean |
+    |---|---|
+    | Whittle | 44.2 |
+    """
+    def cell(v: Any) -> str:
+        if isinstance(v, float):
+            return "" if pd.isna(v) else f"{v:.1f}"
+        return str(v)
+
+    head = "| " + (df.index.name or "") + " | " + " | ".join(map(str, df.columns)) + " |"
+    rule = "|" + "---|" * (len(df.columns) + 1)
+    body = ["| " + str(i) + " | " + " | ".join(cell(v) for v in row) + " |"
+            for i, row in zip(df.index, df.itertuples(index=False), strict=True)]
+    return "\n".join([head, rule, *body])
+
+
+def write_report(res: SimulationResults, out: Path) -> str:
+    """Write the Markdown report, the CSV tables and the engagement figure; return the text."""
+    out.mkdir(parents=True, exist_ok=True)
+    np.savez(str(out / "engagement_runs.npz"), **res.engagement)  # type: ignore[arg-type]
+    imp = res.improvement("TARI")
+    curves = res.curves()
+    curves.to_csv(out / "engagement.csv")
+    imp.to_csv(out / "improvement.csv")
+    ax = res.plot()
+    ax.figure.savefig(out / "engagement.png", dpi=110)
+    s = res.settings
+    lines = [
+        "# Synthetic experiments",
+        "",
+        f"N = {s['n_arms']} arms, budget k = {s['budget']}, horizon {s['horizon']}, "
+        f"{s['runs']} runs, seed {s['seed']}, training population {s['n_train']} agents; "
+        "engagement = share of non-random arms with s >= 0.25.",
+        "",
+        "## Mean engagement (%)",
+        "",
+        markdown_table(curves.mean().to_frame("mean engagement (%)")),
+        "",
+        "## Relative improvement of TARI (%), with the paper's",
+        "",
+    ]
+    for name, paper in PAPER.items():
+        rows = imp.reindex(paper.index)
+        table = rows.join(paper.add_prefix("paper "), how="left")
+        lines += [f"### {name}", "", markdown_table(table), ""]
+    lines += ["All comparisons:", "", markdown_table(imp), "", PAPER_NOTE, "",
+              "![engagement](engagement.png)", ""]
+    text = "\n".join(lines)
+    (out / "report.md").write_text(text)
+    return text

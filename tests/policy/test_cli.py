@@ -1,0 +1,36 @@
+import pandas as pd
+import pytest
+
+from policy.cli import main
+
+
+def test_simulate_writes_outputs(tmp_path, capsys):
+    code = main(["simulate", "--arms", "12", "--budget", "2", "--horizon", "5", "--runs", "2",
+                 "--train", "120", "--policies", "tari,random,control", "--no-progress",
+                 "--output-dir", str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert "relative improvement of TARI" in out
+    curves = pd.read_csv(tmp_path / "engagement.csv", index_col="step")
+    assert list(curves.columns) == ["TARI", "random", "control"] and len(curves) == 5
+    assert (tmp_path / "engagement.png").stat().st_size > 1000
+    assert pd.read_csv(tmp_path / "improvement.csv")["vs"].tolist() == ["random", "control"]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["simulate", "--arms", "5", "--budget", "9"], "budget (9) is larger than the population"),
+        (["simulate", "--budget", "-1"], "budget must be >= 0"),
+        (["simulate", "--policies", "tari,best"], "unknown policy 'best'"),
+        (["simulate", "--runs", "0"], "must be at least 1"),
+        (["reproduce", "everything"], "invalid choice"),
+        (["fly"], "invalid choice"),
+    ],
+)
+def test_errors_one_line_exit_2(args, message, capsys, tmp_path):
+    code = main([*args, "--output-dir", str(tmp_path / "o")] if args[0] == "simulate"
+                else args)
+    out, err = capsys.readouterr()
+    assert code == 2 and message in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
