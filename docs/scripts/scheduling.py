@@ -75,6 +75,12 @@ def main(out: Path) -> None:
     lines.append(f"({len(caught)} NonIndexableWarning(s) raised)")
     (out / "whittle_indexability.txt").write_text("\n".join(lines) + "\n")
 
+    import subprocess
+
+    demo = subprocess.run([sys.executable, "-m", "policy.cli", "demo", "--output-dir",
+                           str(out / "demo")], capture_output=True, text=True, check=True)
+    (out / "tari_demo.txt").write_text("$ tari demo\n" + demo.stdout)
+
 
 if __name__ == "__main__":
     main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).parents[1] / "_generated")
