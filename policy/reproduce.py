@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ from .policies import (
 )
 from .simulation import SimulationResults, compare_policies
 
-__all__ = ["PAPER", "main_comparison", "write_report"]
+__all__ = ["PAPER", "load_results", "main_comparison", "write_report"]
 
 #: The paper's appendix, synthetic data, N = 90, k = 9: relative improvement of TARI (%).
 PAPER = {
@@ -101,14 +102,27 @@ def markdown_table(df: pd.DataFrame) -> str:
     return "\n".join([head, rule, *body])
 
 
+def load_results(folder: Path) -> SimulationResults:
+    """Read back the simulation results a report was written from (npz + settings.json)."""
+    with np.load(folder / "engagement_runs.npz") as data:
+        engagement = {k: data[k] for k in data.files}
+    settings = json.loads((folder / "settings.json").read_text())
+    return SimulationResults(engagement, settings)
+
+
 def write_report(res: SimulationResults, out: Path) -> str:
     """Write the Markdown report, the CSV tables and the engagement figure; return the text."""
     out.mkdir(parents=True, exist_ok=True)
     np.savez(str(out / "engagement_runs.npz"), **res.engagement)  # type: ignore[arg-type]
+    (out / "settings.json").write_text(json.dumps(res.settings, indent=2) + "\n")
     imp = res.improvement("TARI")
     curves = res.curves()
     curves.to_csv(out / "engagement.csv")
-    imp.to_csv(out / "improvement.csv")
+    imp.round(1).to_csv(out / "improvement.csv")
+    curves.mean().round(1).to_frame("mean engagement (%)").to_csv(out / "mean_engagement.csv")
+    side = pd.concat([imp.reindex(t.index).join(t.add_prefix("paper "))
+                      for t in PAPER.values()])
+    side[~side.index.duplicated()].round(1).to_csv(out / "paper_comparison.csv")
     ax = res.plot()
     ax.figure.savefig(out / "engagement.png", dpi=110)
     s = res.settings

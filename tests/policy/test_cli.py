@@ -34,3 +34,23 @@ def test_errors_one_line_exit_2(args, message, capsys, tmp_path):
     out, err = capsys.readouterr()
     assert code == 2 and message in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_reproduce_report_roundtrip(tmp_path):
+    import warnings
+
+    from policy.exceptions import NonIndexableWarning
+    from policy.reproduce import load_results, main_comparison, write_report
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NonIndexableWarning)
+        res = main_comparison(runs=2, n_arms=12, budget=2, horizon=4, n_train=120)
+    text = write_report(res, tmp_path)
+    assert "| Whittle h=5 |" in text and "paper mean" in text
+    back = load_results(tmp_path)
+    assert back.settings == res.settings
+    for k, v in res.engagement.items():
+        assert (back.engagement[k] == v).all()
+    side = pd.read_csv(tmp_path / "paper_comparison.csv", index_col=0)
+    assert side.loc["random", "paper mean"] == 128.6
+    assert side.loc["Whittle h=5", "paper max"] == 467.3
