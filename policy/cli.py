@@ -87,6 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--seed", type=int, default=0)
     rep.add_argument("--output-dir", default="tari-report", metavar="DIR")
     rep.add_argument("--no-progress", action="store_true")
+    rep.add_argument("--n-jobs", type=_positive, default=2,
+                     help="runs in parallel processes (default 2; results do not depend on it)")
+    rep.add_argument("--no-grid", action="store_true",
+                     help="skip the tables varying N (30, 90, 120, 600) and k (1, 9, 18)")
     demo = sub.add_parser("demo", help="a one-minute tour on built-in data")
     demo.add_argument("--output-dir", default="tari-demo", metavar="DIR")
     return p
@@ -121,11 +125,20 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import main_comparison, write_report
+    from .reproduce import grid_comparison, main_comparison, write_grid, write_report
 
-    res = main_comparison(runs=args.runs, seed=args.seed, progress=not args.no_progress)
-    text = write_report(res, Path(args.output_dir))
+    t0 = time.perf_counter()
+    res = main_comparison(runs=args.runs, seed=args.seed, progress=not args.no_progress,
+                          n_jobs=args.n_jobs)
+    out = Path(args.output_dir)
+    text = write_report(res, out)
+    if not args.no_grid:
+        grid = grid_comparison(runs=args.runs, seed=args.seed, progress=not args.no_progress,
+                               n_jobs=args.n_jobs, main=res)
+        text += "\n" + write_grid(grid, out)
+        (out / "report.md").write_text(text)
     _say(text)
+    _say(f"{time.perf_counter() - t0:.0f} s with {args.n_jobs} process(es)")
     return 0
 
 

@@ -22,7 +22,8 @@ from .policies import (
 )
 from .simulation import SimulationResults, compare_policies
 
-__all__ = ["PAPER", "load_results", "main_comparison", "write_report"]
+__all__ = ["GRID", "PAPER", "PAPER_GRID", "grid_comparison", "load_results", "main_comparison",
+           "write_grid", "write_report"]
 
 #: The paper's appendix, synthetic data, N = 90, k = 9: relative improvement of TARI (%).
 PAPER = {
@@ -38,6 +39,16 @@ PAPER = {
                             index=pd.Index(["Whittle", "Whittle h=2", "Whittle h=3",
                                             "Whittle h=5"], name="vs")),
 }
+#: The appendix tables varying N (k = 0.1 N) and k (N = 90): TARI vs the binary Whittle.
+PAPER_GRID = {
+    "arms": pd.DataFrame({"mean": [48.2, 44.2, 47.3, 48.2], "max": [158.7, 107.3, 141.8, 114.9]},
+                         index=pd.Index(["N=30, k=3", "N=90, k=9", "N=120, k=12", "N=600, k=60"],
+                                        name="setting")),
+    "budget": pd.DataFrame({"mean": [37.8, 44.2, 88.7], "max": [94.6, 107.3, 221.3]},
+                           index=pd.Index(["N=90, k=1", "N=90, k=9", "N=90, k=18"],
+                                          name="setting")),
+}
+GRID = {"arms": [(30, 3), (90, 9), (120, 12), (600, 60)], "budget": [(90, 1), (90, 9), (90, 18)]}
 PAPER_NOTE = (
     "Paper: appendix tables 'synthetic algos', 'synthetic bins' and 'synthetic history' "
     "(N = 90, k = 9). The paper does not define its mean and max precisely; ours are "
@@ -64,7 +75,8 @@ def policies(features: tuple[str, ...] = ("feature",), horizon: int = 52) -> dic
 
 
 def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9,
-                    progress: bool = False, **kwargs: Any) -> SimulationResults:
+                    progress: bool = False, n_jobs: int = 1,
+                    **kwargs: Any) -> SimulationResults:
     """The N = 90, k = 9 experiment with every baseline and Whittle variant in one run.
 
     Examples
@@ -75,7 +87,37 @@ def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int
     ['TARI', 'Whittle', 'Whittle 5 bins']
     """
     return compare_policies(policies(), n_arms=n_arms, budget=budget, runs=runs, seed=seed,
-                            progress=progress, **kwargs)
+                            progress=progress, n_jobs=n_jobs, **kwargs)
+
+
+def grid_comparison(runs: int = 10, seed: int = 0, progress: bool = False, n_jobs: int = 1,
+                    main: SimulationResults | None = None,
+                    **kwargs: Any) -> dict[str, pd.DataFrame]:
+    """TARI against the binary Whittle baseline for the paper's N and k grids.
+
+    ``main`` (the N = 90, k = 9 comparison) is reused for that cell when given.
+
+    Examples
+    --------
+    >>> from policy.reproduce import GRID, grid_comparison
+    >>> GRID["arms"][:1]
+    [(30, 3)]
+    """
+    cells: dict[tuple[int, int], pd.Series] = {}
+    for n, k in dict.fromkeys(GRID["arms"] + GRID["budget"]):
+        if main is not None and (n, k) == (main.settings["n_arms"], main.settings["budget"]):
+            res = main
+        else:
+            pols = {name: p for name, p in policies().items() if name in ("TARI", "Whittle")}
+            res = compare_policies(pols, n_arms=n, budget=k, runs=runs, seed=seed,
+                                   progress=progress, n_jobs=n_jobs, **kwargs)
+        cells[(n, k)] = res.improvement("TARI").loc["Whittle"]
+    out = {}
+    for name, grid in GRID.items():
+        ours = pd.DataFrame([cells[c] for c in grid],
+                            index=pd.Index([f"N={n}, k={k}" for n, k in grid], name="setting"))
+        out[name] = ours.join(PAPER_GRID[name].add_prefix("paper "))
+    return out
 
 
 def markdown_table(df: pd.DataFrame) -> str:
@@ -108,6 +150,16 @@ def load_results(folder: Path) -> SimulationResults:
         engagement = {k: data[k] for k in data.files}
     settings = json.loads((folder / "settings.json").read_text())
     return SimulationResults(engagement, settings)
+
+
+def write_grid(tables: dict[str, pd.DataFrame], out: Path) -> str:
+    """Write the N and k tables (CSV) and return them as Markdown."""
+    out.mkdir(parents=True, exist_ok=True)
+    lines = ["## TARI against the binary Whittle baseline, varying N and k (%)", ""]
+    for name, table in tables.items():
+        table.round(1).to_csv(out / f"grid_{name}.csv")
+        lines += [f"### {name}", "", markdown_table(table), ""]
+    return "\n".join(lines)
 
 
 def write_report(res: SimulationResults, out: Path) -> str:

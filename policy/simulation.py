@@ -109,6 +109,22 @@ def _run_env(policy: Policy, agents: Any, pad: int, horizon: int, budget: int,
     return out
 
 
+def _one_run(r: int, named: dict[str, Policy], seed: int, n_train: int, n_arms: int,
+             test_config: SyntheticConfig, pad: int, horizon: int, budget: int,
+             threshold: float) -> dict[str, np.ndarray]:
+    """One independent run: its own training population, test agents and seeds."""
+    ss = np.random.SeedSequence([seed, r])
+    s_train, s_hist, s_test, s_env, s_pol = (int(x) for x in ss.generate_state(5))
+    history = simulate(make_agents(n_train, random_state=s_train), random_state=s_hist)
+    agents = make_agents(n_arms, config=test_config, random_state=s_test)
+    out = {}
+    for name, pol in named.items():
+        pol.fit(history)
+        out[name] = _run_env(pol, agents, pad, horizon, budget, threshold, s_env,
+                             np.random.default_rng(s_pol))
+    return out
+
+
 def compare_policies(
     policies: Sequence[str] | dict[str, Policy] = ("tari", "whittle", "round-robin", "random",
                                                     "control"),
@@ -122,6 +138,7 @@ def compare_policies(
     threshold: float = 0.25,
     test_config: SyntheticConfig | None = None,
     progress: bool = False,
+    n_jobs: int = 1,
 ) -> SimulationResults:
     """Simulate policies on the paper's synthetic agents and record engagement.
 
@@ -148,6 +165,9 @@ def compare_policies(
         Test agents' parameters; default the paper's test noise.
     progress : bool, default=False
         Show a progress bar (tqdm).
+    n_jobs : int, default=1
+        Runs in parallel processes (joblib); the results do not depend on it (each run
+        has its own seeds).
 
     Returns
     -------
@@ -180,21 +200,19 @@ def compare_policies(
             pol = make_policy(p)
             named[pol.name] = pol
     test_config = test_config or SyntheticConfig.test()
-    engagement = {name: np.empty((runs, horizon)) for name in named}
     iterator: Any = range(runs)
     if progress:
         from tqdm import tqdm
 
         iterator = tqdm(iterator, desc="runs", unit="run")
-    for r in iterator:
-        ss = np.random.SeedSequence([seed, r])
-        s_train, s_hist, s_test, s_env, s_pol = (int(x) for x in ss.generate_state(5))
-        history = simulate(make_agents(n_train, random_state=s_train), random_state=s_hist)
-        agents = make_agents(n_arms, config=test_config, random_state=s_test)
-        for name, pol in named.items():
-            pol.fit(history)
-            engagement[name][r] = _run_env(pol, agents, pad, horizon, budget, threshold,
-                                           s_env, np.random.default_rng(s_pol))
+    job = (named, seed, n_train, n_arms, test_config, pad, horizon, budget, threshold)
+    if n_jobs == 1:
+        per_run = [_one_run(r, *job) for r in iterator]
+    else:
+        from joblib import Parallel, delayed
+
+        per_run = Parallel(n_jobs=n_jobs)(delayed(_one_run)(r, *job) for r in iterator)
+    engagement = {name: np.stack([run[name] for run in per_run]) for name in named}
     settings = {"n_arms": n_arms, "budget": budget, "horizon": horizon, "runs": runs,
                 "seed": seed, "threshold": threshold, "n_train": n_train, "pad": pad}
     return SimulationResults(engagement, settings)
