@@ -1,5 +1,6 @@
-(Written for the run in this folder: 10 runs, seed 0, 311 s on one core of this
-two-core machine, ``OMP_NUM_THREADS=1``.)
+(Written for the run in this folder: 10 runs, seed 0; the whole command, N = 90 with every
+baseline and the N and k tables, took 1,467 s with ``--n-jobs 2`` on this two-core
+machine; the N = 90 results are identical with one process.)
 
 * **TARI is ahead of every baseline but the myopic one, by less than in the paper.** TARI
   keeps 53.0 % of the non-random arms engaged on average, against 45.8 % for round-robin
@@ -29,5 +30,9 @@ two-core machine, ``OMP_NUM_THREADS=1``.)
   difference of time-averaged engagement per run (mean over runs, 95 % interval) and the
   largest relative difference of the run-averaged curves (which explodes when the other
   policy's engagement approaches 0, as for control).
-* **Not yet regenerated**: the tables varying N (30, 90, 120, 600) and k (1, 9, 18). At
-  N = 600 the kNN rollouts alone would take most of an hour on this machine.
+* **Varying N and k**: against the binary Whittle baseline TARI gains about as much at every
+  N (+165 to +176 %, k = 0.1 N), far more than the paper's +44 to +48 %, for the reason
+  above. Varying k at N = 90 the gain is +41 % with a single call a step (paper +38 %), and
+  smaller with k = 18 (+26 %, paper +89 %); probably because with 18 calls a step (for 30
+  habit formers) the Whittle policy has calls left over for the motivation-based agents
+  after wasting some on habit formers at 0. We have not checked this further.
