@@ -15,7 +15,7 @@ from .discretize import discretize
 from .order import OrderSelectionResults, select_order
 from .panel import Panel
 
-__all__ = ["build_parser", "main"]
+__all__ = ["OneLineParser", "at_least", "build_parser", "main"]
 
 DESCRIPTION = """\
 Is a panel of trajectories Markovian, and of which order?
@@ -38,8 +38,22 @@ exit status: 0 on success, 2 on a usage or data error (one line on stderr).
 """
 
 
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line on stderr and exit status 2."""
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr and exit status 2.
+
+    Shared by the toolkit's commands (``markovtest``, ``tari``).
+
+    Examples
+    --------
+    >>> from markovtest.cli import OneLineParser
+    >>> p = OneLineParser(prog="demo")
+    >>> _ = p.add_argument("--n", type=int)
+    >>> try:
+    ...     p.parse_args(["--n", "x"])
+    ... except SystemExit as exc:
+    ...     print(exc.code)
+    2
+    """
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -54,7 +68,16 @@ def _thresholds(text: str) -> list[float]:
         ) from None
 
 
-def _positive(kind: Callable[[str], Any], minimum: int) -> Callable[[str], Any]:
+def at_least(kind: Callable[[str], Any], minimum: int) -> Callable[[str], Any]:
+    """An argparse type: ``kind(text)``, refused below ``minimum`` with a clear message.
+
+    Examples
+    --------
+    >>> from markovtest.cli import at_least
+    >>> at_least(int, 2)("5")
+    5
+    """
+
     def parse(text: str) -> Any:
         try:
             value = kind(text)
@@ -81,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     >>> args.threshold, args.max_order
     ([100.0], 7)
     """
-    p = _Parser(prog="markovtest", description=DESCRIPTION, epilog=EPILOG,
+    p = OneLineParser(prog="markovtest", description=DESCRIPTION, epilog=EPILOG,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     src = p.add_argument_group("input")
     src.add_argument("file", nargs="?", help="long-format .csv or .parquet file")
@@ -95,11 +118,11 @@ def build_parser() -> argparse.ArgumentParser:
     g = disc.add_mutually_exclusive_group()
     g.add_argument("--threshold", type=_thresholds, metavar="X[,X2...]",
                    help="engaging if state >= X (several cut points: more symbols)")
-    g.add_argument("--bins", type=_positive(int, 2), metavar="B", help="B equal-width bins")
-    g.add_argument("--quantiles", type=_positive(int, 2), metavar="Q",
+    g.add_argument("--bins", type=at_least(int, 2), metavar="B", help="B equal-width bins")
+    g.add_argument("--quantiles", type=at_least(int, 2), metavar="Q",
                    help="Q bins of about equal counts")
     m = p.add_argument_group("model")
-    m.add_argument("--max-order", type=_positive(int, 0), default=7, metavar="H",
+    m.add_argument("--max-order", type=at_least(int, 0), default=7, metavar="H",
                    help="highest order scored (default 7)")
     m.add_argument("--action-context", choices=["auto", "none", "current", "history"],
                    default="auto",
@@ -107,9 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "not at all (auto: current if --action is given)")
     m.add_argument("--parameters", choices=["observed", "full", "nonzero"], default="observed",
                    help="parameter and df convention (default observed)")
-    m.add_argument("--start", type=_positive(int, 0), metavar="N",
+    m.add_argument("--start", type=at_least(int, 0), metavar="N",
                    help="first scored index of every trajectory (default H)")
-    m.add_argument("--cv", type=_positive(int, 2), metavar="K",
+    m.add_argument("--cv", type=at_least(int, 2), metavar="K",
                    help="held-out log-likelihood by K-fold over arms")
     m.add_argument("--alpha", type=float, default=0.5,
                    help="additive smoothing of held-out predictions (default 0.5)")

@@ -8,7 +8,8 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NoReturn
+
+from markovtest.cli import OneLineParser, at_least
 
 __all__ = ["build_parser", "main"]
 
@@ -21,28 +22,8 @@ TARI: whom to call when calls are scarce and behaviour is not Markovian.
 """
 
 
-class _Parser(argparse.ArgumentParser):
-    """Errors are one line on stderr and exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid integer {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1; got {text}")
-    return value
-
-
-def _count(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"invalid integer {text!r}") from None
+_positive = at_least(int, 1)
+_count = at_least(int, -(2**62))  # any integer; the budget's range is checked with the population
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,9 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
     >>> build_parser().parse_args(["simulate", "--budget", "3"]).budget
     3
     """
-    p = _Parser(prog="tari", description=DESCRIPTION,
+    p = OneLineParser(prog="tari", description=DESCRIPTION,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     sim = sub.add_parser("simulate", help="compare policies on synthetic agents",
                          description="Simulate scheduling policies on the paper's synthetic "
                          "agents (test noise) and report engagement and TARI's relative "
