@@ -22,7 +22,7 @@ from _timing import best_of, report
 from sklearn.linear_model import LinearRegression
 
 from forecast import NextStateForecaster, rollout
-from policy.synthetic import make_agents, simulate
+from policy.synthetic import make_agents, simulate_agents
 
 
 def main() -> None:
@@ -35,7 +35,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    panel = simulate(make_agents(args.arms, random_state=0), n_steps=52, random_state=0)
+    panel = simulate_agents(make_agents(args.arms, random_state=0), n_steps=52, random_state=0)
     names = [f"arm{i}" for i in range(panel.n_arms)]
     T = panel.n_steps
     series = pd.DataFrame(panel.states.T, columns=names)

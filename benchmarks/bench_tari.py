@@ -18,7 +18,7 @@ import pandas as pd
 from _timing import best_of, report
 
 from forecast import ARXForecaster
-from policy import SyntheticConfig, make_agents, simulate, tari_index
+from policy import SyntheticConfig, make_agents, simulate_agents, tari_index
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
 from tests.policy.test_tari import algorithm1  # noqa: E402
@@ -30,8 +30,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     f = ARXForecaster(features=("feature",)).fit(
-        simulate(make_agents(1000, random_state=0), random_state=0))
-    now = simulate(make_agents(args.arms, config=SyntheticConfig.test(), random_state=1),
+        simulate_agents(make_agents(1000, random_state=0), random_state=0))
+    now = simulate_agents(make_agents(args.arms, config=SyntheticConfig.test(), random_state=1),
                    n_steps=10, random_state=1)
     t_batch, res = best_of(lambda: tari_index(f, now, 0.25, 52), args.repeat)
     t_loop, (u, v) = best_of(lambda: algorithm1(f, now, 0.25, 52), 1)

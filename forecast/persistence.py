@@ -44,8 +44,8 @@ def save_model(model: NextStateForecaster, path: str | os.PathLike[str],
     --------
     >>> import tempfile, os
     >>> from forecast import ARXForecaster, load_model, save_model
-    >>> from policy.synthetic import make_agents, simulate
-    >>> f = ARXForecaster(history=2).fit(simulate(make_agents(9, random_state=0),
+    >>> from policy.synthetic import make_agents, simulate_agents
+    >>> f = ARXForecaster(history=2).fit(simulate_agents(make_agents(9, random_state=0),
     ...                                           random_state=0))
     >>> path = os.path.join(tempfile.mkdtemp(), "m.skops")
     >>> save_model(f, path, metadata={"threshold": 0.25})

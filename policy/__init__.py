@@ -10,8 +10,14 @@ from .policies import (
     WhittlePolicy,
     make_policy,
 )
-from .simulation import SimulationResults, compare_policies
-from .synthetic import AGENT_TYPES, SyntheticAgents, SyntheticConfig, make_agents, simulate
+from .simulation import SimulationResults, simulate
+from .synthetic import (
+    AGENT_TYPES,
+    SyntheticAgents,
+    SyntheticConfig,
+    make_agents,
+    simulate_agents,
+)
 from .tari import TARIIndex, select_top, tari_index
 from .whittle import WhittleResult, whittle_index
 
@@ -29,11 +35,11 @@ __all__ = [
     "TARIPolicy",
     "WhittlePolicy",
     "WhittleResult",
-    "compare_policies",
     "make_agents",
     "make_policy",
     "select_top",
     "simulate",
+    "simulate_agents",
     "tari_index",
     "whittle_index",
 ]

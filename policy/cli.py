@@ -83,10 +83,10 @@ def _say(text: str) -> None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from .simulation import compare_policies
+    from .simulation import simulate
 
     names = [s.strip() for s in args.policies.split(",") if s.strip()]
-    res = compare_policies(names, n_arms=args.arms, budget=args.budget, horizon=args.horizon,
+    res = simulate(names, n_arms=args.arms, budget=args.budget, horizon=args.horizon,
                            runs=args.runs, seed=args.seed, n_train=args.train,
                            progress=not args.no_progress)
     out = Path(args.output_dir)
@@ -131,8 +131,8 @@ def _demo(args: argparse.Namespace) -> int:
     from markovtest import discretize, select_order
     from markovtest.datasets import load_heartsteps
 
-    from .simulation import compare_policies
-    from .synthetic import SyntheticConfig, make_agents, simulate
+    from .simulation import simulate
+    from .synthetic import SyntheticConfig, make_agents, simulate_agents
 
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -148,9 +148,9 @@ def _demo(args: argparse.Namespace) -> int:
 
     _say("\n2. Forecasting engagement: kNN forecaster on synthetic agents, h = 7, test agents "
          "with the higher test noise, random agents excluded:")
-    train, _ = split_arms(simulate(make_agents(1000, random_state=1), random_state=2),
+    train, _ = split_arms(simulate_agents(make_agents(1000, random_state=1), random_state=2),
                           (0.8, 0.2), random_state=0)
-    test = simulate(make_agents(150, config=SyntheticConfig.test(), random_state=3),
+    test = simulate_agents(make_agents(150, config=SyntheticConfig.test(), random_state=3),
                     random_state=4)
     types = test.features["type"].to_numpy() if test.features is not None else None
     test = test.subset(types != "random")
@@ -161,7 +161,7 @@ def _demo(args: argparse.Namespace) -> int:
     wf.plot(n_arms=6, threshold=0.25)[0].figure.savefig(out / "forecasts.png", dpi=100)
 
     _say("\n3. Whom to call: N = 60 synthetic arms, k = 6 calls a step, 20 steps, 2 runs:")
-    sim = compare_policies(["tari", "whittle", "round-robin", "random", "control"],
+    sim = simulate(["tari", "whittle", "round-robin", "random", "control"],
                            n_arms=60, budget=6, horizon=20, runs=2, n_train=400)
     _say(sim.curves().mean().round(1).to_frame("mean engagement (%)").to_string())
     _say("   relative improvement of TARI (%):")

@@ -78,10 +78,10 @@ class TARIPolicy(Policy):
     --------
     >>> import numpy as np
     >>> from forecast import KNNForecaster
-    >>> from policy import TARIPolicy, make_agents, simulate
-    >>> hist = simulate(make_agents(300, random_state=0), random_state=0)
+    >>> from policy import TARIPolicy, make_agents, simulate_agents
+    >>> hist = simulate_agents(make_agents(300, random_state=0), random_state=0)
     >>> pol = TARIPolicy(KNNForecaster(features=("feature",)), horizon=20).fit(hist)
-    >>> now = simulate(make_agents(9, random_state=1), n_steps=10, random_state=1)
+    >>> now = simulate_agents(make_agents(9, random_state=1), n_steps=10, random_state=1)
     >>> pol.choose(now, budget=2, rng=np.random.default_rng(0)).tolist()
     [5, 7]
     """
@@ -122,10 +122,10 @@ class MyopicPolicy(Policy):
     --------
     >>> import numpy as np
     >>> from forecast import ARXForecaster
-    >>> from policy import MyopicPolicy, make_agents, simulate
-    >>> hist = simulate(make_agents(90, random_state=0), random_state=0)
+    >>> from policy import MyopicPolicy, make_agents, simulate_agents
+    >>> hist = simulate_agents(make_agents(90, random_state=0), random_state=0)
     >>> pol = MyopicPolicy(ARXForecaster()).fit(hist)
-    >>> now = simulate(make_agents(9, random_state=1), n_steps=10, random_state=1)
+    >>> now = simulate_agents(make_agents(9, random_state=1), n_steps=10, random_state=1)
     >>> len(pol.choose(now, budget=3, rng=np.random.default_rng(0)))
     3
     """
@@ -266,12 +266,12 @@ class WhittlePolicy(Policy):
     Examples
     --------
     >>> import numpy as np
-    >>> from policy import WhittlePolicy, make_agents, simulate
-    >>> hist = simulate(make_agents(300, random_state=0), random_state=0)
+    >>> from policy import WhittlePolicy, make_agents, simulate_agents
+    >>> hist = simulate_agents(make_agents(300, random_state=0), random_state=0)
     >>> pol = WhittlePolicy(features=("feature",)).fit(hist)
     >>> pol.indices_.shape            # 3 clusters x 2 states
     (3, 2)
-    >>> now = simulate(make_agents(9, random_state=1), n_steps=10, random_state=1)
+    >>> now = simulate_agents(make_agents(9, random_state=1), n_steps=10, random_state=1)
     >>> len(pol.choose(now, budget=2, rng=np.random.default_rng(0)))
     2
     """

@@ -20,7 +20,7 @@ from .policies import (
     TARIPolicy,
     WhittlePolicy,
 )
-from .simulation import SimulationResults, compare_policies
+from .simulation import SimulationResults, simulate
 
 __all__ = ["GRID", "PAPER", "PAPER_GRID", "grid_comparison", "load_results", "main_comparison",
            "write_grid", "write_report"]
@@ -86,7 +86,7 @@ def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int
     >>> sorted(res.engagement)[:3]
     ['TARI', 'Whittle', 'Whittle 5 bins']
     """
-    return compare_policies(policies(), n_arms=n_arms, budget=budget, runs=runs, seed=seed,
+    return simulate(policies(), n_arms=n_arms, budget=budget, runs=runs, seed=seed,
                             progress=progress, n_jobs=n_jobs, **kwargs)
 
 
@@ -109,7 +109,7 @@ def grid_comparison(runs: int = 10, seed: int = 0, progress: bool = False, n_job
             res = main
         else:
             pols = {name: p for name, p in policies().items() if name in ("TARI", "Whittle")}
-            res = compare_policies(pols, n_arms=n, budget=k, runs=runs, seed=seed,
+            res = simulate(pols, n_arms=n, budget=k, runs=runs, seed=seed,
                                    progress=progress, n_jobs=n_jobs, **kwargs)
         cells[(n, k)] = res.improvement("TARI").loc["Whittle"]
     out = {}

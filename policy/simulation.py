@@ -12,10 +12,10 @@ import pandas as pd
 from markovtest import Panel
 
 from .policies import Policy, make_policy
-from .synthetic import SyntheticConfig, make_agents, simulate
+from .synthetic import SyntheticConfig, make_agents, simulate_agents
 from .tari import check_budget
 
-__all__ = ["SimulationResults", "compare_policies"]
+__all__ = ["SimulationResults", "simulate"]
 
 
 @dataclass
@@ -115,7 +115,7 @@ def _one_run(r: int, named: dict[str, Policy], seed: int, n_train: int, n_arms: 
     """One independent run: its own training population, test agents and seeds."""
     ss = np.random.SeedSequence([seed, r])
     s_train, s_hist, s_test, s_env, s_pol = (int(x) for x in ss.generate_state(5))
-    history = simulate(make_agents(n_train, random_state=s_train), random_state=s_hist)
+    history = simulate_agents(make_agents(n_train, random_state=s_train), random_state=s_hist)
     agents = make_agents(n_arms, config=test_config, random_state=s_test)
     out = {}
     for name, pol in named.items():
@@ -125,7 +125,7 @@ def _one_run(r: int, named: dict[str, Policy], seed: int, n_train: int, n_arms: 
     return out
 
 
-def compare_policies(
+def simulate(
     policies: Sequence[str] | dict[str, Policy] = ("tari", "whittle", "round-robin", "random",
                                                     "control"),
     n_arms: int = 90,
@@ -181,8 +181,8 @@ def compare_policies(
 
     Examples
     --------
-    >>> from policy import compare_policies
-    >>> res = compare_policies(["tari", "random", "control"], n_arms=30, budget=3,
+    >>> from policy import simulate
+    >>> res = simulate(["tari", "random", "control"], n_arms=30, budget=3,
     ...                        horizon=8, runs=2, n_train=300)
     >>> res.curves().shape
     (8, 3)

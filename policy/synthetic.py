@@ -28,7 +28,7 @@ import pandas as pd
 
 from markovtest import Panel
 
-__all__ = ["AGENT_TYPES", "SyntheticAgents", "SyntheticConfig", "make_agents", "simulate"]
+__all__ = ["AGENT_TYPES", "SyntheticAgents", "SyntheticConfig", "make_agents", "simulate_agents"]
 
 AGENT_TYPES = ("habit", "motivation", "random")
 
@@ -257,7 +257,7 @@ def schedule_actions(n_agents: int, n_steps: int, rng: np.random.Generator,
     return acts
 
 
-def simulate(agents: SyntheticAgents, n_steps: int = 52, actions: np.ndarray | None = None,
+def simulate_agents(agents: SyntheticAgents, n_steps: int = 52, actions: np.ndarray | None = None,
              random_state: Any = None) -> Panel:
     """Trajectories of the agents under a historical schedule (or given actions).
 
@@ -281,8 +281,8 @@ def simulate(agents: SyntheticAgents, n_steps: int = 52, actions: np.ndarray | N
 
     Examples
     --------
-    >>> from policy.synthetic import make_agents, simulate
-    >>> p = simulate(make_agents(30, random_state=1), random_state=2)
+    >>> from policy.synthetic import make_agents, simulate_agents
+    >>> p = simulate_agents(make_agents(30, random_state=1), random_state=2)
     >>> p
     Panel(n_arms=30, n_steps=52, observed states=1560, actions=yes, features=type, feature)
     >>> bool(((p.states >= 0) & (p.states <= 1)).all())

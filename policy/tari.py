@@ -67,10 +67,10 @@ def tari_index(forecaster: NextStateForecaster, history: Panel | History,
     Examples
     --------
     >>> from forecast import KNNForecaster
-    >>> from policy import make_agents, simulate, tari_index
-    >>> train = simulate(make_agents(300, random_state=0), random_state=0)
+    >>> from policy import make_agents, simulate_agents, tari_index
+    >>> train = simulate_agents(make_agents(300, random_state=0), random_state=0)
     >>> f = KNNForecaster(history=7, features=("feature",)).fit(train)
-    >>> now = simulate(make_agents(6, random_state=1), n_steps=10, random_state=1)
+    >>> now = simulate_agents(make_agents(6, random_state=1), n_steps=10, random_state=1)
     >>> res = tari_index(f, now, threshold=0.25, horizon=20)
     >>> res.u.tolist(), res.v.tolist()
     ([21, 18, 14, 20, 12, 19], [13, 10, 11, 21, 12, 8])

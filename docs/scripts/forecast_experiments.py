@@ -30,7 +30,7 @@ from forecast import (  # noqa: E402
     walk_forward,
 )
 from markovtest.datasets import load_heartsteps  # noqa: E402
-from policy.synthetic import SyntheticConfig, make_agents, simulate  # noqa: E402
+from policy.synthetic import SyntheticConfig, make_agents, simulate_agents  # noqa: E402
 
 N_AGENTS = 5000          # 4000 with training noise (train + validation), 1000 with test noise
 SEEDS = {"train_agents": 1, "train_history": 2, "test_agents": 3, "test_history": 4,
@@ -64,7 +64,7 @@ def effect_error(f, agents, history_panel, t: int, horizon: int) -> float:
         plan = np.zeros((len(agents), horizon))
         plan[:, 0] = a_t
         full = np.hstack([acts, plan]).astype(np.int8)
-        true = simulate(agents, n_steps=t + horizon + 1, actions=np.hstack(
+        true = simulate_agents(agents, n_steps=t + horizon + 1, actions=np.hstack(
             [full, np.zeros((len(agents), 1), np.int8)]), random_state=SEEDS["test_history"])
         paths[name] = true.states[:, t + 1: t + 1 + horizon]
     hist = history_panel.subset(np.arange(len(agents)))
@@ -80,11 +80,11 @@ def effect_error(f, agents, history_panel, t: int, horizon: int) -> float:
 def synthetic(out: Path) -> None:
     n_train = int(0.8 * N_AGENTS)
     agents = make_agents(n_train, random_state=SEEDS["train_agents"])
-    history = simulate(agents, random_state=SEEDS["train_history"])
+    history = simulate_agents(agents, random_state=SEEDS["train_history"])
     train, val = split_arms(history, (0.8, 0.2), random_state=SEEDS["split"])
     test_agents = make_agents(N_AGENTS - n_train, config=SyntheticConfig.test(),
                               random_state=SEEDS["test_agents"])
-    test = simulate(test_agents, random_state=SEEDS["test_history"])
+    test = simulate_agents(test_agents, random_state=SEEDS["test_history"])
     rows, fitted = [], {}
     for name, f in models(("feature",)).items():
         t0 = time.perf_counter()

@@ -20,9 +20,9 @@ from forecast import KNNForecaster, rollout  # noqa: E402
 from policy import (  # noqa: E402
     SyntheticConfig,
     WhittlePolicy,
-    compare_policies,
     make_agents,
     simulate,
+    simulate_agents,
     tari_index,
 )
 from policy.exceptions import NonIndexableWarning  # noqa: E402
@@ -30,9 +30,9 @@ from policy.exceptions import NonIndexableWarning  # noqa: E402
 
 def main(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    history = simulate(make_agents(1000, random_state=1), random_state=2)
+    history = simulate_agents(make_agents(1000, random_state=1), random_state=2)
     f = KNNForecaster(features=("feature",)).fit(history)
-    now = simulate(make_agents(9, config=SyntheticConfig.test(), random_state=3), n_steps=12,
+    now = simulate_agents(make_agents(9, config=SyntheticConfig.test(), random_state=3), n_steps=12,
                    random_state=4)
     idx = tari_index(f, now, threshold=0.25, horizon=52)
     table = pd.DataFrame({"type": now.features["type"], "s[t]": now.states[:, -1].round(3),
@@ -55,7 +55,7 @@ def main(out: Path) -> None:
     fig.savefig(out / "tari_rollouts.png", dpi=100)
     plt.close(fig)
 
-    res = compare_policies(["tari", "whittle", "myopic", "round-robin", "random", "control"],
+    res = simulate(["tari", "whittle", "myopic", "round-robin", "random", "control"],
                            n_arms=90, budget=9, horizon=30, runs=3, n_train=600, seed=0)
     text = ["N = 90, k = 9, 30 steps, 3 runs, seed 0, training population 600 agents",
             "", res.curves().mean().round(1).to_frame("mean engagement (%)").to_string(), "",

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from policy.synthetic import SyntheticConfig, make_agents, schedule_actions, simulate
+from policy.synthetic import SyntheticConfig, make_agents, schedule_actions, simulate_agents
 
 
 def test_parameters_follow_the_appendix():
@@ -48,8 +48,8 @@ def test_dynamics_rules():
 def test_random_agents_ignore_actions():
     a = make_agents(30, random_state=2)
     acts = np.ones((30, 52), dtype=np.int8)
-    p1 = simulate(a, actions=acts, random_state=5)
-    p0 = simulate(a, actions=np.zeros_like(acts), random_state=5)
+    p1 = simulate_agents(a, actions=acts, random_state=5)
+    p0 = simulate_agents(a, actions=np.zeros_like(acts), random_state=5)
     rnd = a.types == "random"
     np.testing.assert_array_equal(p1.states[rnd], p0.states[rnd])
     assert not np.allclose(p1.states[~rnd], p0.states[~rnd])
@@ -66,10 +66,10 @@ def test_schedules():
 
 
 def test_reproducible_and_bad_input():
-    a = simulate(make_agents(12, random_state=3), random_state=4)
-    b = simulate(make_agents(12, random_state=3), random_state=4)
+    a = simulate_agents(make_agents(12, random_state=3), random_state=4)
+    b = simulate_agents(make_agents(12, random_state=3), random_state=4)
     np.testing.assert_array_equal(a.states, b.states)
     with pytest.raises(ValueError, match="n_agents must be a positive integer"):
         make_agents(0)
     with pytest.raises(ValueError, match=r"actions must have shape \(3, 52\)"):
-        simulate(make_agents(3), actions=np.zeros((3, 10)))
+        simulate_agents(make_agents(3), actions=np.zeros((3, 10)))

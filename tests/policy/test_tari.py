@@ -10,11 +10,11 @@ from policy import (
     RoundRobinPolicy,
     TARIPolicy,
     WhittlePolicy,
-    compare_policies,
     make_agents,
     make_policy,
     select_top,
     simulate,
+    simulate_agents,
     tari_index,
     whittle_index,
 )
@@ -57,7 +57,7 @@ def algorithm1(model, panel, threshold, H):
 
 @pytest.fixture(scope="module")
 def training():
-    return simulate(make_agents(240, random_state=0), random_state=0)
+    return simulate_agents(make_agents(240, random_state=0), random_state=0)
 
 
 @pytest.mark.parametrize("model", [ARXForecaster(features=("feature",)),
@@ -65,7 +65,7 @@ def training():
                                    GBMForecaster(history=3, max_iter=30, step_index=True)])
 def test_batched_tari_equals_literal_algorithm_1(model, training):
     f = model.fit(training)
-    now = simulate(make_agents(25, random_state=4), n_steps=12, random_state=4)
+    now = simulate_agents(make_agents(25, random_state=4), n_steps=12, random_state=4)
     res = tari_index(f, now, threshold=0.25, horizon=15)
     u, v = algorithm1(f, now, 0.25, 15)
     np.testing.assert_array_equal(res.u, u)
@@ -98,7 +98,7 @@ def test_budget_errors(budget, match):
 
 def test_cooldown_blocks_recent_calls(training):
     pol = TARIPolicy(ARXForecaster(), cooldown=3, horizon=10).fit(training)
-    now = simulate(make_agents(10, random_state=2), n_steps=10, random_state=2)
+    now = simulate_agents(make_agents(10, random_state=2), n_steps=10, random_state=2)
     now.actions[:, -4:] = 0
     now.actions[[1, 4], -3] = 1            # called two steps ago
     chosen = pol.choose(now, 8, np.random.default_rng(0))
@@ -120,7 +120,7 @@ def test_simple_baselines():
 def test_myopic_picks_the_largest_one_step_gain(training):
     f = ARXForecaster().fit(training)
     pol = MyopicPolicy(f, refit=False)
-    now = simulate(make_agents(12, random_state=3), n_steps=10, random_state=3)
+    now = simulate_agents(make_agents(12, random_state=3), n_steps=10, random_state=3)
     chosen = pol.choose(now, 3, np.random.default_rng(0))
     from forecast import history_from_panel
 
@@ -144,18 +144,18 @@ def test_whittle_policy_model(bins, history, training):
         assert reach <= {(e * k + x) % n for x in range(k)}
     res = whittle_index(P, pol.rewards_, discount=0.95)
     np.testing.assert_allclose(pol.indices_, res.indices)
-    now = simulate(make_agents(9, random_state=5), n_steps=8, random_state=5)
+    now = simulate_agents(make_agents(9, random_state=5), n_steps=8, random_state=5)
     assert len(pol.choose(now, 3, np.random.default_rng(0))) == 3
 
 
 def test_compare_policies_is_reproducible():
     kw = {"n_arms": 12, "budget": 2, "horizon": 6, "runs": 2, "n_train": 120, "seed": 3}
-    a = compare_policies(["tari", "round-robin", "control"], **kw)
-    b = compare_policies(["tari", "round-robin", "control"], **kw)
+    a = simulate(["tari", "round-robin", "control"], **kw)
+    b = simulate(["tari", "round-robin", "control"], **kw)
     for name in a.engagement:
         np.testing.assert_array_equal(a.engagement[name], b.engagement[name])
     imp = a.improvement()
     assert list(imp.index) == ["round-robin", "control"]
     assert {"mean", "ci_low", "ci_high", "max"} <= set(imp.columns)
     with pytest.raises(ValueError, match=r"budget \(20\) is larger than the population"):
-        compare_policies(["control"], n_arms=12, budget=20)
+        simulate(["control"], n_arms=12, budget=20)

@@ -22,7 +22,7 @@ machine; the N = 90 results are identical with one process.)
 * **Readings of the generator**: ``±`` as symmetric noise, additive drops, states clipped
   to [0, 1], the noisy feature as the type index plus Gaussian noise (sd 0.5), the first
   decision at the agents' initial states with the history window padded by that state
-  (:mod:`policy.synthetic`, :func:`policy.compare_policies`). Each is a parameter.
+  (:mod:`policy.synthetic`, :func:`policy.simulate`). Each is a parameter.
 * **Forecaster**: TARI here uses the kNN forecaster (:doc:`/user_guide/forecasting`), not
   the paper's LSTM; it misjudges what a call does to a habit former at 0 (see
   :doc:`/user_guide/scheduling`), which costs TARI calls.
