@@ -30,6 +30,10 @@ class WalkForwardResults:
         The recursive forecasts (NaN where none was made).
     panel : markovtest.Panel
         The evaluated panel.
+
+    Examples
+    --------
+    See :func:`walk_forward` and :meth:`plot`.
     """
 
     def __init__(self, table: pd.DataFrame, mae_1: float, mae_end: float, paths: np.ndarray,

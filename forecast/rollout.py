@@ -30,9 +30,19 @@ class History:
         The current step t of each arm.
     arms : numpy.ndarray, shape (n_arms,)
         Arm identifiers.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from forecast import History
+    >>> h = History(np.array([[0.5, 0.6]]), np.array([[0.0]]), None, np.array([1]),
+    ...             np.array(["a"]))
+    >>> h.states.shape
+    (1, 2)
     """
 
     states: np.ndarray
+
     actions: np.ndarray
     features: np.ndarray | None
     step: np.ndarray
@@ -109,6 +119,10 @@ class RolloutResult:
         none, or when ``stop_below`` is None).
     arms : numpy.ndarray
         Arm identifiers.
+
+    Examples
+    --------
+    See :func:`rollout`.
     """
 
     paths: np.ndarray

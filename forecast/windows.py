@@ -147,6 +147,10 @@ class Windows:
     t : numpy.ndarray of int, shape (n_windows,)
         Step t at which the forecast is made.
     layout : WindowLayout
+
+    Examples
+    --------
+    See :func:`sliding_windows`.
     """
 
     X: np.ndarray

@@ -28,6 +28,13 @@ class ARXOrderResults:
         p-1 is rejected at ``level``; 0 if none is).
     models : list of statsmodels RegressionResults
         The fitted regressions, one per lag.
+
+    Examples
+    --------
+    >>> from markovtest import arx_order_test
+    >>> res = arx_order_test([[0.1, 0.3, 0.2, 0.4, 0.3, 0.5, 0.4, 0.6]] * 3, max_lag=1)
+    >>> list(res.table.index), len(res.models)
+    ([0, 1], 2)
     """
 
     def __init__(self, table: pd.DataFrame, selected: dict[str, int], models: list[Any]) -> None:

@@ -43,6 +43,13 @@ class MarkovChainResults:
         ``-2 llf + 2 n_params`` and ``-2 llf + n_params log(nobs)``.
     parameters : str
         The parameter-counting convention.
+
+    Examples
+    --------
+    >>> from markovtest import fit_chain
+    >>> res = fit_chain([0, 1, 1, 0, 1], order=1)
+    >>> res.nobs, res.n_params, round(res.aic, 3)
+    (4, 2, 6.773)
     """
 
     def __init__(self, counts: TransitionCounts, parameters: str) -> None:

@@ -130,6 +130,13 @@ class TransitionCounts:
         Number of transitions counted.
     n_arms : int
         Number of arms in the data.
+
+    Examples
+    --------
+    >>> from markovtest import transition_counts
+    >>> c = transition_counts([0, 1, 1, 0, 1], order=1)
+    >>> c.contexts.tolist(), c.counts.tolist(), c.n_targets
+    ([0, 1], [[0, 2], [1, 1]], 4)
     """
 
     order: int

@@ -89,6 +89,13 @@ class MarkovTestResult:
         Degrees-of-freedom convention.
     n_boot : int
         Number of bootstrap replicates (0 unless ``method="bootstrap"``).
+
+    Examples
+    --------
+    >>> from markovtest import markov_test
+    >>> res = markov_test([0, 1, 0, 1, 1, 0, 1, 0, 0, 1], order=0)
+    >>> res.df, res.method
+    (1, 'g2')
     """
 
     statistic: float
@@ -274,6 +281,13 @@ class OrderSelectionResults:
         Parameter-counting convention.
     counts : TransitionCounts
         Counts at ``max_order``; lower orders are its margins.
+
+    Examples
+    --------
+    >>> from markovtest import select_order
+    >>> res = select_order([0, 0, 1, 1] * 10, max_order=2)
+    >>> res.nobs, res.selected["bic"]
+    (38, 2)
     """
 
     def __init__(self, table: pd.DataFrame, selected: dict[str, int], counts: TransitionCounts,

@@ -33,6 +33,17 @@ class Policy:
     ``choose(panel, budget, rng)`` gets every arm's trajectory up to now (the current
     state observed, its action not yet taken) and returns the positions of the arms to act
     on, at most ``budget`` of them.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest import as_panel
+    >>> from policy import Policy
+    >>> class FirstArms(Policy):
+    ...     def choose(self, panel, budget, rng):
+    ...         return np.arange(budget)
+    >>> FirstArms().fit(as_panel([[0.5]] * 3)).choose(as_panel([[0.5]] * 3), 2, None).tolist()
+    [0, 1]
     """
 
     name = "policy"

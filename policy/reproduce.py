@@ -145,7 +145,24 @@ def markdown_table(df: pd.DataFrame) -> str:
 
 
 def load_results(folder: Path) -> SimulationResults:
-    """Read back the simulation results a report was written from (npz + settings.json)."""
+    """Read back the simulation results a report was written from (npz + settings.json).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from policy import SimulationResults
+    >>> from policy.reproduce import load_results, write_report
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> res = SimulationResults({"TARI": np.array([[0.5, 0.4]]),
+    ...                          "control": np.array([[0.25, 0.2]])},
+    ...                         {"n_arms": 3, "budget": 1, "horizon": 2, "runs": 1, "seed": 0,
+    ...                          "n_train": 10})
+    >>> _ = write_report(res, folder)
+    >>> load_results(folder).engagement["control"].tolist()
+    [[0.25, 0.2]]
+    """
     with np.load(folder / "engagement_runs.npz") as data:
         engagement = {k: data[k] for k in data.files}
     settings = json.loads((folder / "settings.json").read_text())
@@ -153,7 +170,18 @@ def load_results(folder: Path) -> SimulationResults:
 
 
 def write_grid(tables: dict[str, pd.DataFrame], out: Path) -> str:
-    """Write the N and k tables (CSV) and return them as Markdown."""
+    """Write the N and k tables (CSV) and return them as Markdown.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import pandas as pd
+    >>> from policy.reproduce import write_grid
+    >>> t = pd.DataFrame({"mean": [40.0]}, index=pd.Index(["N=90, k=1"], name="setting"))
+    >>> print(write_grid({"budget": t}, Path(tempfile.mkdtemp())).splitlines()[-1])
+    | N=90, k=1 | 40.0 |
+    """
     out.mkdir(parents=True, exist_ok=True)
     lines = ["## TARI against the binary Whittle baseline, varying N and k (%)", ""]
     for name, table in tables.items():
@@ -163,7 +191,12 @@ def write_grid(tables: dict[str, pd.DataFrame], out: Path) -> str:
 
 
 def write_report(res: SimulationResults, out: Path) -> str:
-    """Write the Markdown report, the CSV tables and the engagement figure; return the text."""
+    """Write the Markdown report, the CSV tables and the engagement figure; return the text.
+
+    Examples
+    --------
+    See :func:`load_results`.
+    """
     out.mkdir(parents=True, exist_ok=True)
     np.savez(str(out / "engagement_runs.npz"), **res.engagement)  # type: ignore[arg-type]
     (out / "settings.json").write_text(json.dumps(res.settings, indent=2) + "\n")

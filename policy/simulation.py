@@ -28,6 +28,17 @@ class SimulationResults:
         Share of the non-random arms at or above the threshold after each step's actions.
     settings : dict
         Arms, budget, horizon, runs, seed, threshold.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from policy import SimulationResults
+    >>> res = SimulationResults({"TARI": np.array([[0.5, 0.4]]),
+    ...                          "control": np.array([[0.25, 0.2]])}, {"horizon": 2})
+    >>> res.improvement().round(1)
+             mean  ci_low  ci_high    max
+    vs
+    control 100.0     NaN      NaN  100.0
     """
 
     engagement: dict[str, np.ndarray]

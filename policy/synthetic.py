@@ -62,6 +62,12 @@ class SyntheticConfig:
     feature_noise : float
         The "demographic" feature of an agent is its type index (0, 1, 2) plus Gaussian
         noise of this standard deviation (0.5).
+
+    Examples
+    --------
+    >>> from policy import SyntheticConfig
+    >>> SyntheticConfig().habit_drop, SyntheticConfig(multiplicative_drop=True).multiplicative_drop
+    (0.03, True)
     """
 
     habit_start: float = 0.75
@@ -109,6 +115,13 @@ class SyntheticAgents:
         The noisy type feature.
     config : SyntheticConfig
         The parameters they were drawn with.
+
+    Examples
+    --------
+    >>> from policy import make_agents
+    >>> agents = make_agents(3, random_state=0)
+    >>> len(agents), agents.types.tolist()
+    (3, ['habit', 'motivation', 'random'])
     """
 
     types: np.ndarray

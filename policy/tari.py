@@ -28,6 +28,10 @@ class TARIIndex:
         The same if we never act.
     arms : numpy.ndarray
         Arm identifiers.
+
+    Examples
+    --------
+    See :func:`tari_index`.
     """
 
     index: np.ndarray

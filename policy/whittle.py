@@ -27,6 +27,10 @@ class WhittleResult:
         Whether each arm is indexable (its passive set grows with the subsidy).
     method : str
     discount : float
+
+    Examples
+    --------
+    See :func:`whittle_index`.
     """
 
     indices: np.ndarray
