@@ -130,6 +130,13 @@ class RolloutResult:
     arms: np.ndarray
 
 
+def check_horizon(horizon: Any) -> int:
+    """The forecast horizon must be a positive integer."""
+    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
+        raise ValueError(f"horizon must be a positive integer; got {horizon!r}")
+    return int(horizon)
+
+
 def _plan(plan: Any, n_arms: int, horizon: int) -> np.ndarray:
     if isinstance(plan, str):
         if plan == "never":
@@ -197,8 +204,7 @@ def rollout(
     >>> res.paths.round(2).tolist(), res.stopped_at.tolist()
     ([[0.45, 0.35, 0.25, nan]], [3])
     """
-    if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
-        raise ValueError(f"horizon must be a positive integer; got {horizon!r}")
+    horizon = check_horizon(horizon)
     if not hasattr(forecaster, "layout_"):
         raise ValueError("the forecaster is not fitted; call fit first")
     hist = history_from_panel(forecaster, history) if isinstance(history, Panel) else history

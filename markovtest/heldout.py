@@ -23,11 +23,10 @@ __all__ = ["heldout_loglik"]
 
 def smoothed_probabilities(
     train: TransitionCounts, contexts: np.ndarray, alpha: float, fallback: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Additively smoothed next-state probabilities of ``contexts`` under ``train``.
+) -> np.ndarray:
+    """Additively smoothed next-state probabilities (len(contexts), k) under ``train``.
 
-    Contexts that ``train`` never saw take the rows of ``fallback``. Returns the
-    probabilities (len(contexts), k) and the mask of contexts found.
+    Contexts that ``train`` never saw take the rows of ``fallback``.
     """
     pos = np.searchsorted(train.contexts, contexts)
     found = pos < len(train.contexts)
@@ -35,7 +34,7 @@ def smoothed_probabilities(
     probs = fallback.copy()
     rows = train.counts[pos[found]].astype(float)
     probs[found] = (rows + alpha) / (rows.sum(axis=1, keepdims=True) + train.k * alpha)
-    return probs, found
+    return probs
 
 
 def backoff_loglik(
@@ -51,7 +50,7 @@ def backoff_loglik(
     observed = test.counts > 0
     for h in range(train.order + 1):
         width = context_width(k, h, mode)
-        probs, _ = smoothed_probabilities(
+        probs = smoothed_probabilities(
             train.marginalize(h), test.contexts % width, alpha, probs
         )
         with np.errstate(divide="ignore"):

@@ -23,7 +23,6 @@ TARI: whom to call when calls are scarce and behaviour is not Markovian.
 
 
 _positive = at_least(int, 1)
-_count = at_least(int, -(2**62))  # any integer; the budget's range is checked with the population
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "agents (test noise) and report engagement and TARI's relative "
                          "improvement with 95 % intervals over runs.")
     sim.add_argument("--arms", type=_positive, default=90, help="N arms (default 90)")
-    sim.add_argument("--budget", type=_count, default=9, help="k actions a step (default 9)")
+    sim.add_argument("--budget", type=int, default=9, help="k actions a step (default 9)")
     sim.add_argument("--horizon", type=_positive, default=52, help="steps (default 52)")
     sim.add_argument("--runs", type=_positive, default=10, help="independent runs (default 10)")
     sim.add_argument("--seed", type=int, default=0, help="seed (default 0)")

@@ -68,7 +68,23 @@ def _cooldown_eligible(panel: Panel, cooldown: int) -> np.ndarray | None:
     return ~(recent == 1).any(axis=1)
 
 
-class TARIPolicy(Policy):
+class _ForecastingPolicy(Policy):
+    """A policy that ranks arms with a next-state forecaster fitted on the history."""
+
+    def __init__(self, forecaster: NextStateForecaster, cooldown: int = 0,
+                 refit: bool = True) -> None:
+        self.forecaster = forecaster
+        self.cooldown = cooldown
+        self.refit = refit
+
+    def fit(self, history: Panel) -> Policy:
+        """Fit the forecaster on historical trajectories (unless fitted and ``refit=False``)."""
+        if self.refit or not hasattr(self.forecaster, "layout_"):
+            self.forecaster.fit(history)
+        return self
+
+
+class TARIPolicy(_ForecastingPolicy):
     """Act on the arms with the largest TARI index (Algorithm 1), ties at random.
 
     Parameters
@@ -101,17 +117,9 @@ class TARIPolicy(Policy):
 
     def __init__(self, forecaster: NextStateForecaster, threshold: float = 0.25,
                  horizon: int = 52, cooldown: int = 0, refit: bool = True) -> None:
-        self.forecaster = forecaster
+        super().__init__(forecaster, cooldown, refit)
         self.threshold = threshold
         self.horizon = horizon
-        self.cooldown = cooldown
-        self.refit = refit
-
-    def fit(self, history: Panel) -> TARIPolicy:
-        """Fit the forecaster on historical trajectories."""
-        if self.refit or not hasattr(self.forecaster, "layout_"):
-            self.forecaster.fit(history)
-        return self
 
     def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
         """The ``budget`` arms with the largest TARI index."""
@@ -120,7 +128,7 @@ class TARIPolicy(Policy):
         return select_top(idx.index, budget, rng, _cooldown_eligible(panel, self.cooldown))
 
 
-class MyopicPolicy(Policy):
+class MyopicPolicy(_ForecastingPolicy):
     """Act on the arms whose one-step forecast gains most from acting now.
 
     Parameters
@@ -142,18 +150,6 @@ class MyopicPolicy(Policy):
     """
 
     name = "myopic"
-
-    def __init__(self, forecaster: NextStateForecaster, cooldown: int = 0,
-                 refit: bool = True) -> None:
-        self.forecaster = forecaster
-        self.cooldown = cooldown
-        self.refit = refit
-
-    def fit(self, history: Panel) -> MyopicPolicy:
-        """Fit the forecaster on historical trajectories."""
-        if self.refit or not hasattr(self.forecaster, "layout_"):
-            self.forecaster.fit(history)
-        return self
 
     def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
         """The ``budget`` arms with the largest one-step gain."""

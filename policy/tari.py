@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from forecast import History, NextStateForecaster, history_from_panel, rollout
+from forecast.rollout import check_horizon
 from markovtest import Panel
 
 __all__ = ["TARIIndex", "select_top", "tari_index"]
@@ -91,7 +92,7 @@ def tari_index(forecaster: NextStateForecaster, history: Panel | History,
         None if hist.features is None else np.vstack([hist.features, hist.features]),
         np.concatenate([hist.step, hist.step]), np.concatenate([hist.arms, hist.arms]),
     )
-    plan = np.zeros((2 * n, 1 if horizon < 1 else horizon))
+    plan = np.zeros((2 * n, check_horizon(horizon)))
     plan[:n, 0] = 1
     res = rollout(forecaster, both, plan, horizon=horizon, stop_below=threshold)
     u, v = res.stopped_at[:n], res.stopped_at[n:]

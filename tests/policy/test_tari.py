@@ -159,3 +159,14 @@ def test_compare_policies_is_reproducible():
     assert {"mean", "ci_low", "ci_high", "max"} <= set(imp.columns)
     with pytest.raises(ValueError, match=r"budget \(20\) is larger than the population"):
         simulate(["control"], n_arms=12, budget=20)
+
+
+def test_tari_index_bad_input(training):
+    f = ARXForecaster().fit(training)
+    now = simulate_agents(make_agents(3, random_state=1), n_steps=10, random_state=1)
+    with pytest.raises(ValueError, match="horizon must be a positive integer; got 0"):
+        tari_index(f, now, horizon=0)
+    with pytest.raises(ValueError, match=r"threshold must be in \[0, 1\]"):
+        tari_index(f, now, threshold=25)
+    with pytest.raises(ValueError, match="not fitted"):
+        tari_index(ARXForecaster(), now)
