@@ -4,7 +4,8 @@ from .evaluation import WalkForwardResults, walk_forward
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
 from .persistence import load_model, save_model
 from .regressors import ARXRegressor
-from .rollout import History, RolloutResult, history_from_panel, rollout
+from .rollout import History, RolloutResult, history_from_panel, history_status, rollout
+from .scale import StateScale
 from .windows import WindowLayout, Windows, sliding_windows, split_arms
 
 __all__ = [
@@ -15,10 +16,12 @@ __all__ = [
     "KNNForecaster",
     "NextStateForecaster",
     "RolloutResult",
+    "StateScale",
     "WalkForwardResults",
     "WindowLayout",
     "Windows",
     "history_from_panel",
+    "history_status",
     "load_model",
     "rollout",
     "save_model",

@@ -12,7 +12,7 @@ from markovtest import Panel
 from .forecasters import NextStateForecaster
 from .windows import check_unit_states, feature_matrix, require_actions
 
-__all__ = ["History", "RolloutResult", "history_from_panel", "rollout"]
+__all__ = ["History", "RolloutResult", "history_from_panel", "history_status", "rollout"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,59 @@ class History:
     arms: np.ndarray
 
 
+def _window_rows(forecaster: NextStateForecaster, panel: Panel
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each arm's last window, its last observed step, and why it is unusable ("" if usable)."""
+    layout = forecaster.layout_
+    check_unit_states(panel)
+    acts = require_actions(panel)
+    h = layout.history
+    observed = ~np.isnan(panel.states)
+    has = observed.any(axis=1)
+    last = np.where(has, panel.n_steps - 1 - np.argmax(observed[:, ::-1], axis=1), -1)
+    cols = last[:, None] - np.arange(h)[None, :]
+    rows = np.arange(panel.n_arms)[:, None]
+    safe = np.clip(cols, 0, None)
+    states = panel.states[rows, safe]
+    actions = acts[rows, safe[:, 1:]].astype(float) if h > 1 else np.empty((panel.n_arms, 0))
+    reason = np.full(panel.n_arms, "", dtype=object)
+    short = has & ((last < h - 1) | np.isnan(states).any(axis=1))
+    reason[short] = f"fewer than {h} consecutive observed states ending at the last one"
+    if layout.action_history:
+        no_act = has & ~short & (actions < 0).any(axis=1)
+        reason[no_act] = f"a missing action among the {h - 1} steps before the last state"
+    reason[~has] = "no observed state"
+    return states, actions, last, reason, panel.arms
+
+
+def history_status(forecaster: NextStateForecaster, panel: Panel) -> np.ndarray:
+    """Why each arm's history cannot start a forecast ("" where it can).
+
+    Parameters
+    ----------
+    forecaster : NextStateForecaster
+        A fitted forecaster (its layout says how much history is needed).
+    panel : markovtest.Panel
+        Trajectories up to now.
+
+    Returns
+    -------
+    numpy.ndarray of str, shape (n_arms,)
+        Empty for a usable arm, otherwise the reason.
+
+    Examples
+    --------
+    >>> from markovtest import as_panel
+    >>> from forecast import ARXForecaster
+    >>> from forecast.rollout import history_status
+    >>> f = ARXForecaster(history=2).fit(as_panel([[0.9, 0.8, 0.7, 0.6]] * 3,
+    ...                                           actions=[[0, 1, 0, 0]] * 3))
+    >>> history_status(f, as_panel([[0.7, 0.6], [0.5, None]], actions=[[0, 0], [0, 0]])).tolist()
+    ['', 'fewer than 2 consecutive observed states ending at the last one']
+    """
+    return _window_rows(forecaster, panel)[3]
+
+
 def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History:
     """Each arm's last ``history`` observed states and actions, ending at its last observed state.
 
@@ -68,6 +121,10 @@ def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History
     ValueError
         If an arm's history is too short or has a gap (the first such arms are named).
 
+    See Also
+    --------
+    history_status : Which arms are usable, and why the others are not.
+
     Examples
     --------
     >>> from markovtest import as_panel
@@ -79,31 +136,17 @@ def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History
     >>> h.states.tolist(), h.actions.tolist(), h.step.tolist()
     ([[0.7, 0.8], [0.5, 0.6]], [[1.0], [1.0]], [2, 1])
     """
-    layout = forecaster.layout_
-    check_unit_states(panel)
-    acts = require_actions(panel)
-    h = layout.history
-    observed = ~np.isnan(panel.states)
-    has = observed.any(axis=1)
-    last = np.where(has, panel.n_steps - 1 - np.argmax(observed[:, ::-1], axis=1), -1)
-    cols = last[:, None] - np.arange(h)[None, :]
-    ok = has & (last >= h - 1)
-    rows = np.arange(panel.n_arms)[:, None]
-    safe = np.clip(cols, 0, None)
-    states = panel.states[rows, safe]
-    ok &= ~np.isnan(states).any(axis=1)
-    actions = acts[rows, safe[:, 1:]].astype(float) if h > 1 else np.empty((panel.n_arms, 0))
-    if layout.action_history:
-        ok &= (actions >= 0).all(axis=1)
-    if not ok.all():
-        bad = panel.arms[~ok]
+    states, actions, last, reason, arms = _window_rows(forecaster, panel)
+    bad = reason != ""
+    if bad.any():
+        h = forecaster.layout_.history
         raise ValueError(
-            f"{len(bad)} arm(s) lack {h} consecutive observed states"
-            f"{' and actions' if layout.action_history else ''} ending at their last "
-            f"observation (e.g. arm {', '.join(map(repr, bad[:3].tolist()))}); the history is "
-            "too short"
+            f"{int(bad.sum())} arm(s) lack {h} consecutive observed states"
+            f"{' and actions' if forecaster.layout_.action_history else ''} ending at their "
+            f"last observation (e.g. arm {', '.join(map(repr, arms[bad][:3].tolist()))}); the "
+            "history is too short"
         )
-    return History(states, actions, feature_matrix(panel, layout), last, panel.arms)
+    return History(states, actions, feature_matrix(panel, forecaster.layout_), last, arms)
 
 
 @dataclass(frozen=True)

@@ -555,7 +555,8 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
     Parameters
     ----------
     path : str or path-like
-        ``.parquet``/``.pq`` files are read with pyarrow; anything else as CSV.
+        ``.parquet``/``.pq`` files and directories of Parquet files are read with
+        pyarrow; anything else as CSV.
 
     Returns
     -------
@@ -577,7 +578,7 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
     if not os.path.exists(path):
         raise ValueError(f"file {path!r} does not exist")
     try:
-        if path.lower().endswith((".parquet", ".pq")):
+        if os.path.isdir(path) or path.lower().endswith((".parquet", ".pq")):
             df = pd.read_parquet(path)
         else:
             df = pd.read_csv(path)

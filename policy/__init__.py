@@ -1,5 +1,8 @@
 """policy: TARI, the Whittle index, baselines and simulations."""
 
+from .calls import CallList, rank_arms, resolve_budget, score_arms, select_calls
+from .deployment import Columns, Deployment, fit_deployment, load_deployment, read_panel
+from .evaluation import CriticalRule, EvaluationResults, evaluate
 from .policies import (
     ControlPolicy,
     MyopicPolicy,
@@ -23,7 +26,12 @@ from .whittle import WhittleResult, whittle_index
 
 __all__ = [
     "AGENT_TYPES",
+    "CallList",
+    "Columns",
     "ControlPolicy",
+    "CriticalRule",
+    "Deployment",
+    "EvaluationResults",
     "MyopicPolicy",
     "Policy",
     "RandomPolicy",
@@ -35,8 +43,16 @@ __all__ = [
     "TARIPolicy",
     "WhittlePolicy",
     "WhittleResult",
+    "evaluate",
+    "fit_deployment",
+    "load_deployment",
     "make_agents",
     "make_policy",
+    "rank_arms",
+    "read_panel",
+    "resolve_budget",
+    "score_arms",
+    "select_calls",
     "select_top",
     "simulate",
     "simulate_agents",

@@ -9,6 +9,9 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import pandas as pd
+
+from forecast import StateScale
 from markovtest.cli import OneLineParser, at_least
 
 __all__ = ["build_parser", "main"]
@@ -17,12 +20,42 @@ DESCRIPTION = """\
 TARI: whom to call when calls are scarce and behaviour is not Markovian.
 
   tari demo                     a one-minute tour on built-in data
+  tari fit HISTORY ...          train a forecaster on your own long-format file
+  tari rank CURRENT ...         the weekly call list from a fitted model
+  tari evaluate HISTORY ...     compare policies on your data by counterfactual replay
   tari simulate ...             compare policies on the paper's synthetic agents
   tari reproduce synthetic ...  the paper's synthetic experiment (N = 90, k = 9) as a report
 """
 
 
 _positive = at_least(int, 1)
+_nonnegative = at_least(int, 0)
+
+
+def _columns_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--arm", required=True, help="column of the arm (person) identifier")
+    p.add_argument("--time", required=True, help="column of the time step (week)")
+    p.add_argument("--state", required=True, help="column of the state (engagement)")
+    p.add_argument("--action", required=True, help="column of the action (0/1: called)")
+    p.add_argument("--features", default="", metavar="COLS",
+                   help="comma-separated static per-arm feature columns")
+    p.add_argument("--state-scale", nargs=2, type=float, default=(0.0, 1.0),
+                   metavar=("LOW", "HIGH"),
+                   help="declared range of the raw states, mapped to [0, 1] (default 0 1); "
+                        "a state outside it is an error")
+    p.add_argument("--log-scale", action="store_true",
+                   help="map log(1 + x - LOW) / log(1 + HIGH - LOW) (for counts)")
+    p.add_argument("--missing-action", choices=["keep", "0"], default="keep",
+                   help="keep a missing action missing (default) or read it as 0 where the "
+                        "state was recorded")
+
+
+def _engine_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--engine", choices=["local", "dask"], default="local",
+                   help="local: this process (default); dask: a Dask cluster")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler address (default with --engine dask: a local "
+                        "cluster on this machine)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -71,6 +104,79 @@ def build_parser() -> argparse.ArgumentParser:
                      help="runs in parallel processes (default 2; results do not depend on it)")
     rep.add_argument("--no-grid", action="store_true",
                      help="skip the tables varying N (30, 90, 120, 600) and k (1, 9, 18)")
+    _engine_args(rep)
+    fit = sub.add_parser("fit", help="train a forecaster on your own history file",
+                         description="Train a next-state forecaster on a long-format CSV or "
+                         "Parquet file (one row per arm and time) and write a safe model file "
+                         "(skops: no code runs on load) that remembers the columns, the state "
+                         "scale, the threshold and the versions.")
+    fit.add_argument("history", metavar="HISTORY", help="CSV or Parquet file, or directory")
+    _columns_args(fit)
+    fit.add_argument("--model", choices=["arx", "gbm", "knn"], default="arx")
+    fit.add_argument("--history", dest="history_length", type=_positive, default=8,
+                     metavar="H", help="past states in a window (default 8)")
+    fit.add_argument("--threshold", type=float,
+                     help="engagement threshold in the state's own units, stored for rank")
+    fit.add_argument("--seed", type=int, default=0, help="seed of the gbm model (default 0)")
+    fit.add_argument("--output", required=True, metavar="MODEL", help="model file (.skops)")
+    rank = sub.add_parser("rank", help="the weekly call list",
+                          description="Rank every arm of CURRENT by its TARI index under a "
+                          "model from `tari fit` and write the calls, best first, with the "
+                          "index and the two forecasts behind it. Arms that cannot be ranked "
+                          "or called are written beside it (*_skipped.csv) with the reason.")
+    rank.add_argument("current", metavar="CURRENT",
+                      help="CSV or Parquet file, or directory of Parquet files")
+    rank.add_argument("--model", required=True, metavar="MODEL")
+    rank.add_argument("--budget", required=True, metavar="K|FRACTION",
+                      help="calls to make, or a fraction of the arms (0.02)")
+    rank.add_argument("--threshold", type=float,
+                      help="engagement threshold in the state's units (default: the model's)")
+    rank.add_argument("--horizon", type=_positive, default=52,
+                      help="forecast horizon H (default 52)")
+    rank.add_argument("--cooldown", type=_nonnegative, default=0, metavar="W",
+                      help="do not call arms called in the W steps before now (default 0)")
+    rank.add_argument("--max-age", type=_nonnegative, metavar="N",
+                      help="skip arms whose last state is over N steps older than the "
+                           "latest (default: no limit)")
+    rank.add_argument("--seed", type=int, default=0, help="breaks ties (default 0)")
+    rank.add_argument("--output", required=True, metavar="CALLS.csv")
+    _engine_args(rank)
+    ev = sub.add_parser("evaluate", help="compare policies on your data by replay",
+                        description="The paper's real-data evaluation: policies learn from "
+                        "training arms and schedule the test arms; where a policy's action "
+                        "differs from the record a counterfactual forecaster trained on all "
+                        "arms supplies the states (Method 1), or one state before the arm "
+                        "leaves (Method 2). Writes the paper's metric table, drops prevented "
+                        "vs control and high dropout-risk arms reached (Markdown, CSV, PNG).")
+    ev.add_argument("history", metavar="HISTORY", help="CSV or Parquet file, or directory")
+    _columns_args(ev)
+    ev.add_argument("--threshold", type=float, required=True,
+                    help="engagement threshold in the state's own units")
+    ev.add_argument("--method", type=int, choices=[1, 2], default=1)
+    ev.add_argument("--budget", required=True, metavar="K|FRACTION",
+                    help="actions a step, or a fraction of the test arms")
+    ev.add_argument("--policies", default="tari,whittle,round-robin,random,control",
+                    help="comma-separated, tari first: tari, whittle, myopic, round-robin, "
+                         "random, control (control always runs)")
+    ev.add_argument("--model", choices=["arx", "gbm", "knn"], default="arx")
+    ev.add_argument("--history", dest="history_length", type=_positive, default=8,
+                    metavar="H", help="past states in a window and steps of input (default 8)")
+    ev.add_argument("--horizon", type=_positive, default=52, help="TARI's horizon (default 52)")
+    ev.add_argument("--test-fraction", type=float, default=0.2,
+                    help="share of arms evaluated; the rest train the policies (default 0.2)")
+    ev.add_argument("--runs", type=_positive, default=10, help="replays (default 10)")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--gaps", choices=["exclude", "model"], default="exclude",
+                    help="test arms with a gap in the record: leave out (default, listed in "
+                         "excluded.csv) or fill by the counterfactual model")
+    ev.add_argument("--critical-first", type=_positive, default=6, metavar="N",
+                    help="critical arm: engaged at least once in the first N steps (default 6)")
+    ev.add_argument("--critical-last", type=_positive, default=6, metavar="N",
+                    help="... and not engaged in each of the last N steps (default 6)")
+    ev.add_argument("--critical-any-action", action="store_true",
+                    help="... also arms acted on in the record (default: never acted on)")
+    ev.add_argument("--output-dir", default="tari-evaluation", metavar="DIR")
+    ev.add_argument("--no-progress", action="store_true")
     demo = sub.add_parser("demo", help="a one-minute tour on built-in data")
     demo.add_argument("--output-dir", default="tari-demo", metavar="DIR")
     return p
@@ -119,6 +225,81 @@ def _reproduce(args: argparse.Namespace) -> int:
         (out / "report.md").write_text(text)
     _say(text)
     _say(f"{time.perf_counter() - t0:.0f} s with {args.n_jobs} process(es)")
+    return 0
+
+
+def _scale(args: argparse.Namespace) -> StateScale:
+    return StateScale(args.state_scale[0], args.state_scale[1], args.log_scale)
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from .deployment import Columns, fit_deployment, save_deployment
+
+    cols = Columns(args.arm, args.time, args.state, args.action,
+                   tuple(c.strip() for c in args.features.split(",") if c.strip()))
+    f, dep = fit_deployment(args.history, cols, _scale(args), args.model, args.history_length,
+                            args.threshold, args.missing_action, args.seed)
+    save_deployment(f, dep, args.output)
+    _say(f"fitted {args.model} (history {args.history_length}) on {dep.info['windows']} "
+         f"windows of {dep.info['arms']} arms; states {dep.scale} -> [0, 1]"
+         + ("" if dep.threshold is None else f", threshold {dep.threshold:g}"))
+    _say(f"written: {args.output}")
+    return 0
+
+
+def _rank(args: argparse.Namespace) -> int:
+    from .calls import rank_arms, select_calls, skipped_path
+    from .deployment import load_deployment
+
+    out = Path(args.output)
+    if not out.parent.is_dir():
+        raise ValueError(f"output directory {str(out.parent)!r} does not exist")
+    model, dep = load_deployment(args.model)
+    s_star = dep.unit_threshold(args.threshold)
+    t0 = time.perf_counter()
+    if args.engine == "dask":
+        from .engine import dask_client, score_arms_dask
+
+        with dask_client(args.scheduler) as client:
+            scores = score_arms_dask(args.current, model, dep, client, s_star, args.horizon,
+                                     args.cooldown, args.max_age)
+        calls = select_calls(scores, args.budget, args.seed)
+    else:
+        calls = rank_arms(model, dep.read(args.current), args.budget, s_star, args.horizon,
+                          args.cooldown, args.max_age, args.seed)
+    calls.write(out)
+    _say(f"{calls.n_arms} arms, {calls.budget} calls, {len(calls.skipped)} not rankable or "
+         f"in cool-down; {time.perf_counter() - t0:.1f} s ({args.engine})")
+    with pd.option_context("display.width", 100):
+        _say(calls.calls.head(10).to_string(index=False))
+    if len(calls.skipped):
+        _say("not ranked: " + "; ".join(
+            f"{n} x {r}" for r, n in calls.skipped["reason"].value_counts().head(3).items()))
+    _say(f"written: {out}, {skipped_path(out)}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from .deployment import Columns, Deployment
+    from .evaluation import CriticalRule, evaluate
+
+    cols = Columns(args.arm, args.time, args.state, args.action,
+                   tuple(c.strip() for c in args.features.split(",") if c.strip()))
+    dep = Deployment(cols, _scale(args), args.threshold, args.missing_action)
+    s_star = dep.unit_threshold()
+    panel = dep.read(args.history)
+    t0 = time.perf_counter()
+    res = evaluate(panel, [p for p in args.policies.split(",") if p.strip()], args.budget,
+                   args.method, args.model, args.history_length, cols.features, s_star,
+                   args.horizon, args.test_fraction, None, args.runs, args.seed, args.gaps,
+                   CriticalRule(args.critical_first, args.critical_last,
+                                not args.critical_any_action), dep.scale,
+                   progress=not args.no_progress)
+    text = res.write(args.output_dir)
+    _say(text)
+    _say(f"written: {args.output_dir}/ (report.md, metrics.csv, engagement.csv, "
+         f"drops_prevented.csv, critical_reached.csv, deviated.csv, excluded.csv, "
+         f"evaluation.png); {time.perf_counter() - t0:.0f} s")
     return 0
 
 
@@ -172,7 +353,8 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "simulate": _simulate, "reproduce": _reproduce, "demo": _demo,
+    "simulate": _simulate, "reproduce": _reproduce, "demo": _demo, "fit": _fit,
+    "rank": _rank, "evaluate": _evaluate,
 }
 
 

@@ -1,0 +1,321 @@
+"""The weekly call list: rank every arm by its TARI index and pick whom to call."""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from forecast import NextStateForecaster
+from forecast.rollout import History, _window_rows
+from forecast.windows import feature_matrix
+from markovtest import Panel
+
+from .tari import check_budget, select_top, tari_index
+
+__all__ = ["CallList", "rank_arms", "resolve_budget", "score_arms", "select_calls"]
+
+#: Columns of :func:`score_arms`' table, in order.
+SCORE_COLUMNS = ["arm", "time", "state", "tari_index", "steps_if_called", "steps_if_not",
+                 "reason"]
+
+
+@dataclass(frozen=True)
+class CallList:
+    """Whom to call at this step, and the arms that could not be ranked or called.
+
+    Attributes
+    ----------
+    calls : pandas.DataFrame
+        One row per arm to call, best first: ``rank``, ``arm``, ``time`` (of the arm's
+        last state), ``state`` (that state, on [0, 1]), ``tari_index``,
+        ``steps_if_called`` and ``steps_if_not`` (Algorithm 1's u and v: forecast steps
+        until disengagement if called once now / if never called; ``horizon + 1`` when the
+        forecast stays engaged throughout).
+    skipped : pandas.DataFrame
+        ``arm`` and ``reason`` of every arm that was not ranked (history too short, a
+        missing action, a stale last state) or may not be called (cool-down).
+    budget : int
+        Number of calls.
+    n_arms : int
+        Arms in the input.
+
+    Examples
+    --------
+    See :func:`rank_arms`.
+    """
+
+    calls: pd.DataFrame
+    skipped: pd.DataFrame
+    budget: int
+    n_arms: int
+
+    def write(self, path: str | os.PathLike[str]) -> tuple[Path, Path]:
+        """Write the calls to ``path`` and the skipped arms beside it (``*_skipped.csv``).
+
+        Both files are written to temporary names first, so a failure leaves neither.
+
+        Returns
+        -------
+        tuple of pathlib.Path
+            The calls file and the skipped-arms file.
+        """
+        out = Path(path)
+        skipped = skipped_path(out)
+        tmp = [out.with_name(out.name + ".tmp"), skipped.with_name(skipped.name + ".tmp")]
+        try:
+            self.calls.to_csv(tmp[0], index=False)
+            self.skipped.to_csv(tmp[1], index=False)
+            os.replace(tmp[0], out)
+            os.replace(tmp[1], skipped)
+        finally:
+            for t in tmp:
+                if t.exists():
+                    t.unlink()
+        return out, skipped
+
+
+def skipped_path(calls: Path) -> Path:
+    """Where the skipped arms of a call list written to ``calls`` go."""
+    stem = calls.name[:-4] if calls.name.endswith(".csv") else calls.name
+    return calls.with_name(stem + "_skipped.csv")
+
+
+def resolve_budget(budget: Any, n_arms: int) -> int:
+    """A number of calls from an integer ``K`` or a fraction of the arms in (0, 1).
+
+    A fraction is rounded to the nearest whole call (the paper's 2 % of 2,290 is 46).
+
+    Parameters
+    ----------
+    budget : int, float or str
+        ``K >= 1`` calls, or a fraction strictly between 0 and 1.
+    n_arms : int
+        Arms in the population.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ValueError
+        If the budget is not a number, is 0 or negative, is a fraction that rounds to no
+        call, or is larger than the population.
+
+    Examples
+    --------
+    >>> from policy import resolve_budget
+    >>> resolve_budget("0.02", 2290), resolve_budget(9, 90)
+    (46, 9)
+    """
+    text = str(budget).strip()
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"budget must be a number of calls or a fraction in (0, 1); got "
+                         f"{budget!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f"budget must be at least 1 call or a fraction in (0, 1); got "
+                         f"{budget!r}")
+    if value < 1:
+        k = math.floor(value * n_arms + 0.5)
+        if k == 0:
+            raise ValueError(f"budget {budget!r} of {n_arms} arms rounds to 0 calls")
+        return k
+    if value != int(value):
+        raise ValueError(f"budget must be a whole number of calls or a fraction in (0, 1); "
+                         f"got {budget!r}")
+    return check_budget(int(value), n_arms)
+
+
+def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25,
+               horizon: int = 52, cooldown: int = 0,
+               max_age: int | None = None) -> pd.DataFrame:
+    """TARI index of every arm that can be ranked, and the reason for every one that cannot.
+
+    This is the part of :func:`rank_arms` that runs arm by arm; it can run on any
+    partition of the arms (``tari rank --engine dask``) and the tables concatenated.
+
+    Parameters
+    ----------
+    model : NextStateForecaster
+        A fitted forecaster.
+    panel : markovtest.Panel
+        States on [0, 1] and actions up to now. Each arm is forecast from its last
+        observed state; the action recorded at that row, if any, is the decision being
+        made and is not used.
+    threshold : float, default=0.25
+        Engagement threshold s* on [0, 1].
+    horizon : int, default=52
+        Forecast horizon H.
+    cooldown : int, default=0
+        Arms acted on in the ``cooldown`` steps before their last state may not be called.
+    max_age : int, optional
+        Arms whose last state is more than ``max_age`` steps older than the latest time
+        in the panel are not ranked (default: no limit; the ``time`` column shows it).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``arm, time, state, tari_index, steps_if_called, steps_if_not, reason``;
+        one row per arm in panel order; ``reason`` is empty for an arm that may be called.
+
+    Examples
+    --------
+    >>> from forecast import ARXForecaster
+    >>> from policy import make_agents, score_arms, simulate_agents
+    >>> f = ARXForecaster(history=3).fit(simulate_agents(make_agents(50, random_state=0),
+    ...                                                  random_state=0))
+    >>> now = simulate_agents(make_agents(4, random_state=1), n_steps=2, random_state=1)
+    >>> score_arms(f, now, horizon=10)[["arm", "reason"]]
+       arm                                             reason
+    0    0  fewer than 3 consecutive observed states endin...
+    1    1  fewer than 3 consecutive observed states endin...
+    2    2  fewer than 3 consecutive observed states endin...
+    3    3  fewer than 3 consecutive observed states endin...
+    """
+    if not hasattr(model, "layout_"):
+        raise ValueError("the forecaster is not fitted; call fit first")
+    states, actions, last, reason, arms = _window_rows(model, panel)
+    reason = reason.copy()
+    if max_age is not None:
+        latest = panel.n_steps - 1 - np.argmax((~np.isnan(panel.states)).any(axis=0)[::-1])
+        stale = (reason == "") & (latest - last > max_age)
+        for i in np.flatnonzero(stale):
+            reason[i] = (f"last state at time {panel.times[last[i]]!r}, more than {max_age} "
+                         f"steps before the latest time {panel.times[latest]!r}")
+    ok = reason == ""
+    times: Any = panel.times[np.clip(last, 0, None)]
+    if (last < 0).any():
+        times = np.where(last >= 0, times.astype(object), None)
+    out = pd.DataFrame({
+        "arm": arms,
+        "time": times,
+        "state": np.where(last >= 0, states[:, 0], np.nan),
+        "tari_index": np.nan,
+        "steps_if_called": pd.array([pd.NA] * len(arms), dtype="Int64"),
+        "steps_if_not": pd.array([pd.NA] * len(arms), dtype="Int64"),
+    })
+    if ok.any():
+        rows = np.flatnonzero(ok)
+        feats = feature_matrix(panel.subset(rows), model.layout_)
+        hist = History(states[rows], actions[rows], feats, last[rows], arms[rows])
+        res = tari_index(model, hist, threshold=threshold, horizon=horizon)
+        out.loc[rows, "tari_index"] = res.index
+        out.loc[rows, "steps_if_called"] = res.u
+        out.loc[rows, "steps_if_not"] = res.v
+    if cooldown > 0 and panel.actions is not None and ok.any():
+        acts = panel.actions
+        for i in np.flatnonzero(ok):
+            recent = acts[i, max(last[i] - cooldown, 0):last[i]]
+            if (recent == 1).any():
+                reason[i] = f"called within the {cooldown} step(s) before its last state " \
+                            "(cool-down)"
+    out["reason"] = reason.astype(str)
+    return out[SCORE_COLUMNS]
+
+
+def select_calls(scores: pd.DataFrame, budget: Any,
+                 random_state: int | np.random.Generator | None = 0) -> CallList:
+    """Pick the ``budget`` arms with the largest TARI index from :func:`score_arms`' table.
+
+    Parameters
+    ----------
+    scores : pandas.DataFrame
+        :func:`score_arms`' table (or the concatenation of its tables over partitions
+        of the arms, in any order: rows are put in arm order first, so the result does not
+        depend on the partitioning).
+    budget : int, float or str
+        Calls, or a fraction of all arms in ``scores`` (see :func:`resolve_budget`).
+    random_state : int or numpy.random.Generator, default=0
+        Breaks ties.
+
+    Returns
+    -------
+    CallList
+
+    Raises
+    ------
+    ValueError
+        If the budget is invalid, larger than the population, or larger than the
+        number of arms that may be called.
+
+    Examples
+    --------
+    See :func:`rank_arms`.
+    """
+    missing = [c for c in SCORE_COLUMNS if c not in scores.columns]
+    if missing:
+        raise ValueError(f"scores lack the column(s) {missing}")
+    scores = scores.sort_values("arm", kind="stable").reset_index(drop=True)
+    n = len(scores)
+    if n == 0:
+        raise ValueError("there are no arms to rank")
+    k = resolve_budget(budget, n)
+    ok = (scores["reason"] == "").to_numpy()
+    if k > ok.sum():
+        counts = scores.loc[~ok, "reason"].str.split(r" \(|,", regex=True).str[0]
+        top = counts.value_counts().head(2)
+        why = "; ".join(f"{v}: {r}" for r, v in top.items())
+        raise ValueError(f"budget {k} is more than the {int(ok.sum())} of {n} arms that can be "
+                         f"called ({int((~ok).sum())} not: {why})")
+    rng = np.random.default_rng(random_state)
+    pick = select_top(scores["tari_index"].to_numpy(dtype=float), k, rng, ok)
+    calls = scores.iloc[pick].drop(columns="reason").reset_index(drop=True)
+    calls.insert(0, "rank", np.arange(1, k + 1))
+    skipped = scores.loc[~ok, ["arm", "reason"]].reset_index(drop=True)
+    return CallList(calls, skipped, k, n)
+
+
+def rank_arms(model: NextStateForecaster, current: Panel, budget: Any,
+              threshold: float = 0.25, horizon: int = 52, cooldown: int = 0,
+              max_age: int | None = None,
+              random_state: int | np.random.Generator | None = 0) -> CallList:
+    """The weekly job: whom to call now, by the TARI index of each arm's forecast.
+
+    Parameters
+    ----------
+    model : NextStateForecaster
+        A fitted forecaster (for instance from :func:`forecast.load_model`).
+    current : markovtest.Panel
+        Every arm's states (on [0, 1]) and actions up to now.
+    budget : int, float or str
+        Calls to make, or a fraction of the arms (``0.02``).
+    threshold, horizon, cooldown, max_age
+        See :func:`score_arms`.
+    random_state : int or numpy.random.Generator, default=0
+        Breaks ties between equal indices.
+
+    Returns
+    -------
+    CallList
+
+    Raises
+    ------
+    ValueError
+        If the states are outside [0, 1] or the budget is invalid or larger than the
+        number of arms that can be called.
+
+    Examples
+    --------
+    >>> from forecast import ARXForecaster
+    >>> from policy import make_agents, rank_arms, simulate_agents
+    >>> f = ARXForecaster(history=3).fit(simulate_agents(make_agents(50, random_state=0),
+    ...                                                  random_state=0))
+    >>> now = simulate_agents(make_agents(20, random_state=1), n_steps=6, random_state=1)
+    >>> calls = rank_arms(f, now, budget=0.1, horizon=20)
+    >>> calls.calls[["rank", "arm", "steps_if_called", "steps_if_not"]]
+       rank  arm  steps_if_called  steps_if_not
+    0     1    2               21             2
+    1     2    4               21            21
+    >>> len(calls.skipped)
+    0
+    """
+    return select_calls(score_arms(model, current, threshold, horizon, cooldown, max_age),
+                        budget, random_state)

@@ -1,0 +1,299 @@
+"""A programme's own files: column roles, state scale, and the model file that remembers them."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from forecast import (
+    ARXForecaster,
+    GBMForecaster,
+    KNNForecaster,
+    NextStateForecaster,
+    StateScale,
+    load_model,
+    save_model,
+)
+from markovtest import Panel
+from markovtest.panel import read_table
+
+__all__ = ["Columns", "Deployment", "fit_deployment", "load_deployment", "read_panel"]
+
+#: Forecasters by the names the command line uses.
+MODELS: dict[str, type[NextStateForecaster]] = {
+    "arx": ARXForecaster, "gbm": GBMForecaster, "knn": KNNForecaster,
+}
+
+
+@dataclass(frozen=True)
+class Columns:
+    """Which column of a long-format file plays which role.
+
+    Parameters
+    ----------
+    arm, time, state, action : str
+        Column names.
+    features : tuple of str, default=()
+        Static per-arm feature columns.
+
+    Examples
+    --------
+    >>> from policy import Columns
+    >>> Columns("id", "week", "secs", "called").as_kwargs()["state"]
+    'secs'
+    """
+
+    arm: str
+    time: str
+    state: str
+    action: str
+    features: tuple[str, ...] = ()
+
+    def as_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments of :meth:`markovtest.Panel.from_frame`."""
+        return {"arm": self.arm, "time": self.time, "state": self.state,
+                "action": self.action, "features": list(self.features) or None}
+
+    def names(self) -> list[str]:
+        """All column names, roles first."""
+        return [self.arm, self.time, self.state, self.action, *self.features]
+
+
+def read_panel(source: Any, columns: Columns, scale: StateScale,
+               missing_action: str = "keep") -> Panel:
+    """Read a long-format CSV or Parquet file (or a frame) into a panel on [0, 1].
+
+    Parameters
+    ----------
+    source : str, path-like or pandas.DataFrame
+        A ``.csv`` or ``.parquet`` file, a directory of Parquet files, or a frame.
+    columns : Columns
+    scale : StateScale
+        The declared range of the raw states; a state outside it is an error.
+    missing_action : {"keep", "0"}, default="keep"
+        ``"keep"``: a missing action stays missing (windows that need it are not used
+        and an arm whose recent action is missing cannot be ranked); ``"0"``: a missing
+        action where the state was recorded reads as no action (a trial whose phone was
+        offline could not deliver one). Chosen by the user, never guessed.
+
+    Returns
+    -------
+    markovtest.Panel
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be read, a column is missing, an (arm, time) row repeats, an
+        action is not 0/1, a state is not a number or lies outside the scale.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from forecast import StateScale
+    >>> from policy import Columns, read_panel
+    >>> df = pd.DataFrame({"id": [1, 1, 2, 2], "week": [0, 1, 0, 1],
+    ...                    "secs": [120, 30, 60, 0], "called": [0, 1, 0, 0]})
+    >>> read_panel(df, Columns("id", "week", "secs", "called"), StateScale(0, 120)).states
+    array([[1.  , 0.25],
+           [0.5 , 0.  ]])
+    """
+    if missing_action not in ("keep", "0"):
+        raise ValueError(f"missing_action must be 'keep' or '0'; got {missing_action!r}")
+    df = source if hasattr(source, "columns") else read_table(source)
+    panel = Panel.from_frame(df, state_type="numeric", **columns.as_kwargs())
+    panel = scale.apply(panel)
+    if missing_action == "0" and panel.actions is not None:
+        panel.actions = np.where((panel.actions < 0) & panel.present, 0,
+                                 panel.actions).astype(np.int8)
+    return panel
+
+
+@dataclass(frozen=True)
+class Deployment:
+    """What a model file remembers besides the forecaster: how to read the next file.
+
+    Attributes
+    ----------
+    columns : Columns
+    scale : StateScale
+    threshold : float or None
+        Engagement threshold in raw units, if given at fit time.
+    missing_action : str
+    model : str
+        ``arx``, ``gbm`` or ``knn``.
+    info : dict
+        Training facts (file, arms, windows).
+
+    Examples
+    --------
+    >>> from forecast import StateScale
+    >>> from policy import Columns, Deployment
+    >>> d = Deployment(Columns("id", "week", "secs", "called"), StateScale(0, 120), 30.0)
+    >>> d.unit_threshold()
+    0.25
+    """
+
+    columns: Columns
+    scale: StateScale
+    threshold: float | None = None
+    missing_action: str = "keep"
+    model: str = "arx"
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def unit_threshold(self, raw: float | None = None) -> float:
+        """The threshold on [0, 1]: ``raw`` if given, else the one stored at fit time.
+
+        Raises
+        ------
+        ValueError
+            If neither is known, or it lies outside the state scale.
+        """
+        value = self.threshold if raw is None else raw
+        if value is None:
+            raise ValueError("no engagement threshold: give --threshold (in the state's own "
+                             "units) here or when fitting")
+        try:
+            return float(self.scale.to_unit(float(value)))
+        except ValueError:
+            raise ValueError(f"threshold {value!r} is outside the state scale {self.scale}") \
+                from None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form."""
+        cols = asdict(self.columns)
+        cols["features"] = list(self.columns.features)
+        return {"columns": cols, "scale": self.scale.to_dict(), "threshold": self.threshold,
+                "missing_action": self.missing_action, "model": self.model,
+                "info": dict(self.info)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Deployment:
+        """Inverse of :meth:`to_dict`."""
+        c = d["columns"]
+        return cls(Columns(c["arm"], c["time"], c["state"], c["action"],
+                           tuple(c.get("features", ()))),
+                   StateScale.from_dict(d["scale"]), d.get("threshold"),
+                   d.get("missing_action", "keep"), d.get("model", "arx"), d.get("info", {}))
+
+    def read(self, source: Any) -> Panel:
+        """Read a file with this deployment's columns and scale.
+
+        Raises
+        ------
+        ValueError
+            As :func:`read_panel`; a missing column is reported as a file that does not
+            match the model.
+        """
+        df = source if hasattr(source, "columns") else read_table(source)
+        missing = [c for c in self.columns.names() if c not in df.columns]
+        if missing:
+            raise ValueError(
+                f"the model was fitted on columns {', '.join(map(repr, self.columns.names()))}"
+                f" but the data lack {', '.join(map(repr, missing))} (they have "
+                f"{', '.join(map(repr, map(str, df.columns)))})")
+        return read_panel(df, self.columns, self.scale, self.missing_action)
+
+
+def fit_deployment(history: Any, columns: Columns, scale: StateScale, model: str = "arx",
+                   history_length: int = 8, threshold: float | None = None,
+                   missing_action: str = "keep",
+                   random_state: int = 0) -> tuple[NextStateForecaster, Deployment]:
+    """Train a forecaster on a programme's history file and describe how it reads files.
+
+    Parameters
+    ----------
+    history : str, path-like or pandas.DataFrame
+        The long-format history.
+    columns : Columns
+    scale : StateScale
+    model : {"arx", "gbm", "knn"}, default="arx"
+    history_length : int, default=8
+        Past states in a window (the paper uses 8 weeks on real data).
+    threshold : float, optional
+        Engagement threshold in raw units, stored for ``tari rank``.
+    missing_action : {"keep", "0"}, default="keep"
+        See :func:`read_panel`.
+    random_state : int, default=0
+        Seed of the gradient-boosted model.
+
+    Returns
+    -------
+    forecaster : NextStateForecaster
+    deployment : Deployment
+
+    Raises
+    ------
+    ValueError
+        If the data are invalid (see :func:`read_panel`) or no arm has a complete window.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from forecast import StateScale
+    >>> from policy import Columns, fit_deployment
+    >>> df = pd.DataFrame({"id": [1] * 6 + [2] * 6, "week": list(range(6)) * 2,
+    ...                    "secs": [120, 90, 60, 60, 30, 0, 100, 110, 90, 80, 70, 60],
+    ...                    "called": [0, 0, 1, 0, 0, 0] * 2})
+    >>> f, dep = fit_deployment(df, Columns("id", "week", "secs", "called"),
+    ...                         StateScale(0, 120), history_length=2, threshold=30)
+    >>> dep.info["windows"], dep.unit_threshold()
+    (8, 0.25)
+    """
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
+    panel = read_panel(history, columns, scale, missing_action)
+    kwargs: dict[str, Any] = {"history": history_length, "features": tuple(columns.features)}
+    if model == "gbm":
+        kwargs["random_state"] = random_state
+    forecaster = MODELS[model](**kwargs).fit(panel)
+    info = {"arms": int(panel.n_arms), "windows": int(forecaster.n_train_),
+            "source": os.fspath(history) if isinstance(history, (str, os.PathLike))
+            else "frame"}
+    dep = Deployment(columns, scale, None if threshold is None else float(threshold),
+                     missing_action, model, info)
+    if threshold is not None:
+        dep.unit_threshold()
+    return forecaster, dep
+
+
+def save_deployment(forecaster: NextStateForecaster, deployment: Deployment,
+                    path: str | os.PathLike[str]) -> None:
+    """Write the forecaster and its deployment description to one skops file."""
+    save_model(forecaster, path, metadata={"deployment": deployment.to_dict()})
+
+
+def load_deployment(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, Deployment]:
+    """Read a model file written by ``tari fit`` (or :func:`save_deployment`).
+
+    Raises
+    ------
+    ValueError
+        If the file is missing, corrupt, from another version, or is a forecaster file
+        without the deployment description (written by :func:`forecast.save_model`).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import pandas as pd
+    >>> from forecast import StateScale
+    >>> from policy import Columns, fit_deployment, load_deployment
+    >>> from policy.deployment import save_deployment
+    >>> df = pd.DataFrame({"id": [1] * 4, "week": range(4), "secs": [120, 90, 60, 30],
+    ...                    "called": [0, 1, 0, 0]})
+    >>> f, dep = fit_deployment(df, Columns("id", "week", "secs", "called"),
+    ...                         StateScale(0, 120), history_length=2)
+    >>> path = os.path.join(tempfile.mkdtemp(), "m.skops")
+    >>> save_deployment(f, dep, path)
+    >>> load_deployment(path)[1].columns.state
+    'secs'
+    """
+    model, meta = load_model(path)
+    try:
+        dep = Deployment.from_dict(meta["deployment"])
+    except (KeyError, TypeError, ValueError):
+        raise ValueError(f"model file {os.fspath(path)!r} has no column and scale description; "
+                         "write it with `tari fit`") from None
+    return model, dep

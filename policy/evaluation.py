@@ -1,0 +1,453 @@
+"""The paper's real-data evaluation on a programme's own data: policies, replay, metrics."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from forecast import NextStateForecaster, StateScale, split_arms
+from markovtest import Panel
+
+from .calls import resolve_budget
+from .deployment import MODELS
+from .policies import (
+    ControlPolicy,
+    MyopicPolicy,
+    Policy,
+    RandomPolicy,
+    RoundRobinPolicy,
+    TARIPolicy,
+    WhittlePolicy,
+)
+from .replay import Gaps, ReplayTrace, check_replayable, replay
+
+__all__ = ["CriticalRule", "EvaluationResults", "evaluate", "METRICS"]
+
+#: Rows of the metric table, in the paper's order (appendix, "real data" tables).
+METRICS = (
+    "Mean weekly engagement improvement",
+    "Mean relative engagement improvement (%)",
+    "Cumulative additional engagement",
+    "Cumulative additional duration",
+    "Relative inc. cumulative additional engagement (%)",
+)
+
+
+@dataclass(frozen=True)
+class CriticalRule:
+    """High dropout-risk ("critical") arms, the paper's definition with its numbers exposed.
+
+    An arm is critical if in its *recorded* trajectory it (i) was engaged at least once in
+    the first ``first`` steps, (ii) was never acted on (when ``untreated``), and (iii) was
+    recorded and not engaged at each of the last ``last`` steps.
+
+    Parameters
+    ----------
+    first : int, default=6
+    last : int, default=6
+    untreated : bool, default=True
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest import as_panel
+    >>> from policy import CriticalRule
+    >>> p = as_panel([[0.9, 0.1, 0.1], [0.9, 0.9, 0.1]], actions=[[0, 0, 0], [0, 0, 0]])
+    >>> CriticalRule(first=1, last=2).mask(p, 0.25).tolist()
+    [True, False]
+    """
+
+    first: int = 6
+    last: int = 6
+    untreated: bool = True
+
+    def mask(self, truth: Panel, threshold: float) -> np.ndarray:
+        """Which arms of ``truth`` are critical."""
+        s = truth.states
+        if self.first < 1 or self.last < 1 or self.first + self.last > s.shape[1]:
+            raise ValueError(f"critical-arm windows (first {self.first}, last {self.last}) "
+                             f"do not fit in {s.shape[1]} steps")
+        early = (s[:, : self.first] >= threshold).any(axis=1)
+        tail = s[:, -self.last:]
+        stopped = (~np.isnan(tail) & (tail < threshold)).all(axis=1)
+        crit = early & stopped
+        if self.untreated and truth.actions is not None:
+            crit &= ~(truth.actions == 1).any(axis=1)
+        return np.asarray(crit)
+
+
+@dataclass
+class EvaluationResults:
+    """Replayed engagement of every policy over the evaluation steps, and its metrics.
+
+    Attributes
+    ----------
+    traces : dict of str to list of ReplayTrace
+        Per policy, one trace per run.
+    threshold : float
+        Engagement threshold on [0, 1].
+    scale : StateScale
+        Turns states back into raw units for the duration metric.
+    critical : numpy.ndarray of bool
+        Critical arms (see :class:`CriticalRule`).
+    arms : numpy.ndarray
+        The evaluated arms.
+    times : numpy.ndarray
+        Time labels of the steps.
+    settings : dict
+        How the evaluation was run.
+    excluded : pandas.DataFrame
+        Arms left out of the evaluation, with the reason.
+
+    Examples
+    --------
+    See :func:`evaluate`.
+    """
+
+    traces: dict[str, list[ReplayTrace]]
+    threshold: float
+    scale: StateScale
+    critical: np.ndarray
+    arms: np.ndarray
+    times: np.ndarray
+    settings: dict[str, Any] = field(default_factory=dict)
+    excluded: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=["arm",
+                                                                                 "reason"]))
+
+    @property
+    def start(self) -> int:
+        return next(iter(self.traces.values()))[0].start
+
+    def _steps(self) -> pd.Index:
+        return pd.Index(self.times[self.start:], name="time")
+
+    def engagement(self, share: bool = False) -> pd.DataFrame:
+        """Engaged arms at each evaluation step, mean over runs (one column per policy).
+
+        With ``share=True``: the percentage of the arms still in the replay (under
+        Method 2 a policy that leaves the record more often keeps fewer arms, so its
+        count falls even if the share does not).
+        """
+        def one(tr: ReplayTrace) -> np.ndarray:
+            s = tr.states[:, tr.start:]
+            n = (s >= self.threshold).sum(axis=0)
+            if not share:
+                return n
+            inside = (~np.isnan(s)).sum(axis=0)
+            return np.where(inside > 0, n / np.maximum(inside, 1) * 100, np.nan)
+
+        return pd.DataFrame({name: np.mean([one(tr) for tr in runs], axis=0)
+                             for name, runs in self.traces.items()}, index=self._steps())
+
+    def drops(self) -> pd.DataFrame:
+        """Arms in the replay below the threshold at each step, mean over runs."""
+        return pd.DataFrame({
+            name: np.mean([(tr.states[:, tr.start:] < self.threshold).sum(axis=0)
+                           for tr in runs], axis=0)
+            for name, runs in self.traces.items()}, index=self._steps())
+
+    def drops_prevented(self, reference: str = "control") -> pd.DataFrame:
+        """Cumulative engagement drops (``s < s*``) prevented compared with ``reference``."""
+        d = self.drops()
+        if reference not in d:
+            raise ValueError(f"no policy {reference!r} in the results")
+        return (d[reference].to_numpy()[:, None] - d).cumsum().drop(columns=reference)
+
+    def critical_reached(self) -> pd.DataFrame:
+        """Cumulative share (%) of critical arms acted on at least once by each step."""
+        n = int(self.critical.sum())
+        out = {}
+        for name, runs in self.traces.items():
+            curves = []
+            for tr in runs:
+                acted = np.maximum.accumulate(tr.actions[:, tr.start - 1:-1] == 1, axis=1)
+                curves.append(acted[self.critical].sum(axis=0) / n * 100 if n else
+                              np.full(acted.shape[1], np.nan))
+            out[name] = np.mean(curves, axis=0)
+        return pd.DataFrame(out, index=self._steps())
+
+    def deviated(self) -> pd.DataFrame:
+        """Share (%) of arms whose replay has left the record by each step, mean over runs."""
+        steps = np.arange(self.start, len(self.times))
+        return pd.DataFrame({
+            name: np.mean([((tr.deviated_at[:, None] >= 0)
+                            & (tr.deviated_at[:, None] < steps[None, :])).mean(axis=0) * 100
+                           for tr in runs], axis=0)
+            for name, runs in self.traces.items()}, index=self._steps())
+
+    def metrics(self, reference: str = "TARI") -> pd.DataFrame:
+        """The paper's metric table: ``reference`` against every other policy.
+
+        With ``E_p(t)`` the engaged arms of policy p at step t (mean over runs) and
+        ``x_p(i, t)`` the replayed states in raw units:
+
+        - mean weekly engagement improvement: ``mean_t (E_ref - E_p)``;
+        - mean relative engagement improvement: ``mean_t (E_ref - E_p) / E_p``, in %;
+        - cumulative additional engagement: ``sum_t (E_ref - E_p)``;
+        - cumulative additional duration: ``sum_t sum_i (x_ref - x_p)`` (in the state's
+          own units, for instance seconds listened);
+        - relative increase in cumulative additional engagement:
+          ``sum_t (E_ref - E_p) / sum_t E_p``, in %.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Rows :data:`METRICS`, one column per other policy.
+        """
+        e = self.engagement()
+        if reference not in e:
+            raise ValueError(f"no policy {reference!r} in the results")
+        raw = {name: np.mean([np.nansum(self.scale.to_raw(tr.states[:, tr.start:]))
+                              for tr in runs]) for name, runs in self.traces.items()}
+        ref = e[reference].to_numpy()
+        cols = {}
+        for name in e.columns.drop(reference):
+            b = e[name].to_numpy()
+            diff = ref - b
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rel = np.where(b > 0, diff / b, np.nan)
+            cols[name] = [diff.mean(), np.nanmean(rel) * 100 if np.isfinite(rel).any()
+                          else np.nan, diff.sum(), raw[reference] - raw[name],
+                          diff.sum() / b.sum() * 100 if b.sum() > 0 else np.nan]
+        return pd.DataFrame(cols, index=pd.Index(METRICS, name="metric"))
+
+    def plot(self) -> Any:
+        """Engagement, drops prevented vs control, and critical arms reached (3 axes).
+
+        Returns
+        -------
+        numpy.ndarray of matplotlib.axes.Axes
+        """
+        import matplotlib.pyplot as plt
+
+        fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
+        n = len(self.arms)
+        (self.engagement() / n * 100).plot(ax=axes[0])
+        axes[0].set_ylabel("engaged arms (%)")
+        axes[0].set_title("engagement")
+        if "control" in self.traces:
+            self.drops_prevented().plot(ax=axes[1])
+        axes[1].set_ylabel("cumulative drops prevented")
+        axes[1].set_title("drops prevented vs control")
+        crit = self.critical_reached().drop(columns=["control"], errors="ignore")
+        crit.plot(ax=axes[2], legend=False)
+        axes[2].set_ylabel("critical arms reached (%)")
+        axes[2].set_title(f"high dropout-risk arms ({int(self.critical.sum())})")
+        for a in axes:
+            a.set_xlabel("time")
+        return axes
+
+    def write(self, out_dir: str | Path, reference: str = "TARI") -> str:
+        """Write metrics, curves and plots to ``out_dir``; return the Markdown report."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        m = self.metrics(reference)
+        m.to_csv(out / "metrics.csv")
+        tables = {"engagement": self.engagement(), "drops_prevented":
+                  self.drops_prevented() if "control" in self.traces else None,
+                  "critical_reached": self.critical_reached(), "deviated": self.deviated()}
+        for name, table in tables.items():
+            if table is not None:
+                table.to_csv(out / f"{name}.csv")
+        self.excluded.to_csv(out / "excluded.csv", index=False)
+        axes = self.plot()
+        axes[0].figure.savefig(out / "evaluation.png", dpi=100)
+        import matplotlib.pyplot as plt
+
+        plt.close(axes[0].figure)
+        s = self.settings
+        final = tables["drops_prevented"]
+        lines = [
+            f"# Evaluation, Method {s.get('method')}: {len(self.arms)} arms, budget "
+            f"{s.get('budget')} a step, {len(self._steps())} steps after {self.start} of "
+            f"input, {s.get('runs')} run(s), seed {s.get('seed')}",
+            "",
+            f"TARI against each policy ({reference} minus the other):",
+            "",
+            markdown(m),
+            "",
+            "Mean engaged arms per step: " + ", ".join(
+                f"{k} {v:.2f}" for k, v in self.engagement().mean().items()),
+            "Mean share engaged of the arms in the replay (%): " + ", ".join(
+                f"{k} {v:.1f}" for k, v in self.engagement(share=True).mean().items()),
+        ]
+        if final is not None:
+            lines.append("Drops prevented vs control by the end: " + ", ".join(
+                f"{k} {v:.1f}" for k, v in final.iloc[-1].items()))
+        crit = self.critical_reached().iloc[-1]
+        lines.append(f"Critical arms: {int(self.critical.sum())}; reached by the end (%): "
+                     + ", ".join(f"{k} {v:.1f}" for k, v in crit.items()))
+        lines.append("Arms off the record by the end (%): " + ", ".join(
+            f"{k} {v:.1f}" for k, v in self.deviated().iloc[-1].items()))
+        if len(self.excluded):
+            lines.append(f"Excluded arms: {len(self.excluded)} (excluded.csv)")
+        text = "\n".join(lines) + "\n"
+        (out / "report.md").write_text(text)
+        return text
+
+
+def markdown(table: pd.DataFrame) -> str:
+    """A table as GitHub Markdown with 2 decimals."""
+    head = "| " + " | ".join([str(table.index.name or "")] + list(map(str, table.columns)))
+    rule = "|" + "---|" * (len(table.columns) + 1)
+    rows = ["| " + " | ".join([str(i)] + [f"{v:.2f}" for v in r]) + " |"
+            for i, r in zip(table.index, table.to_numpy(), strict=True)]
+    return "\n".join([head + " |", rule, *rows])
+
+
+def _make(name: str, model: str, history: int, features: tuple[str, ...], threshold: float,
+          horizon: int, seed: int) -> Policy:
+    def forecaster() -> NextStateForecaster:
+        kwargs: dict[str, Any] = {"history": history, "features": features}
+        if model == "gbm":
+            kwargs["random_state"] = seed
+        return MODELS[model](**kwargs)
+
+    table: dict[str, Any] = {
+        "tari": lambda: TARIPolicy(forecaster(), threshold=threshold, horizon=horizon),
+        "myopic": lambda: MyopicPolicy(forecaster()),
+        "whittle": lambda: WhittlePolicy(threshold=threshold, features=features,
+                                         random_state=seed),
+        "round-robin": RoundRobinPolicy, "random": RandomPolicy, "control": ControlPolicy,
+    }
+    if name not in table:
+        raise ValueError(f"unknown policy {name!r}; choose from {', '.join(table)}")
+    return table[name]()
+
+
+def evaluate(
+    panel: Panel,
+    policies: Sequence[str] = ("tari", "whittle", "round-robin", "random", "control"),
+    budget: Any = 0.02,
+    method: int = 1,
+    model: str = "arx",
+    history: int = 8,
+    features: Sequence[str] = (),
+    threshold: float = 0.25,
+    horizon: int = 52,
+    test_fraction: float = 0.2,
+    start: int | None = None,
+    runs: int = 10,
+    seed: int = 0,
+    gaps: Gaps = "exclude",
+    critical: CriticalRule | None = None,
+    scale: StateScale | None = None,
+    progress: bool = False,
+) -> EvaluationResults:
+    """Compare policies on recorded trajectories by counterfactual replay (paper Sec. 5.3).
+
+    1. The arms are split at random into training arms and ``test_fraction`` test arms.
+       The policies (TARI's forecaster, Whittle's transitions) learn from the training
+       arms; a *separate* counterfactual forecaster of the same kind learns from all arms.
+    2. Each policy schedules ``budget`` actions a step on the test arms from step
+       ``start - 1``, replayed by :func:`policy.replay.replay` (Method 1 or 2); ``runs``
+       replays differ in tie-breaking (and the random policy).
+    3. :class:`EvaluationResults` gives the paper's metrics, drops prevented and critical
+       arms reached. Control always runs (drops are counted against it).
+
+    Parameters
+    ----------
+    panel : markovtest.Panel
+        States on [0, 1] and actions.
+    policies : sequence of str
+        ``tari`` first (it is the reference of the metrics); also ``whittle``,
+        ``myopic``, ``round-robin``, ``random``, ``control``.
+    budget : int, float or str, default=0.02
+        Actions a step: a number, or a fraction of the test arms.
+    method : {1, 2}, default=1
+    model : {"arx", "gbm", "knn"}, default="arx"
+    history : int, default=8
+        Forecaster window (the paper: 8 weeks on real data).
+    features : sequence of str, default=()
+        Static features of the panel for the forecasters and Whittle's clusters.
+    threshold : float, default=0.25
+        Engagement threshold on [0, 1].
+    horizon : int, default=52
+        TARI's forecast horizon.
+    test_fraction : float, default=0.2
+    start : int, optional
+        Recorded steps given as input (default ``history``).
+    runs, seed : int
+    gaps : {"exclude", "model"}, default="exclude"
+        Test arms with a gap in their record are left out (listed in ``excluded``), or
+        their gaps are filled by the counterfactual model.
+    critical : CriticalRule, optional
+    scale : StateScale, optional
+        For the duration metric in raw units (default: the [0, 1] states themselves).
+    progress : bool, default=False
+
+    Returns
+    -------
+    EvaluationResults
+
+    Raises
+    ------
+    ValueError
+        If a policy is unknown, the budget is invalid for the test arms, no test arm is
+        replayable, or the data are too short.
+
+    Examples
+    --------
+    >>> from policy import evaluate, make_agents, simulate_agents
+    >>> rec = simulate_agents(make_agents(60, random_state=0), n_steps=20, random_state=0)
+    >>> res = evaluate(rec, budget=3, history=4, features=("feature",), test_fraction=0.5,
+    ...                runs=2, horizon=10)
+    >>> res.metrics().columns.tolist()
+    ['Whittle', 'round-robin', 'random', 'control']
+    >>> res.engagement().mean().round(2).tolist()
+    [29.41, 29.38, 29.53, 29.34, 29.38]
+    """
+    names = [p.strip().lower() for p in policies]
+    if not names or names[0] != "tari":
+        raise ValueError("policies must start with 'tari' (the reference of the metrics)")
+    if len(set(names)) != len(names):
+        raise ValueError(f"a policy is listed twice: {names}")
+    if "control" not in names:
+        names.append("control")
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
+    if not 0 < test_fraction < 1:
+        raise ValueError(f"test_fraction must be in (0, 1); got {test_fraction!r}")
+    start = history if start is None else start
+    feats = (features,) if isinstance(features, str) else tuple(features)
+    built = [_make(n, model, history, feats, threshold, horizon, seed) for n in names]
+    train, test = split_arms(panel, (1 - test_fraction, test_fraction), random_state=seed)
+    if start < history:
+        raise ValueError(f"start ({start}) must be at least the history ({history})")
+    usable = check_replayable(test, start, gaps)
+    mask = np.zeros(test.n_arms, dtype=bool)
+    mask[usable] = True
+    excluded = pd.DataFrame({"arm": test.arms[~mask], "reason": "gap in the record" if
+                             gaps == "exclude" else f"gap in the first {start} steps"})
+    if usable.size == 0:
+        raise ValueError(f"none of the {test.n_arms} test arms has a complete record "
+                         "(use gaps='model' to fill gaps with the counterfactual model)")
+    test = test.subset(usable)
+    k = resolve_budget(budget, test.n_arms)
+    cf_kwargs: dict[str, Any] = {"history": history, "features": feats}
+    if model == "gbm":
+        cf_kwargs["random_state"] = seed
+    counterfactual = MODELS[model](**cf_kwargs).fit(panel)
+    for pol in built:
+        pol.fit(train)
+    traces: dict[str, list[ReplayTrace]] = {pol.name: [] for pol in built}
+    jobs = [(r, pol) for r in range(runs) for pol in built]
+    iterator: Any = jobs
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(jobs, desc="replays", unit="replay")
+    for r, pol in iterator:
+        rng = np.random.default_rng(np.random.SeedSequence([seed, r]))
+        traces[pol.name].append(replay(pol, test, counterfactual, k, start, method, gaps, rng))
+    rule = critical or CriticalRule()
+    settings = {"method": method, "budget": k, "runs": runs, "seed": seed, "model": model,
+                "history": history, "threshold": threshold, "train_arms": train.n_arms,
+                "test_arms": test.n_arms, "gaps": gaps}
+    return EvaluationResults(traces, threshold, scale or StateScale(), rule.mask(test, threshold),
+                             test.arms, test.times, settings, excluded)
