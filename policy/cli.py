@@ -213,18 +213,31 @@ def _simulate(args: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     from .reproduce import grid_comparison, main_comparison, write_grid, write_report
 
+    from contextlib import ExitStack
+
     t0 = time.perf_counter()
-    res = main_comparison(runs=args.runs, seed=args.seed, progress=not args.no_progress,
-                          n_jobs=args.n_jobs)
-    out = Path(args.output_dir)
-    text = write_report(res, out)
-    if not args.no_grid:
-        grid = grid_comparison(runs=args.runs, seed=args.seed, progress=not args.no_progress,
-                               n_jobs=args.n_jobs, main=res)
-        text += "\n" + write_grid(grid, out)
-        (out / "report.md").write_text(text)
+    n_jobs = args.n_jobs
+    with ExitStack() as stack:
+        if args.engine == "dask":  # the runs become tasks of joblib's Dask backend
+            import joblib
+
+            from .engine import dask_client
+
+            stack.enter_context(dask_client(args.scheduler))
+            stack.enter_context(joblib.parallel_config(backend="dask"))
+            n_jobs = -1
+        res = main_comparison(runs=args.runs, seed=args.seed, progress=not args.no_progress,
+                              n_jobs=n_jobs)
+        out = Path(args.output_dir)
+        text = write_report(res, out)
+        if not args.no_grid:
+            grid = grid_comparison(runs=args.runs, seed=args.seed,
+                                   progress=not args.no_progress, n_jobs=n_jobs, main=res)
+            text += "\n" + write_grid(grid, out)
+            (out / "report.md").write_text(text)
     _say(text)
-    _say(f"{time.perf_counter() - t0:.0f} s with {args.n_jobs} process(es)")
+    where = "on Dask" if args.engine == "dask" else f"with {args.n_jobs} process(es)"
+    _say(f"{time.perf_counter() - t0:.0f} s {where}")
     return 0
 
 

@@ -19,40 +19,7 @@ from policy import (
     whittle_index,
 )
 
-
-def algorithm1(model, panel, threshold, H):
-    """Algorithm 1 of the paper, literally: one arm at a time, one forecast at a time."""
-    h = model.layout_.history
-    feats = model.layout_.features
-    out = []
-    for i in range(panel.n_arms):
-        t = int(np.flatnonzero(~np.isnan(panel.states[i]))[-1])
-        base_s = list(panel.states[i, : t + 1])
-        base_a = list(panel.actions[i, :t].astype(float))
-
-        def M(states, actions, a, step, i=i):
-            row = [states[-1 - k] for k in range(h)]
-            if model.layout_.action_history:
-                row += [actions[-1 - k] for k in range(h - 1)]
-            row.append(a)
-            row += [float(panel.features[f].iloc[i]) for f in feats]
-            if model.layout_.step_index:
-                row.append(step)
-            return float(model.predict_next([row])[0])
-
-        counts = []
-        for first in (1, 0):
-            a, n, states, actions = first, 1, list(base_s), list(base_a)
-            s_next = M(states, actions, a, t)
-            while s_next >= threshold and n <= H:
-                actions.append(a)
-                states.append(s_next)
-                a, n = 0, n + 1
-                s_next = M(states, actions, a, t + n - 1)
-            counts.append(n)
-        out.append(counts)
-    u, v = np.array(out).T
-    return u, v
+from .oracles import algorithm1
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,115 @@
+import numpy as np
+import pandas as pd
+import pytest
+
+from forecast import ARXForecaster, GBMForecaster
+from markovtest import Panel, as_panel
+from policy import make_agents, rank_arms, resolve_budget, score_arms, select_calls
+from policy import simulate_agents
+
+from .oracles import algorithm1
+
+
+@pytest.fixture(scope="module")
+def model():
+    return ARXForecaster(history=3).fit(simulate_agents(make_agents(200, random_state=0),
+                                                        random_state=0))
+
+
+@pytest.fixture(scope="module")
+def now():
+    return simulate_agents(make_agents(40, random_state=1), n_steps=8, random_state=1)
+
+
+@pytest.mark.parametrize("budget, n, k", [(5, 10, 5), ("5", 10, 5), (0.02, 2290, 46),
+                                          ("0.5", 3, 2), (0.25, 2, 1), (10, 10, 10)])
+def test_resolve_budget(budget, n, k):
+    assert resolve_budget(budget, n) == k
+
+
+@pytest.mark.parametrize("budget, match", [(0, "at least 1"), (-1, "at least 1"),
+                                           ("abc", "number"), (11, "larger than"),
+                                           (1.5, "whole"), (0.01, "rounds to 0"),
+                                           ("nan", "at least 1")])
+def test_resolve_budget_refuses(budget, match):
+    with pytest.raises(ValueError, match=match):
+        resolve_budget(budget, 10)
+
+
+@pytest.mark.parametrize("make", [lambda: ARXForecaster(history=3),
+                                  lambda: GBMForecaster(history=3, max_iter=20)])
+def test_scores_equal_algorithm1(make, now):
+    f = make().fit(simulate_agents(make_agents(120, random_state=2), random_state=2))
+    sc = score_arms(f, now, threshold=0.25, horizon=15)
+    u, v = algorithm1(f, now, 0.25, 15)
+    assert (sc.reason == "").all()
+    np.testing.assert_array_equal(sc.steps_if_called.to_numpy(dtype=int), u)
+    np.testing.assert_array_equal(sc.steps_if_not.to_numpy(dtype=int), v)
+    np.testing.assert_allclose(sc.tari_index, u / v)
+
+
+def test_call_list_is_the_top_k_by_brute_force(model, now):
+    calls = rank_arms(model, now, budget=6, horizon=15, random_state=3)
+    u, v = algorithm1(model, now, 0.25, 15)
+    idx = u / v
+    # every called arm's index is at least every uncalled arm's
+    called = np.isin(now.arms, calls.calls.arm)
+    assert called.sum() == 6
+    assert idx[called].min() >= idx[~called].max()
+    assert list(calls.calls["rank"]) == [1, 2, 3, 4, 5, 6]
+    assert (np.diff(calls.calls.tari_index) <= 0).all()
+    assert len(calls.skipped) == 0
+
+
+def test_partition_order_does_not_matter(model, now):
+    sc = score_arms(model, now, horizon=15)
+    a = select_calls(sc, 7, random_state=5)
+    parts = [score_arms(model, now.subset(r), horizon=15)
+             for r in (np.arange(25, 40), np.arange(0, 25))]
+    b = select_calls(pd.concat(parts).sample(frac=1, random_state=1), 7, random_state=5)
+    pd.testing.assert_frame_equal(a.calls, b.calls)
+
+
+def test_skipped_arms_are_listed_with_reasons(model):
+    s = [[0.9, 0.8, 0.7, 0.6, 0.5],          # fine
+         [0.9, 0.8, None, 0.6, 0.5],         # gap inside the window
+         [None, None, None, 0.6, 0.5],       # too short
+         [0.9, 0.8, 0.7, 0.6, 0.5],          # missing action
+         [None] * 5,                          # nothing observed
+         [0.9, 0.8, 0.7, None, None],         # stale
+         [0.9, 0.8, 0.7, 0.6, 0.5]]           # called last step (cool-down)
+    a = [[0] * 5, [0] * 5, [0] * 5, [0, 0, None, 0, 0], [0] * 5, [0] * 5, [0, 0, 0, 1, 0]]
+    p = as_panel(s, actions=a)
+    sc = score_arms(model, p, horizon=10, cooldown=1, max_age=1)
+    r = sc.reason.tolist()
+    assert r[0] == "" and "consecutive" in r[1] and "consecutive" in r[2]
+    assert "missing action" in r[3] and r[4] == "no observed state"
+    assert "more than 1 steps before the latest" in r[5] and "cool-down" in r[6]
+    out = select_calls(sc, 1)
+    assert out.calls.arm.tolist() == [0]
+    assert out.skipped.arm.tolist() == [1, 2, 3, 4, 5, 6]
+    with pytest.raises(ValueError, match="more than the 1 of 7 arms that can be called"):
+        select_calls(sc, 2)
+
+
+def test_cooldown_counts_only_steps_before_the_last_state(model):
+    p = as_panel([[0.9, 0.8, 0.7, 0.6, 0.5]] * 3,
+                 actions=[[0, 1, 0, 0, 0], [0, 0, 0, 0, 1], [0, 0, 1, 0, 0]])
+    r = score_arms(model, p, horizon=5, cooldown=2).reason.tolist()
+    assert r[0] == "" and r[1] == "" and "cool-down" in r[2]
+
+
+def test_write_puts_both_files_and_no_temporaries(tmp_path, model, now):
+    calls = rank_arms(model, now, budget=3, horizon=10)
+    a, b = calls.write(tmp_path / "calls.csv")
+    assert a.name == "calls.csv" and b.name == "calls_skipped.csv"
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["calls.csv", "calls_skipped.csv"]
+    back = pd.read_csv(a)
+    assert back.columns.tolist() == ["rank", "arm", "time", "state", "tari_index",
+                                     "steps_if_called", "steps_if_not"]
+
+
+def test_unit_states_are_required(model):
+    p = Panel([[5.0, 6.0, 7.0]], actions=[[0, 0, 0]])
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        score_arms(model, p)

@@ -1,0 +1,180 @@
+"""tari fit / rank / evaluate as a new user runs them, good and bad input."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from policy.cli import main
+
+COLS = ["--arm", "id", "--time", "week", "--state", "secs", "--action", "called",
+        "--state-scale", "0", "120"]
+
+
+def history_frame(n_arms=30, n_steps=16, seed=0):
+    rng = np.random.default_rng(seed)
+    rows = []
+    for i in range(n_arms):
+        s = 110.0 - rng.integers(0, 8) * np.arange(n_steps) + rng.normal(0, 4, n_steps)
+        for t in range(n_steps):
+            rows.append({"id": f"m{i:03d}", "week": t, "secs": float(np.clip(s[t], 0, 120)),
+                         "called": int(rng.random() < 0.05)})
+    return pd.DataFrame(rows)
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("real")
+    df = history_frame()
+    df.to_csv(d / "history.csv", index=False)
+    assert main(["fit", str(d / "history.csv"), *COLS, "--threshold", "30", "--history", "4",
+                 "--output", str(d / "m.skops")]) == 0
+    return d, df
+
+
+def run(args, capsys):
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_fit_rank_evaluate(files, capsys, tmp_path):
+    d, df = files
+    code, out, err = run(["rank", str(d / "history.csv"), "--model", str(d / "m.skops"),
+                          "--budget", "0.1", "--horizon", "12",
+                          "--output", str(tmp_path / "calls.csv")], capsys)
+    assert code == 0, err
+    calls = pd.read_csv(tmp_path / "calls.csv")
+    assert len(calls) == 3 and calls["rank"].tolist() == [1, 2, 3]
+    assert pd.read_csv(tmp_path / "calls_skipped.csv").empty
+    code, out, err = run(["evaluate", str(d / "history.csv"), *COLS, "--threshold", "30",
+                          "--budget", "2", "--history", "4", "--runs", "2", "--horizon", "8",
+                          "--test-fraction", "0.5", "--no-progress",
+                          "--output-dir", str(tmp_path / "ev")], capsys)
+    assert code == 0, err
+    m = pd.read_csv(tmp_path / "ev" / "metrics.csv", index_col=0)
+    assert m.columns.tolist() == ["Whittle", "round-robin", "random", "control"]
+    assert len(m) == 5 and "Method 1" in out
+    for f in ("report.md", "engagement.csv", "drops_prevented.csv", "critical_reached.csv",
+              "deviated.csv", "excluded.csv", "evaluation.png"):
+        assert (tmp_path / "ev" / f).exists(), f
+
+
+def test_short_histories_are_listed_not_dropped(files, capsys, tmp_path):
+    d, df = files
+    cur = df[~((df.id == "m003") & (df.week > 1))]
+    cur.to_csv(tmp_path / "cur.csv", index=False)
+    code, out, err = run(["rank", str(tmp_path / "cur.csv"), "--model", str(d / "m.skops"),
+                          "--budget", "2", "--output", str(tmp_path / "c.csv")], capsys)
+    assert code == 0, err
+    sk = pd.read_csv(tmp_path / "c_skipped.csv")
+    assert sk.arm.tolist() == ["m003"] and "fewer than 4" in sk.reason[0]
+    assert "m003" not in pd.read_csv(tmp_path / "c.csv").arm.tolist()
+
+
+def bad_files(d, df):
+    """(name, writer) pairs: each writes a broken input file a new user might have."""
+    def csv(name, frame, **kw):
+        def write():
+            p = d / name
+            frame.to_csv(p, index=False, **kw)
+            return p
+        return write
+
+    def raw(name, data):
+        def write():
+            p = d / name
+            p.write_bytes(data)
+            return p
+        return write
+
+    wrong = df.copy()
+    wrong.loc[5, "secs"] = 150.0
+    text = df.copy().astype({"called": object})
+    text.loc[3, "called"] = "twice"
+    dup = pd.concat([df, df.iloc[[7]]])
+    latin = df.copy().astype({"id": object})
+    latin.loc[0, "id"] = "mère"
+    return {
+        "semicolons": (csv("semi.csv", df, sep=";"), "is it comma-separated?"),
+        "latin-1": (lambda: (d / "latin.csv").write_bytes(
+            latin.to_csv(index=False).encode("latin-1")) and d / "latin.csv",
+            "is not UTF-8 text"),
+        "misspelt": (csv("miss.csv", df.rename(columns={"secs": "sec"})), "'secs'"),
+        "outside": (csv("out.csv", wrong), "outside the declared scale [0, 120]: 150"),
+        "text action": (csv("text.csv", text), "action column 'called'"),
+        "duplicate": (csv("dup.csv", dup), "duplicate (arm, time) rows"),
+        "empty": (raw("empty.csv", b""), "is empty"),
+    }
+
+
+@pytest.mark.parametrize("case", ["semicolons", "latin-1", "misspelt", "outside",
+                                  "text action", "duplicate", "empty"])
+@pytest.mark.parametrize("command", ["fit", "rank", "evaluate"])
+def test_bad_input_one_line_exit_2_no_output(files, case, command, capsys, tmp_path):
+    d, df = files
+    writer, message = bad_files(tmp_path, df)[case]
+    path = str(writer())
+    out = tmp_path / "out"
+    args = {
+        "fit": ["fit", path, *COLS, "--output", str(out)],
+        "rank": ["rank", path, "--model", str(d / "m.skops"), "--budget", "2",
+                 "--output", str(out)],
+        "evaluate": ["evaluate", path, *COLS, "--threshold", "30", "--budget", "1",
+                     "--history", "4", "--runs", "1", "--output-dir", str(out)],
+    }[command]
+    code, _, err = run(args, capsys)
+    assert code == 2 and err.count("\n") == 1 and message in err, err
+    assert not out.exists() and not (tmp_path / "out_skipped.csv").exists()
+
+
+def test_model_file_problems(files, capsys, tmp_path):
+    d, df = files
+    good = (d / "m.skops").read_bytes()
+    (tmp_path / "trunc.skops").write_bytes(good[: len(good) // 2])
+    (tmp_path / "junk.skops").write_bytes(b"not a model at all")
+    other = df.rename(columns={"secs": "seconds"})
+    other.to_csv(tmp_path / "other.csv", index=False)
+    cases = [
+        (str(tmp_path / "trunc.skops"), str(d / "history.csv"), "corrupt"),
+        (str(tmp_path / "junk.skops"), str(d / "history.csv"), "corrupt"),
+        (str(tmp_path / "none.skops"), str(d / "history.csv"), "does not exist"),
+        (str(d / "m.skops"), str(tmp_path / "other.csv"), "fitted on columns"),
+    ]
+    for model, data, message in cases:
+        out = tmp_path / "c.csv"
+        code, _, err = run(["rank", data, "--model", model, "--budget", "2",
+                            "--output", str(out)], capsys)
+        assert code == 2 and err.count("\n") == 1 and message in err, (model, err)
+        assert not out.exists()
+
+
+@pytest.mark.parametrize("budget, message", [("0", "at least 1 call"),
+                                             ("31", "larger than the population (30 arms)"),
+                                             ("1.0001", "whole number"),
+                                             ("ten", "must be a number")])
+def test_bad_budgets(files, budget, message, capsys, tmp_path):
+    d, _ = files
+    out = tmp_path / "c.csv"
+    code, _, err = run(["rank", str(d / "history.csv"), "--model", str(d / "m.skops"),
+                        "--budget", budget, "--output", str(out)], capsys)
+    assert code == 2 and message in err and err.count("\n") == 1, err
+    assert not out.exists()
+    code, _, err = run(["evaluate", str(d / "history.csv"), *COLS, "--threshold", "30",
+                        "--budget", budget, "--test-fraction", "0.5", "--history", "4",
+                        "--output-dir", str(tmp_path / "ev")], capsys)
+    assert code == 2 and err.count("\n") == 1, err
+    assert not (tmp_path / "ev").exists()
+
+
+def test_threshold_needed_and_in_scale(files, capsys, tmp_path):
+    d, df = files
+    code, _, err = run(["fit", str(d / "history.csv"), *COLS, "--output",
+                        str(tmp_path / "n.skops")], capsys)
+    assert code == 0
+    code, _, err = run(["rank", str(d / "history.csv"), "--model", str(tmp_path / "n.skops"),
+                        "--budget", "2", "--output", str(tmp_path / "c.csv")], capsys)
+    assert code == 2 and "no engagement threshold" in err
+    code, _, err = run(["rank", str(d / "history.csv"), "--model", str(d / "m.skops"),
+                        "--budget", "2", "--threshold", "500",
+                        "--output", str(tmp_path / "c.csv")], capsys)
+    assert code == 2 and "outside the state scale" in err

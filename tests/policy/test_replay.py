@@ -1,0 +1,159 @@
+import numpy as np
+import pytest
+
+from forecast import ARXForecaster, StateScale
+from markovtest import as_panel
+from policy import ControlPolicy, CriticalRule, EvaluationResults, Policy, evaluate
+from policy import make_agents, simulate_agents
+from policy.replay import ReplayTrace, check_replayable, replay
+
+from .oracles import replay_loop
+
+
+class Scheduled(Policy):
+    """Acts on fixed arms at each step (by arm id), whatever the states."""
+
+    name = "scheduled"
+
+    def __init__(self, schedule):
+        self.schedule = schedule
+
+    def choose(self, panel, budget, rng):
+        t = panel.n_steps - 1
+        want = self.schedule.get(t, set())
+        return np.flatnonzero(np.isin(panel.arms, list(want)))[:budget]
+
+
+@pytest.fixture(scope="module")
+def record():
+    rng = np.random.default_rng(0)
+    n, T = 12, 15
+    s = np.clip(0.8 - np.cumsum(rng.random((n, T)) * 0.08, axis=1), 0, 1)
+    a = (rng.random((n, T)) < 0.1).astype(int)
+    return as_panel(s, actions=a)
+
+
+@pytest.fixture(scope="module")
+def cf(record):
+    return ARXForecaster(history=3).fit(record)
+
+
+@pytest.mark.parametrize("method", [1, 2])
+def test_replay_equals_arm_by_arm_loop(record, cf, method):
+    rng = np.random.default_rng(1)
+    schedule = {t: set(rng.choice(12, 2, replace=False).tolist()) for t in range(15)}
+    tr = replay(Scheduled(schedule), record, cf, budget=2, start=4, method=method)
+    want_s, want_dev = replay_loop(record, schedule, cf, 4, method)
+    np.testing.assert_allclose(tr.states, want_s, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(tr.deviated_at, want_dev)
+    steps = np.arange(15)[None, :]
+    dev = tr.deviated_at[:, None]
+    np.testing.assert_array_equal(tr.modelled, (dev >= 0) & (steps > dev) & ~np.isnan(tr.states))
+
+
+def test_policy_that_repeats_the_record_never_leaves_it(record, cf):
+    schedule = {t: set(np.flatnonzero(record.actions[:, t] == 1).tolist()) for t in range(15)}
+    tr = replay(Scheduled(schedule), record, cf, budget=12, start=3)
+    np.testing.assert_array_equal(tr.states, record.states)
+    assert not tr.modelled.any() and (tr.deviated_at == -1).all()
+
+
+def test_ragged_records_end_the_replay_and_gaps(cf):
+    rec = as_panel([[0.9, 0.8, 0.7, 0.6, 0.5, 0.4], [0.9, 0.8, 0.7, None, 0.5]],
+                   actions=[[0] * 6, [0] * 5])
+    assert check_replayable(rec, 3, "exclude").tolist() == [0]
+    assert check_replayable(rec, 3, "model").tolist() == [0, 1]
+    tr = replay(ControlPolicy(), rec, cf, budget=0, start=3, gaps="model")
+    assert tr.modelled[1].tolist() == [False, False, False, True, False, False]
+    assert np.isnan(tr.states[1, 5])      # its record ended at step 4
+    with pytest.raises(ValueError, match="no recorded state"):
+        replay(ControlPolicy(), rec, cf, budget=0, start=3, gaps="exclude")
+
+
+def test_bad_replay_arguments(record, cf):
+    with pytest.raises(ValueError, match="method must be 1 or 2"):
+        replay(ControlPolicy(), record, cf, 1, 4, method=3)
+    with pytest.raises(ValueError, match="at least the counterfactual model's history"):
+        replay(ControlPolicy(), record, cf, 1, 2)
+    with pytest.raises(ValueError, match="no step to replay"):
+        replay(ControlPolicy(), record, cf, 1, 15)
+
+
+def trace(states, actions, start):
+    states = np.asarray(states, float)
+    return ReplayTrace(states, np.asarray(actions, np.int8), np.full(len(states), -1),
+                       np.zeros(states.shape, bool), start)
+
+
+def test_metrics_by_hand():
+    # 3 arms, 4 steps, start 1; threshold 0.5; raw = 120 x state
+    tari = trace([[1, .6, .6, .6], [1, .6, .4, .6], [1, .2, .2, .2]],
+                 [[0, 1, 0, -1], [0, 0, 0, -1], [1, 0, 0, -1]], 1)
+    ctrl = trace([[1, .6, .4, .4], [1, .4, .4, .4], [1, .2, .2, .2]],
+                 [[0, 0, 0, -1]] * 3, 1)
+    res = EvaluationResults({"TARI": [tari], "control": [ctrl]}, 0.5, StateScale(0, 120),
+                            np.array([False, False, True]), np.arange(3), np.arange(4))
+    e = res.engagement()
+    assert e["TARI"].tolist() == [2, 1, 2] and e["control"].tolist() == [1, 0, 0]
+    m = res.metrics()["control"]
+    diff = np.array([1, 1, 2])
+    assert m.iloc[0] == pytest.approx(diff.mean())
+    assert m.iloc[1] == pytest.approx(100.0)       # only step 1 has E_control > 0: 1/1
+    assert m.iloc[2] == pytest.approx(4)
+    assert m.iloc[3] == pytest.approx(120 * (tari.states[:, 1:].sum() - ctrl.states[:, 1:].sum()))
+    assert m.iloc[4] == pytest.approx(4 / 1 * 100)
+    np.testing.assert_array_equal(res.drops_prevented()["TARI"], [1, 2, 4])
+    # critical arm 2 acted on at the first decision (t = 0)
+    assert res.critical_reached()["TARI"].tolist() == [100, 100, 100]
+    assert res.critical_reached()["control"].tolist() == [0, 0, 0]
+
+
+def critical_loop(s, a, thr, first, last, untreated):
+    out = []
+    for i in range(len(s)):
+        early = any(x >= thr for x in s[i][:first])
+        tail = s[i][-last:]
+        stop = all(not np.isnan(x) and x < thr for x in tail)
+        never = not any(x == 1 for x in a[i])
+        out.append(early and stop and (never or not untreated))
+    return out
+
+
+@pytest.mark.parametrize("untreated", [True, False])
+def test_critical_rule_equals_loop(untreated):
+    rng = np.random.default_rng(3)
+    s = rng.random((40, 12)) ** 2
+    s[rng.random(s.shape) < 0.05] = np.nan
+    a = (rng.random((40, 12)) < 0.05).astype(int)
+    got = CriticalRule(3, 4, untreated).mask(as_panel(s, actions=a), 0.3)
+    assert got.tolist() == critical_loop(s, a, 0.3, 3, 4, untreated)
+    with pytest.raises(ValueError, match="do not fit"):
+        CriticalRule(8, 8).mask(as_panel(s, actions=a), 0.3)
+
+
+def test_evaluate_is_reproducible_and_checks_input():
+    rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
+    kw = dict(budget=2, history=4, features=("feature",), test_fraction=0.5, runs=2,
+              horizon=8)
+    a, b = evaluate(rec, **kw), evaluate(rec, **kw)
+    for name in a.traces:
+        for x, y in zip(a.traces[name], b.traces[name], strict=True):
+            np.testing.assert_array_equal(x.states, y.states)
+    assert a.settings["test_arms"] == 20 and a.excluded.empty
+    with pytest.raises(ValueError, match="start with 'tari'"):
+        evaluate(rec, policies=["random", "tari"], **kw)
+    with pytest.raises(ValueError, match="larger than the population"):
+        evaluate(rec, **{**kw, "budget": 21})
+    with pytest.raises(ValueError, match="unknown policy"):
+        evaluate(rec, policies=["tari", "oracle"], **kw)
+
+
+def test_method_2_arms_leave_after_one_modelled_step():
+    rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
+    res = evaluate(rec, budget=2, history=4, features=("feature",), test_fraction=0.5,
+                   runs=1, horizon=8, method=2)
+    for runs in res.traces.values():
+        tr = runs[0]
+        for i in np.flatnonzero(tr.deviated_at >= 0):
+            t = tr.deviated_at[i]
+            assert not np.isnan(tr.states[i, t + 1]) and np.isnan(tr.states[i, t + 2:]).all()
