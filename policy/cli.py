@@ -211,9 +211,9 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import grid_comparison, main_comparison, write_grid, write_report
-
     from contextlib import ExitStack
+
+    from .reproduce import grid_comparison, main_comparison, write_grid, write_report
 
     t0 = time.perf_counter()
     n_jobs = args.n_jobs

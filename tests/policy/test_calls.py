@@ -4,8 +4,7 @@ import pytest
 
 from forecast import ARXForecaster, GBMForecaster
 from markovtest import Panel, as_panel
-from policy import make_agents, rank_arms, resolve_budget, score_arms, select_calls
-from policy import simulate_agents
+from policy import make_agents, rank_arms, resolve_budget, score_arms, select_calls, simulate_agents
 
 from .oracles import algorithm1
 

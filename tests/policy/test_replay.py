@@ -3,8 +3,15 @@ import pytest
 
 from forecast import ARXForecaster, StateScale
 from markovtest import as_panel
-from policy import ControlPolicy, CriticalRule, EvaluationResults, Policy, evaluate
-from policy import make_agents, simulate_agents
+from policy import (
+    ControlPolicy,
+    CriticalRule,
+    EvaluationResults,
+    Policy,
+    evaluate,
+    make_agents,
+    simulate_agents,
+)
 from policy.replay import ReplayTrace, check_replayable, replay
 
 from .oracles import replay_loop
