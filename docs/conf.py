@@ -19,26 +19,50 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
     "numpydoc",
+    "sphinx_gallery.gen_gallery",
 ]
+sphinx_gallery_conf = {
+    "examples_dirs": "tutorials",
+    "gallery_dirs": "auto_tutorials",
+    "filename_pattern": r"/plot_",
+    "download_all_examples": False,
+    "remove_config_comments": True,
+    "show_memory": False,
+    "reset_modules": ("matplotlib",),
+}
 # intersphinx is not used: the build runs offline (CI has no route to other sites' inventories)
 autosummary_generate = True
 autodoc_typehints = "none"
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 templates_path = ["_templates"]
-exclude_patterns = ["_build", "_generated", "scripts"]
+exclude_patterns = ["_build", "_generated", "scripts", "tutorials/README.rst"]
 html_theme = "pydata_sphinx_theme"
 html_title = "tari"
 html_static_path = ["_static"]
 html_css_files = ["custom.css"]
 html_sidebars = {"**": []}  # pages are short; the "on this page" column is enough
 html_theme_options = {"navigation_depth": 2, "show_toc_level": 2}
-nitpicky = False
+# Every reference must resolve (`sphinx-build -n`). Without intersphinx (offline), names of
+# other projects' types in numpydoc type fields cannot; they are the only ones let through.
+nitpicky = True
+nitpick_ignore_regex = [
+    (r"py:(class|obj|exc)", r"(numpy|np|pandas|pd|matplotlib|sklearn|scipy|statsmodels|"
+     r"distributed|dask|joblib|pathlib|os|collections|typing)(\..*)?"),
+    (r"py:(class|obj)", r"(array-like|array_like|path-like|optional|default.*|callable|"
+     r"estimator|scikit-learn regressor|scikit-learn estimator|sequence|iterable|mapping|"
+     r"tuple of .*|list of .*|dict of .*|sequence of .*|int|float|str|bool|dict|list|"
+     r"tuple|None|object|type|shape .*|of .*|or .*)"),
+]
+linkcheck_ignore = [r"https?://.*"]  # offline: the link check covers the site's own links
 
 
 def _generate(app) -> None:  # noqa: ANN001 - sphinx hook
     """Run the scripts whose output the user guide shows: every number is from this build."""
-    for script in ("markov_heartsteps.py", "forecast_experiments.py", "scheduling.py"):
+    if app.builder.name == "linkcheck" and (HERE / "_generated" / "real_fit.txt").exists():
+        return  # the link check reads the pages the html build of this run generated
+    for script in ("markov_heartsteps.py", "forecast_experiments.py", "scheduling.py",
+                   "real_data.py"):
         runpy.run_path(str(HERE / "scripts" / script), run_name="docs")["main"](
             HERE / "_generated"
         )

@@ -123,7 +123,7 @@ def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History
 
     See Also
     --------
-    history_status : Which arms are usable, and why the others are not.
+    forecast.rollout.history_status : Which arms are usable, and why the others are not.
 
     Examples
     --------

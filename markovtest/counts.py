@@ -159,7 +159,7 @@ class TransitionCounts:
         Parameters
         ----------
         order : int
-            At most :attr:`order`.
+            At most ``order``.
 
         Returns
         -------

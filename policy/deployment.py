@@ -266,7 +266,7 @@ def save_deployment(forecaster: NextStateForecaster, deployment: Deployment,
 
 
 def load_deployment(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, Deployment]:
-    """Read a model file written by ``tari fit`` (or :func:`save_deployment`).
+    """Read a model file written by ``tari fit`` (or :func:`policy.deployment.save_deployment`).
 
     Raises
     ------

@@ -197,7 +197,7 @@ class EvaluationResults:
         Returns
         -------
         pandas.DataFrame
-            Rows :data:`METRICS`, one column per other policy.
+            Rows ``METRICS``, one column per other policy.
         """
         e = self.engagement()
         if reference not in e:

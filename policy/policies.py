@@ -90,7 +90,7 @@ class TARIPolicy(_ForecastingPolicy):
     Parameters
     ----------
     forecaster : NextStateForecaster
-        Fitted by :meth:`fit` on the historical trajectories (unless already fitted and
+        Fitted by ``fit`` on the historical trajectories (unless already fitted and
         ``refit=False``).
     threshold : float, default=0.25
         Engagement threshold s*.
@@ -254,7 +254,7 @@ class WhittlePolicy(Policy):
        ``p_pool`` additively smoothed (uniform if never seen at all).
     5. Whittle indices per cluster by :func:`policy.whittle_index` (exact); each step the
        arms with the largest index of their current state are acted on, ties at random.
-       Non-indexable clusters are reported by a :class:`NonIndexableWarning` at ``fit``
+       Non-indexable clusters are reported by a :class:`~policy.exceptions.NonIndexableWarning` at ``fit``
        and in ``nonindexable_``; their arms are ranked by the sweep's values.
 
     Parameters

@@ -195,7 +195,7 @@ def write_report(res: SimulationResults, out: Path) -> str:
 
     Examples
     --------
-    See :func:`load_results`.
+    See ``load_results``.
     """
     out.mkdir(parents=True, exist_ok=True)
     np.savez(str(out / "engagement_runs.npz"), **res.engagement)  # type: ignore[arg-type]

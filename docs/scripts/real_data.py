@@ -1,0 +1,64 @@
+"""HeartSteps through tari fit -> rank -> evaluate, run as a user runs the commands."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from markovtest.datasets import heartsteps_path
+
+COLS = ["--arm", "user.index", "--time", "decision.index", "--state", "jbsteps30",
+        "--action", "send", "--state-scale", "0", "6000", "--log-scale",
+        "--missing-action", "0"]
+
+
+def tari(args: list[str], cwd: Path) -> str:
+    res = subprocess.run([sys.executable, "-m", "policy.cli", *args], capture_output=True,
+                         text=True, cwd=cwd)
+    if res.returncode:
+        raise RuntimeError(f"tari {' '.join(args)}: {res.stderr}")
+    return res.stdout
+
+
+def show(args: list[str]) -> str:
+    shown = ["$HS" if a == str(heartsteps_path()) else a for a in args]
+    lines, line = [], "$ tari"
+    for a in shown:
+        if len(line) + len(a) > 84:
+            lines.append(line + " \\")
+            line = "   "
+        line += " " + a
+    return "\n".join([*lines, line])
+
+
+def main(out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    hs = str(heartsteps_path())
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        steps = {
+            "fit": ["fit", hs, *COLS, "--threshold", "100", "--model", "arx", "--history",
+                    "7", "--output", "hs.skops"],
+            "rank": ["rank", hs, "--model", "hs.skops", "--budget", "3",
+                     "--output", "calls.csv"],
+        }
+        for m in (1, 2):
+            steps[f"evaluate{m}"] = ["evaluate", hs, *COLS, "--threshold", "100", "--method",
+                                     str(m), "--budget", "2", "--test-fraction", "0.5",
+                                     "--gaps", "model", "--history", "7", "--runs", "5",
+                                     "--no-progress", "--output-dir", f"ev{m}"]
+        for name, args in steps.items():
+            (out / f"real_{name}.txt").write_text(show(args) + "\n" + tari(args, d))
+        (out / "real_calls.csv").write_text((d / "calls.csv").read_text())
+        (out / "real_skipped.csv").write_text((d / "calls_skipped.csv").read_text())
+        for m in (1, 2):
+            shutil.copy(d / f"ev{m}" / "evaluation.png", out / f"real_evaluation{m}.png")
+    for name in ("fit", "rank", "evaluate"):
+        (out / f"tari_{name}_help.txt").write_text(tari([name, "--help"], Path.cwd()))
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).parents[1] / "_generated")
