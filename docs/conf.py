@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import runpy
 from pathlib import Path
 
@@ -42,7 +43,14 @@ html_title = "tari"
 html_static_path = ["_static"]
 html_css_files = ["custom.css"]
 html_sidebars = {"**": []}  # pages are short; the "on this page" column is enough
-html_theme_options = {"navigation_depth": 2, "show_toc_level": 2}
+html_theme_options = {
+    "navigation_depth": 2,
+    "show_toc_level": 2,
+    "header_links_before_dropdown": 4,
+    "navbar_align": "left",
+    "secondary_sidebar_items": ["page-toc"],
+}
+html_show_sourcelink = False
 # Every reference must resolve (`sphinx-build -n`). Without intersphinx (offline), names of
 # other projects' types in numpydoc type fields cannot; they are the only ones let through.
 nitpicky = True
@@ -59,8 +67,8 @@ linkcheck_ignore = [r"https?://.*"]  # offline: the link check covers the site's
 
 def _generate(app) -> None:  # noqa: ANN001 - sphinx hook
     """Run the scripts whose output the user guide shows: every number is from this build."""
-    if app.builder.name == "linkcheck" and (HERE / "_generated" / "real_fit.txt").exists():
-        return  # the link check reads the pages the html build of this run generated
+    if os.environ.get("TARI_DOCS_REUSE") == "1" and (HERE / "_generated" / "real_fit.txt").exists():
+        return  # local iteration on the pages' layout only; CI always regenerates
     for script in ("markov_heartsteps.py", "forecast_experiments.py", "scheduling.py",
                    "real_data.py"):
         runpy.run_path(str(HERE / "scripts" / script), run_name="docs")["main"](

@@ -23,9 +23,12 @@ df["secs"] = (df["secs"] * 120).round(1)
 print(df.head())
 
 # %%
-# Fit a gradient-boosted forecaster on 8-week windows; the threshold is 30 seconds.
-cols = Columns("id", "week", "secs", "called")
-model, dep = fit_deployment(df, cols, StateScale(0, 120), model="gbm", history_length=8,
+# Fit a linear (ARX) forecaster on 8-week windows; the threshold is 30 seconds. The
+# static ``feature`` column (a noisy indicator of the agent's type, as registration data
+# would be) lets the model tell people whose listening is pure noise from those whose
+# engagement responds to a call: without it, the top of the list holds such people.
+cols = Columns("id", "week", "secs", "called", features=("feature",))
+model, dep = fit_deployment(df, cols, StateScale(0, 120), model="arx", history_length=8,
                             threshold=30)
 print(dep.info, "threshold on [0, 1]:", dep.unit_threshold())
 
@@ -51,3 +54,20 @@ for ax, i in zip(axes, rows, strict=True):
     ax.set_title(f"arm {now.arms[i]}", fontsize="small")
 axes[0].set_ylabel("engagement (share of 120 s)")
 axes[0].legend(fontsize="x-small")
+plt.show()
+
+# %%
+# Which forecaster?
+# -----------------
+# The synthetic agents come in three types, and a call cannot help the "random" ones
+# (their listening is noise). Whom does each forecaster put on the list? With this little
+# training data (400 people, 20 weeks) the flexible models mistake noise for a response:
+# a single forecast step just below the threshold without a call makes ``steps_if_not``
+# 1 and the index large. The linear model is the safer choice here; with more history
+# (:doc:`/user_guide/scheduling`) the nearest-neighbour model does best.
+types = rec.features["type"]
+for kind in ("arx", "gbm", "knn"):
+    m, d = fit_deployment(df, cols, StateScale(0, 120), model=kind, history_length=8,
+                          threshold=30)
+    picked = rank_arms(m, d.read(df), budget=0.02, threshold=0.25, horizon=26).calls.arm
+    print(f"{kind}: {types.loc[picked].value_counts().to_dict()}")
