@@ -19,7 +19,6 @@ from pathlib import Path
 
 import pandas as pd
 import psutil
-
 from _timing import report
 
 COLUMNS = ["--arm", "id", "--time", "week", "--state", "secs", "--action", "called",

@@ -254,8 +254,9 @@ class WhittlePolicy(Policy):
        ``p_pool`` additively smoothed (uniform if never seen at all).
     5. Whittle indices per cluster by :func:`policy.whittle_index` (exact); each step the
        arms with the largest index of their current state are acted on, ties at random.
-       Non-indexable clusters are reported by a :class:`~policy.exceptions.NonIndexableWarning` at ``fit``
-       and in ``nonindexable_``; their arms are ranked by the sweep's values.
+       Non-indexable clusters are reported by a
+       :class:`~policy.exceptions.NonIndexableWarning` at ``fit`` and in ``nonindexable_``;
+       their arms are ranked by the sweep's values.
 
     Parameters
     ----------
