@@ -56,7 +56,7 @@ def main(out: Path) -> None:
         (out / "real_skipped.csv").write_text((d / "calls_skipped.csv").read_text())
         for m in (1, 2):
             shutil.copy(d / f"ev{m}" / "evaluation.png", out / f"real_evaluation{m}.png")
-    for name in ("fit", "rank", "evaluate"):
+    for name in ("reproduce", "demo", "fit", "rank", "evaluate"):
         (out / f"tari_{name}_help.txt").write_text(tari([name, "--help"], Path.cwd()))
 
 

@@ -51,13 +51,14 @@ def test_scores_equal_single_process(cluster, data):
     pd.testing.assert_frame_equal(local.calls, far.calls)
 
 
-def test_cli_rank_on_dask_writes_the_same_file(cluster, data, tmp_path, capsys):
+@pytest.mark.parametrize("source, budget", [("parts", "0.1"), ("all.csv", "5")])
+def test_cli_rank_on_dask_writes_the_same_file(cluster, data, tmp_path, capsys, source, budget):
+    """A Parquet directory cut across arms, and a CSV file read in blocks by dask."""
     c, _ = cluster
-    common = ["--model", str(data / "m.skops"), "--budget", "0.1", "--horizon", "20"]
-    assert main(["rank", str(data / "parts"), *common,
-                 "--output", str(tmp_path / "local.csv")]) == 0
-    assert main(["rank", str(data / "parts"), *common, "--engine", "dask",
-                 "--scheduler", c.scheduler_address,
+    common = [str(data / source), "--model", str(data / "m.skops"), "--budget", budget,
+              "--horizon", "20"]
+    assert main(["rank", *common, "--output", str(tmp_path / "local.csv")]) == 0
+    assert main(["rank", *common, "--engine", "dask", "--scheduler", c.scheduler_address,
                  "--output", str(tmp_path / "dask.csv")]) == 0
     capsys.readouterr()
     assert (tmp_path / "local.csv").read_bytes() == (tmp_path / "dask.csv").read_bytes()
@@ -95,3 +96,4 @@ def test_simulation_runs_on_dask_equal_one_process(cluster):
         far = simulate(**kw, n_jobs=-1)
     for name in one.engagement:
         np.testing.assert_array_equal(one.engagement[name], far.engagement[name])
+
