@@ -18,7 +18,6 @@ release = version = markovtest.__version__
 extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
-    "sphinx.ext.mathjax",
     "numpydoc",
     "sphinx_gallery.gen_gallery",
 ]
@@ -31,7 +30,8 @@ sphinx_gallery_conf = {
     "show_memory": False,
     "reset_modules": ("matplotlib",),
 }
-# intersphinx is not used: the build runs offline (CI has no route to other sites' inventories)
+# No MathJax (it loads from a CDN): the few formulas are plain text, so the site reads
+# offline. No intersphinx either: CI has no route to other sites' inventories.
 autosummary_generate = True
 autodoc_typehints = "none"
 numpydoc_show_class_members = False

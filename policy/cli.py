@@ -280,6 +280,9 @@ def _rank(args: argparse.Namespace) -> int:
     else:
         calls = rank_arms(model, dep.read(args.current), args.budget, s_star, args.horizon,
                           args.cooldown, args.max_age, args.seed)
+    raw = dep.columns.state if dep.columns.state not in calls.calls else "state_raw"
+    calls.calls.insert(calls.calls.columns.get_loc("state") + 1, raw,
+                       dep.scale.to_raw(calls.calls["state"].to_numpy(dtype=float)))
     calls.write(out)
     _say(f"{calls.n_arms} arms, {calls.budget} calls, {len(calls.skipped)} not rankable or "
          f"in cool-down; {time.perf_counter() - t0:.1f} s ({args.engine})")

@@ -45,6 +45,10 @@ def test_fit_rank_evaluate(files, capsys, tmp_path):
     assert code == 0, err
     calls = pd.read_csv(tmp_path / "calls.csv")
     assert len(calls) == 3 and calls["rank"].tolist() == [1, 2, 3]
+    assert calls.columns.tolist()[:5] == ["rank", "arm", "time", "state", "secs"]
+    assert calls.secs.to_numpy() == pytest.approx(calls.state.to_numpy() * 120)
+    last = df.sort_values("week").groupby("id").secs.last()
+    assert calls.secs.to_numpy() == pytest.approx(last.loc[calls.arm].to_numpy())
     assert pd.read_csv(tmp_path / "calls_skipped.csv").empty
     code, out, err = run(["evaluate", str(d / "history.csv"), *COLS, "--threshold", "30",
                           "--budget", "2", "--history", "4", "--runs", "2", "--horizon", "8",
