@@ -8,6 +8,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -218,21 +219,19 @@ def _reproduce(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     n_jobs = args.n_jobs
     with ExitStack() as stack:
-        if args.engine == "dask":  # the runs become tasks of joblib's Dask backend
-            import joblib
-
+        extra: dict[str, Any] = {}
+        if args.engine == "dask":  # the runs become tasks on the cluster
             from .engine import dask_client
 
-            stack.enter_context(dask_client(args.scheduler))
-            stack.enter_context(joblib.parallel_config(backend="dask"))
-            n_jobs = -1
+            extra["client"] = stack.enter_context(dask_client(args.scheduler))
         res = main_comparison(runs=args.runs, seed=args.seed, progress=not args.no_progress,
-                              n_jobs=n_jobs)
+                              n_jobs=n_jobs, **extra)
         out = Path(args.output_dir)
         text = write_report(res, out)
         if not args.no_grid:
             grid = grid_comparison(runs=args.runs, seed=args.seed,
-                                   progress=not args.no_progress, n_jobs=n_jobs, main=res)
+                                   progress=not args.no_progress, n_jobs=n_jobs, main=res,
+                                   **extra)
             text += "\n" + write_grid(grid, out)
             (out / "report.md").write_text(text)
     _say(text)

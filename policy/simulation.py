@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -136,6 +137,10 @@ def _one_run(r: int, named: dict[str, Policy], seed: int, n_train: int, n_arms: 
     return out
 
 
+def _one_run_of(job: tuple[Any, ...], r: int) -> dict[str, np.ndarray]:
+    return _one_run(r, *job)
+
+
 def simulate(
     policies: Sequence[str] | dict[str, Policy] = ("tari", "whittle", "round-robin", "random",
                                                     "control"),
@@ -150,6 +155,7 @@ def simulate(
     test_config: SyntheticConfig | None = None,
     progress: bool = False,
     n_jobs: int = 1,
+    client: Any = None,
 ) -> SimulationResults:
     """Simulate policies on the paper's synthetic agents and record engagement.
 
@@ -179,6 +185,8 @@ def simulate(
     n_jobs : int, default=1
         Runs in parallel processes (joblib); the results do not depend on it (each run
         has its own seeds).
+    client : distributed.Client, optional
+        Run the runs as tasks on this Dask cluster instead (same results).
 
     Returns
     -------
@@ -217,7 +225,10 @@ def simulate(
 
         iterator = tqdm(iterator, desc="runs", unit="run")
     job = (named, seed, n_train, n_arms, test_config, pad, horizon, budget, threshold)
-    if n_jobs == 1:
+    if client is not None:
+        futures = client.map(partial(_one_run_of, job), range(runs), pure=False)
+        per_run = client.gather(futures)
+    elif n_jobs == 1:
         per_run = [_one_run(r, *job) for r in iterator]
     else:
         from joblib import Parallel, delayed
