@@ -50,8 +50,14 @@ def main(out: Path) -> None:
                                      str(m), "--budget", "2", "--test-fraction", "0.5",
                                      "--gaps", "model", "--history", "7", "--runs", "5",
                                      "--no-progress", "--output-dir", f"ev{m}"]
+        steps["rank_dask"] = [*steps["rank"][:-1], "calls_dask.csv", "--engine", "dask"]
         for name, args in steps.items():
             (out / f"real_{name}.txt").write_text(show(args) + "\n" + tari(args, d))
+        same = all((d / f"calls{x}.csv").read_bytes() == (d / f"calls_dask{x}.csv").read_bytes()
+                   for x in ("", "_skipped"))
+        with open(out / "real_rank_dask.txt", "a") as fh:
+            fh.write(f"$ cmp calls.csv calls_dask.csv && cmp calls_skipped.csv "
+                     f"calls_dask_skipped.csv\n{'identical' if same else 'DIFFERENT'}\n")
         (out / "real_calls.csv").write_text((d / "calls.csv").read_text())
         (out / "real_skipped.csv").write_text((d / "calls_skipped.csv").read_text())
         for m in (1, 2):
