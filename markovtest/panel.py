@@ -459,15 +459,15 @@ class Panel:
         return out
 
     def where(self, row: int, col: int) -> str:
-        """Describe a cell for messages: ``"arm <id>, time <time>"``.
+        """Describe a cell for messages: ``"arm <id>, <time column>=<time>"``.
 
         Examples
         --------
         >>> from markovtest import as_panel
         >>> as_panel([[0, 1], [1, 1]]).where(1, 0)
-        'arm 1, time 0'
+        'arm 1, time=0'
         """
-        return f"arm {_show(self.arms[row])!r}, time {_show(self.times[col])!r}"
+        return f"arm {_show(self.arms[row])!r}, {self.names['time']}={_show(self.times[col])!r}"
 
     def subset(self, rows: Any) -> Panel:
         """Return the panel restricted to the arms at positions ``rows``.

@@ -45,7 +45,7 @@ def test_walk_forward_gaps_and_missing_actions(synthetic_train):
     assert np.isnan(res.paths[0, :4]).all() and not np.isnan(res.paths[0, 4:]).any()
     assert res.table["n_end"].iloc[0] == 2          # steps 4 and 6 have a true state
     q = as_panel([[0.9, 0.8, 0.7, 0.6]], actions=[[0, 0, None, 0]])
-    with pytest.raises(ValueError, match="arm 0, time 2: no action after the start"):
+    with pytest.raises(ValueError, match="arm 0, time=2: no action after the start"):
         walk_forward(f, q)
 
 

@@ -38,7 +38,7 @@ def test_read_panel_names_the_state_outside_the_scale():
     df = frame()
     df.loc[7, "secs"] = 500
     with pytest.raises(ValueError, match=r"1 state\(s\) outside the declared scale \[0, 120\]: "
-                                         r"500 at arm 0, time 7"):
+                                         r"500 at arm 0, week=7"):
         read_panel(df, COLS, StateScale(0, 120))
 
 
