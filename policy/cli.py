@@ -176,6 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="... and not engaged in each of the last N steps (default 6)")
     ev.add_argument("--critical-any-action", action="store_true",
                     help="... also arms acted on in the record (default: never acted on)")
+    ev.add_argument("--n-jobs", type=_positive, default=1,
+                    help="replays in parallel processes (default 1; results do not depend "
+                         "on it)")
     ev.add_argument("--output-dir", default="tari-evaluation", metavar="DIR")
     ev.add_argument("--no-progress", action="store_true")
     demo = sub.add_parser("demo", help="a one-minute tour on built-in data")
@@ -309,7 +312,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                    args.horizon, args.test_fraction, None, args.runs, args.seed, args.gaps,
                    CriticalRule(args.critical_first, args.critical_last,
                                 not args.critical_any_action), dep.scale,
-                   progress=not args.no_progress)
+                   progress=not args.no_progress, n_jobs=args.n_jobs)
     text = res.write(args.output_dir)
     _say(text)
     _say(f"written: {args.output_dir}/ (report.md, metrics.csv, engagement.csv, "

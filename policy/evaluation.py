@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -320,6 +321,17 @@ def _make(name: str, model: str, history: int, features: tuple[str, ...], thresh
     return table[name]()
 
 
+def _replay_run(pol: Policy, r: int, test: Panel, counterfactual: NextStateForecaster,
+                k: int, start: int, method: int, gaps: Gaps, seed: int) -> ReplayTrace:
+    """One replay of a fresh copy of the fitted policy; run ``r`` has its own seed.
+
+    The copy keeps runs independent: a policy with state (round-robin's turn) starts every
+    run where ``fit`` left it, in this process or another.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([seed, r]))
+    return replay(copy.deepcopy(pol), test, counterfactual, k, start, method, gaps, rng)
+
+
 def evaluate(
     panel: Panel,
     policies: Sequence[str] = ("tari", "whittle", "round-robin", "random", "control"),
@@ -338,6 +350,7 @@ def evaluate(
     critical: CriticalRule | None = None,
     scale: StateScale | None = None,
     progress: bool = False,
+    n_jobs: int = 1,
 ) -> EvaluationResults:
     """Compare policies on recorded trajectories by counterfactual replay (paper Sec. 5.3).
 
@@ -380,6 +393,9 @@ def evaluate(
     scale : StateScale, optional
         For the duration metric in raw units (default: the [0, 1] states themselves).
     progress : bool, default=False
+    n_jobs : int, default=1
+        Replays in parallel processes (joblib); the results do not depend on it (each run
+        has its own seed).
 
     Returns
     -------
@@ -442,9 +458,16 @@ def evaluate(
         from tqdm import tqdm
 
         iterator = tqdm(jobs, desc="replays", unit="replay")
-    for r, pol in iterator:
-        rng = np.random.default_rng(np.random.SeedSequence([seed, r]))
-        traces[pol.name].append(replay(pol, test, counterfactual, k, start, method, gaps, rng))
+    args = (test, counterfactual, k, start, method, gaps, seed)
+    if n_jobs == 1:
+        done = [_replay_run(pol, r, *args) for r, pol in iterator]
+    else:
+        from joblib import Parallel, delayed
+
+        done = Parallel(n_jobs=n_jobs)(delayed(_replay_run)(pol, r, *args)
+                                       for r, pol in iterator)
+    for (_, pol), trace in zip(jobs, done, strict=True):
+        traces[pol.name].append(trace)
     rule = critical or CriticalRule()
     settings = {"method": method, "budget": k, "runs": runs, "seed": seed, "model": model,
                 "history": history, "threshold": threshold, "train_arms": train.n_arms,

@@ -8,6 +8,7 @@ online under the same policy, the same fits and the same tie-breaking.
 
 from __future__ import annotations
 
+import copy
 import sys
 from pathlib import Path
 
@@ -61,7 +62,7 @@ def main(out: Path) -> None:
     rows, curves = [], {}
     for name in POLICIES:
         pol = _make(name, "knn", START, ("feature",), 0.25, 26, SEED).fit(train)
-        runs = [truth(agents, record_actions, test_rows, pol,
+        runs = [truth(agents, record_actions, test_rows, copy.deepcopy(pol),  # fresh each run
                       k, np.random.default_rng(np.random.SeedSequence([SEED, r])), env_seed)
                 for r in range(RUNS)]
         true_e = np.mean([(s[:, START:] >= 0.25).sum(axis=0) for s in runs], axis=0)

@@ -147,6 +147,16 @@ def test_evaluate_is_reproducible_and_checks_input():
         for x, y in zip(a.traces[name], b.traces[name], strict=True):
             np.testing.assert_array_equal(x.states, y.states)
     assert a.settings["test_arms"] == 20 and a.excluded.empty
+    c = evaluate(rec, **kw, n_jobs=2)
+    for name in a.traces:
+        for x, y in zip(a.traces[name], c.traces[name], strict=True):
+            np.testing.assert_array_equal(x.states, y.states)
+            np.testing.assert_array_equal(x.actions, y.actions)
+    # a deterministic policy with state gives the same replay in every run (budget 3: the
+    # round-robin turn does not come back to the first arm after one run)
+    rr = evaluate(rec, **{**kw, "budget": 3}, policies=["tari", "round-robin"])
+    rr = rr.traces["round-robin"]
+    np.testing.assert_array_equal(rr[0].actions, rr[1].actions)
     with pytest.raises(ValueError, match="start with 'tari'"):
         evaluate(rec, policies=["random", "tari"], **kw)
     with pytest.raises(ValueError, match="larger than the population"):
