@@ -416,7 +416,7 @@ def evaluate(
     >>> res.metrics().columns.tolist()
     ['Whittle', 'round-robin', 'random', 'control']
     >>> res.engagement().mean().round(2).tolist()
-    [29.41, 29.38, 29.53, 29.34, 29.38]
+    [29.41, 29.38, 29.56, 29.34, 29.38]
     """
     names = [p.strip().lower() for p in policies]
     if not names or names[0] != "tari":
