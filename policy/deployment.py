@@ -28,6 +28,24 @@ MODELS: dict[str, type[NextStateForecaster]] = {
 }
 
 
+def make_forecaster(model: str, history: int, features: tuple[str, ...] = (),
+                    random_state: int = 0) -> NextStateForecaster:
+    """An unfitted forecaster by its command-line name (``arx``, ``gbm`` or ``knn``).
+
+    Examples
+    --------
+    >>> from policy.deployment import make_forecaster
+    >>> make_forecaster("knn", 8)
+    KNNForecaster(history=8)
+    """
+    if model not in MODELS:
+        raise ValueError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
+    kwargs: dict[str, Any] = {"history": history, "features": tuple(features)}
+    if model == "gbm":
+        kwargs["random_state"] = random_state
+    return MODELS[model](**kwargs)
+
+
 @dataclass(frozen=True)
 class Columns:
     """Which column of a long-format file plays which role.
@@ -188,13 +206,24 @@ class Deployment:
             match the model.
         """
         df = source if hasattr(source, "columns") else read_table(source)
-        missing = [c for c in self.columns.names() if c not in df.columns]
+        self.check_columns(df.columns)
+        return read_panel(df, self.columns, self.scale, self.missing_action)
+
+    def check_columns(self, present: Any) -> None:
+        """Refuse data that lack a column the model was fitted on.
+
+        Raises
+        ------
+        ValueError
+            Naming the model's columns, the missing ones and those the data have.
+        """
+        have = [str(c) for c in present]
+        missing = [c for c in self.columns.names() if c not in have]
         if missing:
             raise ValueError(
                 f"the model was fitted on columns {', '.join(map(repr, self.columns.names()))}"
                 f" but the data lack {', '.join(map(repr, missing))} (they have "
-                f"{', '.join(map(repr, map(str, df.columns)))})")
-        return read_panel(df, self.columns, self.scale, self.missing_action)
+                f"{', '.join(map(repr, have))})")
 
 
 def fit_deployment(history: Any, columns: Columns, scale: StateScale, model: str = "arx",
@@ -242,13 +271,9 @@ def fit_deployment(history: Any, columns: Columns, scale: StateScale, model: str
     >>> dep.info["windows"], dep.unit_threshold()
     (8, 0.25)
     """
-    if model not in MODELS:
-        raise ValueError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
+    forecaster = make_forecaster(model, history_length, columns.features, random_state)
     panel = read_panel(history, columns, scale, missing_action)
-    kwargs: dict[str, Any] = {"history": history_length, "features": tuple(columns.features)}
-    if model == "gbm":
-        kwargs["random_state"] = random_state
-    forecaster = MODELS[model](**kwargs).fit(panel)
+    forecaster.fit(panel)
     info = {"arms": int(panel.n_arms), "windows": int(forecaster.n_train_),
             "source": os.fspath(history) if isinstance(history, (str, os.PathLike))
             else "frame"}

@@ -156,12 +156,7 @@ def score_arms_dask(source: str | os.PathLike[str], model: NextStateForecaster,
         raise ValueError(f"cannot read {path!r} as a table: "
                          f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") \
             from None
-    missing = [c for c in deployment.columns.names() if c not in ddf.columns]
-    if missing:
-        raise ValueError(
-            f"the model was fitted on columns "
-            f"{', '.join(map(repr, deployment.columns.names()))} but {path!r} lacks "
-            f"{', '.join(map(repr, missing))}")
+    deployment.check_columns(ddf.columns)
     ddf = ddf[deployment.columns.names()].shuffle(on=deployment.columns.arm)
     [model_f] = client.scatter([model], broadcast=True)
     parts = ddf.map_partitions(_score_partition, model_f, deployment, threshold, horizon,

@@ -15,7 +15,7 @@ from forecast import NextStateForecaster, StateScale, split_arms
 from markovtest import Panel
 
 from .calls import resolve_budget
-from .deployment import MODELS
+from .deployment import MODELS, make_forecaster
 from .policies import (
     ControlPolicy,
     MyopicPolicy,
@@ -304,10 +304,7 @@ def markdown(table: pd.DataFrame) -> str:
 def _make(name: str, model: str, history: int, features: tuple[str, ...], threshold: float,
           horizon: int, seed: int) -> Policy:
     def forecaster() -> NextStateForecaster:
-        kwargs: dict[str, Any] = {"history": history, "features": features}
-        if model == "gbm":
-            kwargs["random_state"] = seed
-        return MODELS[model](**kwargs)
+        return make_forecaster(model, history, features, seed)
 
     table: dict[str, Any] = {
         "tari": lambda: TARIPolicy(forecaster(), threshold=threshold, horizon=horizon),
@@ -445,10 +442,7 @@ def evaluate(
                          "(use gaps='model' to fill gaps with the counterfactual model)")
     test = test.subset(usable)
     k = resolve_budget(budget, test.n_arms)
-    cf_kwargs: dict[str, Any] = {"history": history, "features": feats}
-    if model == "gbm":
-        cf_kwargs["random_state"] = seed
-    counterfactual = MODELS[model](**cf_kwargs).fit(panel)
+    counterfactual = make_forecaster(model, history, feats, seed).fit(panel)
     for pol in built:
         pol.fit(train)
     traces: dict[str, list[ReplayTrace]] = {pol.name: [] for pol in built}
