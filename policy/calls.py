@@ -16,6 +16,7 @@ from forecast.rollout import History, _window_rows
 from forecast.windows import feature_matrix
 from markovtest import Panel
 
+from .policies import acted_within
 from .tari import check_budget, select_top, tari_index
 
 __all__ = ["CallList", "rank_arms", "resolve_budget", "score_arms", "select_calls"]
@@ -210,13 +211,10 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
         out.loc[rows, "tari_index"] = res.index
         out.loc[rows, "steps_if_called"] = res.u
         out.loc[rows, "steps_if_not"] = res.v
-    if cooldown > 0 and panel.actions is not None and ok.any():
-        acts = panel.actions
-        for i in np.flatnonzero(ok):
-            recent = acts[i, max(last[i] - cooldown, 0):last[i]]
-            if (recent == 1).any():
-                reason[i] = f"called within the {cooldown} step(s) before its last state " \
-                            "(cool-down)"
+    if cooldown > 0 and panel.actions is not None:
+        cooling = ok & acted_within(panel.actions, last, cooldown)
+        reason[cooling] = f"called within the {cooldown} step(s) before its last state " \
+                          "(cool-down)"
     out["reason"] = reason.astype(str)
     return out[SCORE_COLUMNS]
 

@@ -127,6 +127,11 @@ class EvaluationResults:
     def _steps(self) -> pd.Index:
         return pd.Index(self.times[self.start:], name="time")
 
+    def _curves(self, per_trace: Any) -> pd.DataFrame:
+        """``per_trace(trace)`` (one value per evaluation step), mean over runs, per policy."""
+        return pd.DataFrame({name: np.mean([per_trace(tr) for tr in runs], axis=0)
+                             for name, runs in self.traces.items()}, index=self._steps())
+
     def engagement(self, share: bool = False) -> pd.DataFrame:
         """Engaged arms at each evaluation step, mean over runs (one column per policy).
 
@@ -142,15 +147,11 @@ class EvaluationResults:
             inside = (~np.isnan(s)).sum(axis=0)
             return np.where(inside > 0, n / np.maximum(inside, 1) * 100, np.nan)
 
-        return pd.DataFrame({name: np.mean([one(tr) for tr in runs], axis=0)
-                             for name, runs in self.traces.items()}, index=self._steps())
+        return self._curves(one)
 
     def drops(self) -> pd.DataFrame:
         """Arms in the replay below the threshold at each step, mean over runs."""
-        return pd.DataFrame({
-            name: np.mean([(tr.states[:, tr.start:] < self.threshold).sum(axis=0)
-                           for tr in runs], axis=0)
-            for name, runs in self.traces.items()}, index=self._steps())
+        return self._curves(lambda tr: (tr.states[:, tr.start:] < self.threshold).sum(axis=0))
 
     def drops_prevented(self, reference: str = "control") -> pd.DataFrame:
         """Cumulative engagement drops (``s < s*``) prevented compared with ``reference``."""
@@ -162,24 +163,19 @@ class EvaluationResults:
     def critical_reached(self) -> pd.DataFrame:
         """Cumulative share (%) of critical arms acted on at least once by each step."""
         n = int(self.critical.sum())
-        out = {}
-        for name, runs in self.traces.items():
-            curves = []
-            for tr in runs:
-                acted = np.maximum.accumulate(tr.actions[:, tr.start - 1:-1] == 1, axis=1)
-                curves.append(acted[self.critical].sum(axis=0) / n * 100 if n else
-                              np.full(acted.shape[1], np.nan))
-            out[name] = np.mean(curves, axis=0)
-        return pd.DataFrame(out, index=self._steps())
+
+        def one(tr: ReplayTrace) -> np.ndarray:
+            acted = np.maximum.accumulate(tr.actions[:, tr.start - 1:-1] == 1, axis=1)
+            return (acted[self.critical].sum(axis=0) / n * 100 if n
+                    else np.full(acted.shape[1], np.nan))
+
+        return self._curves(one)
 
     def deviated(self) -> pd.DataFrame:
         """Share (%) of arms whose replay has left the record by each step, mean over runs."""
-        steps = np.arange(self.start, len(self.times))
-        return pd.DataFrame({
-            name: np.mean([((tr.deviated_at[:, None] >= 0)
-                            & (tr.deviated_at[:, None] < steps[None, :])).mean(axis=0) * 100
-                           for tr in runs], axis=0)
-            for name, runs in self.traces.items()}, index=self._steps())
+        steps = np.arange(self.start, len(self.times))[None, :]
+        return self._curves(lambda tr: ((tr.deviated_at[:, None] >= 0)
+                                        & (tr.deviated_at[:, None] < steps)).mean(axis=0) * 100)
 
     def metrics(self, reference: str = "TARI") -> pd.DataFrame:
         """The paper's metric table: ``reference`` against every other policy.

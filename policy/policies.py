@@ -60,12 +60,21 @@ class Policy:
         return f"{type(self).__name__}()"
 
 
+def acted_within(actions: np.ndarray, last: np.ndarray, cooldown: int) -> np.ndarray:
+    """Arms acted on in the ``cooldown`` steps before their step ``last`` (per arm).
+
+    The action at ``last`` itself is the decision being made and does not count.
+    """
+    cols = np.asarray(last)[:, None] - 1 - np.arange(max(cooldown, 0))[None, :]
+    rows = np.arange(len(actions))[:, None]
+    return ((cols >= 0) & (actions[rows, np.clip(cols, 0, None)] == 1)).any(axis=1)
+
+
 def _cooldown_eligible(panel: Panel, cooldown: int) -> np.ndarray | None:
     """Arms not acted on within the last ``cooldown`` steps (None when there is no cool-down)."""
     if cooldown <= 0 or panel.actions is None:
         return None
-    recent = panel.actions[:, -cooldown - 1:-1] if panel.n_steps > 1 else panel.actions[:, :0]
-    return ~(recent == 1).any(axis=1)
+    return ~acted_within(panel.actions, np.full(panel.n_arms, panel.n_steps - 1), cooldown)
 
 
 class _ForecastingPolicy(Policy):
