@@ -64,6 +64,13 @@ def acted_within(actions: np.ndarray, last: np.ndarray, cooldown: int) -> np.nda
     """Arms acted on in the ``cooldown`` steps before their step ``last`` (per arm).
 
     The action at ``last`` itself is the decision being made and does not count.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from policy.policies import acted_within
+    >>> acted_within(np.array([[1, 0, 0], [0, 0, 1]]), np.array([2, 2]), 2).tolist()
+    [True, False]
     """
     cols = np.asarray(last)[:, None] - 1 - np.arange(max(cooldown, 0))[None, :]
     rows = np.arange(len(actions))[:, None]
