@@ -4,7 +4,16 @@ import numpy as np
 import pytest
 import skops.io as sio
 
-from forecast import ARXForecaster, GBMForecaster, load_model, persistence, save_model
+from forecast import (
+    ARXForecaster,
+    GBMForecaster,
+    KNNForecaster,
+    load_model,
+    persistence,
+    save_model,
+)
+
+from .crafted import CASES, craft
 
 
 @pytest.fixture
@@ -61,3 +70,21 @@ def test_foreign_files_are_refused(tmp_path):
 def test_unfitted_model_is_refused(tmp_path):
     with pytest.raises(ValueError, match="needs a fitted NextStateForecaster"):
         save_model(ARXForecaster(), tmp_path / "m.skops")
+
+
+@pytest.fixture(scope="module")
+def shipped(synthetic_train):
+    """One fitted model of each kind the crafted files start from."""
+    return {"arx": ARXForecaster(history=3).fit(synthetic_train),
+            "knn": KNNForecaster(history=3).fit(synthetic_train)}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_crafted_files_are_refused(shipped, case, tmp_path):
+    kind, change, message = CASES[case]
+    path = tmp_path / "crafted.skops"
+    craft(path, change(shipped[kind]))
+    with pytest.raises(ValueError, match=message):
+        load_model(path)
+    craft(path, shipped[kind])          # the same document, unchanged, loads
+    assert type(load_model(path)[0]) is type(shipped[kind])

@@ -1,0 +1,79 @@
+"""Crafted model files: what someone could hand a programme instead of a `tari fit` file.
+
+Each case starts from a fitted shipped forecaster and changes what it holds; the file is
+written with skops directly, in save_model's own document (format, versions, metadata,
+model), as anyone can. Shared by tests/forecast/test_persistence.py (load_model) and
+tests/policy/test_model_trust.py (tari rank).
+"""
+
+import builtins
+import copy
+
+import numpy as np
+import skops.io as sio
+from sklearn.linear_model import LinearRegression, Ridge
+from sklearn.neighbors import KNeighborsRegressor
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import FunctionTransformer, StandardScaler
+
+from forecast import WindowLayout, persistence
+
+
+def craft(path, model, metadata=None):
+    """Write ``model`` in save_model's document, bypassing save_model's own checks."""
+    sio.dump({"format": persistence.FORMAT, "versions": persistence._versions(),
+              "metadata": dict(metadata or {}), "model": model}, path)
+
+
+def _windows(n_columns, n=80):
+    rng = np.random.default_rng(0)
+    return rng.random((n, n_columns)), rng.random(n)
+
+
+def _refit(model, regressor):
+    """The model with ``regressor`` fitted on windows of its layout, as its ``regressor_``."""
+    out = copy.deepcopy(model)
+    out.regressor_ = regressor.fit(*_windows(len(out.layout_.names)))
+    return out
+
+
+def _weights(model, func):
+    """A kNN model whose neighbour weights are a function (called on every forecast)."""
+    knn = KNeighborsRegressor(n_neighbors=model.n_neighbors, weights=func)
+    return _refit(model, make_pipeline(StandardScaler(), knn))
+
+
+def _layout_mismatch(model):
+    """An ARX model fitted on history h whose parameters and layout say h - 1."""
+    out = copy.deepcopy(model)
+    out.history = model.history - 1
+    out.layout_ = WindowLayout(model.history - 1, model.action_history, model.layout_.features,
+                               model.step_index)
+    return out
+
+
+#: name -> (forecaster the case starts from, how it is changed, the refusal (a regex))
+CASES = {
+    "builtin function": ("knn", lambda m: _weights(m, builtins.abs),
+                         "holds builtins.abs, which tari never writes"),
+    "numpy function": ("knn", lambda m: _weights(m, np.exp),
+                       "holds numpy.exp, which tari never writes"),
+    "unknown estimator": ("arx", lambda m: _refit(m, Ridge(alpha=1.0)),
+                          "holds sklearn.linear_model._ridge.Ridge, which tari never writes"),
+    "FunctionTransformer": (
+        "arx",
+        lambda m: _refit(m, make_pipeline(FunctionTransformer(func=builtins.abs),
+                                          LinearRegression())),
+        "holds sklearn.preprocessing._function_transformer.FunctionTransformer, which tari "
+        "never writes"),
+    "nested pipeline": (
+        "knn",
+        lambda m: _refit(m, make_pipeline(make_pipeline(StandardScaler(),
+                                                        KNeighborsRegressor(m.n_neighbors)))),
+        r"is not a tari model file: the KNNForecaster's regressor_ is Pipeline\(Pipeline\) but "
+        r"a KNNForecaster fits Pipeline\(StandardScaler, KNeighborsRegressor\)"),
+    "layout disagrees": (
+        "arx", _layout_mismatch,
+        r"is not a tari model file: the ARXForecaster's regressor_ takes \d+ columns but its "
+        r"layout has \d+"),
+}

@@ -1,0 +1,45 @@
+"""`tari rank` on crafted model files: exit 2, one line on stderr, no call list."""
+
+import re
+
+import pytest
+
+from forecast import StateScale
+from policy import Columns, fit_deployment
+from policy.cli import main
+
+from ..forecast.crafted import CASES, craft
+from .test_cli_real_data import history_frame
+
+
+@pytest.fixture(scope="module")
+def fitted(tmp_path_factory):
+    """The history file and a fitted (forecaster, deployment) per model kind."""
+    d = tmp_path_factory.mktemp("trust")
+    history_frame().to_csv(d / "history.csv", index=False)
+    cols = Columns("id", "week", "secs", "called")
+    return d, {kind: fit_deployment(d / "history.csv", cols, StateScale(0, 120), kind,
+                                    history_length=4, threshold=30)
+               for kind in ("arx", "knn")}
+
+
+def rank(d, model, out, capsys):
+    code = main(["rank", str(d / "history.csv"), "--model", str(model), "--budget", "2",
+                 "--output", str(out)])
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_rank_refuses_crafted_files(fitted, case, capsys, tmp_path):
+    d, models = fitted
+    kind, change, message = CASES[case]
+    forecaster, dep = models[kind]
+    meta = {"deployment": dep.to_dict()}
+    craft(tmp_path / "crafted.skops", change(forecaster), meta)
+    out = tmp_path / "calls.csv"
+    code, err = rank(d, tmp_path / "crafted.skops", out, capsys)
+    assert code == 2 and err.count("\n") == 1 and re.search(message, err), err
+    assert not out.exists() and not (tmp_path / "calls_skipped.csv").exists()
+    craft(tmp_path / "plain.skops", forecaster, meta)     # unchanged, the same file ranks
+    code, err = rank(d, tmp_path / "plain.skops", out, capsys)
+    assert code == 0 and out.exists(), err
