@@ -1,19 +1,57 @@
-"""Safe model files: skops (no code runs on load), with the versions that wrote them."""
+"""Model files: skops, and only the types tari's own forecasters are made of.
+
+Loading a model file runs no code from it: every type the file names is checked against an
+exact allow-list before skops builds anything, and the forecaster it holds is then checked
+against the structure its own parameters imply. The allow-list is not written by hand: it
+is the set of types :func:`save_model` writes for every shipped forecaster, found by
+writing small fitted instances of each (:func:`trusted_types`), so it follows the
+forecasters when they change.
+"""
 
 from __future__ import annotations
 
+import functools
+import io
+import json
+import math
 import os
+import reprlib
+import zipfile
 from typing import Any
 
+import numpy as np
 import sklearn
+from sklearn.ensemble import HistGradientBoostingRegressor
+from sklearn.ensemble._hist_gradient_boosting.binning import _BinMapper
+from sklearn.ensemble._hist_gradient_boosting.common import PREDICTOR_RECORD_DTYPE
+from sklearn.ensemble._hist_gradient_boosting.predictor import TreePredictor
+from sklearn.neighbors import KDTree, KNeighborsRegressor
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.utils.validation import check_is_fitted
 
-from .forecasters import NextStateForecaster
+from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
+from .regressors import ARXRegressor
+from .windows import WindowLayout
 
-__all__ = ["load_model", "save_model"]
+__all__ = ["SHIPPED", "load_model", "save_model", "trusted_types"]
 
 FORMAT = "tari-forecaster/1"
-# Types a model file may hold: this toolkit's, scikit-learn's and numpy's; nothing else loads.
-_TRUSTED_PREFIXES = ("forecast.", "sklearn.", "numpy.", "builtins.", "collections.")
+
+#: The forecasters a model file may hold (exactly these classes, not subclasses).
+SHIPPED: tuple[type[NextStateForecaster], ...] = (ARXForecaster, GBMForecaster, KNNForecaster)
+
+# skops nodes that stand for a function (called when the model runs), never for data
+_CALLABLE_LOADERS = frozenset({"FunctionNode", "MethodNode", "PartialNode",
+                               "OperatorFuncNode"})
+# the window layouts trusted_types fits on: the smallest (2 columns; kNN builds a k-d tree)
+# and a wide one with static features and the step index (19 columns; kNN goes brute force)
+_SAMPLE_LAYOUTS = ({"history": 1},
+                   {"history": 8, "features": ("f1", "f2"), "step_index": True})
+_SMALL = {"max_iter": 3}
+# every kind of JSON value, as metadata (tari fit stores its column description so)
+_SAMPLE_METADATA = {"text": "x", "int": 1, "float": 0.5, "bool": True, "none": None,
+                    "list": [1, "a"], "dict": {"k": 1.0}}
 
 
 def _versions() -> dict[str, str]:
@@ -22,23 +60,393 @@ def _versions() -> dict[str, str]:
     return {"tari": __version__, "scikit-learn": sklearn.__version__}
 
 
+def _document(model: NextStateForecaster, metadata: dict[str, Any] | None) -> dict[str, Any]:
+    """What a model file holds."""
+    return {"format": FORMAT, "versions": _versions(), "metadata": dict(metadata or {}),
+            "model": model}
+
+
+def _node_types(schema: Any) -> list[tuple[str, str]]:
+    """``(loader, "module.name")`` of every node of a skops schema, in file order.
+
+    Walks the whole JSON document (not only the places skops reads), so nothing skops
+    could build is missed; a bound method is named with its function.
+    """
+    found: list[tuple[str, str]] = []
+    stack = [schema]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, dict):
+            if "__loader__" in x:
+                name = f"{x.get('__module__')}.{x.get('__class__')}"
+                if x["__loader__"] == "MethodNode":
+                    name += f".{(x.get('content') or {}).get('func')}"
+                found.append((str(x["__loader__"]), name))
+            stack.extend(reversed(list(x.values())))
+        elif isinstance(x, list):
+            stack.extend(reversed(x))
+    return found
+
+
+def _read_schema(data: bytes) -> Any:
+    with zipfile.ZipFile(io.BytesIO(data)) as z:
+        return json.loads(z.read("schema.json"))
+
+
+def _sample_windows(n_columns: int, n: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(0)
+    X = rng.random((n, n_columns))
+    return X, np.clip(X[:, 0] + rng.normal(0, 0.05, n), 0, 1)
+
+
+@functools.lru_cache(maxsize=1)
+def trusted_types() -> frozenset[tuple[str, str]]:
+    """The exact set of types a model file may hold: those :func:`save_model` writes.
+
+    Derived, not listed by hand: one small fitted instance of every shipped forecaster
+    (:data:`SHIPPED`) in each sample layout (the smallest window, and one with static
+    features and the step index), written with sample metadata holding every kind of
+    JSON value, and the types of every skops node collected. Computed once per process.
+
+    Returns
+    -------
+    frozenset of (str, str)
+        ``(skops loader, "module.name")`` pairs.
+
+    Raises
+    ------
+    RuntimeError
+        If a shipped forecaster would write a function into its file (then no file
+        could be trusted not to run code).
+
+    Examples
+    --------
+    >>> from forecast.persistence import trusted_types
+    >>> ("ObjectNode", "forecast.forecasters.ARXForecaster") in trusted_types()
+    True
+    >>> any(name.startswith("sklearn.preprocessing._function") for _, name in trusted_types())
+    False
+    """
+    import skops.io as sio
+
+    found: set[tuple[str, str]] = set()
+    for cls in SHIPPED:
+        for layout in _SAMPLE_LAYOUTS:
+            model = cls(**layout)  # type: ignore[arg-type]
+            # small: a few boosting iterations (types do not depend on their number)
+            model.set_params(**{k: v for k, v in _SMALL.items() if k in model.get_params()})
+            model.fit(*_sample_windows(len(model._layout().names)))
+            data = sio.dumps(_document(model, _SAMPLE_METADATA))
+            found.update(_node_types(_read_schema(data)))
+    functions = sorted(name for loader, name in found if loader in _CALLABLE_LOADERS)
+    if functions:  # pragma: no cover - a shipped forecaster holding a function
+        raise RuntimeError(f"a shipped forecaster writes functions ({', '.join(functions)})")
+    return frozenset(found)
+
+
+def _check_metadata(value: Any, where: str = "metadata") -> None:
+    """Refuse metadata that are not plain JSON values (str keys)."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if not isinstance(k, str):
+                raise ValueError(f"{where} has the key {k!r}; model files store only str keys")
+            _check_metadata(v, f"{where}[{k!r}]")
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_metadata(v, f"{where}[{i}]")
+    elif value is not None and type(value) not in (str, int, float, bool):
+        raise ValueError(f"{where} is a {type(value).__module__}.{type(value).__qualname__}; "
+                         "model files store only JSON values (str, int, float, bool, None, "
+                         "list, dict)")
+
+
+def _audit(data: bytes, where: str, verb: str) -> list[str]:
+    """Refuse a skops file naming a type outside :func:`trusted_types`.
+
+    Returns the types skops itself does not trust by default (to pass to its loader).
+    """
+    import skops.io as sio
+
+    try:
+        nodes = _node_types(_read_schema(data))
+        untrusted = sio.get_untrusted_types(data=data)
+    except Exception as exc:  # zipfile, json, recursion and skops's own errors
+        raise ValueError(f"{where} is corrupt or not a skops file ({type(exc).__name__})") \
+            from None
+    allowed = trusted_types()
+    for loader, name in nodes:
+        if (loader, name) not in allowed:
+            what = (" (a function)" if loader in _CALLABLE_LOADERS
+                    else " (a type or function)" if loader == "TypeNode" else "")
+            raise ValueError(
+                f"{where} holds {name}{what}, which tari never writes into a model file; "
+                f"refusing to {verb} it (only the types of tari's own forecasters are "
+                "trusted: forecast.persistence.trusted_types())")
+    unseen = sorted(set(untrusted) - {name for _, name in nodes})
+    if unseen:  # pragma: no cover - skops reads a node this audit did not walk
+        raise ValueError(f"{where} holds {unseen[0]}, which tari never writes into a model "
+                         f"file; refusing to {verb} it")
+    return untrusted
+
+
+class _NotTari(Exception):
+    """A forecaster whose content disagrees with what its class and parameters imply."""
+
+
+def _short(value: Any) -> str:
+    return " ".join(reprlib.repr(value).split())
+
+
+def _expect(ok: Any, message: str) -> None:
+    if not ok:
+        raise _NotTari(message)
+
+
+def _describe(est: Any) -> str:
+    steps = getattr(est, "steps", None) if isinstance(est, Pipeline) else None
+    if isinstance(steps, list):
+        names = [type(s[1]).__name__ if isinstance(s, tuple) and len(s) == 2 else "?"
+                 for s in steps]
+        return f"Pipeline({', '.join(names)})"
+    return type(est).__name__
+
+
+def _same_kind(est: Any, template: Any) -> bool:
+    if type(est) is not type(template):
+        return False
+    if not isinstance(template, Pipeline):
+        return True
+    steps = est.__dict__.get("steps")
+    return (isinstance(steps, list) and len(steps) == len(template.steps)
+            and all(isinstance(s, tuple) and len(s) == 2 and s[0] == t[0]
+                    and _same_kind(s[1], t[1]) for s, t in zip(steps, template.steps)))
+
+
+def _estimators(est: Any) -> list[Any]:
+    """The estimator and, for a pipeline, its steps."""
+    return [est, *(s for _, s in est.steps)] if isinstance(est, Pipeline) else [est]
+
+
+def _same_param(value: Any, template: Any) -> bool:
+    if isinstance(template, (list, tuple)):
+        return (type(value) is type(template) and len(value) == len(template)
+                and all(_same_param(v, t) for v, t in zip(value, template)))
+    if hasattr(template, "get_params"):
+        return type(value) is type(template)
+    return type(value) is type(template) and bool(value == template)
+
+
+def _check_params(model: NextStateForecaster) -> WindowLayout:
+    """The forecaster's parameters have the types of its defaults and give its layout."""
+    name = type(model).__name__
+    defaults = type(model)().get_params(deep=False)
+    try:
+        params = model.get_params(deep=False)
+    except AttributeError as exc:
+        raise _NotTari(f"the {name} lacks a parameter ({exc})") from None
+    for key, default in defaults.items():
+        value = params[key]
+        if default is None or isinstance(default, (bool, str)):
+            ok = type(value) is type(default)
+        elif isinstance(default, int):
+            ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+        elif isinstance(default, float):
+            ok = (isinstance(value, (int, float, np.integer, np.floating))
+                  and not isinstance(value, bool) and math.isfinite(value))
+        else:  # the features: a tuple of str
+            ok = isinstance(value, tuple) and all(type(v) is str for v in value)
+        _expect(ok, f"the {name}'s parameter {key} is {_short(value)}")
+    try:
+        layout = model._layout()
+    except ValueError as exc:
+        raise _NotTari(f"the {name}'s parameters are invalid ({exc})") from None
+    held = model.__dict__.get("layout_")
+    _expect(type(held) is WindowLayout and held.__dict__ == layout.__dict__,
+            f"the {name}'s layout_ is {_short(held)}, but its parameters give {layout}")
+    n_train = model.__dict__.get("n_train_")
+    _expect(isinstance(n_train, int) and not isinstance(n_train, bool) and n_train >= 1,
+            f"the {name}'s n_train_ is {_short(n_train)}")
+    return layout
+
+
+def _array(est: Any, attr: str, shape: tuple[int | None, ...], dtype: Any = np.float64,
+           finite: bool = True) -> np.ndarray:
+    """A fitted array attribute of the given shape (None: any length) and dtype."""
+    a = est.__dict__.get(attr)
+    where = f"{type(est).__name__}.{attr}"
+    _expect(type(a) is np.ndarray, f"its {where} is not an array")
+    _expect(a.dtype == dtype and a.ndim == len(shape)
+            and all(n is None or n == m for n, m in zip(shape, a.shape)),
+            f"its {where} has shape {a.shape} and dtype {a.dtype}, not "
+            f"{tuple('n' if n is None else n for n in shape)} and {np.dtype(dtype)}")
+    if finite:
+        _expect(np.isfinite(a).all(), f"its {where} is not finite")
+    return a
+
+
+def _check_arx(reg: ARXRegressor, n: int) -> None:
+    cols = reg.interaction_columns
+    _expect(all(isinstance(c, (int, np.integer)) and 0 <= c < n
+                for c in (*cols, reg.action_column))
+            and reg.alpha >= 0, "its ARXRegressor has columns outside the window")
+    _array(reg, "coef_", (n + len(cols),))
+    b = reg.__dict__.get("intercept_")
+    _expect(isinstance(b, float) and math.isfinite(b), "its ARXRegressor.intercept_ is "
+            f"{_short(b)}")
+
+
+def _check_gbm(reg: HistGradientBoostingRegressor, n: int) -> None:
+    d = reg.__dict__
+    _expect(type(d.get("_bin_mapper")) is _BinMapper
+            and type(d.get("_loss")) is type(reg._get_loss(sample_weight=None)),
+            "its HistGradientBoostingRegressor's binning or loss is not its own")
+    _expect(d.get("_preprocessor") is None and d.get("is_categorical_") is None
+            and d.get("n_trees_per_iteration_") == 1, "its HistGradientBoostingRegressor "
+            "has categorical features or several trees per iteration")
+    _array(reg, "_baseline_prediction", (1, 1))
+    _array(reg._bin_mapper, "is_categorical_", (n,), np.uint8)
+    _expect(not reg._bin_mapper.is_categorical_.any(), "its _BinMapper has categorical "
+            "features")
+    predictors = d.get("_predictors")
+    _expect(isinstance(predictors, list) and 1 <= len(predictors) <= reg.max_iter
+            and len(predictors) == d.get("n_iter_", len(predictors)),
+            "its HistGradientBoostingRegressor has no trees or more than max_iter")
+    for it, trees in enumerate(predictors):
+        _expect(isinstance(trees, list) and len(trees) == 1
+                and type(trees[0]) is TreePredictor, f"iteration {it} is not one tree")
+        nodes = _array(trees[0], "nodes", (None,), PREDICTOR_RECORD_DTYPE, finite=False)
+        inner = np.flatnonzero(nodes["is_leaf"] == 0)
+        # prediction follows left/right from node 0 without bounds checks: children come
+        # after their parent (so every path ends) and inside the array
+        _expect(len(nodes) >= 1 and np.isin(nodes["is_leaf"], (0, 1)).all()
+                and not nodes["is_categorical"].any()
+                and (nodes["feature_idx"][inner] >= 0).all()
+                and (nodes["feature_idx"][inner] < n).all()
+                and (nodes["left"][inner] > inner).all() and (nodes["right"][inner] > inner).all()
+                and (nodes["left"][inner] < len(nodes)).all()
+                and (nodes["right"][inner] < len(nodes)).all(),
+                f"tree {it} of its HistGradientBoostingRegressor points outside itself")
+
+
+def _check_scaler(scaler: StandardScaler, n: int) -> None:
+    for attr in ("mean_", "var_", "scale_"):
+        _array(scaler, attr, (n,))
+    _expect((scaler.scale_ > 0).all(), "its StandardScaler.scale_ is not positive")
+
+
+def _check_knn(knn: KNeighborsRegressor, n: int) -> None:
+    m = knn.__dict__.get("n_samples_fit_")
+    _expect(isinstance(m, int) and m >= knn.n_neighbors, "its KNeighborsRegressor has "
+            f"{_short(m)} samples for {knn.n_neighbors} neighbours")
+    fit_x = _array(knn, "_fit_X", (m, n))
+    _array(knn, "_y", (m,))
+    k = 2 * knn.n_neighbors + 2
+    reference = KNeighborsRegressor(**knn.get_params()).fit(np.zeros((k, n)), np.zeros(k))
+    for attr in ("effective_metric_", "effective_metric_params_"):
+        _expect(_same_param(knn.__dict__.get(attr), getattr(reference, attr)),
+                f"its KNeighborsRegressor.{attr} is {_short(knn.__dict__.get(attr))}")
+    method, tree = knn.__dict__.get("_fit_method"), knn.__dict__.get("_tree")
+    if method == "brute":
+        _expect(tree is None, "its brute-force KNeighborsRegressor holds a tree")
+        return
+    # scikit-learn's "auto" picks brute force or a k-d tree for the Euclidean metric
+    _expect(method == "kd_tree" and type(tree) is KDTree, "its KNeighborsRegressor's search "
+            f"method is {_short(method)} with {type(tree).__name__}")
+    data, idx, node_data, bounds = tree.get_arrays()
+    # a query reads data[idx[i]] for i in [idx_start, idx_end) of each leaf and visits the
+    # children 2i + 1, 2i + 2 of each inner node, without bounds checks
+    inner = np.flatnonzero(node_data["is_leaf"] == 0)
+    _expect(np.array_equal(np.asarray(data), fit_x)
+            and np.array_equal(np.sort(np.asarray(idx)), np.arange(m))
+            and len(node_data) >= 1 and np.asarray(bounds).shape == (2, len(node_data), n)
+            and (node_data["idx_start"] >= 0).all()
+            and (node_data["idx_start"] <= node_data["idx_end"]).all()
+            and (node_data["idx_end"] <= m).all() and (2 * inner + 2 < len(node_data)).all(),
+            "its KNeighborsRegressor's k-d tree points outside its data")
+
+
+# deeper checks of the fitted state, by estimator class (every estimator also gets the
+# generic ones: fitted, n_features_in_ equal to the window's width)
+_FITTED_CHECKS: dict[type, Any] = {ARXRegressor: _check_arx,
+                                   HistGradientBoostingRegressor: _check_gbm,
+                                   StandardScaler: _check_scaler,
+                                   KNeighborsRegressor: _check_knn}
+
+
+def _check_structure(model: Any) -> None:
+    """Raise _NotTari unless ``model`` is a shipped forecaster as it would have fitted itself.
+
+    Its class is one of :data:`SHIPPED`; its parameters have their defaults' types and give
+    its ``layout_``; its ``regressor_`` is exactly the kind (class, pipeline steps,
+    parameters) the forecaster builds for that layout, fitted on as many columns, with
+    fitted arrays of the implied shapes and trees that stay inside themselves.
+    """
+    _expect(type(model) in SHIPPED, f"a {type(model).__module__}.{type(model).__qualname__}"
+            f" is not one of {', '.join(c.__name__ for c in SHIPPED)}")
+    name = type(model).__name__
+    layout = _check_params(model)
+    template = model._make_regressor(layout)
+    reg = model.__dict__.get("regressor_")
+    _expect(_same_kind(reg, template), f"the {name}'s regressor_ is {_describe(reg)} but a "
+            f"{name} fits {_describe(template)}")
+    n = len(layout.names)
+    for est, tmpl in zip(_estimators(reg), _estimators(template)):
+        width = est.__dict__.get("n_features_in_", getattr(est, "n_features_in_", None))
+        _expect(width == n, f"the {name}'s regressor_ takes {_short(width)} columns but its "
+                f"layout has {n}")
+        for key, want in tmpl.get_params(deep=False).items():
+            have = est.__dict__.get(key)
+            _expect(key == "steps" or _same_param(have, want),
+                    f"the {name}'s {type(est).__name__} has {key}={_short(have)} where its "
+                    f"parameters give {_short(want)}")
+        try:
+            check_is_fitted(est)
+        except Exception:
+            raise _NotTari(f"the {name}'s {type(est).__name__} is not fitted") from None
+        check = _FITTED_CHECKS.get(type(est))
+        if check is not None:
+            try:
+                check(est, n)
+            except _NotTari as exc:
+                raise _NotTari(f"the {name}'s regressor_ does not fit its layout: {exc}") \
+                    from None
+
+
+def _check(model: Any, prefix: str) -> None:
+    """:func:`_check_structure`, any failure as one ValueError beginning with ``prefix``."""
+    try:
+        _check_structure(model)
+    except _NotTari as exc:
+        raise ValueError(f"{prefix}: {exc}") from None
+    except Exception as exc:  # a crafted object without the attributes the checks read
+        raise ValueError(f"{prefix}: its content does not have the form a "
+                         f"{type(model).__name__} fits ({type(exc).__name__}: "
+                         f"{_short(str(exc))})") from None
+
+
 def save_model(model: NextStateForecaster, path: str | os.PathLike[str],
                metadata: dict[str, Any] | None = None) -> None:
     """Write a fitted forecaster to a skops file with the tari and scikit-learn versions.
 
+    Only what :func:`load_model` will read back is written: one of tari's own forecasters
+    (:data:`SHIPPED`) as it fitted itself, and metadata of plain JSON values.
+
     Parameters
     ----------
-    model : NextStateForecaster
+    model : ARXForecaster, GBMForecaster or KNNForecaster
         A fitted forecaster.
     path : str or path-like
         Output file (conventionally ``.skops``); written atomically.
     metadata : dict, optional
-        Extra JSON-like information to store (columns, threshold, ...).
+        Extra information to store (columns, threshold, ...): str keys and JSON values
+        (str, int, float, bool, None, list, dict).
 
     Raises
     ------
     ValueError
-        If the model is not a fitted forecaster.
+        If the model is not a fitted forecaster, not one of :data:`SHIPPED` (a
+        :class:`NextStateForecaster` around another regressor cannot be checked when it
+        is loaded), or was changed after fitting; or a metadata value is not JSON.
 
     Examples
     --------
@@ -57,8 +465,10 @@ def save_model(model: NextStateForecaster, path: str | os.PathLike[str],
 
     if not isinstance(model, NextStateForecaster) or not hasattr(model, "regressor_"):
         raise ValueError("save_model needs a fitted NextStateForecaster")
-    doc = {"format": FORMAT, "versions": _versions(), "metadata": dict(metadata or {}),
-           "model": model}
+    _check_metadata(dict(metadata or {}))
+    _check(model, "save_model writes only tari's own forecasters as they fitted themselves")
+    doc = _document(model, metadata)
+    _audit(sio.dumps(doc), "the model", "write")
     path = os.fspath(path)
     tmp = path + ".tmp"
     try:
@@ -70,10 +480,14 @@ def save_model(model: NextStateForecaster, path: str | os.PathLike[str],
 
 
 def load_model(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, dict[str, Any]]:
-    """Read a model file written by :func:`save_model`, checking its format and versions.
+    """Read a model file written by :func:`save_model`, trusting only what it writes.
 
-    Only types of this toolkit, scikit-learn and numpy are loaded; no code in the file
-    runs.
+    No code in the file runs. Before skops builds anything, every type the file names must
+    be one :func:`save_model` writes for tari's own forecasters (:func:`trusted_types`:
+    no functions, no other estimators); after loading, the forecaster must be one of
+    :data:`SHIPPED` whose regressor is exactly the kind its parameters build, fitted on
+    its layout's columns, with arrays of the implied shapes and trees that stay inside
+    themselves.
 
     Parameters
     ----------
@@ -81,14 +495,16 @@ def load_model(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, dict[
 
     Returns
     -------
-    model : NextStateForecaster
+    model : ARXForecaster, GBMForecaster or KNNForecaster
     metadata : dict
 
     Raises
     ------
     ValueError
-        If the file is missing, corrupt or truncated, not a tari model file, holds types
-        from elsewhere, or was written by another version of tari or scikit-learn.
+        If the file is missing, unreadable, corrupt or truncated; names a type tari does
+        not write (the first one is named); is not a tari model file (its forecaster
+        disagrees with its own layout or parameters); or was written by another version of
+        tari or scikit-learn.
 
     Examples
     --------
@@ -97,32 +513,36 @@ def load_model(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, dict[
     import skops.io as sio
 
     path = os.fspath(path)
+    where = f"model file {path!r}"
     if not os.path.exists(path):
-        raise ValueError(f"model file {path!r} does not exist")
+        raise ValueError(f"{where} does not exist")
     try:
-        untrusted = sio.get_untrusted_types(file=path)
-    except Exception as exc:  # skops raises zipfile, json and its own errors
-        raise ValueError(f"model file {path!r} is corrupt or not a skops file "
-                         f"({type(exc).__name__})") from None
-    foreign = [t for t in untrusted if not t.startswith(_TRUSTED_PREFIXES)]
-    if foreign:
-        raise ValueError(f"model file {path!r} holds types from outside tari and scikit-learn "
-                         f"({', '.join(foreign[:3])}); refusing to load it")
+        with open(path, "rb") as fh:  # one read: what is checked is what is loaded
+            data = fh.read()
+    except OSError as exc:
+        raise ValueError(f"{where} cannot be read ({exc.strerror})") from None
+    untrusted = _audit(data, where, "load")
     try:
-        doc = sio.load(path, trusted=untrusted)
+        doc = sio.loads(data, trusted=untrusted)
     except Exception as exc:
-        raise ValueError(f"model file {path!r} is corrupt ({type(exc).__name__}: {exc})") \
-            from None
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise ValueError(f"{where} is corrupt ({type(exc).__name__}: {exc})") from None
+    if (not isinstance(doc, dict) or set(doc) != {"format", "versions", "metadata", "model"}
+            or doc["format"] != FORMAT or not isinstance(doc["versions"], dict)):
         raise ValueError(f"{path!r} is not a tari forecaster file")
-    written, here = doc.get("versions", {}), _versions()
+    written, here = doc["versions"], _versions()
     if written != here:
         raise ValueError(
-            f"model file {path!r} was written by tari {written.get('tari')} with scikit-learn "
+            f"{where} was written by tari {written.get('tari')} with scikit-learn "
             f"{written.get('scikit-learn')}; this is tari {here['tari']} with scikit-learn "
             f"{here['scikit-learn']}: refit the model with this version"
         )
-    model = doc["model"]
-    if not isinstance(model, NextStateForecaster):
-        raise ValueError(f"{path!r} does not hold a forecaster")
-    return model, doc["metadata"]
+    not_tari = f"{path!r} is not a tari model file"
+    model, metadata = doc["model"], doc["metadata"]
+    if not isinstance(metadata, dict):
+        raise ValueError(f"{not_tari}: its metadata are a {type(metadata).__name__}")
+    try:
+        _check_metadata(metadata)
+    except ValueError as exc:
+        raise ValueError(f"{not_tari}: {exc}") from None
+    _check(model, not_tari)
+    return model, metadata

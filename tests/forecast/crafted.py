@@ -55,9 +55,9 @@ def _layout_mismatch(model):
 #: name -> (forecaster the case starts from, how it is changed, the refusal (a regex))
 CASES = {
     "builtin function": ("knn", lambda m: _weights(m, builtins.abs),
-                         "holds builtins.abs, which tari never writes"),
+                         r"holds builtins.abs \(a type or function\), which tari never writes"),
     "numpy function": ("knn", lambda m: _weights(m, np.exp),
-                       "holds numpy.exp, which tari never writes"),
+                       r"holds numpy.exp \(a function\), which tari never writes"),
     "unknown estimator": ("arx", lambda m: _refit(m, Ridge(alpha=1.0)),
                           "holds sklearn.linear_model._ridge.Ridge, which tari never writes"),
     "FunctionTransformer": (
