@@ -132,7 +132,7 @@ def trusted_types() -> frozenset[tuple[str, str]]:
     found: set[tuple[str, str]] = set()
     for cls in SHIPPED:
         for layout in _SAMPLE_LAYOUTS:
-            model = cls(**layout)  # type: ignore[arg-type]
+            model = cls(**layout)
             # small: a few boosting iterations (types do not depend on their number)
             model.set_params(**{k: v for k, v in _SMALL.items() if k in model.get_params()})
             model.fit(*_sample_windows(len(model._layout().names)))
@@ -219,7 +219,8 @@ def _same_kind(est: Any, template: Any) -> bool:
     steps = est.__dict__.get("steps")
     return (isinstance(steps, list) and len(steps) == len(template.steps)
             and all(isinstance(s, tuple) and len(s) == 2 and s[0] == t[0]
-                    and _same_kind(s[1], t[1]) for s, t in zip(steps, template.steps)))
+                    and _same_kind(s[1], t[1])
+                    for s, t in zip(steps, template.steps, strict=True)))
 
 
 def _estimators(est: Any) -> list[Any]:
@@ -230,7 +231,7 @@ def _estimators(est: Any) -> list[Any]:
 def _same_param(value: Any, template: Any) -> bool:
     if isinstance(template, (list, tuple)):
         return (type(value) is type(template) and len(value) == len(template)
-                and all(_same_param(v, t) for v, t in zip(value, template)))
+                and all(_same_param(v, t) for v, t in zip(value, template, strict=True)))
     if hasattr(template, "get_params"):
         return type(value) is type(template)
     return type(value) is type(template) and bool(value == template)
@@ -276,7 +277,7 @@ def _array(est: Any, attr: str, shape: tuple[int | None, ...], dtype: Any = np.f
     where = f"{type(est).__name__}.{attr}"
     _expect(type(a) is np.ndarray, f"its {where} is not an array")
     _expect(a.dtype == dtype and a.ndim == len(shape)
-            and all(n is None or n == m for n, m in zip(shape, a.shape)),
+            and all(n is None or n == m for n, m in zip(shape, a.shape, strict=True)),
             f"its {where} has shape {a.shape} and dtype {a.dtype}, not "
             f"{tuple('n' if n is None else n for n in shape)} and {np.dtype(dtype)}")
     if finite:
@@ -387,10 +388,10 @@ def _check_structure(model: Any) -> None:
     layout = _check_params(model)
     template = model._make_regressor(layout)
     reg = model.__dict__.get("regressor_")
-    _expect(_same_kind(reg, template), f"the {name}'s regressor_ is {_describe(reg)} but a "
+    _expect(_same_kind(reg, template), f"the {name}'s regressor_ is {_describe(reg)} but "
             f"{name} fits {_describe(template)}")
     n = len(layout.names)
-    for est, tmpl in zip(_estimators(reg), _estimators(template)):
+    for est, tmpl in zip(_estimators(reg), _estimators(template), strict=True):
         width = est.__dict__.get("n_features_in_", getattr(est, "n_features_in_", None))
         _expect(width == n, f"the {name}'s regressor_ takes {_short(width)} columns but its "
                 f"layout has {n}")

@@ -71,7 +71,7 @@ CASES = {
         lambda m: _refit(m, make_pipeline(make_pipeline(StandardScaler(),
                                                         KNeighborsRegressor(m.n_neighbors)))),
         r"is not a tari model file: the KNNForecaster's regressor_ is Pipeline\(Pipeline\) but "
-        r"a KNNForecaster fits Pipeline\(StandardScaler, KNeighborsRegressor\)"),
+        r"KNNForecaster fits Pipeline\(StandardScaler, KNeighborsRegressor\)"),
     "layout disagrees": (
         "arx", _layout_mismatch,
         r"is not a tari model file: the ARXForecaster's regressor_ takes \d+ columns but its "

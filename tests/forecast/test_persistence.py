@@ -1,3 +1,4 @@
+import copy
 import zipfile
 
 import numpy as np
@@ -60,7 +61,8 @@ def test_foreign_files_are_refused(tmp_path):
 
     path = tmp_path / "x.skops"
     sio.dump({"format": "tari-forecaster/1", "model": pd.Timestamp(0)}, path)
-    with pytest.raises(ValueError, match="holds pandas._libs.tslibs.timestamps.Timestamp, which tari never"):
+    with pytest.raises(ValueError, match="holds pandas._libs.tslibs.timestamps.Timestamp, "
+                       "which tari never writes"):
         load_model(path)
     sio.dump({"x": 1}, path)
     with pytest.raises(ValueError, match="is not a tari forecaster file"):
@@ -88,3 +90,196 @@ def test_crafted_files_are_refused(shipped, case, tmp_path):
         load_model(path)
     craft(path, shipped[kind])          # the same document, unchanged, loads
     assert type(load_model(path)[0]) is type(shipped[kind])
+
+
+def test_the_allow_list_is_what_save_model_writes():
+    allowed = persistence.trusted_types()
+    names = {name for _, name in allowed}
+    # every shipped forecaster and its regressor's parts, nothing that runs code
+    assert {"forecast.forecasters.ARXForecaster", "forecast.forecasters.GBMForecaster",
+            "forecast.forecasters.KNNForecaster", "forecast.regressors.ARXRegressor",
+            "sklearn.neighbors._regression.KNeighborsRegressor",
+            "sklearn.preprocessing._data.StandardScaler"} <= names
+    assert not {loader for loader, _ in allowed} & persistence._CALLABLE_LOADERS
+    assert not any("Transformer" in n or "builtins." + f in n for n in names
+                   for f in ("eval", "exec", "abs", "input", "print"))
+    assert {n for n in names if n.startswith("builtins.")} == {
+        "builtins.dict", "builtins.list", "builtins.str", "builtins.tuple"}
+
+
+CONFIGS = [
+    (ARXForecaster, {"history": 1}), (ARXForecaster, {"history": 4, "interactions": False,
+                                                      "alpha": 0.5, "target": "change"}),
+    (ARXForecaster, {"history": 3, "features": ("feature",), "step_index": True}),
+    (GBMForecaster, {"history": 2, "max_iter": 5, "features": ("feature",)}),
+    (GBMForecaster, {"history": 8, "max_iter": 5, "step_index": True, "target": "level"}),
+    (KNNForecaster, {"history": 2, "weights": "uniform"}),
+    (KNNForecaster, {"history": 8, "features": ("feature",), "step_index": True}),
+]
+
+
+@pytest.mark.parametrize("cls, params", CONFIGS)
+def test_every_configuration_round_trips(cls, params, synthetic_train, tmp_path):
+    import skops.io as sio
+
+    f = cls(**params).fit(synthetic_train)
+    path = tmp_path / "m.skops"
+    save_model(f, path)
+    # the walk sees every type skops itself would have to be told to trust
+    walked = {name for _, name in persistence._node_types(persistence._read_schema(
+        path.read_bytes()))}
+    assert set(sio.get_untrusted_types(file=path)) <= walked
+    model, _ = load_model(path)
+    X = np.random.default_rng(1).random((30, len(f.layout_.names)))
+    np.testing.assert_array_equal(model.predict_next(X), f.predict_next(X))
+
+
+def test_nothing_is_built_from_a_refused_file(shipped, tmp_path, monkeypatch):
+    import skops.io as sio
+
+    path = tmp_path / "crafted.skops"
+    kind, change, message = CASES["FunctionTransformer"]
+    craft(path, change(shipped[kind]))
+
+    def never(*args, **kwargs):
+        raise AssertionError("skops built objects from a refused file")
+
+    monkeypatch.setattr(sio, "loads", never)
+    monkeypatch.setattr(sio, "load", never)
+    with pytest.raises(ValueError, match=message):
+        load_model(path)
+
+
+def _gbm_tree(model, change):
+    out = copy.deepcopy(model)
+    change(out.regressor_._predictors[0][0].nodes)
+    return out
+
+
+def _set(model, path, value):
+    out = copy.deepcopy(model)
+    *parents, attr = path.split(".")
+    obj = out
+    for p in parents:
+        obj = obj[int(p)] if p.lstrip("-").isdigit() else getattr(obj, p)
+    setattr(obj, attr, value)
+    return out
+
+
+def _kd_tree(model):
+    """A k-d tree whose index array points past the data (a query would read outside it)."""
+    out = copy.deepcopy(model)
+    knn = out.regressor_[-1]
+    data, idx, node_data, bounds = (np.asarray(a) for a in knn._tree.get_arrays())
+    idx = idx.copy()
+    idx[0] = len(data) + 1000
+    state = list(knn._tree.__getstate__())
+    state[1] = idx
+    knn._tree.__setstate__(tuple(state))
+    return out
+
+
+@pytest.fixture(scope="module")
+def small(synthetic_train):
+    return {"arx": ARXForecaster(history=3).fit(synthetic_train),
+            "gbm": GBMForecaster(history=3, max_iter=5).fit(synthetic_train),
+            "knn": KNNForecaster(history=2).fit(synthetic_train)}
+
+
+STRUCTURE = {
+    "ARX holding a GBM": ("arx", lambda m, s: _set(m, "regressor_", s["gbm"].regressor_),
+                          "regressor_ is HistGradientBoostingRegressor but ARXForecaster "
+                          "fits ARXRegressor"),
+    "coefficients of another width": (
+        "arx", lambda m, s: _set(m, "regressor_.coef_", np.zeros(3)),
+        r"ARXRegressor.coef_ has shape \(3,\)"),
+    "history of the wrong type": ("arx", lambda m, s: _set(m, "history", "3"),
+                                  "parameter history is '3'"),
+    "layout of another type": ("arx", lambda m, s: _set(m, "layout_", {"history": 3}),
+                               "layout_ is"),
+    "regressor parameter other than the forecaster's": (
+        "knn", lambda m, s: _set(m, "regressor_.-1.n_neighbors", 3),
+        "KNeighborsRegressor has n_neighbors=3 where its parameters give 10"),
+    "tree child outside the tree": (
+        "gbm", lambda m, s: _gbm_tree(m, lambda n: n["right"].__setitem__(0, 10 ** 6)),
+        "tree 0 of its HistGradientBoostingRegressor points outside itself"),
+    "tree that loops": (
+        "gbm", lambda m, s: _gbm_tree(m, lambda n: n["left"].__setitem__(0, 0)),
+        "points outside itself"),
+    "tree splitting on a column past the window": (
+        "gbm", lambda m, s: _gbm_tree(m, lambda n: n["feature_idx"].__setitem__(0, 99)),
+        "points outside itself"),
+    "k-d tree index past the data": ("knn", lambda m, s: _kd_tree(m),
+                                     "k-d tree points outside its data"),
+    "scaler of another width": ("knn", lambda m, s: _set(m, "regressor_.0.scale_", np.ones(2)),
+                                r"StandardScaler.scale_ has shape \(2,\)"),
+}
+
+
+@pytest.mark.parametrize("case", list(STRUCTURE))
+def test_structure_is_checked(small, case, tmp_path):
+    kind, change, message = STRUCTURE[case]
+    path = tmp_path / "crafted.skops"
+    crafted = change(small[kind], small)
+    craft(path, crafted)
+    with pytest.raises(ValueError, match="is not a tari model file: .*" + message):
+        load_model(path)
+    with pytest.raises(ValueError, match="save_model writes only tari's own forecasters"):
+        save_model(crafted, tmp_path / "out.skops")
+    assert not (tmp_path / "out.skops").exists()
+
+
+def test_save_model_writes_only_what_load_model_reads(synthetic_train, tmp_path):
+    from sklearn.linear_model import Ridge
+
+    from forecast import NextStateForecaster
+
+    f = NextStateForecaster(Ridge(), history=2).fit(synthetic_train)
+    with pytest.raises(ValueError, match="NextStateForecaster is not one of ARXForecaster, "
+                                         "GBMForecaster, KNNForecaster"):
+        save_model(f, tmp_path / "m.skops")
+
+    class Mine(ARXForecaster):
+        pass
+
+    with pytest.raises(ValueError, match="Mine is not one of ARXForecaster"):
+        save_model(Mine(history=2).fit(synthetic_train), tmp_path / "m.skops")
+    craft(tmp_path / "mine.skops", Mine(history=2).fit(synthetic_train))
+    with pytest.raises(ValueError, match="holds tests.forecast.test_persistence.Mine, which"):
+        load_model(tmp_path / "mine.skops")
+    f = ARXForecaster(history=2).fit(synthetic_train)
+    f.note = print                                  # a function added after fitting
+    with pytest.raises(ValueError, match=r"the model holds builtins.print \(a type or "
+                                         "function\\), which tari never writes"):
+        save_model(f, tmp_path / "m.skops")
+    del f.note
+    with pytest.raises(ValueError, match=r"metadata\['info'\]\['n'\] is a numpy.int64; model "
+                                         "files store only JSON values"):
+        save_model(f, tmp_path / "m.skops", metadata={"info": {"n": np.int64(3)}})
+    with pytest.raises(ValueError, match="metadata has the key 1"):
+        save_model(f, tmp_path / "m.skops", metadata={1: "x"})
+    assert not (tmp_path / "m.skops").exists()
+
+
+def test_the_allow_list_follows_the_forecasters(synthetic_train, tmp_path, monkeypatch):
+    """A forecaster fitting another regressor changes the list, with no list to edit."""
+    from sklearn.neighbors import RadiusNeighborsRegressor
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    name = "sklearn.neighbors._regression.RadiusNeighborsRegressor"
+    assert name not in {n for _, n in persistence.trusted_types()}
+    monkeypatch.setattr(KNNForecaster, "_make_regressor", lambda self, layout: make_pipeline(
+        StandardScaler(), RadiusNeighborsRegressor(radius=5.0)))
+    persistence.trusted_types.cache_clear()
+    try:
+        assert name in {n for _, n in persistence.trusted_types()}
+        f = KNNForecaster(history=2).fit(synthetic_train)
+        save_model(f, tmp_path / "m.skops")
+        assert type(load_model(tmp_path / "m.skops")[0].regressor_[-1]).__name__ == \
+            "RadiusNeighborsRegressor"
+    finally:
+        monkeypatch.undo()
+        persistence.trusted_types.cache_clear()
+    with pytest.raises(ValueError, match=f"holds {name}"):
+        load_model(tmp_path / "m.skops")

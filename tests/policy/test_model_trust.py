@@ -43,3 +43,23 @@ def test_rank_refuses_crafted_files(fitted, case, capsys, tmp_path):
     craft(tmp_path / "plain.skops", forecaster, meta)     # unchanged, the same file ranks
     code, err = rank(d, tmp_path / "plain.skops", out, capsys)
     assert code == 0 and out.exists(), err
+
+
+@pytest.mark.parametrize("model", ["arx", "gbm", "knn"])
+def test_tari_fit_files_hold_only_trusted_types(model, capsys, tmp_path):
+    """What `tari fit` wraps around the forecaster (the column description) is trusted."""
+    from forecast import persistence
+    from policy import load_deployment
+
+    from .test_cli_real_data import COLS
+
+    df = history_frame(n_arms=20, n_steps=10)
+    df["age"] = df["id"].str[1:].astype(int) % 7
+    df.to_csv(tmp_path / "h.csv", index=False)
+    path = tmp_path / "m.skops"
+    assert main(["fit", str(tmp_path / "h.csv"), *COLS, "--features", "age", "--model", model,
+                 "--history", "3", "--threshold", "30", "--output", str(path)]) == 0
+    nodes = set(persistence._node_types(persistence._read_schema(path.read_bytes())))
+    assert nodes <= persistence.trusted_types()
+    forecaster, dep = load_deployment(path)
+    assert dep.model == model and forecaster.layout_.features == ("age",)
