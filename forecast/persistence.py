@@ -3,9 +3,10 @@
 Loading a model file runs no code from it: every type the file names is checked against an
 exact allow-list before skops builds anything, and the forecaster it holds is then checked
 against the structure its own parameters imply. The allow-list is not written by hand: it
-is the set of types :func:`save_model` writes for every shipped forecaster, found by
-writing small fitted instances of each (:func:`trusted_types`), so it follows the
-forecasters when they change.
+is the set of types :func:`~forecast.save_model` writes for every shipped forecaster,
+found by writing small fitted instances of each
+(:func:`~forecast.persistence.trusted_types`), so it follows the forecasters when they
+change.
 """
 
 from __future__ import annotations
@@ -101,12 +102,13 @@ def _sample_windows(n_columns: int, n: int = 60) -> tuple[np.ndarray, np.ndarray
 
 @functools.lru_cache(maxsize=1)
 def trusted_types() -> frozenset[tuple[str, str]]:
-    """The exact set of types a model file may hold: those :func:`save_model` writes.
+    """The exact set of types a model file may hold: those save_model writes.
 
     Derived, not listed by hand: one small fitted instance of every shipped forecaster
-    (:data:`SHIPPED`) in each sample layout (the smallest window, and one with static
-    features and the step index), written with sample metadata holding every kind of
-    JSON value, and the types of every skops node collected. Computed once per process.
+    (``SHIPPED``) in each sample layout (the smallest window, and one with static
+    features and the step index), written by :func:`~forecast.save_model`'s own document
+    with sample metadata holding every kind of JSON value, and the types of every skops
+    node collected. Computed once per process.
 
     Returns
     -------
@@ -161,7 +163,7 @@ def _check_metadata(value: Any, where: str = "metadata") -> None:
 
 
 def _audit(data: bytes, where: str, verb: str) -> list[str]:
-    """Refuse a skops file naming a type outside :func:`trusted_types`.
+    """Refuse a skops file naming a type outside ``trusted_types()``.
 
     Returns the types skops itself does not trust by default (to pass to its loader).
     """
@@ -377,7 +379,7 @@ _FITTED_CHECKS: dict[type, Any] = {ARXRegressor: _check_arx,
 def _check_structure(model: Any) -> None:
     """Raise _NotTari unless ``model`` is a shipped forecaster as it would have fitted itself.
 
-    Its class is one of :data:`SHIPPED`; its parameters have their defaults' types and give
+    Its class is one of ``SHIPPED``; its parameters have their defaults' types and give
     its ``layout_``; its ``regressor_`` is exactly the kind (class, pipeline steps,
     parameters) the forecaster builds for that layout, fitted on as many columns, with
     fitted arrays of the implied shapes and trees that stay inside themselves.
@@ -430,7 +432,8 @@ def save_model(model: NextStateForecaster, path: str | os.PathLike[str],
     """Write a fitted forecaster to a skops file with the tari and scikit-learn versions.
 
     Only what :func:`load_model` will read back is written: one of tari's own forecasters
-    (:data:`SHIPPED`) as it fitted itself, and metadata of plain JSON values.
+    (``forecast.persistence.SHIPPED``) as it fitted itself, and metadata of plain JSON
+    values.
 
     Parameters
     ----------
@@ -445,7 +448,7 @@ def save_model(model: NextStateForecaster, path: str | os.PathLike[str],
     Raises
     ------
     ValueError
-        If the model is not a fitted forecaster, not one of :data:`SHIPPED` (a
+        If the model is not a fitted forecaster, not one of the three shipped classes (a
         :class:`NextStateForecaster` around another regressor cannot be checked when it
         is loaded), or was changed after fitting; or a metadata value is not JSON.
 
@@ -484,11 +487,11 @@ def load_model(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, dict[
     """Read a model file written by :func:`save_model`, trusting only what it writes.
 
     No code in the file runs. Before skops builds anything, every type the file names must
-    be one :func:`save_model` writes for tari's own forecasters (:func:`trusted_types`:
-    no functions, no other estimators); after loading, the forecaster must be one of
-    :data:`SHIPPED` whose regressor is exactly the kind its parameters build, fitted on
-    its layout's columns, with arrays of the implied shapes and trees that stay inside
-    themselves.
+    be one :func:`save_model` writes for tari's own forecasters
+    (:func:`forecast.persistence.trusted_types`: no functions, no other estimators); after
+    loading, the forecaster must be an ARX, GBM or kNN forecaster whose regressor is
+    exactly the kind its parameters build, fitted on its layout's columns, with arrays of
+    the implied shapes and trees that stay inside themselves.
 
     Parameters
     ----------
