@@ -531,7 +531,9 @@ def load_model(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, dict[
     except Exception as exc:
         raise ValueError(f"{where} is corrupt ({type(exc).__name__}: {exc})") from None
     if (not isinstance(doc, dict) or set(doc) != {"format", "versions", "metadata", "model"}
-            or doc["format"] != FORMAT or not isinstance(doc["versions"], dict)):
+            or not isinstance(doc["format"], str) or doc["format"] != FORMAT
+            or not isinstance(doc["versions"], dict)
+            or not all(isinstance(v, str) for v in doc["versions"].values())):
         raise ValueError(f"{path!r} is not a tari forecaster file")
     written, here = doc["versions"], _versions()
     if written != here:

@@ -283,3 +283,20 @@ def test_the_allow_list_follows_the_forecasters(synthetic_train, tmp_path, monke
         persistence.trusted_types.cache_clear()
     with pytest.raises(ValueError, match=f"holds {name}"):
         load_model(tmp_path / "m.skops")
+
+
+def test_documents_of_another_shape_are_not_tari_files(shipped, tmp_path):
+    path = tmp_path / "m.skops"
+    model = shipped["arx"]
+    for doc in ({"format": np.zeros(2), "versions": {}, "metadata": {}, "model": model},
+                {"format": persistence.FORMAT, "versions": {"tari": np.zeros(1)},
+                 "metadata": {}, "model": model},
+                {"format": persistence.FORMAT, "versions": persistence._versions(),
+                 "metadata": {}, "model": model, "extra": 1}):
+        sio.dump(doc, path)
+        with pytest.raises(ValueError, match="is not a tari forecaster file"):
+            load_model(path)
+    craft(path, model, {"x": np.zeros(2)})
+    with pytest.raises(ValueError, match=r"is not a tari model file: metadata\['x'\] is a "
+                                         "numpy.ndarray"):
+        load_model(path)
