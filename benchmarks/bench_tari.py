@@ -1,10 +1,18 @@
 """Batched TARI (policy.tari_index) against the literal per-arm loop of Algorithm 1, in one run.
 
-10,000 arms (synthetic agents, 10 steps of history), horizon 52, threshold 0.25, the ARX
-forecaster; the literal loop is the test oracle ``tests/policy/test_tari.py::algorithm1``
-(one arm at a time, one forecast at a time). Both must give the same u and v.
+10,000 arms (synthetic test agents, 10 steps of history), horizon 52, threshold 0.25, for
+each forecaster (ARX, GBM, kNN, fitted on 1,000 synthetic agents): the batched index
+against the literal loop, the test oracle ``tests/policy/oracles.py::algorithm1`` (one arm
+at a time, one forecast at a time, the same fitted model). Both must give the same u and v.
+For kNN also the batched index with scikit-learn's ``KNeighborsRegressor`` (k-d tree) in
+place of ours, on the same scaled windows: the speed before, and the number of arms whose u
+or v differ (only where equally distant neighbours with different targets are picked
+differently; see ``forecast.KNNRegressor``).
+The batched times are the best of ``--repeat``; the loops run once.
 
-    OMP_NUM_THREADS=1 python benchmarks/bench_tari.py [--arms 10000]
+    OMP_NUM_THREADS=1 python benchmarks/bench_tari.py [--arms 10000] [--models arx,gbm,knn]
+
+Prints one row per forecaster; writes benchmarks/results/tari.csv.
 """
 
 from __future__ import annotations
@@ -16,29 +24,54 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from _timing import best_of, report
+from sklearn.neighbors import KNeighborsRegressor
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
 
-from forecast import ARXForecaster
+from forecast import ARXForecaster, GBMForecaster, KNNForecaster
 from policy import SyntheticConfig, make_agents, simulate_agents, tari_index
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
-from tests.policy.test_tari import algorithm1  # noqa: E402
+from tests.policy.oracles import algorithm1  # noqa: E402
+
+
+class SklearnKNN(KNNForecaster):
+    """KNNForecaster with scikit-learn's KNeighborsRegressor (the implementation before)."""
+
+    def _make_regressor(self, layout):
+        return make_pipeline(StandardScaler(), KNeighborsRegressor(
+            n_neighbors=self.n_neighbors, weights=self.weights, algorithm="kd_tree"))
+
+
+MODELS = {"arx": ARXForecaster, "gbm": GBMForecaster, "knn": KNNForecaster}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arms", type=int, default=10_000)
+    ap.add_argument("--models", default="arx,gbm,knn")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    f = ARXForecaster(features=("feature",)).fit(
-        simulate_agents(make_agents(1000, random_state=0), random_state=0))
+    train = simulate_agents(make_agents(1000, random_state=0), random_state=0)
     now = simulate_agents(make_agents(args.arms, config=SyntheticConfig.test(), random_state=1),
-                   n_steps=10, random_state=1)
-    t_batch, res = best_of(lambda: tari_index(f, now, 0.25, 52), args.repeat)
-    t_loop, (u, v) = best_of(lambda: algorithm1(f, now, 0.25, 52), 1)
-    assert np.array_equal(res.u, u) and np.array_equal(res.v, v)
-    report(pd.DataFrame([{"arms": args.arms, "literal_loop_s": round(t_loop, 3),
-                          "batched_s": round(t_batch, 4), "ratio": round(t_loop / t_batch, 1),
-                          "same_u_v": True}]), "tari")
+                          n_steps=10, random_state=1)
+    rows = []
+    for name in args.models.split(","):
+        f = MODELS[name](features=("feature",)).fit(train)
+        t_batch, res = best_of(lambda f=f: tari_index(f, now, 0.25, 52), args.repeat)
+        t_loop, (u, v) = best_of(lambda f=f: algorithm1(f, now, 0.25, 52), 1)
+        assert np.array_equal(res.u, u) and np.array_equal(res.v, v), name
+        row = {"model": name, "arms": args.arms, "literal_loop_s": round(t_loop, 2),
+               "batched_s": round(t_batch, 3), "ratio": round(t_loop / t_batch, 1),
+               "same_u_v": True, "sklearn_knn_batched_s": "", "arms_differing_from_sklearn": ""}
+        if name == "knn":
+            ref_f = SklearnKNN(features=("feature",)).fit(train)
+            t_ref, ref = best_of(lambda ref_f=ref_f: tari_index(ref_f, now, 0.25, 52), 1)
+            row["sklearn_knn_batched_s"] = round(t_ref, 2)
+            row["arms_differing_from_sklearn"] = int(((ref.u != res.u) | (ref.v != res.v)).sum())
+        rows.append(row)
+        print(row, flush=True)
+    report(pd.DataFrame(rows), "tari")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
 from .evaluation import WalkForwardResults, walk_forward
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
 from .persistence import load_model, save_model
-from .regressors import ARXRegressor
+from .regressors import ARXRegressor, KNNRegressor
 from .rollout import History, RolloutResult, history_from_panel, history_status, rollout
 from .scale import StateScale
 from .windows import WindowLayout, Windows, sliding_windows, split_arms
@@ -14,6 +14,7 @@ __all__ = [
     "GBMForecaster",
     "History",
     "KNNForecaster",
+    "KNNRegressor",
     "NextStateForecaster",
     "RolloutResult",
     "StateScale",

@@ -8,14 +8,13 @@ import numpy as np
 from sklearn.base import BaseEstimator, clone
 from sklearn.ensemble import HistGradientBoostingRegressor
 from sklearn.linear_model import LinearRegression
-from sklearn.neighbors import KNeighborsRegressor
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted
 
 from markovtest import Panel
 
-from .regressors import ARXRegressor
+from .regressors import ARXRegressor, KNNRegressor
 from .windows import WindowLayout, sliding_windows
 
 __all__ = ["ARXForecaster", "GBMForecaster", "KNNForecaster", "NextStateForecaster"]
@@ -268,7 +267,12 @@ class GBMForecaster(NextStateForecaster):
 
 
 class KNNForecaster(NextStateForecaster):
-    """k nearest neighbours on standardised windows (scaler + KNeighborsRegressor).
+    """k nearest neighbours on standardised windows (scaler + exact k-d tree search).
+
+    The regressor is ``make_pipeline(StandardScaler(), KNNRegressor(...))``: the same
+    neighbours and predictions as scikit-learn's ``KNeighborsRegressor`` on the scaled
+    windows, found by a numba k-d tree (see :class:`~forecast.KNNRegressor`, which also
+    says how equally distant windows are chosen).
 
     Parameters
     ----------
@@ -300,5 +304,4 @@ class KNNForecaster(NextStateForecaster):
 
     def _make_regressor(self, layout: WindowLayout) -> Any:
         return make_pipeline(StandardScaler(),
-                             KNeighborsRegressor(n_neighbors=self.n_neighbors,
-                                                 weights=self.weights))
+                             KNNRegressor(n_neighbors=self.n_neighbors, weights=self.weights))

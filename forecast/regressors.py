@@ -8,7 +8,14 @@ import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-__all__ = ["ARXRegressor"]
+from . import _knn_kernels as knn_kern
+
+__all__ = ["ARXRegressor", "KNNRegressor"]
+
+# A batch goes parallel (numba threads) only when it holds at least this much work, counted
+# as queries x training rows: below it one thread is faster on a busy two-core machine, where
+# waking a second thread can cost milliseconds (see benchmarks/bench_tari.py).
+PARALLEL_MIN_WORK = 100_000_000
 
 
 class ARXRegressor(RegressorMixin, BaseEstimator):
@@ -111,3 +118,186 @@ class ARXRegressor(RegressorMixin, BaseEstimator):
         # it is computed in (rollout of many arms == loop over one arm), to the last bit
         return (self._expand(np.asarray(X, dtype=float)) * self.coef_).sum(axis=1) \
             + self.intercept_
+
+
+class KNNRegressor(RegressorMixin, BaseEstimator):
+    """Exact k-nearest-neighbour regression (Euclidean) with a numba k-d tree.
+
+    The same neighbours and predictions as scikit-learn's
+    :class:`~sklearn.neighbors.KNeighborsRegressor` with the Euclidean metric: the
+    distances are computed as scikit-learn's k-d tree computes them (the squared differences
+    summed over the columns in order), so the predictions agree to the last bit. Queries are
+    answered by a k-d tree whose nodes are cut where a column separates its points most (a
+    0/1 action column is cut between its values early), searched depth first; a batch of
+    many queries runs on numba's threads.
+
+    **Ties.** When several training rows are equally far from a query, the rows with the
+    lower training index are the neighbours: the answer is the k smallest ``(distance,
+    row index)`` pairs, in that order, whatever the tree. scikit-learn has no such rule: its
+    k-d tree and ball tree compute the same distances to the last bit but pick among equally
+    distant rows in the order their traversal meets them, and its brute search computes
+    ``|q|^2 - 2 q.x + |x|^2``, whose rounding (about 1e-15) decides among rows that are in
+    fact equally far (even among exact copies). So the two agree on the neighbours except
+    where the k-th and the (k+1)-th are equally far, and on the prediction except where,
+    in addition, those rows' targets differ. Exact copies of training windows (runs at state
+    0 or 1) make such ties common on engagement data (``benchmarks/bench_tari.py`` counts the TARI
+    indices that differ from scikit-learn's k-d tree on the synthetic agents).
+
+    Parameters
+    ----------
+    n_neighbors : int, default=5
+        Number of neighbours.
+    weights : {"uniform", "distance"}, default="uniform"
+        ``"distance"`` weighs each neighbour by the inverse of its distance; a query that
+        coincides with training rows gets the mean of their targets (as in scikit-learn).
+    leaf_size : int, default=64
+        Largest number of rows in a leaf of the tree (speed only, never the result).
+
+    Attributes
+    ----------
+    n_features_in_ : int
+    n_samples_fit_ : int
+        Number of training rows.
+    y_ : numpy.ndarray, shape (n_samples_fit_,)
+        Training targets.
+    tree_X_ : numpy.ndarray, shape (n_features_in_, n_samples_fit_)
+        Training rows in tree order, one column per row.
+    tree_index_ : numpy.ndarray of int
+        Training index of each column of ``tree_X_``.
+    tree_nodes_ : numpy.ndarray of int, shape (n_nodes, 4)
+        Start, end, left and right child (-1 at a leaf) of each node.
+    tree_lo_, tree_hi_ : numpy.ndarray, shape (n_nodes, n_features_in_)
+        Bounding box of each node's rows.
+    tree_depth_ : int
+
+    See Also
+    --------
+    forecast.KNNForecaster : The forecaster built on it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from forecast import KNNRegressor
+    >>> X = np.array([[0.0], [1.0], [2.0], [3.0]])
+    >>> reg = KNNRegressor(n_neighbors=2).fit(X, [0.0, 10.0, 20.0, 30.0])
+    >>> reg.predict([[1.4], [3.0]]).tolist()
+    [15.0, 25.0]
+    >>> dist, ind = reg.kneighbors([[1.5]])    # rows 1 and 2 are equally far: both kept
+    >>> dist.tolist(), ind.tolist()
+    ([[0.5, 0.5]], [[1, 2]])
+    >>> one = KNNRegressor(n_neighbors=1).fit(X, [0.0, 10.0, 20.0, 30.0])
+    >>> one.predict([[1.5]]).tolist()          # a tie: the lower training index wins
+    [10.0]
+    """
+
+    def __init__(self, n_neighbors: int = 5, weights: str = "uniform",
+                 leaf_size: int = 64) -> None:
+        self.n_neighbors = n_neighbors
+        self.weights = weights
+        self.leaf_size = leaf_size
+
+    def fit(self, X: Any, y: Any) -> KNNRegressor:
+        """Store the training rows in a k-d tree.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+        y : array-like of shape (n_samples,)
+
+        Returns
+        -------
+        self
+
+        Raises
+        ------
+        ValueError
+            If ``n_neighbors`` or ``leaf_size`` is not a positive integer, ``weights`` is
+            unknown, or X and y are not finite numbers of matching length.
+        """
+        _check_positive_int(self.n_neighbors, "n_neighbors")
+        _check_positive_int(self.leaf_size, "leaf_size")
+        if self.weights not in ("uniform", "distance"):
+            raise ValueError(f"weights must be 'uniform' or 'distance'; got {self.weights!r}")
+        X, y = validate_data(self, X, y, y_numeric=True, dtype=np.float64)
+        X = np.ascontiguousarray(X)
+        perm, start, end, left, right, lo, hi, depth = knn_kern.build_tree(
+            X, int(self.leaf_size))
+        self.tree_X_ = np.ascontiguousarray(X[perm].T)
+        self.tree_index_ = perm
+        self.tree_nodes_ = np.column_stack([start, end, left, right])
+        self.tree_lo_ = lo
+        self.tree_hi_ = hi
+        self.tree_depth_ = int(depth)
+        self.y_ = np.asarray(y, dtype=np.float64)
+        self.n_samples_fit_ = X.shape[0]
+        return self
+
+    def kneighbors(self, X: Any, n_neighbors: int | None = None,
+                   return_distance: bool = True) -> Any:
+        """The nearest training rows of each query, nearest first (ties: lower index first).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_queries, n_features)
+        n_neighbors : int, optional
+            Defaults to ``n_neighbors`` of the estimator.
+        return_distance : bool, default=True
+
+        Returns
+        -------
+        dist : numpy.ndarray of shape (n_queries, n_neighbors)
+            Euclidean distances (only with ``return_distance``).
+        ind : numpy.ndarray of int, shape (n_queries, n_neighbors)
+            Training row indices.
+
+        Raises
+        ------
+        ValueError
+            If ``n_neighbors`` exceeds the number of training rows.
+        """
+        check_is_fitted(self)
+        k = self.n_neighbors if n_neighbors is None else n_neighbors
+        _check_positive_int(k, "n_neighbors")
+        if k > self.n_samples_fit_:
+            raise ValueError(f"Expected n_neighbors <= n_samples_fit, but n_neighbors = {k}, "
+                             f"n_samples_fit = {self.n_samples_fit_}")
+        Q = np.ascontiguousarray(validate_data(self, X, reset=False, dtype=np.float64))
+        rdist = np.empty((Q.shape[0], k))
+        ind = np.empty((Q.shape[0], k), dtype=np.int64)
+        start, end, left, right = (np.ascontiguousarray(c) for c in self.tree_nodes_.T)
+        args = (Q, self.tree_X_, self.tree_index_, start, end, left, right, self.tree_lo_,
+                self.tree_hi_, self.tree_depth_, int(k), rdist, ind)
+        if Q.shape[0] * self.n_samples_fit_ >= PARALLEL_MIN_WORK and Q.shape[0] > 1:
+            knn_kern.query_parallel(*args, 64)
+        else:
+            knn_kern.query_serial(*args)
+        if not return_distance:
+            return ind
+        return np.sqrt(rdist), ind
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Mean (or inverse-distance weighted mean) of the neighbours' targets.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+
+        Returns
+        -------
+        numpy.ndarray of shape (n_samples,)
+        """
+        dist, ind = self.kneighbors(X)
+        y = self.y_.reshape(-1, 1)
+        if self.weights == "uniform":   # scikit-learn's arithmetic, operation for operation
+            return np.mean(y[ind], axis=1).ravel()
+        with np.errstate(divide="ignore"):
+            w = 1.0 / dist
+        inf_mask = np.isinf(w)
+        inf_row = np.any(inf_mask, axis=1)
+        w[inf_row] = inf_mask[inf_row]
+        return np.sum(y[ind, 0] * w, axis=1) / np.sum(w, axis=1)
+
+
+def _check_positive_int(value: Any, name: str) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be a positive integer; got {value!r}")

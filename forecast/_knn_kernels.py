@@ -1,0 +1,310 @@
+"""Numba kernels of the exact k-nearest-neighbour search: a k-d tree and its query.
+
+The result of a query is defined without reference to the tree: the k training points with
+the smallest ``(squared distance, training index)`` pairs, in that order (equal distances:
+the lower training index first). The squared distance is ``sum_j (q_j - x_j)**2`` summed
+over the columns in order, as scikit-learn's k-d tree computes it; the tree only prunes
+(a node is skipped when its bounding box is farther than the current k-th pair), so the
+answer is the brute-force one bit for bit. Kernels take contiguous arrays and scalars, do no
+validation and draw no random numbers; the twin is ``tests/forecast/test_knn.py::brute_knn``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+jit = njit(cache=True, nogil=True)
+pjit = njit(cache=True, nogil=True, parallel=True)
+
+
+@jit
+def _best_split(X, perm, start, end):  # pragma: no cover - jitted
+    """The column and threshold of the split of perm[start:end] that removes the most variance.
+
+    Each column is cut at its median (``x <= median`` left, or ``x < median`` when that
+    leaves the right side empty); the cut kept is the one with the largest between-halves
+    sum of squares ``nL nR / n (mean_L - mean_R)**2``, so a 0/1 column (an action) is cut
+    between its two values while it still separates much. Returns (-1, 0, False) when
+    every column is constant.
+    """
+    n = end - start
+    d = X.shape[1]
+    vals = np.empty(n)
+    best_gain = -1.0
+    best_col = -1
+    best_thr = 0.0
+    best_strict = False
+    for j in range(d):
+        for p in range(n):
+            vals[p] = X[perm[start + p], j]
+        lo = vals.min()
+        hi = vals.max()
+        if lo == hi:
+            continue
+        med = np.median(vals)
+        strict = False
+        if med >= hi:   # x <= median would hold everywhere: cut below it instead
+            strict = True
+        s_left = 0.0
+        s_right = 0.0
+        n_left = 0
+        for p in range(n):
+            v = vals[p]
+            if v < med or (not strict and v == med):
+                s_left += v
+                n_left += 1
+            else:
+                s_right += v
+        n_right = n - n_left
+        if n_left == 0 or n_right == 0:
+            continue
+        diff = s_left / n_left - s_right / n_right
+        gain = n_left * n_right / n * diff * diff
+        if gain > best_gain:
+            best_gain = gain
+            best_col = j
+            best_thr = med
+            best_strict = strict
+    return best_col, best_thr, best_strict
+
+
+@jit
+def build_tree(X, leaf_size):  # pragma: no cover - jitted
+    """A k-d tree over the rows of X.
+
+    Returns ``perm`` (row order: each node holds ``perm[start:end]``), the node arrays
+    ``start, end, left, right`` (children -1 at a leaf), the tight bounding boxes ``lo, hi``
+    of each node's points, and the depth of the tree.
+    """
+    n, d = X.shape
+    cap = 2 * n + 1
+    start = np.empty(cap, dtype=np.int64)
+    end = np.empty(cap, dtype=np.int64)
+    left = np.full(cap, -1, dtype=np.int64)
+    right = np.full(cap, -1, dtype=np.int64)
+    depth = np.zeros(cap, dtype=np.int64)
+    perm = np.arange(n)
+    start[0] = 0
+    end[0] = n
+    n_nodes = 1
+    todo = np.empty(cap, dtype=np.int64)
+    todo[0] = 0
+    n_todo = 1
+    while n_todo > 0:
+        n_todo -= 1
+        node = todo[n_todo]
+        s = start[node]
+        e = end[node]
+        if e - s <= leaf_size:
+            continue
+        col, thr, strict = _best_split(X, perm, s, e)
+        if col < 0:     # all rows equal: a leaf whatever its size
+            continue
+        i = s           # partition perm[s:e] in place: left side first
+        k = e - 1
+        while i <= k:
+            v = X[perm[i], col]
+            if v < thr or (not strict and v == thr):
+                i += 1
+            else:
+                tmp = perm[i]
+                perm[i] = perm[k]
+                perm[k] = tmp
+                k -= 1
+        for child, cs, ce in ((0, s, i), (1, i, e)):
+            c = n_nodes
+            n_nodes += 1
+            start[c] = cs
+            end[c] = ce
+            depth[c] = depth[node] + 1
+            if child == 0:
+                left[node] = c
+            else:
+                right[node] = c
+            todo[n_todo] = c
+            n_todo += 1
+    lo = np.empty((n_nodes, d))
+    hi = np.empty((n_nodes, d))
+    for node in range(n_nodes):
+        for j in range(d):
+            lo[node, j] = np.inf
+            hi[node, j] = -np.inf
+        for p in range(start[node], end[node]):
+            for j in range(d):
+                v = X[perm[p], j]
+                if v < lo[node, j]:
+                    lo[node, j] = v
+                if v > hi[node, j]:
+                    hi[node, j] = v
+    return (perm, start[:n_nodes].copy(), end[:n_nodes].copy(), left[:n_nodes].copy(),
+            right[:n_nodes].copy(), lo, hi, int(depth[:n_nodes].max()))
+
+
+@jit
+def _box_rdist(q, lo, hi, node):  # pragma: no cover - jitted
+    """Squared distance from q to the bounding box of a node, shrunk by a relative 1e-12.
+
+    A lower bound on the squared distance of every row in the box as the rows' sums are
+    computed: each column's gap is at most the row's difference there, and the shrinking
+    covers summing the gaps in another order (four partial sums, for speed).
+    """
+    d = q.shape[0]
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    r3 = 0.0
+    j = 0
+    while j + 4 <= d:
+        r0 += _gap2(q[j], lo[node, j], hi[node, j])
+        r1 += _gap2(q[j + 1], lo[node, j + 1], hi[node, j + 1])
+        r2 += _gap2(q[j + 2], lo[node, j + 2], hi[node, j + 2])
+        r3 += _gap2(q[j + 3], lo[node, j + 3], hi[node, j + 3])
+        j += 4
+    while j < d:
+        r0 += _gap2(q[j], lo[node, j], hi[node, j])
+        j += 1
+    return ((r0 + r1) + (r2 + r3)) * (1.0 - 1e-12)
+
+
+@jit
+def _gap2(x, lo, hi):  # pragma: no cover - jitted
+    """Squared distance from x to the interval [lo, hi]."""
+    g = max(lo - x, 0.0) + max(x - hi, 0.0)
+    return g * g
+
+
+@jit
+def _worse(d_a, i_a, d_b, i_b):  # pragma: no cover - jitted
+    """Whether pair a comes after pair b in (distance, index) order."""
+    return d_a > d_b or (d_a == d_b and i_a > i_b)
+
+
+@jit
+def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
+    """Restore the max-heap (by (distance, index)) from the root."""
+    p = 0
+    while True:
+        c = 2 * p + 1
+        if c >= k:
+            break
+        if c + 1 < k and _worse(hd[c + 1], hi_[c + 1], hd[c], hi_[c]):
+            c += 1
+        if _worse(hd[c], hi_[c], hd[p], hi_[p]):
+            td = hd[p]
+            ti = hi_[p]
+            hd[p] = hd[c]
+            hi_[p] = hi_[c]
+            hd[c] = td
+            hi_[c] = ti
+            p = c
+        else:
+            break
+
+
+@jit
+def _offer(r, i, hd, hi_, k):  # pragma: no cover - jitted
+    """Put the pair (r, i) into the heap if it beats the worst pair there."""
+    if r < hd[0] or (r == hd[0] and i < hi_[0]):
+        hd[0] = r
+        hi_[0] = i
+        _sift_down(hd, hi_, k)
+
+
+@jit
+def _query_one(q, XT, idx, start, end, left, right, lo, hi, k, stack, bound,
+               hd, hi_):  # pragma: no cover - jitted
+    """The k smallest (squared distance, index) pairs of one query, sorted, into hd and hi_."""
+    d = q.shape[0]
+    for m in range(k):      # heap of k "infinitely far" pairs: every real point beats them
+        hd[m] = np.inf
+        hi_[m] = np.iinfo(np.int64).max
+    stack[0] = 0
+    bound[0] = _box_rdist(q, lo, hi, 0)
+    top = 1
+    while top > 0:
+        top -= 1
+        node = stack[top]
+        if bound[top] > hd[0]:
+            continue
+        if left[node] < 0:
+            p = start[node]
+            e = end[node]
+            while p + 4 <= e:   # four rows at a time: four independent sums, each in order
+                r0 = 0.0
+                r1 = 0.0
+                r2 = 0.0
+                r3 = 0.0
+                for j in range(d):
+                    qj = q[j]
+                    g0 = qj - XT[j, p]
+                    g1 = qj - XT[j, p + 1]
+                    g2 = qj - XT[j, p + 2]
+                    g3 = qj - XT[j, p + 3]
+                    r0 += g0 * g0
+                    r1 += g1 * g1
+                    r2 += g2 * g2
+                    r3 += g3 * g3
+                _offer(r0, idx[p], hd, hi_, k)
+                _offer(r1, idx[p + 1], hd, hi_, k)
+                _offer(r2, idx[p + 2], hd, hi_, k)
+                _offer(r3, idx[p + 3], hd, hi_, k)
+                p += 4
+            while p < e:
+                r = 0.0
+                for j in range(d):
+                    g = q[j] - XT[j, p]
+                    r += g * g
+                _offer(r, idx[p], hd, hi_, k)
+                p += 1
+            continue
+        a = left[node]
+        b = right[node]
+        ra = _box_rdist(q, lo, hi, a)
+        rb = _box_rdist(q, lo, hi, b)
+        if ra > rb:         # push the farther child first so the nearer one is searched first
+            a, b = b, a
+            ra, rb = rb, ra
+        if rb <= hd[0]:
+            stack[top] = b
+            bound[top] = rb
+            top += 1
+        if ra <= hd[0]:
+            stack[top] = a
+            bound[top] = ra
+            top += 1
+    for m in range(1, k):   # sort the k pairs ascending (insertion sort: k is small)
+        dm = hd[m]
+        im = hi_[m]
+        p = m - 1
+        while p >= 0 and _worse(hd[p], hi_[p], dm, im):
+            hd[p + 1] = hd[p]
+            hi_[p + 1] = hi_[p]
+            p -= 1
+        hd[p + 1] = dm
+        hi_[p + 1] = im
+
+
+@jit
+def query_serial(Q, XT, idx, start, end, left, right, lo, hi, depth, k, out_d,
+                 out_i):  # pragma: no cover - jitted
+    """_query_one for every row of Q, one after the other."""
+    stack = np.empty(depth + 2, dtype=np.int64)
+    bound = np.empty(depth + 2)
+    for i in range(Q.shape[0]):
+        _query_one(Q[i], XT, idx, start, end, left, right, lo, hi, k, stack, bound,
+                   out_d[i], out_i[i])
+
+
+@pjit
+def query_parallel(Q, XT, idx, start, end, left, right, lo, hi, depth, k, out_d,
+                   out_i, chunk):  # pragma: no cover - jitted
+    """query_serial over chunks of ``chunk`` rows of Q in parallel (queries are independent)."""
+    n = Q.shape[0]
+    n_chunks = (n + chunk - 1) // chunk
+    for c in prange(n_chunks):
+        stack = np.empty(depth + 2, dtype=np.int64)
+        bound = np.empty(depth + 2)
+        for i in range(c * chunk, min(n, (c + 1) * chunk)):
+            _query_one(Q[i], XT, idx, start, end, left, right, lo, hi, k, stack, bound,
+                       out_d[i], out_i[i])
