@@ -26,13 +26,12 @@ from sklearn.ensemble import HistGradientBoostingRegressor
 from sklearn.ensemble._hist_gradient_boosting.binning import _BinMapper
 from sklearn.ensemble._hist_gradient_boosting.common import PREDICTOR_RECORD_DTYPE
 from sklearn.ensemble._hist_gradient_boosting.predictor import TreePredictor
-from sklearn.neighbors import KDTree, KNeighborsRegressor
 from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted
 
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
-from .regressors import ARXRegressor
+from .regressors import ARXRegressor, KNNRegressor
 from .windows import WindowLayout
 
 __all__ = ["SHIPPED", "load_model", "save_model", "trusted_types"]
@@ -337,35 +336,38 @@ def _check_scaler(scaler: StandardScaler, n: int) -> None:
     _expect((scaler.scale_ > 0).all(), "its StandardScaler.scale_ is not positive")
 
 
-def _check_knn(knn: KNeighborsRegressor, n: int) -> None:
-    m = knn.__dict__.get("n_samples_fit_")
-    _expect(isinstance(m, int) and m >= knn.n_neighbors, "its KNeighborsRegressor has "
-            f"{_short(m)} samples for {knn.n_neighbors} neighbours")
-    fit_x = _array(knn, "_fit_X", (m, n))
-    _array(knn, "_y", (m,))
-    k = 2 * knn.n_neighbors + 2
-    reference = KNeighborsRegressor(**knn.get_params()).fit(np.zeros((k, n)), np.zeros(k))
-    for attr in ("effective_metric_", "effective_metric_params_"):
-        _expect(_same_param(knn.__dict__.get(attr), getattr(reference, attr)),
-                f"its KNeighborsRegressor.{attr} is {_short(knn.__dict__.get(attr))}")
-    method, tree = knn.__dict__.get("_fit_method"), knn.__dict__.get("_tree")
-    if method == "brute":
-        _expect(tree is None, "its brute-force KNeighborsRegressor holds a tree")
-        return
-    # scikit-learn's "auto" picks brute force or a k-d tree for the Euclidean metric
-    _expect(method == "kd_tree" and type(tree) is KDTree, "its KNeighborsRegressor's search "
-            f"method is {_short(method)} with {type(tree).__name__}")
-    data, idx, node_data, bounds = tree.get_arrays()
-    # a query reads data[idx[i]] for i in [idx_start, idx_end) of each leaf and visits the
-    # children 2i + 1, 2i + 2 of each inner node, without bounds checks
-    inner = np.flatnonzero(node_data["is_leaf"] == 0)
-    _expect(np.array_equal(np.asarray(data), fit_x)
-            and np.array_equal(np.sort(np.asarray(idx)), np.arange(m))
-            and len(node_data) >= 1 and np.asarray(bounds).shape == (2, len(node_data), n)
-            and (node_data["idx_start"] >= 0).all()
-            and (node_data["idx_start"] <= node_data["idx_end"]).all()
-            and (node_data["idx_end"] <= m).all() and (2 * inner + 2 < len(node_data)).all(),
-            "its KNeighborsRegressor's k-d tree points outside its data")
+def _check_knn(knn: KNNRegressor, n: int) -> None:
+    held = knn.__dict__.get("n_samples_fit_")
+    _expect(isinstance(held, int) and held >= knn.n_neighbors, "its KNNRegressor has "
+            f"{_short(held)} samples for {knn.n_neighbors} neighbours")
+    m = int(knn.n_samples_fit_)
+    _array(knn, "y_", (m,))
+    _array(knn, "tree_X_", (n, m))
+    idx = _array(knn, "tree_index_", (m,), np.int64)
+    nodes = _array(knn, "tree_nodes_", (None, 4), np.int64)
+    k = len(nodes)
+    _array(knn, "tree_lo_", (k, n), finite=False)
+    _array(knn, "tree_hi_", (k, n), finite=False)
+    start, end, left, right = nodes.T
+    inner = np.flatnonzero(left >= 0)
+    children = np.concatenate([left[inner], right[inner]])
+    # the numba search reads tree_X_[:, start:end] at a leaf, visits left and right of an
+    # inner node and keeps a stack of tree_depth_ + 2 nodes, all without bounds checks:
+    # children come after their parent (every path ends), each node but the root has one
+    # parent, leaves stay inside the data, and the depth is the tree's
+    _expect(k >= 1 and np.array_equal(np.sort(idx), np.arange(m))
+            and ((left >= 0) == (right >= 0)).all()
+            and (left[inner] > inner).all() and (right[inner] > inner).all()
+            and (left[inner] < k).all() and (right[inner] < k).all()
+            and np.array_equal(np.sort(children), np.arange(1, k))
+            and (start >= 0).all() and (start <= end).all() and (end <= m).all(),
+            "its KNNRegressor's k-d tree points outside itself or its data")
+    depth = np.zeros(k, dtype=np.int64)
+    for i in inner:  # parents before children
+        depth[left[i]] = depth[right[i]] = depth[i] + 1
+    _expect(knn.__dict__.get("tree_depth_") == int(depth.max()),
+            f"its KNNRegressor's tree_depth_ is {_short(knn.__dict__.get('tree_depth_'))}, "
+            f"but its tree is {int(depth.max())} deep")
 
 
 # deeper checks of the fitted state, by estimator class (every estimator also gets the
@@ -373,7 +375,7 @@ def _check_knn(knn: KNeighborsRegressor, n: int) -> None:
 _FITTED_CHECKS: dict[type, Any] = {ARXRegressor: _check_arx,
                                    HistGradientBoostingRegressor: _check_gbm,
                                    StandardScaler: _check_scaler,
-                                   KNeighborsRegressor: _check_knn}
+                                   KNNRegressor: _check_knn}
 
 
 def _check_structure(model: Any) -> None:

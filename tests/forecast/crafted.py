@@ -12,11 +12,10 @@ import copy
 import numpy as np
 import skops.io as sio
 from sklearn.linear_model import LinearRegression, Ridge
-from sklearn.neighbors import KNeighborsRegressor
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import FunctionTransformer, StandardScaler
 
-from forecast import WindowLayout, persistence
+from forecast import KNNRegressor, WindowLayout, persistence
 
 
 def craft(path, model, metadata=None):
@@ -37,10 +36,12 @@ def _refit(model, regressor):
     return out
 
 
-def _weights(model, func):
-    """A kNN model whose neighbour weights are a function (called on every forecast)."""
-    knn = KNeighborsRegressor(n_neighbors=model.n_neighbors, weights=func)
-    return _refit(model, make_pipeline(StandardScaler(), knn))
+def _predict_with(model, func):
+    """A model whose last regressor step predicts with ``func`` (called on every forecast)."""
+    out = copy.deepcopy(model)
+    last = out.regressor_[-1] if hasattr(out.regressor_, "steps") else out.regressor_
+    last.predict = func
+    return out
 
 
 def _layout_mismatch(model):
@@ -54,9 +55,9 @@ def _layout_mismatch(model):
 
 #: name -> (forecaster the case starts from, how it is changed, the refusal (a regex))
 CASES = {
-    "builtin function": ("knn", lambda m: _weights(m, builtins.abs),
+    "builtin function": ("knn", lambda m: _predict_with(m, builtins.abs),
                          r"holds builtins.abs \(a type or function\), which tari never writes"),
-    "numpy function": ("knn", lambda m: _weights(m, np.exp),
+    "numpy function": ("arx", lambda m: _predict_with(m, np.exp),
                        r"holds numpy.exp \(a function\), which tari never writes"),
     "unknown estimator": ("arx", lambda m: _refit(m, Ridge(alpha=1.0)),
                           "holds sklearn.linear_model._ridge.Ridge, which tari never writes"),
@@ -69,9 +70,9 @@ CASES = {
     "nested pipeline": (
         "knn",
         lambda m: _refit(m, make_pipeline(make_pipeline(StandardScaler(),
-                                                        KNeighborsRegressor(m.n_neighbors)))),
+                                                        KNNRegressor(m.n_neighbors)))),
         r"is not a tari model file: the KNNForecaster's regressor_ is Pipeline\(Pipeline\) but "
-        r"KNNForecaster fits Pipeline\(StandardScaler, KNeighborsRegressor\)"),
+        r"KNNForecaster fits Pipeline\(StandardScaler, KNNRegressor\)"),
     "layout disagrees": (
         "arx", _layout_mismatch,
         r"is not a tari model file: the ARXForecaster's regressor_ takes \d+ columns but its "

@@ -95,11 +95,12 @@ def test_crafted_files_are_refused(shipped, case, tmp_path):
 def test_the_allow_list_is_what_save_model_writes():
     allowed = persistence.trusted_types()
     names = {name for _, name in allowed}
-    # every shipped forecaster and its regressor's parts, nothing that runs code
-    assert {"forecast.forecasters.ARXForecaster", "forecast.forecasters.GBMForecaster",
-            "forecast.forecasters.KNNForecaster", "forecast.regressors.ARXRegressor",
-            "sklearn.neighbors._regression.KNeighborsRegressor",
-            "sklearn.preprocessing._data.StandardScaler"} <= names
+    # every shipped forecaster and every estimator it fits (whatever they are), and nothing
+    # that runs code
+    for cls in persistence.SHIPPED:
+        template = cls()._make_regressor(cls()._layout())
+        for est in [cls(), *persistence._estimators(template)]:
+            assert f"{type(est).__module__}.{type(est).__qualname__}" in names
     assert not {loader for loader, _ in allowed} & persistence._CALLABLE_LOADERS
     assert not any("Transformer" in n or "builtins." + f in n for n in names
                    for f in ("eval", "exec", "abs", "input", "print"))
@@ -166,16 +167,10 @@ def _set(model, path, value):
     return out
 
 
-def _kd_tree(model):
-    """A k-d tree whose index array points past the data (a query would read outside it)."""
+def _kd_tree(model, column, value):
+    """The kNN model with its root's entry ``column`` (start, end, left, right) changed."""
     out = copy.deepcopy(model)
-    knn = out.regressor_[-1]
-    data, idx, node_data, bounds = (np.asarray(a) for a in knn._tree.get_arrays())
-    idx = idx.copy()
-    idx[0] = len(data) + 1000
-    state = list(knn._tree.__getstate__())
-    state[1] = idx
-    knn._tree.__setstate__(tuple(state))
+    out.regressor_[-1].tree_nodes_[0, column] = value
     return out
 
 
@@ -199,7 +194,7 @@ STRUCTURE = {
                                "layout_ is"),
     "regressor parameter other than the forecaster's": (
         "knn", lambda m, s: _set(m, "regressor_.-1.n_neighbors", 3),
-        "KNeighborsRegressor has n_neighbors=3 where its parameters give 10"),
+        "KNNRegressor has n_neighbors=3 where its parameters give 10"),
     "tree child outside the tree": (
         "gbm", lambda m, s: _gbm_tree(m, lambda n: n["right"].__setitem__(0, 10 ** 6)),
         "tree 0 of its HistGradientBoostingRegressor points outside itself"),
@@ -209,8 +204,19 @@ STRUCTURE = {
     "tree splitting on a column past the window": (
         "gbm", lambda m, s: _gbm_tree(m, lambda n: n["feature_idx"].__setitem__(0, 99)),
         "points outside itself"),
-    "k-d tree index past the data": ("knn", lambda m, s: _kd_tree(m),
-                                     "k-d tree points outside its data"),
+    "k-d tree child past the tree": ("knn", lambda m, s: _kd_tree(m, 3, 10 ** 6),
+                                     "k-d tree points outside itself or its data"),
+    "k-d tree that loops": ("knn", lambda m, s: _kd_tree(m, 2, 0),
+                            "k-d tree points outside itself"),
+    "k-d tree leaf past the data": ("knn", lambda m, s: _kd_tree(m, 1, 10 ** 6),
+                                    "k-d tree points outside itself or its data"),
+    "k-d tree shallower than it is": ("knn", lambda m, s: _set(m, "regressor_.-1.tree_depth_",
+                                                               1),
+                                      "tree_depth_ is 1, but its tree is"),
+    "k-d tree index past the data": (
+        "knn", lambda m, s: _set(m, "regressor_.-1.tree_index_",
+                                 m.regressor_[-1].tree_index_ + 1),
+        "k-d tree points outside itself or its data"),
     "scaler of another width": ("knn", lambda m, s: _set(m, "regressor_.0.scale_", np.ones(2)),
                                 r"StandardScaler.scale_ has shape \(2,\)"),
 }
