@@ -395,6 +395,13 @@ def _check_structure(model: Any) -> None:
     _expect(_same_kind(reg, template), f"the {name}'s regressor_ is {_describe(reg)} but "
             f"{name} fits {_describe(template)}")
     n = len(layout.names)
+    for obj in (model, *_estimators(reg)):
+        # an instance attribute named like a method or property would be called instead
+        shadow = [k for k in obj.__dict__
+                  if callable(getattr(type(obj), k, None))
+                  or isinstance(getattr(type(obj), k, None), property)]
+        _expect(not shadow, f"the {name}'s {type(obj).__name__} holds its own "
+                f"{', '.join(shadow)}, in place of its class's")
     for est, tmpl in zip(_estimators(reg), _estimators(template), strict=True):
         width = est.__dict__.get("n_features_in_", getattr(est, "n_features_in_", None))
         _expect(width == n, f"the {name}'s regressor_ takes {_short(width)} columns but its "

@@ -217,6 +217,9 @@ STRUCTURE = {
         "knn", lambda m, s: _set(m, "regressor_.-1.tree_index_",
                                  m.regressor_[-1].tree_index_ + 1),
         "k-d tree points outside itself or its data"),
+    "method replaced by an allowed object": (
+        "knn", lambda m, s: _set(m, "regressor_.-1.predict", copy.deepcopy(m.regressor_[0])),
+        "KNNRegressor holds its own predict, in place of its class's"),
     "scaler of another width": ("knn", lambda m, s: _set(m, "regressor_.0.scale_", np.ones(2)),
                                 r"StandardScaler.scale_ has shape \(2,\)"),
 }
