@@ -1,7 +1,7 @@
 """markovtest: is a panel of trajectories Markovian, and of which order?
 
 Order-h empirical transition counts over many arms, log-likelihoods, the Anderson–Goodman
-test of order h against h+1, order selection on a common sample with held-out
+test of order h against h+1, the test that arms share one chain, order selection on a common sample with held-out
 likelihood, and nested autoregressions for continuous states.
 """
 
@@ -12,6 +12,7 @@ from .chain import MarkovChainResults, fit_chain
 from .counts import TransitionCounts, transition_counts
 from .discretize import discretize
 from .heldout import heldout_loglik
+from .homogeneity import HomogeneityResult, homogeneity_test
 from .order import MarkovTestResult, OrderSelectionResults, markov_test, select_order
 from .panel import Panel, as_panel
 
@@ -22,6 +23,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 
 __all__ = [
     "ARXOrderResults",
+    "HomogeneityResult",
     "MarkovChainResults",
     "MarkovTestResult",
     "OrderSelectionResults",
@@ -32,6 +34,7 @@ __all__ = [
     "discretize",
     "fit_chain",
     "heldout_loglik",
+    "homogeneity_test",
     "markov_test",
     "select_order",
     "transition_counts",

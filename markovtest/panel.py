@@ -17,6 +17,18 @@ _TRUE = {"1", "true", "t", "yes"}
 _FALSE = {"0", "false", "f", "no"}
 # A dense panel above this many cells is refused rather than allocated (integer time gaps).
 _MAX_CELLS = 500_000_000
+#: Whole-number states with more distinct values than this are refused as symbols: they are
+#: counts or measurements (seconds, steps) to discretise, not the alphabet of a chain.
+MAX_INTEGER_SYMBOLS = 20
+#: Advice in messages, by key; the command-line tools replace it with their own flags
+#: (see :func:`markovtest.cli.command_message`).
+ADVICE = {
+    "categorical": "pass state_type='categorical' to treat every value as a label",
+    "discretize": "discretise them first with markovtest.discretize (threshold, bins or "
+                  "quantiles)",
+    "time_step": "give time_step (a pandas frequency such as '1D', '7D', 'W-MON' or 'MS') to "
+                 "state the step between consecutive times",
+}
 
 
 def _is_missing(values: np.ndarray) -> np.ndarray:
@@ -102,8 +114,7 @@ def _parse_states(
             bad = present[~ok][0]
             kind = "must be numeric" if state_type == "numeric" else "mixes numbers and text"
             raise ValueError(
-                f"{name} {kind}: found {bad!r}; pass state_type='categorical' to treat "
-                "every value as a label"
+                f"{name} {kind}: found {bad!r}; {ADVICE['categorical']}"
             )
     try:
         labels = tuple(sorted(set(present.tolist())))
@@ -113,6 +124,68 @@ def _parse_states(
     out = np.full(values.shape, np.nan)
     out[~missing] = [lookup[v] for v in present]
     return out, labels
+
+
+def _time_grid(tcol: pd.Series, name: str, time_step: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Step codes of every row and the time grid: integers, or dates with a stated step.
+
+    Integer times span every integer from the smallest to the largest (a skipped week is a
+    missing step); dates span every ``time_step`` from the earliest. Anything else (text,
+    fractional numbers, booleans, dates off the grid) is an error naming the first bad row.
+    """
+    def bad(mask: Any, what: str) -> ValueError:
+        row = int(np.flatnonzero(np.asarray(mask))[0])
+        return ValueError(f"time column {name!r} must hold {what}; row {row} has "
+                          f"{_show(tcol.iloc[row])!r}")
+
+    if pd.api.types.is_bool_dtype(tcol):
+        raise bad(np.ones(len(tcol), dtype=bool), "integers or dates")
+    if pd.api.types.is_datetime64_any_dtype(tcol):
+        dates = pd.DatetimeIndex(tcol)
+    elif pd.api.types.is_numeric_dtype(tcol):
+        dates = None
+    else:
+        text = tcol.astype(object)
+        numbers = pd.to_numeric(text, errors="coerce")
+        is_bool = text.map(lambda v: isinstance(v, (bool, np.bool_))).to_numpy(bool)
+        ok = numbers.notna().to_numpy() & ~is_bool
+        if ok.all():
+            tcol, dates = numbers, None
+        elif ok.any():
+            raise bad(~ok, "integers (or dates) only")
+        else:
+            parsed = pd.to_datetime(text, errors="coerce", format="ISO8601")
+            if parsed.isna().all():
+                raise bad(parsed.isna(), "integers or dates")
+            if parsed.isna().any():
+                raise bad(parsed.isna(), "dates only (ISO format, e.g. 2024-01-31)")
+            dates = pd.DatetimeIndex(parsed)
+    if dates is None:
+        if time_step is not None:
+            raise ValueError(f"time_step is for dates; time column {name!r} holds integers "
+                             "(each integer is one step)")
+        tv = tcol.to_numpy(dtype=float)
+        frac = ~np.isfinite(tv) | (tv != np.round(tv))
+        if frac.any():
+            raise bad(frac, "whole numbers (integer steps)")
+        lo, hi = int(tv.min()), int(tv.max())
+        return (tv - lo).astype(np.int64), np.arange(lo, hi + 1)
+    if time_step is None:
+        raise ValueError(f"time column {name!r} holds dates; {ADVICE['time_step']}")
+    try:
+        offset = pd.tseries.frequencies.to_offset(time_step)
+    except (ValueError, TypeError):
+        raise ValueError(f"time_step {time_step!r} is not a pandas frequency (e.g. '1D', "
+                         "'7D', 'W-MON', 'MS')") from None
+    lo, hi = dates.min(), dates.max()
+    grid = pd.date_range(lo, hi, freq=offset)
+    if len(grid) == 0 or grid[0] != lo:
+        raise ValueError(f"time column {name!r}: the first time {str(lo)!r} is not on the "
+                         f"{time_step!r} grid (e.g. an anchored weekly step on another day)")
+    codes = grid.get_indexer(dates)
+    if (codes < 0).any():
+        raise bad(codes < 0, f"dates every {time_step!r} from {str(lo)!r}")
+    return codes.astype(np.int64), np.asarray(grid)
 
 
 class Panel:
@@ -258,6 +331,7 @@ class Panel:
         action: str | None = None,
         features: Sequence[str] | None = None,
         state_type: StateType = "auto",
+        time_step: Any = None,
     ) -> Panel:
         """Build a panel from a long-format frame, one row per (arm, time).
 
@@ -274,6 +348,10 @@ class Panel:
         state_type : {"auto", "numeric", "categorical"}, default="auto"
             ``"auto"`` reads numbers (also numbers written as text) as numeric states,
             a column of text as labels, and refuses a column that mixes the two.
+        time_step : str or pandas.DateOffset, optional
+            The step between consecutive times when the time column holds dates (a
+            pandas frequency: ``"1D"``, ``"7D"``, ``"W-MON"``, ``"MS"``, ...); required for
+            dates, refused for integer times.
 
         Returns
         -------
@@ -287,9 +365,13 @@ class Panel:
 
         Notes
         -----
-        When the time column holds integers, the grid is every integer from the smallest to
-        the largest time: a skipped week is a missing step. Other time values (dates, text)
-        form a grid of their sorted distinct values.
+        The time column holds integers (numbers or numbers written as text) or dates
+        (datetimes, or ISO text such as ``2024-01-31``) with a stated ``time_step``.
+        For integers the grid is every integer from the smallest to the largest time, for
+        dates every ``time_step`` from the earliest: a skipped week is a missing step.
+        Anything else -- a text value among integers, a fractional time, a date off the
+        grid -- is an error naming the first bad row (rows counted from 0); times are never
+        sorted as text.
 
         Examples
         --------
@@ -300,6 +382,10 @@ class Panel:
         >>> p = Panel.from_frame(df, arm="arm", time="t", state="s")
         >>> p.categories, p.states.tolist()
         (('high', 'low'), [[1.0, 0.0], [1.0, nan]])
+        >>> days = pd.DataFrame({"arm": [1, 1, 1], "day": ["2024-01-01", "2024-01-02",
+        ...                      "2024-01-04"], "s": [0, 1, 1]})
+        >>> Panel.from_frame(days, arm="arm", time="day", state="s", time_step="1D").states
+        array([[ 0.,  1., nan,  1.]])
         """
         if not isinstance(df, pd.DataFrame):
             raise TypeError(f"df must be a pandas DataFrame; got {type(df).__name__}")
@@ -326,25 +412,7 @@ class Panel:
                 f"{', '.join(map(str, rows))}, ...)"
             )
         arm_codes, arm_ids = pd.factorize(df[arm], sort=True)
-        tcol = df[time]
-        if pd.api.types.is_bool_dtype(tcol) or not (
-            pd.api.types.is_numeric_dtype(tcol) or pd.api.types.is_datetime64_any_dtype(tcol)
-        ):
-            parsed = pd.to_numeric(tcol, errors="coerce")
-            if parsed.notna().all():
-                tcol = parsed
-        if pd.api.types.is_numeric_dtype(tcol) and not pd.api.types.is_bool_dtype(tcol):
-            tv = tcol.to_numpy(dtype=float)
-            if np.all(tv == np.round(tv)):
-                lo, hi = int(tv.min()), int(tv.max())
-                times = np.arange(lo, hi + 1)
-                step_codes = (tv - lo).astype(np.int64)
-            else:
-                step_codes, times = pd.factorize(tcol, sort=True)
-                times = np.asarray(times)
-        else:
-            step_codes, times = pd.factorize(tcol, sort=True)
-            times = np.asarray(times)
+        step_codes, times = _time_grid(df[time], time, time_step)
         n_arms, n_steps = len(arm_ids), len(times)
         if n_arms * n_steps > _MAX_CELLS:
             raise ValueError(
@@ -510,7 +578,9 @@ class Panel:
         Raises
         ------
         ValueError
-            If the states are continuous (not all integer-valued): discretise them first.
+            If the states are continuous (not all integer-valued), or whole numbers with
+            more than ``MAX_INTEGER_SYMBOLS`` (20) distinct values (counts such as steps or
+            seconds): discretise them first.
 
         Examples
         --------
@@ -532,8 +602,7 @@ class Panel:
             frac = ~np.isnan(states) & (states != np.round(states))
             raise ValueError(
                 f"states are continuous (e.g. {_show(states[frac][0])!r} at "
-                f"{_where(self.arms, self.times, frac)}); discretise them first with "
-                "markovtest.discretize (threshold, bins or quantiles)"
+                f"{_where(self.arms, self.times, frac)}); {ADVICE['discretize']}"
             )
         if hi - lo <= 1_000_000:  # small integer range: a lookup table instead of a sort
             seen = np.zeros(int(hi - lo) + 1, dtype=bool)
@@ -545,6 +614,14 @@ class Panel:
             values = np.unique(states[~miss])
             codes = np.full(states.shape, -1, dtype=np.int64)
             codes[~miss] = np.searchsorted(values, states[~miss])
+        if len(values) > MAX_INTEGER_SYMBOLS:
+            raise ValueError(
+                f"states take {len(values)} distinct whole-number values (from "
+                f"{int(values[0])} to {int(values[-1])}), more than the "
+                f"{MAX_INTEGER_SYMBOLS} symbols a chain is read with: counts or measurements "
+                f"to discretise, not symbols; {ADVICE['discretize']}, or "
+                f"{ADVICE['categorical']} if they really are {len(values)} symbols"
+            )
         labels = tuple(int(v) for v in values)
         return codes, labels
 

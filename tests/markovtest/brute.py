@@ -102,3 +102,38 @@ def heldout(train_seqs, train_acts, test_seqs, test_acts, order, max_order, mode
             total += math.log(p)
     del symbols
     return total
+
+
+def homogeneity(seqs, acts, groups, order, mode="none"):
+    """(G2, X2, df) of the test that the groups share one order-``order`` chain.
+
+    ``groups`` holds one label per sequence; df is sum_c (r_c - 1)(s_c - 1) over contexts.
+    """
+    by_group = defaultdict(list)
+    for i, g in enumerate(groups):
+        by_group[g].append(i)
+    tables = {}
+    for g, idx in by_group.items():
+        tables[g] = counts([seqs[i] for i in idx],
+                           None if acts is None else [acts[i] for i in idx], order, mode)
+    pooled = defaultdict(Counter)
+    for tab in tables.values():
+        for c, row in tab.items():
+            pooled[c].update(row)
+    g2 = x2 = 0.0
+    df = 0
+    for c, prow in pooled.items():
+        n_c = sum(prow.values())
+        active = [g for g in tables if sum(tables[g].get(c, Counter()).values()) > 0]
+        nexts = [j for j, v in prow.items() if v > 0]
+        df += (len(active) - 1) * (len(nexts) - 1)
+        for g in active:
+            row = tables[g][c]
+            n_gc = sum(row.values())
+            for j in nexts:
+                e = n_gc * prow[j] / n_c
+                o = row.get(j, 0)
+                x2 += (o - e) ** 2 / e
+                if o:
+                    g2 += 2 * o * math.log(o / e)
+    return g2, x2, df

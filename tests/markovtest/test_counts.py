@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from markovtest import _count_kernels as kern
-from markovtest import as_panel, fit_chain, transition_counts
+from markovtest import Panel, as_panel, fit_chain, transition_counts
 from markovtest import counts as counts_mod
 
 from . import brute
@@ -121,11 +121,13 @@ def test_n_params_conventions():
 def test_bigger_alphabets_use_sparse_storage():
     rng = np.random.default_rng(5)
     x = rng.integers(0, 40, size=3000)
-    tc = transition_counts(x, order=4)       # 40^5 cells > dense limit
+    # 40 whole-number values read as symbols only when declared (categories)
+    panel = Panel(x[None].astype(float), categories=range(40))
+    tc = transition_counts(panel, order=4)       # 40^5 cells > dense limit
     assert tc.n_possible_contexts * tc.k > counts_mod.DENSE_LIMIT
     ref = brute.counts([x.tolist()], None, 4)
     assert as_dict(tc) == brute_dict(ref)
-    assert fit_chain(x, order=4).llf == pytest.approx(brute.loglik(ref))
+    assert fit_chain(panel, order=4).llf == pytest.approx(brute.loglik(ref))
 
 
 def test_as_panel_roundtrip_of_sequences():
