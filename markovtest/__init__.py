@@ -11,6 +11,7 @@ from .arx import ARXOrderResults, arx_order_test
 from .chain import MarkovChainResults, fit_chain
 from .counts import TransitionCounts, transition_counts
 from .discretize import discretize
+from .exceptions import SparseTableWarning
 from .heldout import heldout_loglik
 from .homogeneity import HomogeneityResult, homogeneity_test
 from .order import MarkovTestResult, OrderSelectionResults, markov_test, select_order
@@ -27,6 +28,7 @@ __all__ = [
     "MarkovChainResults",
     "MarkovTestResult",
     "OrderSelectionResults",
+    "SparseTableWarning",
     "Panel",
     "TransitionCounts",
     "arx_order_test",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -12,11 +13,14 @@ from scipy import stats
 from . import _count_kernels as kern
 from ._typing import ActionContext
 from .counts import _MODES, Encoded, check_order, check_start, context_width, count, encode
+from .exceptions import SparseTableWarning
 from .panel import _show, as_panel
 
 __all__ = ["HomogeneityResult", "homogeneity_test"]
 
 _METHODS = ("g2", "pearson", "permutation", "bootstrap")
+#: Cochran's (1954) rule: at most this share of the expected counts below 5, none below 1.
+_COCHRAN_SHARE, _COCHRAN_MIN = 0.2, 1.0
 
 
 @dataclass(frozen=True)
@@ -46,11 +50,16 @@ class HomogeneityResult:
         ``"g2"`` or ``"pearson"``.
     n_boot : int
         Monte-Carlo replicates (0 for the asymptotic methods).
+    small_expected : float
+        Share of the expected counts (cells of groups and next states with positive
+        margins) below 5; with ``min_expected``, Cochran's rule for the asymptotic tests.
+    min_expected : float
+        Smallest expected count.
 
     Examples
     --------
     >>> from markovtest import homogeneity_test
-    >>> res = homogeneity_test([[0, 1] * 10, [0, 0, 1, 1] * 5], order=1)
+    >>> res = homogeneity_test([[0, 1] * 20, [0, 0, 1, 1] * 10], order=1)
     >>> res.n_groups, res.df, res.method
     (2, 2, 'g2')
     """
@@ -65,6 +74,8 @@ class HomogeneityResult:
     parameters: str
     statistic_name: str = "g2"
     n_boot: int = 0
+    small_expected: float = 0.0
+    min_expected: float = 0.0
     boot_statistics: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
@@ -81,7 +92,8 @@ def _arm_cells(enc: Encoded, order: int, start: int) -> tuple[np.ndarray, np.nda
     return np.concatenate(cells), np.concatenate(arms)
 
 
-def _statistics(group: np.ndarray, cells: np.ndarray, k: int) -> tuple[float, float, int]:
+def _statistics(group: np.ndarray, cells: np.ndarray, k: int,
+                expected: bool = False) -> tuple[float, ...]:
     """G², X² and the observed-cells df of the group x next-state table of every context.
 
     For context c, group g and next symbol j the expected count is
@@ -105,7 +117,13 @@ def _statistics(group: np.ndarray, cells: np.ndarray, k: int) -> tuple[float, fl
     r_c = np.bincount(gc_ids % n_ctx, minlength=n_ctx)
     s_c = np.count_nonzero(n_cj.reshape(n_ctx, k), axis=1)
     df = int(np.sum((r_c - 1) * (s_c - 1)))
-    return max(g2, 0.0), max(x2, 0.0), df
+    if not expected:
+        return max(g2, 0.0), max(x2, 0.0), df
+    # every (group, context, next) cell with positive margins, observed or not
+    c_of = gc_ids % n_ctx
+    e_all = gc_counts[:, None] * n_cj.reshape(n_ctx, k)[c_of] / n_c[c_of, None]
+    e_all = e_all[n_cj.reshape(n_ctx, k)[c_of] > 0]
+    return max(g2, 0.0), max(x2, 0.0), df, float(np.mean(e_all < 5)), float(e_all.min())
 
 
 def _group_codes(panel: Any, groups: Any) -> tuple[np.ndarray, str]:
@@ -219,13 +237,17 @@ def homogeneity_test(
     sparse tables and transitions unseen in one group do not bias it. With
     ``groups=None`` there is nothing to permute (each arm is its own group), hence the
     parametric bootstrap. On many short arms (``groups=None``) the tables are sparse and
-    the asymptotic p-values unreliable: use ``"bootstrap"``.
+    the asymptotic p-values unreliable (they reject a true null far too often): the
+    asymptotic methods then warn (:class:`~markovtest.SparseTableWarning`, Cochran's rule:
+    more than 20 % of the expected counts below 5 or one below 1); use ``"bootstrap"``.
 
     Examples
     --------
     Two groups of arms, each an order-1 chain of its own (one sticky, one switching):
 
-    >>> import numpy as np
+    >>> import warnings
+
+import numpy as np
     >>> from markovtest import homogeneity_test, markov_test
     >>> rng = np.random.default_rng(0)
     >>> def arm(stay):
@@ -272,14 +294,21 @@ def homogeneity_test(
     if n_groups < 2:
         raise ValueError(f"only one group (of {what}) has targets at order {order}: "
                          "nothing to compare")
-    g2, x2, df = _statistics(group, cells, enc.k)
+    g2, x2, df, small, e_min = _statistics(group, cells, enc.k, expected=True)
     if parameters == "full":
         df = (n_groups - 1) * context_width(enc.k, order, enc.mode) * (enc.k - 1)
     if method in ("g2", "pearson"):
         value = g2 if method == "g2" else x2
         pval = float(stats.chi2.sf(value, df)) if df > 0 else float("nan")
+        if small > _COCHRAN_SHARE or e_min < _COCHRAN_MIN:
+            alternative = "'permutation'" if groups is not None else "'bootstrap'"
+            warnings.warn(
+                f"sparse tables in the homogeneity test at order {order}: {small:.0%} of the "
+                f"expected counts are below 5 (smallest {e_min:.2g}), failing Cochran's rule, "
+                f"so the asymptotic p-value of {method!r} is unreliable; use "
+                f"method={alternative}", SparseTableWarning, stacklevel=2)
         return HomogeneityResult(value, df, pval, method, order, len(cells), n_groups,
-                                 parameters, method)
+                                 parameters, method, 0, small, e_min)
     if isinstance(n_boot, bool) or not isinstance(n_boot, (int, np.integer)) or n_boot < 1:
         raise ValueError(f"n_boot must be a positive integer; got {n_boot!r}")
     rng = np.random.default_rng(random_state)
@@ -305,4 +334,4 @@ def homogeneity_test(
     # a relative tolerance keeps replicates equal to the observed value counted as >=
     pval = (1 + int(np.sum(boot >= t_obs * (1 - 1e-10)))) / (n_boot + 1)
     return HomogeneityResult(t_obs, df, pval, method, order, len(cells), n_groups, parameters,
-                             statistic, int(n_boot), boot)
+                             statistic, int(n_boot), small, e_min, boot)

@@ -3,8 +3,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from markovtest import _count_kernels as kern
 from markovtest import Panel, as_panel, fit_chain, transition_counts
+from markovtest import _count_kernels as kern
 from markovtest import counts as counts_mod
 
 from . import brute

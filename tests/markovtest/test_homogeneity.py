@@ -7,6 +7,7 @@ command is in that script's header). R covers order 1 without actions; the brute
 (``brute.homogeneity``) covers higher orders, gaps and actions.
 """
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ import pandas as pd
 import pytest
 from hypothesis import given, settings
 
-from markovtest import Panel, discretize, homogeneity_test
+from markovtest import Panel, SparseTableWarning, discretize, homogeneity_test
 from markovtest.datasets import load_heartsteps
 
 from . import brute
@@ -38,8 +39,10 @@ def _case(name):
 def test_equals_r_markovchain_verifyhomogeneity(row):
     panel, groups = _case(row["case"])
     method = "g2" if row["method"] == "G" else "pearson"
-    res = homogeneity_test(panel, order=1, groups=groups, method=method,
-                           action_context="none")
+    with warnings.catch_warnings():     # R computes on sparse tables too; compare anyway
+        warnings.simplefilter("ignore", SparseTableWarning)
+        res = homogeneity_test(panel, order=1, groups=groups, method=method,
+                               action_context="none")
     assert res.n_groups == row["groups"]
     assert res.statistic == pytest.approx(row["statistic"], rel=1e-10)
     assert res.df == row["dof"]
@@ -54,15 +57,17 @@ def test_equals_brute_force_with_gaps_and_actions(data):
     for order, mode in ((0, "none"), (1, "current"), (2, "history")):
         g2, x2, df = brute.homogeneity(seqs, acts, groups, order, mode)
         try:
-            res = homogeneity_test(seqs, order=order, groups=groups, actions=acts,
-                                   action_context=mode)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SparseTableWarning)
+                res = homogeneity_test(seqs, order=order, groups=groups, actions=acts,
+                                       action_context=mode)
+                pearson = homogeneity_test(seqs, order=order, groups=groups, actions=acts,
+                                           action_context=mode, method="pearson")
         except ValueError as exc:   # fewer than two groups with targets, or none at all
             assert "nothing to compare" in str(exc) or "no targets" in str(exc)
             continue
         assert res.statistic == pytest.approx(g2, abs=1e-9)
         assert res.df == df
-        pearson = homogeneity_test(seqs, order=order, groups=groups, actions=acts,
-                                   action_context=mode, method="pearson")
         assert pearson.statistic == pytest.approx(x2, abs=1e-9)
 
 
@@ -100,11 +105,25 @@ def test_permutation_of_one_chain_does_not_reject():
         homogeneity_test(arms, groups=perm).statistic)
 
 
+def test_sparse_tables_warn_and_name_the_monte_carlo_method():
+    arms, groups = _two_kinds(0.8, n_arms=40, length=12)
+    with pytest.warns(SparseTableWarning, match=r"Cochran's rule.*method='bootstrap'"):
+        res = homogeneity_test(arms, order=1)          # every arm its own group
+    assert res.small_expected > 0.2
+    with pytest.warns(SparseTableWarning, match=r"method='permutation'"):
+        homogeneity_test(arms, order=3, groups=groups)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        homogeneity_test(arms, order=1, groups=groups)   # dense: no warning
+        homogeneity_test(arms, order=1, method="bootstrap", n_boot=9, random_state=0)
+
+
 def test_groups_from_a_feature_column_and_full_df():
     df = pd.DataFrame({"id": np.repeat([1, 2, 3, 4], 6), "t": np.tile(range(6), 4),
                        "s": [0, 1, 1, 0, 1, 0] * 4, "site": np.repeat(["a", "b", "a", "b"], 6)})
     panel = Panel.from_frame(df, arm="id", time="t", state="s", features=["site"])
-    res = homogeneity_test(panel, order=1, groups="site", parameters="full")
+    with pytest.warns(SparseTableWarning):      # 20 transitions: sparse, on purpose
+        res = homogeneity_test(panel, order=1, groups="site", parameters="full")
     assert res.n_groups == 2 and res.df == 2     # (G - 1) * 2 contexts * (k - 1)
     assert res.statistic == pytest.approx(0.0, abs=1e-12)
 
@@ -119,6 +138,7 @@ def test_groups_from_a_feature_column_and_full_df():
     ({"method": "exact"}, r"method must be one of"),
     ({"method": "bootstrap", "n_boot": 0}, r"n_boot must be a positive integer"),
 ])
+@pytest.mark.filterwarnings("ignore::markovtest.SparseTableWarning")
 def test_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         homogeneity_test([[0, 1, 1, 0], [1, 1, 0, 1], [0, 0, 1, 1]], order=1, **kwargs)
