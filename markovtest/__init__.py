@@ -1,8 +1,8 @@
 """markovtest: is a panel of trajectories Markovian, and of which order?
 
 Order-h empirical transition counts over many arms, log-likelihoods, the Anderson–Goodman
-test of order h against h+1, the test that arms share one chain, order selection on a common sample with held-out
-likelihood, and nested autoregressions for continuous states.
+tests of order h against h+1 and of one chain for all arms, order selection on a common
+sample with held-out likelihood, and nested autoregressions for continuous states.
 """
 
 from importlib.metadata import PackageNotFoundError, version

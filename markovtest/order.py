@@ -259,6 +259,89 @@ def markov_test(
                             parameters)
 
 
+#: Short headers of the summary table, and how each column is written (fixed point only).
+_HEADERS = {
+    "n_contexts": "contexts", "n_params": "params", "llf": "llf", "aic": "AIC", "bic": "BIC",
+    "rel_nll_improvement": "rel NLL %", "cv_llf": "cv llf", "cv_nll_mean": "cv NLL/obs",
+    "cv_rel_nll_improvement": "cv rel %", "g2": "G2", "x2": "X2", "df": "df",
+    "p_g2": "p(G2)", "p_x2": "p(X2)", "small_expected": "E<5 %", "pvalue": "p",
+    "p_vs_max": "p vs max",
+}
+_PERCENT = ("rel_nll_improvement", "cv_rel_nll_improvement", "small_expected")
+#: The summary's first block: the fit of each order; the tests of h-1 against h follow.
+_FIT_COLUMNS = ("n_contexts", "n_params", "llf", "aic", "bic", "rel_nll_improvement",
+                "cv_llf", "cv_nll_mean", "cv_rel_nll_improvement")
+
+
+def _cell(name: str, value: Any) -> str:
+    """One value in the summary's single number format: fixed point, never exponents."""
+    if value is None or value is pd.NA or (isinstance(value, float) and np.isnan(value)):
+        return ""
+    if isinstance(value, str):
+        return value
+    if name in ("n_contexts", "n_params", "df") or isinstance(value, (int, np.integer)):
+        return f"{int(value):d}"
+    v = float(value)
+    if name.startswith("p_") or name == "pvalue":
+        return "<0.0001" if v < 1e-4 else f"{v:.4f}"
+    if name in _PERCENT:
+        return f"{100 * v:.2f}"
+    if name == "cv_nll_mean":
+        return f"{v:.4f}"
+    return f"{v:.1f}"
+
+
+def format_table(table: pd.DataFrame, width: int = 100) -> str:
+    """The order table as text no wider than ``width``: fit columns, then test columns.
+
+    Every number is fixed point (p-values to 4 decimals, ``<0.0001`` below; percentages to
+    2; likelihoods and statistics to 1); a missing value is blank. Columns that do not fit
+    continue in a further block, each block led by the order.
+
+    Examples
+    --------
+    >>> from markovtest import select_order
+    >>> from markovtest.order import format_table
+    >>> print(format_table(select_order([0, 0, 1, 1] * 10, max_order=2).table))
+    order  contexts  params    llf   AIC   BIC  rel NLL %
+        0         1       1  -26.3  54.6  56.2       0.00
+        1         2       2  -26.3  56.6  59.8       0.00
+        2         4       4    0.0   8.0  14.6     100.00
+    <BLANKLINE>
+    order    G2    X2  df    p(G2)    p(X2)
+        0
+        1   0.0   0.0   1   1.0000   1.0000
+        2  52.6  38.0   2  <0.0001  <0.0001
+    """
+    names = [str(c) for c in table.columns]
+    names = ([n for n in names if n in _FIT_COLUMNS]
+             + [n for n in names if n not in _FIT_COLUMNS])
+    cols = []
+    for name in names:
+        cells = [_cell(name, v) for v in table[name].tolist()]
+        head = _HEADERS.get(name, name)
+        w = max(len(head), *(len(c) for c in cells))
+        cols.append((name, [head.rjust(w)] + [c.rjust(w) for c in cells]))
+    index = [str(table.index.name or "")] + [str(i) for i in table.index]
+    iw = max(len(i) for i in index)
+    index = [i.rjust(iw) for i in index]
+    blocks: list[list[list[str]]] = [[]]
+    used = iw
+    first_test = next((n for n in names if n not in _FIT_COLUMNS), None)
+    for name, col in cols:
+        if blocks[-1] and (used + 2 + len(col[0]) > width or name == first_test):
+            blocks.append([])
+            used = iw
+        blocks[-1].append(col)
+        used += 2 + len(col[0])
+    out = []
+    for block in blocks:
+        lines = ["  ".join([index[r], *(c[r] for c in block)]).rstrip()
+                 for r in range(len(index))]
+        out.append("\n".join(lines))
+    return "\n\n".join(out)
+
+
 class OrderSelectionResults:
     """Orders 0..max_order of a Markov chain scored on a common sample.
 
@@ -320,7 +403,7 @@ class OrderSelectionResults:
         selected order: aic 2, bic 2, test 2
         """
         c = self.counts
-        t = self.table.copy()
+        t = self.table
         head = [
             f"Markov order selection: {c.k} states, actions {c.action_context}, "
             f"orders 0..{c.order}",
@@ -331,12 +414,13 @@ class OrderSelectionResults:
         if self.cv:
             head.append(f"held-out: {self.cv}-fold by arm, additive smoothing with back-off")
         sel = ", ".join(f"{k} {v}" for k, v in self.selected.items())
-        with pd.option_context("display.width", 200, "display.max_columns", 50):
-            body = t.to_string(float_format=lambda v: f"{v:.4g}")
-        return "\n".join([*head, body, f"selected order: {sel}"])
+        return "\n".join([*head, format_table(t), f"selected order: {sel}"])
 
     def plot(self, ax: Any = None) -> Any:
         """Relative NLL improvement over order 1, in-sample and held-out (paper Figure 3).
+
+        Orders 0..max_order on the x axis; the order chosen by each criterion is marked
+        (AIC, BIC and the test on the in-sample curve, CV on the held-out one).
 
         Parameters
         ----------
@@ -353,30 +437,34 @@ class OrderSelectionResults:
         >>> matplotlib.use("Agg")
         >>> from markovtest import select_order
         >>> res = select_order([[0, 0, 1, 1] * 5] * 4, max_order=3, cv=2, random_state=0)
-        >>> res.plot().get_ylabel()
+        >>> ax = res.plot()
+        >>> ax.get_ylabel()
         'relative NLL improvement vs order 1 (%)'
+        >>> ax.get_legend_handles_labels()[1][2:]
+        ['AIC choice (h=2)', 'BIC choice (h=2)', 'test choice (h=2)', 'CV choice (h=2)']
         """
         import matplotlib.pyplot as plt
 
         if ax is None:
             _, ax = plt.subplots(figsize=(6, 3.8), layout="constrained")
-        t = self.table.loc[1:]
-        ax.plot(t.index, 100 * t["rel_nll_improvement"], "o-", label="in-sample")
+        t = self.table   # every order, 0 included: a criterion may choose it
+        curves = {"in-sample": 100 * t["rel_nll_improvement"]}
+        ax.plot(t.index, curves["in-sample"], "o-", label="in-sample")
         if "cv_rel_nll_improvement" in t:
-            ax.plot(t.index, 100 * t["cv_rel_nll_improvement"], "s--",
+            curves["held-out"] = 100 * t["cv_rel_nll_improvement"]
+            ax.plot(t.index, curves["held-out"], "s--",
                     label=f"held-out ({self.cv}-fold by arm)")
-        for name, marker in (("aic", "^"), ("bic", "v")):
-            h = self.selected[name]
-            if h >= 1:
-                ax.plot([h], [100 * t.loc[h, "rel_nll_improvement"]], marker, ms=11,
-                        mfc="none", label=f"{name.upper()} choice (h={h})")
-            else:  # order 0 is off this plot's axis; say so in the legend
-                ax.plot([], [], marker, mfc="none", label=f"{name.upper()} choice (h=0)")
+        # each criterion's choice on the curve it is read from: CV on the held-out one
+        markers = {"aic": "^", "bic": "v", "test": "D", "cv": "*"}
+        for name, h in self.selected.items():
+            curve = curves["held-out" if name == "cv" else "in-sample"]
+            ax.plot([h], [curve.loc[h]], markers.get(name, "X"), ms=12, mfc="none", mew=1.5,
+                    label=f"{name.upper() if name != 'test' else 'test'} choice (h={h})")
         ax.axhline(0, color="0.6", lw=0.8)
         ax.set_xlabel("order h")
         ax.set_ylabel("relative NLL improvement vs order 1 (%)")
         ax.set_xticks(list(t.index))
-        ax.legend(fontsize="small")
+        ax.legend(fontsize="small", markerscale=0.7)
         return ax
 
 
