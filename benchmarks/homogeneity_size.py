@@ -1,9 +1,10 @@
 """Size of markovtest.homogeneity_test on homogeneous panels (every arm one order-1 chain).
 
 Not a timing benchmark: a calibration study. For each panel shape, ``--reps`` panels are
-simulated from one fixed 3-symbol order-1 chain, so the null (one chain for all arms) is true; the share of p-values below 5 % is
-reported with its binomial 95 % band around 0.05. Groups: two labels assigned to the arms
-at random ("2 groups") or every arm its own group ("arms").
+simulated from one fixed 3-symbol order-1 chain, so the null (one chain for all arms) is
+true; the share of p-values below 5 % is reported with its binomial 95 % band around 0.05.
+Groups: two labels assigned to the arms at random ("2 groups") or every arm its own group
+("arms").
 
     nice -n 10 python benchmarks/homogeneity_size.py --reps 200 --n-boot 199
 
@@ -62,9 +63,9 @@ def main() -> None:
                                        n_boot=args.n_boot, random_state=[args.seed, r])
                 rej += res.pvalue < 0.05
             size = rej / args.reps
-            print(f"| {n_arms} x {length} | {grouping} | {method} | {size:.3f} | "
-                  f"{'yes' if lo <= size <= hi else 'NO'} |  <!-- {time.perf_counter() - t0:.0f} s -->",
-                  flush=True)
+            band = "yes" if lo <= size <= hi else "NO"
+            print(f"| {n_arms} x {length} | {grouping} | {method} | {size:.3f} | {band} |"
+                  f"  <!-- {time.perf_counter() - t0:.0f} s -->", flush=True)
 
 
 if __name__ == "__main__":

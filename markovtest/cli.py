@@ -5,17 +5,76 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NoReturn
+
+import pandas as pd
 
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
-from .order import OrderSelectionResults, select_order
-from .panel import Panel
+from .exceptions import SparseTableWarning
+from .homogeneity import homogeneity_test
+from .order import OrderSelectionResults, format_table, select_order
+from .panel import ADVICE, Panel
 
-__all__ = ["OneLineParser", "at_least", "build_parser", "main"]
+__all__ = ["OneLineParser", "at_least", "build_parser", "command_message", "main"]
+
+#: How the ``markovtest`` command words the library's advice: its own flags.
+MARKOVTEST_ADVICE = {
+    "categorical": "pass --state-type categorical to treat every value as a label",
+    "discretize": "discretise them with --threshold, --bins or --quantiles",
+    "time_step": "give --time-step (a pandas frequency such as 1D, 7D, W-MON or MS) to state "
+                 "the step between consecutive times",
+}
+#: Python argument names in library messages, as the ``markovtest`` command's flags.
+MARKOVTEST_NAMES = (
+    (r"\bcv=(\d+) folds", r"--cv \1 folds"),
+    (r"action_context='(\w+)' needs actions; none were given",
+     r"--action-context \1 needs --action (a column of actions)"),
+    (r"\bstart \((\d+)\) must be at least max_order \((\d+)\)",
+     r"--start (\1) must be at least --max-order (\2)"),
+    (r"lower max_order or start", "lower --max-order or --start"),
+    (r"\btime_step\b", "--time-step"),
+)
+
+
+def command_message(message: Any, advice: Mapping[str, str],
+                    names: Sequence[tuple[str, str]] = ()) -> str:
+    """A library error as one line for a command: its advice in the command's own flags.
+
+    Parameters
+    ----------
+    message : str or Exception
+    advice : mapping
+        Replacement of each :data:`markovtest.panel.ADVICE` text by key (``""`` drops it).
+    names : sequence of (pattern, replacement)
+        Regular expressions rewriting Python argument names to flags.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> from markovtest.cli import MARKOVTEST_ADVICE, command_message
+    >>> from markovtest.panel import ADVICE
+    >>> command_message(f"states are continuous; {ADVICE['discretize']}", MARKOVTEST_ADVICE)
+    'states are continuous; discretise them with --threshold, --bins or --quantiles'
+    >>> command_message(f"must be numeric: found 'x'; {ADVICE['categorical']}",
+    ...                 {"categorical": ""})
+    "must be numeric: found 'x'"
+    """
+    msg = " ".join(str(message).split())
+    for key, text in ADVICE.items():
+        if key in advice:
+            msg = msg.replace(f"; {text}" if not advice[key] else text, advice[key])
+    for pattern, repl in names:
+        msg = re.sub(pattern, repl, msg)
+    return msg
 
 DESCRIPTION = """\
 Is a panel of trajectories Markovian, and of which order?
@@ -114,6 +173,16 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--time", help="column of time steps (integers: gaps are missing steps)")
     src.add_argument("--state", help="column of states (numbers or labels)")
     src.add_argument("--action", help="column of actions 0/1 (True/False); optional")
+    src.add_argument("--time-step", metavar="STEP",
+                     help="step between consecutive times when --time holds dates (a pandas "
+                          "frequency: 1D, 7D, W-MON, MS); integer times need none")
+    src.add_argument("--state-type", choices=["auto", "numeric", "categorical"],
+                     default="auto",
+                     help="read --state as numbers or as labels (default auto: numbers if "
+                          "every value is one)")
+    src.add_argument("--groups", metavar="COLUMN",
+                     help="also test that the groups of arms given by this per-arm column "
+                          "(or by the arm column: every arm) share one chain, at each order")
     disc = p.add_argument_group("discretisation of continuous states (choose one)")
     g = disc.add_mutually_exclusive_group()
     g.add_argument("--threshold", type=_thresholds, metavar="X[,X2...]",
@@ -158,18 +227,74 @@ def _load(args: argparse.Namespace) -> Panel:
         if missing:
             raise ValueError(f"missing required option(s) {', '.join(missing)}")
         cols = {k: getattr(args, k) for k in ("arm", "time", "state", "action")}
-    panel = Panel.read(path, **cols)
+    feats = [args.groups] if args.groups and args.groups != cols["arm"] else None
+    panel = Panel.read(path, **cols, features=feats, time_step=args.time_step,
+                       state_type=args.state_type)
     if args.threshold or args.bins or args.quantiles:
         panel = discretize(panel, threshold=args.threshold, bins=args.bins,
                            quantiles=args.quantiles)
     return panel
 
 
-def _render(res: OrderSelectionResults, fmt: str) -> str:
+def _homogeneity(panel: Panel, res: OrderSelectionResults,
+                 args: argparse.Namespace) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The homogeneity test of ``--groups`` at every order, on the order table's sample."""
+    arms = args.groups == panel.names["arm"]
+    groups = None if arms else args.groups
+    method = "bootstrap" if arms else "permutation"
+    n_boot = getattr(args, "n_boot", None) or 199
+    kw: dict[str, Any] = {
+        "groups": groups, "action_context": args.action_context, "start": res.start,
+        "parameters": "full" if args.parameters == "full" else "observed",
+    }
+    rows: list[dict[str, Any]] = []
+    for h in range(res.counts.order + 1):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", SparseTableWarning)   # reported as E<5 %
+                asy = homogeneity_test(panel, h, **kw)
+            mc = homogeneity_test(panel, h, method=method, n_boot=n_boot,
+                                  random_state=args.seed, **kw)
+        except ValueError as exc:
+            if "nothing to compare" not in str(exc):
+                raise
+            rows.append({"n_groups": 1})
+            continue
+        rows.append({"n_groups": asy.n_groups, "g2": asy.statistic, "df": asy.df,
+                     "p_g2": asy.pvalue, "p_mc": mc.pvalue,
+                     "small_expected": asy.small_expected,
+                     "sparse": asy.small_expected > 0.2 or asy.min_expected < 1})
+    table = pd.DataFrame(rows, index=pd.RangeIndex(len(rows), name="order"))
+    table["df"] = table["df"].astype("Int64")
+    how = ("panels simulated from the pooled chain" if arms
+           else "permutations of the group labels across arms")
+    info = {"groups": "arm" if arms else args.groups, "monte_carlo": method,
+            "n_boot": n_boot, "seed": args.seed, "parameters": kw["parameters"],
+            "description": f"p(MC): {n_boot} {how} (seed {args.seed})"}
+    return table, info
+
+
+def _render(res: OrderSelectionResults, fmt: str,
+            hom: tuple[pd.DataFrame, dict[str, Any]] | None = None) -> str:
     if fmt == "table":
-        return res.summary() + "\n"
+        text = res.summary() + "\n"
+        if hom is not None:
+            table, info = hom
+            what = "arm (every arm its own group)" if info["groups"] == "arm" else repr(
+                info["groups"])
+            sparse = [str(h) for h, v in table["sparse"].items() if v is True]
+            text += (f"\nhomogeneity: do the groups of {what} share one order-h chain?\n"
+                     f"Anderson-Goodman G2 (df {info['parameters']}); {info['description']}\n"
+                     + format_table(table.drop(columns="sparse")) + "\n")
+            if sparse:
+                text += (f"warning: sparse tables at orders {', '.join(sparse)} (Cochran's "
+                         "rule fails): read p(MC), not p(G2)\n")
+        return text
     if fmt == "csv":
-        return str(res.table.to_csv())
+        out = res.table
+        if hom is not None:
+            out = out.join(hom[0].add_prefix("hom_"))
+        return str(out.to_csv())
     table = json.loads(res.table.reset_index().to_json(orient="records"))
     doc = {
         "nobs": res.nobs, "start": res.start, "parameters": res.parameters,
@@ -177,6 +302,9 @@ def _render(res: OrderSelectionResults, fmt: str) -> str:
         "action_context": res.counts.action_context, "selected": res.selected,
         "table": table,
     }
+    if hom is not None:
+        doc["homogeneity"] = {**hom[1], "table": json.loads(
+            hom[0].reset_index().to_json(orient="records"))}
     return json.dumps(doc, indent=2) + "\n"
 
 
@@ -201,7 +329,8 @@ def run(args: argparse.Namespace) -> int:
     res = select_order(panel, max_order=args.max_order, action_context=args.action_context,
                        parameters=args.parameters, start=args.start, cv=args.cv,
                        alpha=args.alpha, random_state=args.seed)
-    text = _render(res, args.format)
+    hom = _homogeneity(panel, res, args) if args.groups else None
+    text = _render(res, args.format, hom)
     if args.plot:
         import matplotlib
 
@@ -254,7 +383,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return run(args)
     except (ValueError, TypeError, OSError) as exc:
-        msg = " ".join(str(exc).split())
+        msg = command_message(exc, MARKOVTEST_ADVICE, MARKOVTEST_NAMES)
         sys.stderr.write(f"markovtest: error: {msg}\n")
         return 2
 

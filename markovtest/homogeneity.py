@@ -294,7 +294,8 @@ import numpy as np
     if n_groups < 2:
         raise ValueError(f"only one group (of {what}) has targets at order {order}: "
                          "nothing to compare")
-    g2, x2, df, small, e_min = _statistics(group, cells, enc.k, expected=True)
+    g2, x2, df_obs, small, e_min = _statistics(group, cells, enc.k, expected=True)
+    df = int(df_obs)
     if parameters == "full":
         df = (n_groups - 1) * context_width(enc.k, order, enc.mode) * (enc.k - 1)
     if method in ("g2", "pearson"):

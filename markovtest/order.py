@@ -265,7 +265,7 @@ _HEADERS = {
     "rel_nll_improvement": "rel NLL %", "cv_llf": "cv llf", "cv_nll_mean": "cv NLL/obs",
     "cv_rel_nll_improvement": "cv rel %", "g2": "G2", "x2": "X2", "df": "df",
     "p_g2": "p(G2)", "p_x2": "p(X2)", "small_expected": "E<5 %", "pvalue": "p",
-    "p_vs_max": "p vs max",
+    "p_vs_max": "p vs max", "n_groups": "groups", "p_mc": "p(MC)",
 }
 _PERCENT = ("rel_nll_improvement", "cv_rel_nll_improvement", "small_expected")
 #: The summary's first block: the fit of each order; the tests of h-1 against h follow.

@@ -37,6 +37,8 @@ def _is_missing(values: np.ndarray) -> np.ndarray:
 
 def _show(value: Any) -> Any:
     """A numpy scalar as its Python value, for messages."""
+    if isinstance(value, np.datetime64):
+        return pd.Timestamp(value)
     return value.item() if isinstance(value, np.generic) else value
 
 
@@ -126,7 +128,8 @@ def _parse_states(
     return out, labels
 
 
-def _time_grid(tcol: pd.Series, name: str, time_step: Any) -> tuple[np.ndarray, np.ndarray]:
+def _time_grid(tcol: pd.Series, name: str, time_step: Any,
+               arms: pd.Series) -> tuple[np.ndarray, np.ndarray]:
     """Step codes of every row and the time grid: integers, or dates with a stated step.
 
     Integer times span every integer from the smallest to the largest (a skipped week is a
@@ -135,8 +138,8 @@ def _time_grid(tcol: pd.Series, name: str, time_step: Any) -> tuple[np.ndarray, 
     """
     def bad(mask: Any, what: str) -> ValueError:
         row = int(np.flatnonzero(np.asarray(mask))[0])
-        return ValueError(f"time column {name!r} must hold {what}; row {row} has "
-                          f"{_show(tcol.iloc[row])!r}")
+        return ValueError(f"time column {name!r} must hold {what}; row {row} (arm "
+                          f"{_show(arms.iloc[row])!r}) has {_show(tcol.iloc[row])!r}")
 
     if pd.api.types.is_bool_dtype(tcol):
         raise bad(np.ones(len(tcol), dtype=bool), "integers or dates")
@@ -370,8 +373,8 @@ class Panel:
         For integers the grid is every integer from the smallest to the largest time, for
         dates every ``time_step`` from the earliest: a skipped week is a missing step.
         Anything else -- a text value among integers, a fractional time, a date off the
-        grid -- is an error naming the first bad row (rows counted from 0); times are never
-        sorted as text.
+        grid -- is an error naming the first bad row (data rows counted from 0, the header
+        not counted) and its arm; times are never sorted as text.
 
         Examples
         --------
@@ -412,7 +415,7 @@ class Panel:
                 f"{', '.join(map(str, rows))}, ...)"
             )
         arm_codes, arm_ids = pd.factorize(df[arm], sort=True)
-        step_codes, times = _time_grid(df[time], time, time_step)
+        step_codes, times = _time_grid(df[time], time, time_step, df[arm])
         n_arms, n_steps = len(arm_ids), len(times)
         if n_arms * n_steps > _MAX_CELLS:
             raise ValueError(

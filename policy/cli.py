@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 
 from forecast import StateScale
-from markovtest.cli import OneLineParser, at_least
+from markovtest.cli import OneLineParser, at_least, command_message
 
 __all__ = ["build_parser", "main"]
 
@@ -376,6 +376,13 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 }
 
 
+#: How ``tari`` words the data reader's advice: it reads numeric states and integer times.
+TARI_ADVICE = {
+    "categorical": "",
+    "time_step": "tari reads integer time steps: number the dates 0, 1, 2, ... first",
+}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tari`` command.
 
@@ -402,7 +409,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except (ValueError, TypeError, OSError) as exc:
-        sys.stderr.write(f"tari: error: {' '.join(str(exc).split())}\n")
+        sys.stderr.write(f"tari: error: {command_message(exc, TARI_ADVICE)}\n")
         return 2
 
 

@@ -2,10 +2,15 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from markovtest.cli import main
+
+# Python argument names that a command-line message must not mention
+PYTHON_NAMES = ("state_type", "time_step", "markovtest.discretize", "max_order", "cv=",
+                "action_context")
 
 
 def run(args, capsys):
@@ -53,7 +58,9 @@ def test_csv_json_output_and_plot(csv, tmp_path, capsys):
     ("args", "message"),
     [
         (["--arm", "id", "--time", "week", "--state", "sec"], "column(s) 'sec' not found"),
-        (["--arm", "id", "--time", "week", "--state", "secs"], "states are continuous"),
+        (["--arm", "id", "--time", "week", "--state", "secs"],
+         "states are continuous (e.g. 0.9 at arm 1, time 0); discretise them with --threshold, "
+         "--bins or --quantiles"),
         (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
           "--max-order", "9"], "no targets"),
         (["--arm", "id", "--state", "secs"], "missing required option(s) --time"),
@@ -62,7 +69,13 @@ def test_csv_json_output_and_plot(csv, tmp_path, capsys):
         (["--arm", "id", "--time", "week", "--state", "secs", "--bins", "2", "--threshold",
           "1"], "not allowed with argument"),
         (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5", "--cv",
-          "5", "--max-order", "2"], "cv=5 folds need at least 5 arms"),
+          "5", "--max-order", "2"], "--cv 5 folds need at least 5 arms"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--start", "1", "--max-order", "2"], "--start (1) must be at least --max-order (2)"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--action-context", "current"], "--action-context current needs --action"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--time-step", "7D"], "--time-step is for dates; time column 'week' holds integers"),
     ],
 )
 def test_errors_are_one_line_exit_2(csv, tmp_path, args, message, capsys):
@@ -71,8 +84,86 @@ def test_errors_are_one_line_exit_2(csv, tmp_path, args, message, capsys):
     out, err = capsys.readouterr()
     assert code == 2
     assert message in err and err.count("\n") == 1 and out == ""
+    assert not any(name in err for name in PYTHON_NAMES), err
     assert not out_file.exists()
     assert list(tmp_path.iterdir()) == [csv]   # no partial or temporary file left
+
+
+def _weeks(tmp_path, name, **changes):
+    """A 3-arm panel of whole-number seconds; ``changes`` maps (row, column) to a value."""
+    rng = np.random.default_rng(0)
+    df = pd.DataFrame({"id": np.repeat([1, 2, 3], 12), "week": np.tile(range(12), 3),
+                       "secs": rng.integers(0, 121, 36), "called": rng.integers(0, 2, 36),
+                       "site": np.repeat(["a", "b", "a"], 12)}).astype(object)
+    for key, value in changes.items():
+        row, col = key.split("__")
+        df.loc[int(row.lstrip("r")), col] = value
+    path = tmp_path / name
+    df.to_csv(path, index=False)
+    return path
+
+
+COLS = ["--arm", "id", "--time", "week", "--state", "secs", "--action", "called"]
+
+
+@pytest.mark.parametrize(("changes", "args", "message"), [
+    ({"r13__week": "w5"}, ["--threshold", "30"],
+     "time column 'week' must hold integers (or dates) only; row 13 (arm 2) has 'w5'"),
+    ({"r4__week": 3.5}, ["--threshold", "30"],
+     "time column 'week' must hold whole numbers (integer steps); row 4 (arm 1) has 3.5"),
+    ({f"r{i}__week": f"2024-01-{i % 12 + 1:02d}" for i in range(36)}, ["--threshold", "30"],
+     "time column 'week' holds dates; give --time-step (a pandas frequency such as 1D, 7D, "
+     "W-MON or MS)"),
+    ({f"r{i}__week": f"2024-01-{i % 12 + 1:02d}" for i in range(36)},
+     ["--threshold", "30", "--time-step", "2D"],
+     "must hold dates every '2D' from '2024-01-01 00:00:00'; row 1 (arm 1) has '2024-01-02'"),
+    ({}, ["--max-order", "2"], "states take 29 distinct whole-number values (from 0 to 117), "
+     "more than the 20 symbols a chain is read with: counts or measurements to discretise, "
+     "not symbols; discretise them with --threshold, --bins or --quantiles, or pass "
+     "--state-type categorical"),
+    ({}, ["--max-order", "7"], "discretise them with --threshold, --bins or --quantiles"),
+    ({"r5__secs": "unknown"}, ["--threshold", "30"],
+     "state column 'secs' mixes numbers and text: found 'unknown'; pass --state-type "
+     "categorical to treat every value as a label"),
+    ({}, ["--threshold", "30", "--groups", "clinic"], "column(s) 'clinic' not found"),
+])
+def test_data_errors_name_the_row_and_the_flags(tmp_path, capsys, changes, args, message):
+    path = _weeks(tmp_path, "data.csv", **changes)
+    out_file = tmp_path / "out.txt"
+    code, out, err = run([str(path), *COLS, *args, "--output", str(out_file)], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1, err
+    assert err.startswith("markovtest: error: ") and message in err, err
+    assert not any(name in err for name in PYTHON_NAMES), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data.csv"]
+
+
+def test_dates_with_time_step_equal_integer_weeks(tmp_path, capsys):
+    weeks = _weeks(tmp_path, "weeks.csv")
+    days = _weeks(tmp_path, "days.csv", **{f"r{i}__week": str(pd.Timestamp("2024-01-01")
+                                                         + pd.Timedelta(weeks=i % 12))[:10]
+                                          for i in range(36)})
+    args = [*COLS, "--threshold", "30", "--max-order", "2", "--format", "csv"]
+    _, by_week, _ = run([str(weeks), *args], capsys)
+    code, by_day, err = run([str(days), *args, "--time-step", "7D"], capsys)
+    assert code == 0 and by_day == by_week, err
+
+
+def test_groups_homogeneity_table_csv_json(tmp_path, capsys):
+    path = _weeks(tmp_path, "data.csv")
+    base = [str(path), *COLS, "--threshold", "30", "--max-order", "2", "--groups", "site"]
+    code, out, err = run(base, capsys)
+    assert code == 0 and err == "", err
+    assert "homogeneity: do the groups of 'site' share one order-h chain?" in out
+    assert "permutations of the group labels across arms (seed 0)" in out
+    assert max(len(line) for line in out.splitlines()) <= 100
+    code, out, _ = run(base + ["--format", "csv"], capsys)
+    table = pd.read_csv(pd.io.common.StringIO(out), index_col="order")
+    assert {"hom_g2", "hom_df", "hom_p_g2", "hom_p_mc"} <= set(table.columns)
+    assert table["hom_n_groups"].tolist() == [2, 2, 2]
+    code, out, _ = run(base[:-1] + ["id", "--format", "json"], capsys)   # every arm a group
+    doc = json.loads(out)["homogeneity"]
+    assert doc["groups"] == "arm" and doc["monte_carlo"] == "bootstrap"
+    assert [r["n_groups"] for r in doc["table"]] == [3, 3, 3]
 
 
 def test_bad_files(tmp_path, capsys):

@@ -65,12 +65,76 @@ def test_numbers_written_as_text_are_numeric():
         (frame(id=[1, None, 1, 2, 2]), {}, "column 'id' has a missing value"),
         (frame().iloc[:0], {}, "the data are empty"),
         (frame(group=[1, 2, 1, 3, 3]), {"features": ["group"]}, "feature column 'group' varies"),
+        # the time column: integers, or dates with a stated step; never text sorted as text
+        (frame(week=[0, 1, "w5", 0, 1]), {},
+         r"time column 'week' must hold integers \(or dates\) only; row 2 \(arm 1\) has 'w5'"),
+        (frame(week=["0", "1", "w5", "0", "1"]), {}, r"row 2 \(arm 1\) has 'w5'"),
+        (frame(week=[0, 1, 2.5, 0, 1]), {},
+         r"time column 'week' must hold whole numbers \(integer steps\); row 2 \(arm 1\) has 2.5"),
+        (frame(week=["mon", "tue", "wed", "mon", "tue"]), {},
+         r"must hold integers or dates; row 0 \(arm 1\) has 'mon'"),
+        (frame(week=[False, True, False, True, False], id=[1, 1, 2, 2, 3]), {},
+         "must hold integers or dates; row 0 .* has False"),
+        (frame(week=["2024-01-01", "2024-01-08", "x", "2024-01-01", "2024-01-08"]), {},
+         r"must hold dates only \(ISO format, e.g. 2024-01-31\); row 2 \(arm 1\) has 'x'"),
+        (frame(week=pd.to_datetime(["2024-01-01", "2024-01-08", "2024-01-15"] * 2)[:5]), {},
+         r"time column 'week' holds dates; give time_step \(a pandas frequency"),
+        (frame(week=pd.to_datetime(["2024-01-01", "2024-01-08", "2024-01-10", "2024-01-01",
+                                    "2024-01-08"])), {"time_step": "7D"},
+         r"must hold dates every '7D' from '2024-01-01 00:00:00'; row 2 \(arm 1\) has "
+         r"Timestamp\('2024-01-10"),
+        (frame(week=pd.to_datetime(["2024-01-02"] * 3 + ["2024-01-09"] * 2)),
+         {"time_step": "W-MON", "id": None}, r"is not on the 'W-MON' grid"),
+        (frame(), {"time_step": "7D"}, "time_step is for dates; time column 'week' holds "
+         "integers"),
+        (frame(week=pd.to_datetime(["2024-01-01"] * 5)), {"time_step": "weekly", "id": None},
+         r"time_step 'weekly' is not a pandas frequency"),
     ],
 )
 def test_from_frame_bad_input(df, kwargs, match):
     args = {"arm": "id", "time": "week", "state": "secs", "action": "called", **kwargs}
+    if args.get("id", "") is None:          # one arm per row: dates repeat across arms
+        df = df.assign(id=range(len(df)))
+        del args["id"]
     with pytest.raises(ValueError, match=match):
         Panel.from_frame(df, **args)
+
+
+def test_dates_with_a_step_are_a_grid_with_gaps():
+    days = pd.to_datetime(["2024-01-01", "2024-01-08", "2024-01-22", "2024-01-08"])
+    df = pd.DataFrame({"id": [1, 1, 1, 2], "week": days, "secs": [0.5, 0.2, 0.9, 0.1]})
+    p = Panel.from_frame(df, arm="id", time="week", state="secs", time_step="7D")
+    assert pd.DatetimeIndex(p.times).equals(pd.date_range("2024-01-01", periods=4, freq="7D"))
+    assert p.where(0, 2) == "arm 1, week=Timestamp('2024-01-15 00:00:00')"
+    assert np.isnan(p.states[0, 2]) and p.states[1, 1] == 0.1
+    text = Panel.from_frame(df.assign(week=days.strftime("%Y-%m-%d")), arm="id", time="week",
+                            state="secs", time_step="W-MON")
+    np.testing.assert_array_equal(text.states, p.states)
+    months = df.assign(week=pd.to_datetime(["2024-01-01", "2024-02-01", "2024-04-01",
+                                            "2024-02-01"]))
+    assert Panel.from_frame(months, arm="id", time="week", state="secs",
+                            time_step="MS").n_steps == 4
+
+
+def test_integer_times_in_any_order_and_as_text_sort_as_numbers():
+    df = frame(week=["10", "2", "1", "0", "1"])
+    p = Panel.from_frame(df, arm="id", time="week", state="secs")
+    assert p.times.tolist() == list(range(11))
+    assert p.states[0, 10] == 0.5 and p.states[0, 2] == 0.2
+
+
+def test_whole_number_states_with_many_values_are_refused_as_symbols():
+    from markovtest import discretize, select_order
+
+    rng = np.random.default_rng(0)
+    secs = rng.integers(0, 121, size=(20, 15)).astype(float)   # seconds, whole numbers
+    with pytest.raises(ValueError, match=r"states take 11[0-9] distinct whole-number values "
+                       r"\(from 0 to 120\).*markovtest.discretize \(threshold, bins or "
+                       r"quantiles\), or pass state_type='categorical'"):
+        select_order(secs, max_order=7)
+    assert select_order(discretize(secs, threshold=30), max_order=2).nobs == 20 * 13
+    # up to 20 whole-number symbols are a chain's alphabet
+    assert select_order(secs % 20, max_order=1).counts.k == 20
 
 
 def test_numeric_state_type_refuses_text():

@@ -98,6 +98,14 @@ def bad_files(d, df):
     dup = pd.concat([df, df.iloc[[7]]])
     latin = df.copy().astype({"id": object})
     latin.loc[0, "id"] = "mère"
+    week_text = df.copy().astype({"week": object})
+    week_text.loc[20, "week"] = "w5"
+    fractional = df.copy().astype({"week": float})
+    fractional.loc[9, "week"] = 2.5
+    dates = df.assign(week=(pd.Timestamp("2024-01-01")
+                            + pd.to_timedelta(7 * df["week"], unit="D")).dt.strftime("%Y-%m-%d"))
+    state_text = df.copy().astype({"secs": object})
+    state_text.loc[6, "secs"] = "unknown"
     return {
         "semicolons": (csv("semi.csv", df, sep=";"), "is it comma-separated?"),
         "latin-1": (lambda: (d / "latin.csv").write_bytes(
@@ -108,11 +116,21 @@ def bad_files(d, df):
         "text action": (csv("text.csv", text), "action column 'called'"),
         "duplicate": (csv("dup.csv", dup), "duplicate (arm, time) rows"),
         "empty": (raw("empty.csv", b""), "is empty"),
+        "text time": (csv("wtext.csv", week_text),
+                      "time column 'week' must hold integers (or dates) only; row 20 (arm "
+                      "'m001') has 'w5'"),
+        "fractional time": (csv("frac.csv", fractional),
+                            "must hold whole numbers (integer steps); row 9 (arm 'm000') has 2.5"),
+        "dates": (csv("dates.csv", dates), "time column 'week' holds dates; tari reads integer "
+                  "time steps: number the dates 0, 1, 2, ... first"),
+        "text state": (csv("stext.csv", state_text),
+                       "state column 'secs' must be numeric: found 'unknown'"),
     }
 
 
 @pytest.mark.parametrize("case", ["semicolons", "latin-1", "misspelt", "outside",
-                                  "text action", "duplicate", "empty"])
+                                  "text action", "duplicate", "empty", "text time",
+                                  "fractional time", "dates", "text state"])
 @pytest.mark.parametrize("command", ["fit", "rank", "evaluate"])
 def test_bad_input_one_line_exit_2_no_output(files, case, command, capsys, tmp_path):
     d, df = files
@@ -128,6 +146,7 @@ def test_bad_input_one_line_exit_2_no_output(files, case, command, capsys, tmp_p
     }[command]
     code, _, err = run(args, capsys)
     assert code == 2 and err.count("\n") == 1 and message in err, err
+    assert "state_type" not in err and "time_step" not in err, err   # no Python names
     assert not out.exists() and not (tmp_path / "out_skipped.csv").exists()
 
 
