@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import statsmodels.api as sm
+from scipy import stats
 
 from .counts import check_order, check_start
 from .panel import as_panel
@@ -21,13 +22,18 @@ class ARXOrderResults:
     ----------
     table : pandas.DataFrame
         One row per lag p: ``nobs``, ``n_params``, ``llf``, ``aic``, ``bic``, ``r2``, and
-        the test of lag p-1 against p: ``f``, ``p_f`` (F test) and ``lr``, ``p_lr``
-        (likelihood ratio, chi-square with 1 df).
+        the test of lag p-1 against p: ``f``, ``p_f`` (Wald F test of the lag-p
+        coefficient with the ``cov_type`` covariance) and ``lr``, ``p_lr`` (likelihood
+        ratio, chi-square with 1 df; it assumes independent targets).
     selected : dict
         Lag chosen by ``"aic"``, ``"bic"`` and ``"test"`` (the highest p whose F test against
         p-1 is rejected at ``level``; 0 if none is).
     models : list of statsmodels RegressionResults
         The fitted regressions, one per lag.
+    cov_type : str
+        ``"cluster"`` (by arm) or ``"nonrobust"``: the covariance of the F tests.
+    n_clusters : int
+        Number of arms with targets.
 
     Examples
     --------
@@ -37,19 +43,22 @@ class ARXOrderResults:
     ([0, 1], 2)
     """
 
-    def __init__(self, table: pd.DataFrame, selected: dict[str, int], models: list[Any]) -> None:
+    def __init__(self, table: pd.DataFrame, selected: dict[str, int], models: list[Any],
+                 cov_type: str = "nonrobust", n_clusters: int = 1) -> None:
         self.table = table
         self.selected = selected
         self.models = models
+        self.cov_type = cov_type
+        self.n_clusters = n_clusters
 
     def __repr__(self) -> str:
         return f"ARXOrderResults(max_lag={len(self.models) - 1}, selected={self.selected})"
 
 
 def _design(states: np.ndarray, acts: np.ndarray | None, max_lag: int, start: int,
-            interaction: bool) -> tuple[np.ndarray, np.ndarray, list[str]]:
+            interaction: bool) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray]:
     n_arms, n_steps = states.shape
-    ys, cols = [], []
+    ys, cols, rows = [], [], []
     for t in range(max(start, 1), n_steps):
         window = states[:, t - max_lag: t + 1] if max_lag else states[:, t:t + 1]
         if max_lag > t:
@@ -67,6 +76,7 @@ def _design(states: np.ndarray, acts: np.ndarray | None, max_lag: int, start: in
             if interaction:
                 extra.append(a * states[ok, t - 1])
         ys.append(states[ok, t])
+        rows.append(np.flatnonzero(ok))
         cols.append(np.column_stack(lags + extra) if lags + extra else np.empty((ok.sum(), 0)))
     names = [f"s[t-{j}]" if j else "s[t]" for j in range(max_lag)]
     if acts is not None:
@@ -74,8 +84,8 @@ def _design(states: np.ndarray, acts: np.ndarray | None, max_lag: int, start: in
         if interaction:
             names.append("a[t]*s[t]")
     if not ys:
-        return np.empty(0), np.empty((0, len(names))), names
-    return np.concatenate(ys), np.vstack(cols), names
+        return np.empty(0), np.empty((0, len(names))), names, np.empty(0, dtype=np.int64)
+    return np.concatenate(ys), np.vstack(cols), names, np.concatenate(rows)
 
 
 def arx_order_test(
@@ -85,15 +95,24 @@ def arx_order_test(
     interaction: bool = False,
     start: int | None = None,
     level: float = 0.05,
+    cov_type: str = "auto",
 ) -> ARXOrderResults:
     """Test the Markov order of continuous states with nested linear autoregressions.
 
     For lags p = 0..max_lag, the pooled regression (all arms)
     ``s[t+1] = c + b_1 s[t] + ... + b_p s[t-p+1] + g a[t] (+ d a[t] s[t]) + e`` is fitted
     by OLS (statsmodels) on a common sample: targets at index ``>= start`` whose
-    ``max_lag`` previous states (and ``a[t]``) are observed. Adding lag p is tested by an
-    F test and a likelihood-ratio test; AIC and BIC are reported per lag. A Markov
-    process of order h in this linear-Gaussian sense has no significant lag beyond h.
+    ``max_lag`` previous states (and ``a[t]``) are observed. Adding lag p is tested by a
+    Wald F test of its coefficient (with the covariance ``cov_type`` says) and a
+    likelihood-ratio test; AIC and BIC are reported per lag. A Markov process of order h
+    in this linear-Gaussian sense has no significant lag beyond h.
+
+    The targets of one arm are not independent draws: an arm's level, its own dynamics
+    and its residuals persist. With several arms the default is therefore cluster-robust
+    inference by arm (statsmodels ``cov_type="cluster"``, t/F reference distributions
+    with ``n_arms - 1`` denominator df, Cameron & Miller 2015); ordinary OLS standard
+    errors assume every target independent and can make a lag look significant that only
+    separates arms.
 
     Parameters
     ----------
@@ -111,6 +130,10 @@ def arx_order_test(
         actions are used).
     level : float, default=0.05
         Significance level of the sequential F-test choice.
+    cov_type : {"auto", "cluster", "nonrobust"}, default="auto"
+        Covariance of the coefficients for the F tests: ``"cluster"`` by arm,
+        ``"nonrobust"`` the classical OLS one (then ``f`` is the textbook nested F test);
+        ``"auto"``: cluster when the data have more than one arm with targets.
 
     Returns
     -------
@@ -120,7 +143,7 @@ def arx_order_test(
     ------
     ValueError
         If the states are categorical, there are too few targets for the largest model,
-        or an argument is invalid.
+        ``cov_type="cluster"`` with fewer than two arms, or an argument is invalid.
 
     Examples
     --------
@@ -133,14 +156,16 @@ def arx_order_test(
     >>> res = arx_order_test(s, max_lag=4)
     >>> res.selected
     {'aic': 2, 'bic': 2, 'test': 2}
+    >>> res.cov_type, res.n_clusters   # 50 arms: F tests cluster-robust by arm
+    ('cluster', 50)
     >>> res.table[["nobs", "bic", "p_f"]].round(3)
          nobs       bic    p_f
     lag
     0    2800 -2862.533    NaN
     1    2800 -4758.847  0.000
     2    2800 -4944.302  0.000
-    3    2800 -4936.382  0.897
-    4    2800 -4928.609  0.685
+    3    2800 -4936.382  0.898
+    4    2800 -4928.609  0.748
     >>> res.models[2].params.round(2)  # const, s[t], s[t-1]
     array([-0.  ,  0.53,  0.26])
     """
@@ -151,8 +176,19 @@ def arx_order_test(
     start = check_start(start, max_lag, "max_lag")
     if not 0 < level < 1:
         raise ValueError(f"level must be in (0, 1); got {level!r}")
+    if cov_type not in ("auto", "cluster", "nonrobust"):
+        raise ValueError(f"cov_type must be 'auto', 'cluster' or 'nonrobust'; got {cov_type!r}")
     acts = panel.actions
-    y, x, names = _design(panel.states, acts, max_lag, start, interaction)
+    y, x, names, arm = _design(panel.states, acts, max_lag, start, interaction)
+    n_clusters = len(np.unique(arm))
+    if cov_type == "auto":
+        cov_type = "cluster" if n_clusters > 1 else "nonrobust"
+    if cov_type == "cluster" and n_clusters < 2:
+        raise ValueError("cov_type='cluster' needs targets from at least two arms; got "
+                         f"{n_clusters}")
+    fit_kw: dict[str, Any] = (
+        {"cov_type": "cluster", "cov_kwds": {"groups": arm}, "use_t": True}
+        if cov_type == "cluster" else {})
     n_exog = len(names) - max_lag
     if len(y) <= len(names) + 1:
         raise ValueError(
@@ -164,20 +200,23 @@ def arx_order_test(
     for p in range(max_lag + 1):
         cols = list(range(p)) + list(range(max_lag, max_lag + n_exog))
         exog = sm.add_constant(x[:, cols], has_constant="add")
-        fit = sm.OLS(y, exog).fit()
+        fit = sm.OLS(y, exog).fit(**fit_kw)
         row: dict[str, Any] = {
             "nobs": int(fit.nobs), "n_params": int(fit.df_model + 1), "llf": fit.llf,
             "aic": fit.aic, "bic": fit.bic, "r2": fit.rsquared,
             "f": np.nan, "p_f": np.nan, "lr": np.nan, "p_lr": np.nan,
         }
         if p:
-            f, pf, _ = fit.compare_f_test(models[-1])
-            lr, plr, _ = fit.compare_lr_test(models[-1])
-            row.update(f=f, p_f=pf, lr=lr, p_lr=plr)
+            restriction = np.zeros((1, exog.shape[1]))
+            restriction[0, p] = 1.0   # the coefficient of lag p (after the constant)
+            wald = fit.wald_test(restriction, use_f=True, scalar=True)
+            lr = max(2.0 * (fit.llf - models[-1].llf), 0.0)
+            row.update(f=float(wald.statistic), p_f=float(wald.pvalue), lr=lr,
+                       p_lr=float(stats.chi2.sf(lr, 1)))
         models.append(fit)
         rows.append(row)
     table = pd.DataFrame(rows, index=pd.RangeIndex(max_lag + 1, name="lag"))
     rejected = [p for p in range(1, max_lag + 1) if table.loc[p, "p_f"] < level]
     selected = {"aic": int(table["aic"].idxmin()), "bic": int(table["bic"].idxmin()),
                 "test": max(rejected, default=0)}
-    return ARXOrderResults(table, selected, models)
+    return ARXOrderResults(table, selected, models, cov_type, n_clusters)

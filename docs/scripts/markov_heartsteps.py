@@ -17,10 +17,58 @@ import matplotlib
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 
-from markovtest import arx_order_test, discretize, markov_test, select_order  # noqa: E402
+from markovtest import (  # noqa: E402
+    arx_order_test,
+    discretize,
+    homogeneity_test,
+    markov_test,
+    select_order,
+)
 from markovtest.datasets import load_heartsteps  # noqa: E402
 
 THRESHOLD = 100  # steps in the 30 minutes after a decision point
+
+
+def homogeneity_lines(binary) -> str:
+    """Pooling two kinds of order-1 arms, and HeartSteps' participants, side by side."""
+    rng = np.random.default_rng(2026)
+    arms, kind = [], []
+    for i in range(60):   # half sticky (stay with p 0.85), half switching (p 0.35)
+        stay = 0.85 if i < 30 else 0.35
+        x = [int(rng.integers(2))]
+        for _ in range(39):
+            x.append(x[-1] if rng.random() < stay else 1 - x[-1])
+        arms.append(x)
+        kind.append("sticky" if i < 30 else "switching")
+    pooled = select_order(arms, max_order=4, cv=5, random_state=0)
+    lines = [
+        "simulation: 60 arms x 40 steps, two kinds of order-1 chains (30 each)",
+        f"  pooled: selected {pooled.selected}; test 1 vs 2 p="
+        f"{markov_test(arms, order=1).pvalue:.2g}",
+    ]
+    for name, part in (("sticky", arms[:30]), ("switching", arms[30:])):
+        r = select_order(part, max_order=4)
+        lines.append(f"  {name} arms alone: selected {r.selected}; test 1 vs 2 p="
+                     f"{markov_test(part, order=1).pvalue:.2f}")
+    g = homogeneity_test(arms, order=1, groups=kind)
+    perm = homogeneity_test(arms, order=1, groups=kind, method="permutation", n_boot=999,
+                            random_state=0)
+    boot = homogeneity_test(arms, order=1, method="bootstrap", n_boot=999, random_state=0)
+    lines += [
+        f"  homogeneity_test(order=1, groups=kind): G2={g.statistic:.1f}, df={g.df}, "
+        f"p={g.pvalue:.2g}; permutation p={perm.pvalue:.3f}",
+        f"  homogeneity_test(order=1) (every arm its own group), bootstrap p={boot.pvalue:.3f}",
+        "HeartSteps, 37 participants, 100 steps, action a[t] in the context:",
+    ]
+    for h in (0, 1):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")   # sparse per-participant tables: see bootstrap
+            a = homogeneity_test(binary, order=h)
+        b = homogeneity_test(binary, order=h, method="bootstrap", n_boot=999, random_state=0)
+        lines.append(f"  order {h}: G2={a.statistic:.1f}, df={a.df}, asymptotic p={a.pvalue:.2g}"
+                     f" ({a.small_expected:.0%} of expected counts < 5); bootstrap p="
+                     f"{b.pvalue:.3f}")
+    return "\n".join(lines) + "\n"
 
 
 def main(out: Path) -> None:
@@ -65,10 +113,18 @@ def main(out: Path) -> None:
 
     scaled = load_heartsteps()
     scaled.states = np.log1p(scaled.states) / np.log1p(np.nanmax(scaled.states))
-    arx = arx_order_test(scaled, max_lag=7)
+    arx = arx_order_test(scaled, max_lag=7)   # F tests cluster-robust by arm (the default)
+    ols = arx_order_test(scaled, max_lag=7, cov_type="nonrobust")
     (out / "heartsteps_arx.txt").write_text(
-        arx.table.to_string(float_format=lambda v: f"{v:.4g}") + f"\nselected: {arx.selected}\n"
+        f"F tests: {arx.cov_type} by arm ({arx.n_clusters} arms)\n"
+        + arx.table.to_string(float_format=lambda v: f"{v:.4g}") + f"\nselected: {arx.selected}\n"
+        + f"lag 5 with ordinary OLS standard errors: F={ols.table.loc[5, 'f']:.1f}, "
+        f"p={ols.table.loc[5, 'p_f']:.2g}; cluster-robust: F={arx.table.loc[5, 'f']:.1f}, "
+        f"p={arx.table.loc[5, 'p_f']:.2g} (standard error {ols.models[5].bse[5]:.4f} -> "
+        f"{arx.models[5].bse[5]:.4f})\n"
     )
+
+    (out / "heartsteps_homogeneity.txt").write_text(homogeneity_lines(binary))
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -1,8 +1,10 @@
 import numpy as np
+import pandas as pd
 import pytest
+import statsmodels.formula.api as smf
 from scipy import stats
 
-from markovtest import arx_order_test, as_panel
+from markovtest import Panel, arx_order_test, as_panel
 
 
 def ols_loglik(y, x):
@@ -20,7 +22,7 @@ def test_matches_direct_least_squares_with_actions_and_gaps():
     s[3, 10] = np.nan
     a[5, 7] = -1
     res = arx_order_test(as_panel(s, actions=np.where(a < 0, np.nan, a).tolist()), max_lag=3,
-                         interaction=True)
+                         interaction=True, cov_type="nonrobust")
     # brute force: build the common sample by hand
     ys, xs = [], []
     for i in range(n_arms):
@@ -62,3 +64,52 @@ def test_bad_input():
         arx_order_test([0.1, 0.2, 0.3], max_lag=2)
     with pytest.raises(ValueError, match="max_lag must be a non-negative integer"):
         arx_order_test([0.1, 0.2, 0.3], max_lag=-1)
+
+
+def _arms_with_own_levels(n_arms=12, n=30, seed=3):
+    """Arms with their own level and AR(1) dynamics: a pooled lag-2 can look significant."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for i in range(n_arms):
+        level, phi = rng.normal(0, 1), rng.uniform(0.2, 0.9)
+        x = level
+        for t in range(n):
+            x = level + phi * (x - level) + rng.normal(0, 0.3)
+            s = np.nan if (i == 4 and t == 11) else x
+            rows.append({"arm": f"u{i}", "t": t, "s": s, "a": int(rng.random() < 0.5)})
+    return pd.DataFrame(rows)
+
+
+def test_cluster_robust_tests_equal_statsmodels_formula_fits():
+    df = _arms_with_own_levels()
+    panel = Panel.from_frame(df, arm="arm", time="t", state="s", action="a")
+    res = arx_order_test(panel, max_lag=3)
+    assert res.cov_type == "cluster" and res.n_clusters == 12
+    # independent reference: lags by groupby-shift, statsmodels formulas, cluster by arm
+    d = df.sort_values(["arm", "t"]).copy()
+    for j in range(1, 4):
+        d[f"l{j}"] = d.groupby("arm")["s"].shift(j)
+    d["a1"] = d.groupby("arm")["a"].shift(1)
+    d = d[d["t"] >= 3].dropna(subset=["s", "l1", "l2", "l3", "a1"])
+    assert res.table["nobs"].unique().tolist() == [len(d)]
+    for p in range(1, 4):
+        formula = "s ~ " + " + ".join([f"l{j}" for j in range(1, p + 1)] + ["a1"])
+        fit = smf.ols(formula, d).fit(cov_type="cluster",
+                                      cov_kwds={"groups": pd.factorize(d["arm"])[0]},
+                                      use_t=True)
+        t = fit.tvalues[f"l{p}"]
+        assert res.table.loc[p, "f"] == pytest.approx(t**2, rel=1e-9)
+        assert res.table.loc[p, "p_f"] == pytest.approx(fit.pvalues[f"l{p}"], rel=1e-9)
+        assert res.models[p].bse[p] == pytest.approx(fit.bse[f"l{p}"], rel=1e-9)
+    plain = arx_order_test(panel, max_lag=3, cov_type="nonrobust")
+    assert plain.cov_type == "nonrobust"
+    assert plain.table["llf"].tolist() == pytest.approx(res.table["llf"].tolist())
+
+
+def test_one_arm_defaults_to_ordinary_standard_errors():
+    x = np.cumsum(np.random.default_rng(0).normal(size=80)) * 0.1
+    assert arx_order_test(x, max_lag=2).cov_type == "nonrobust"
+    with pytest.raises(ValueError, match="cov_type='cluster' needs targets from at least two"):
+        arx_order_test(x, max_lag=2, cov_type="cluster")
+    with pytest.raises(ValueError, match="cov_type must be 'auto', 'cluster' or 'nonrobust'"):
+        arx_order_test(x, max_lag=2, cov_type="HC3")
