@@ -50,7 +50,7 @@ def command_message(message: Any, advice: Mapping[str, str],
     ----------
     message : str or Exception
     advice : mapping
-        Replacement of each :data:`markovtest.panel.ADVICE` text by key (``""`` drops it).
+        Replacement of each ``markovtest.panel.ADVICE`` text by key (``""`` drops it).
     names : sequence of (pattern, replacement)
         Regular expressions rewriting Python argument names to flags.
 

@@ -245,9 +245,7 @@ def homogeneity_test(
     --------
     Two groups of arms, each an order-1 chain of its own (one sticky, one switching):
 
-    >>> import warnings
-
-import numpy as np
+    >>> import numpy as np
     >>> from markovtest import homogeneity_test, markov_test
     >>> rng = np.random.default_rng(0)
     >>> def arm(stay):
