@@ -39,6 +39,8 @@ MARKOVTEST_NAMES = (
      r"--start (\1) must be at least --max-order (\2)"),
     (r"lower max_order or start", "lower --max-order or --start"),
     (r"\btime_step\b", "--time-step"),
+    (r"feature column ('[^']*') varies within an arm; features must be static per arm",
+     r"--groups column \1 varies within an arm; each arm must belong to one group"),
 )
 
 

@@ -126,6 +126,8 @@ COLS = ["--arm", "id", "--time", "week", "--state", "secs", "--action", "called"
      "state column 'secs' mixes numbers and text: found 'unknown'; pass --state-type "
      "categorical to treat every value as a label"),
     ({}, ["--threshold", "30", "--groups", "clinic"], "column(s) 'clinic' not found"),
+    ({"r3__site": "b"}, ["--threshold", "30", "--groups", "site"],
+     "--groups column 'site' varies within an arm; each arm must belong to one group"),
 ])
 def test_data_errors_name_the_row_and_the_flags(tmp_path, capsys, changes, args, message):
     path = _weeks(tmp_path, "data.csv", **changes)
