@@ -11,6 +11,7 @@ from .arx import ARXOrderResults, arx_order_test
 from .chain import MarkovChainResults, fit_chain
 from .counts import TransitionCounts, transition_counts
 from .discretize import discretize
+from .exceptions import SparseTableWarning
 from .heldout import heldout_loglik
 from .order import MarkovTestResult, OrderSelectionResults, markov_test, select_order
 from .panel import Panel, as_panel
@@ -25,6 +26,7 @@ __all__ = [
     "MarkovChainResults",
     "MarkovTestResult",
     "OrderSelectionResults",
+    "SparseTableWarning",
     "Panel",
     "TransitionCounts",
     "arx_order_test",

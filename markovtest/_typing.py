@@ -7,7 +7,7 @@ ActionContext = Literal["auto", "none", "current", "history"]
 #: Parameter-counting convention (see :func:`markovtest.select_order`).
 Parameters = Literal["full", "observed", "nonzero"]
 #: Test statistic of :func:`markovtest.markov_test`.
-TestMethod = Literal["g2", "pearson", "bootstrap"]
+TestMethod = Literal["auto", "g2", "pearson", "conditional", "bootstrap"]
 #: Statistic simulated by the bootstrap.
 BootstrapStatistic = Literal["g2", "pearson"]
 #: How the state column is interpreted by :meth:`markovtest.Panel.from_frame`.

@@ -7,12 +7,14 @@ import json
 import os
 import sys
 import tempfile
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
-from .order import OrderSelectionResults, select_order
+from .exceptions import SparseTableWarning
+from .order import METHODS, OrderSelectionResults, select_order
 from .panel import Panel
 
 __all__ = ["OneLineParser", "at_least", "build_parser", "main"]
@@ -136,7 +138,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="held-out log-likelihood by K-fold over arms")
     m.add_argument("--alpha", type=float, default=0.5,
                    help="additive smoothing of held-out predictions (default 0.5)")
-    m.add_argument("--seed", type=int, default=0, help="seed of the fold assignment (default 0)")
+    m.add_argument("--method", choices=list(METHODS), default="auto",
+                   help="test of h-1 against h and of h against H: asymptotic g2 or pearson, "
+                        "the Monte-Carlo conditional test, the parametric bootstrap, or auto "
+                        "(g2 where Cochran's rule holds, conditional otherwise; default)")
+    m.add_argument("--n-boot", type=at_least(int, 1), default=999, metavar="B",
+                   help="Monte-Carlo replicates of conditional and bootstrap (default 999)")
+    m.add_argument("--seed", type=int, default=0,
+                   help="seed of the fold assignment and the Monte-Carlo tests (default 0)")
     o = p.add_argument_group("output")
     o.add_argument("--format", choices=["table", "csv", "json"], default="table",
                    help="human table (default), CSV or JSON")
@@ -175,7 +184,8 @@ def _render(res: OrderSelectionResults, fmt: str) -> str:
         "nobs": res.nobs, "start": res.start, "parameters": res.parameters,
         "n_arms": res.counts.n_arms, "states": [str(s) for s in res.counts.labels],
         "action_context": res.counts.action_context, "selected": res.selected,
-        "table": table,
+        "method": res.method, "n_boot": res.n_boot, "tests": res.test_description(),
+        "warnings": res.warnings, "table": table,
     }
     return json.dumps(doc, indent=2) + "\n"
 
@@ -198,9 +208,12 @@ def _write_atomic(path: str, write: Callable[[str], None]) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the command on parsed arguments; errors propagate as exceptions."""
     panel = _load(args)
-    res = select_order(panel, max_order=args.max_order, action_context=args.action_context,
-                       parameters=args.parameters, start=args.start, cv=args.cv,
-                       alpha=args.alpha, random_state=args.seed)
+    with warnings.catch_warnings():  # reported in the output (a "warning:" line, JSON field)
+        warnings.simplefilter("ignore", SparseTableWarning)
+        res = select_order(panel, max_order=args.max_order,
+                           action_context=args.action_context, parameters=args.parameters,
+                           start=args.start, cv=args.cv, alpha=args.alpha,
+                           method=args.method, n_boot=args.n_boot, random_state=args.seed)
     text = _render(res, args.format)
     if args.plot:
         import matplotlib

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import special, stats
 
 from . import _count_kernels as kern
 from ._typing import ActionContext, BootstrapStatistic, Parameters, TestMethod
@@ -22,9 +23,23 @@ from .counts import (
     count,
     encode,
 )
+from .exceptions import SparseTableWarning
 from .heldout import check_alpha, cv_loglik
 
 __all__ = ["MarkovTestResult", "OrderSelectionResults", "markov_test", "select_order"]
+
+
+METHODS = ("auto", "g2", "pearson", "conditional", "bootstrap")
+#: Methods that warn on tables failing Cochran's rule (their size is off on sparse panels).
+WARNED = ("g2", "pearson", "bootstrap")
+#: Cochran's (1954) rule for asymptotic chi-square tests of contingency tables: at most
+#: this share of the expected counts below 5 ...
+COCHRAN_SHARE = 0.2
+#: ... and none below 1.
+COCHRAN_MIN = 1.0
+#: Pseudo-count of the null chain simulated by the parametric bootstrap: each order-j row
+#: is shrunk toward its order-(j-1) row with this weight (hierarchical Dirichlet prior).
+BOOT_PRIOR = 10.0
 
 
 @dataclass(frozen=True)
@@ -33,38 +48,193 @@ class NestedStatistics:
     x2: float
     df: int
     nobs: int
+    small_expected: float
+    min_expected: float
+
+    @property
+    def sparse(self) -> bool:
+        """Whether Cochran's rule fails: asymptotic chi-square p-values are unreliable."""
+        return self.small_expected > COCHRAN_SHARE or self.min_expected < COCHRAN_MIN
 
 
-def nested_statistics(high: TransitionCounts, parameters: str) -> NestedStatistics:
-    """G², Pearson X² and df of order ``high.order - 1`` against ``high.order``.
-
-    Both orders are scored on the targets of ``high``. For each order-(h-1) context c the
-    order-h contexts extending it form a contingency table (extension x next state); the
-    expected count is ``N(c') N(c, x) / N(c)``.
-    """
-    h = high.order
-    low = high.marginalize(h - 1)
-    parent = np.searchsorted(low.contexts, high.contexts % context_width(high.k, h - 1,
-                                                                          high.action_context))
+def _tables(high: TransitionCounts, low_order: int) -> tuple[
+        TransitionCounts, np.ndarray, np.ndarray, np.ndarray]:
+    """The order-``low_order`` margin, each high context's parent, observed and expected."""
+    low = high.marginalize(low_order)
+    width = context_width(high.k, low_order, high.action_context)
+    parent = np.searchsorted(low.contexts, high.contexts % width)
     p_low = low.counts / low.counts.sum(axis=1, keepdims=True)
     obs = high.counts
     exp = obs.sum(axis=1, keepdims=True) * p_low[parent]
+    return low, parent, obs, exp
+
+
+def nested_statistics(high: TransitionCounts, parameters: str,
+                      low_order: int | None = None) -> NestedStatistics:
+    """G², Pearson X², df and Cochran diagnostics of order ``low_order`` against ``high.order``.
+
+    Both orders are scored on the targets of ``high`` (``low_order`` defaults to
+    ``high.order - 1``). For each order-``low_order`` context c the order-h contexts
+    extending it form a contingency table (extension x next state); the expected count is
+    ``N(c') N(c, x) / N(c)``. The Cochran diagnostics look at the cells of the tables that
+    carry information (at least two observed extensions and two observed next states).
+    """
+    low_order = high.order - 1 if low_order is None else low_order
+    low, parent, obs, exp = _tables(high, low_order)
     pos = obs > 0
     g2 = 2.0 * float(np.sum(obs[pos] * np.log(obs[pos] / exp[pos])))
     epos = exp > 0
     x2 = float(np.sum((obs[epos] - exp[epos]) ** 2 / exp[epos]))
+    rows = np.bincount(parent, minlength=len(low.contexts))
+    cols = np.count_nonzero(low.counts, axis=1)
+    observed_df = int(np.sum((rows - 1) * (cols - 1)))
     if parameters == "observed":
-        rows = np.bincount(parent, minlength=len(low.contexts))
-        cols = np.count_nonzero(low.counts, axis=1)
-        df = int(np.sum((rows - 1) * (cols - 1)))
+        df = observed_df
     else:
         df = high.n_params(parameters) - low.n_params(parameters)
-    return NestedStatistics(max(g2, 0.0), x2, df, high.n_targets)
+        if parameters == "nonzero" and df < 1:
+            # The larger model has no more non-zero probabilities than the smaller one: its
+            # zeros are sampling zeros, not structural ones, so test on the observed tables.
+            df = observed_df
+    informative = ((rows >= 2) & (cols >= 2))[parent][:, None] & epos
+    e = exp[informative]
+    small = float(np.mean(e < 5)) if e.size else 0.0
+    min_e = float(e.min()) if e.size else float("inf")
+    return NestedStatistics(max(g2, 0.0), x2, df, high.n_targets, small, min_e)
 
 
 def chi2_sf(statistic: float, df: int) -> float:
     """Upper-tail chi-square probability; NaN when df is 0 (nothing to test)."""
     return float(stats.chi2.sf(statistic, df)) if df > 0 else float("nan")
+
+
+def _table_statistic(obs: np.ndarray, exp: np.ndarray, statistic: str) -> np.ndarray:
+    """G² or X² of tables ``obs`` (..., r, s) against expected counts ``exp`` (r, s)."""
+    if statistic == "g2":
+        return 2.0 * np.sum(special.xlogy(obs, obs / exp), axis=(-2, -1))
+    return np.sum((obs - exp) ** 2 / exp, axis=(-2, -1))
+
+
+def conditional_statistics(
+    high: TransitionCounts, low_order: int, statistic: str, n_boot: int,
+    rng: np.random.Generator,
+) -> tuple[float, np.ndarray]:
+    """Observed statistic and ``n_boot`` draws of it given every table's margins.
+
+    For every order-``low_order`` context the (extension x next state) table is redrawn
+    from the multivariate hypergeometric distribution with its observed margins
+    (Patefield 1981, ``scipy.stats.random_table``); tables are independent given their
+    margins and the statistic is the sum over tables.
+    """
+    _, parent, obs, _ = _tables(high, low_order)
+    t_obs, boot = 0.0, np.zeros(n_boot)
+    order = np.argsort(parent, kind="stable")
+    for idx in np.split(order, np.flatnonzero(np.diff(parent[order])) + 1):
+        tab = obs[idx]
+        tab = tab[:, tab.sum(axis=0) > 0]
+        if tab.shape[0] < 2 or tab.shape[1] < 2:
+            continue  # one extension or one next state: the table contributes 0
+        r, c = tab.sum(axis=1), tab.sum(axis=0)
+        exp = np.outer(r, c) / r.sum()
+        t_obs += float(_table_statistic(tab, exp, statistic))
+        draws = stats.random_table.rvs(r, c, size=n_boot, method="patefield",
+                                       random_state=rng)
+        boot += _table_statistic(draws, exp, statistic)
+    return t_obs, boot
+
+
+def _fitted_blocks(low: TransitionCounts, prior: float = 0.0) -> tuple[
+        np.ndarray, np.ndarray, np.ndarray]:
+    """Contexts and cumulative probabilities of orders h, h-1, ..., 0 for the simulator.
+
+    With ``prior > 0`` every order-j row is ``(N(c, x) + prior p(x | c-)) / (N(c) + prior)``
+    with ``p(. | c-)`` the smoothed row of its order-(j-1) suffix (uniform below order 0),
+    so a transition that is possible at a lower order is never impossible in the null.
+    """
+    blocks, smooth = [], None
+    for j in range(low.order + 1):
+        c = low.marginalize(j)
+        counts = c.counts.astype(float)
+        if smooth is None:
+            base = np.full((len(c.contexts), c.k), 1.0 / c.k)
+        else:
+            width = context_width(c.k, j - 1, c.action_context)
+            base = smooth[1][np.searchsorted(smooth[0], c.contexts % width)]
+        rows = (counts + prior * base) / (counts.sum(axis=1, keepdims=True) + prior)
+        smooth = (c.contexts, rows)
+        blocks.append(smooth)
+    blocks.reverse()
+    offsets = np.cumsum([0] + [len(b[0]) for b in blocks])
+    cum = np.ascontiguousarray(np.vstack([np.cumsum(b[1], axis=1) for b in blocks]))
+    return np.concatenate([b[0] for b in blocks]), cum, offsets
+
+
+def bootstrap_statistics(
+    enc: Encoded, high: TransitionCounts, start: int, parameters: str, statistic: str,
+    n_boot: int, rng: np.random.Generator, low_order: int | None = None,
+) -> np.ndarray:
+    """Statistics of ``n_boot`` panels simulated from the fitted order-``low_order`` chain.
+
+    Every target of the test sample is redrawn sequentially from the fitted chain (shrunk
+    toward lower orders with weight :data:`BOOT_PRIOR`, see :func:`_fitted_blocks`) given
+    the simulated past; all other observations (the first states of each run, states
+    before a gap) and all actions stay as observed.
+    """
+    h = high.order - 1 if low_order is None else low_order
+    ctx, cum, offsets = _fitted_blocks(high.marginalize(h), BOOT_PRIOR)
+    out = np.empty(n_boot)
+    for b in range(n_boot):
+        sim = kern.simulate_chain(enc.codes, enc.acts, enc.k, high.order, _MODES[enc.mode],
+                                  start, h, ctx, cum, offsets, rng.random(high.n_targets))
+        sim_enc = Encoded(sim, enc.acts, enc.k, enc.labels, enc.mode, enc.n_arms)
+        st = nested_statistics(count(sim_enc, high.order, start), parameters, h)
+        out[b] = st.g2 if statistic == "g2" else st.x2
+    return out
+
+
+def mc_pvalue(t_obs: float, boot: np.ndarray) -> float:
+    """``(1 + #{T_b >= T}) / (B + 1)``; a relative tolerance counts ties as >=."""
+    return (1 + int(np.sum(boot >= t_obs * (1 - 1e-10) - 1e-12))) / (len(boot) + 1)
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    statistic: float
+    pvalue: float
+    method: str
+    boot: np.ndarray | None
+
+
+def run_test(
+    enc: Encoded, high: TransitionCounts, start: int, st: NestedStatistics, low_order: int,
+    method: str, statistic: str, parameters: str, n_boot: int, rng: np.random.Generator,
+) -> _Outcome:
+    """The p-value of order ``low_order`` against ``high.order`` by ``method``."""
+    if method == "auto":
+        method = "conditional" if st.sparse else "g2"
+    if method in ("g2", "pearson"):
+        value = st.g2 if method == "g2" else st.x2
+        return _Outcome(value, chi2_sf(value, st.df), method, None)
+    t_obs = st.g2 if statistic == "g2" else st.x2
+    if method == "conditional":
+        t_tab, boot = conditional_statistics(high, low_order, statistic, n_boot, rng)
+        return _Outcome(t_obs, mc_pvalue(t_tab, boot), method, boot)
+    boot = bootstrap_statistics(enc, high, start, parameters, statistic, n_boot, rng,
+                                low_order)
+    return _Outcome(t_obs, mc_pvalue(t_obs, boot), method, boot)
+
+
+def sparse_message(orders: list[str], method: str) -> str:
+    """The warning of a test whose tables fail Cochran's rule."""
+    why = ("the parametric bootstrap plugs in a fitted chain whose rare contexts are poorly "
+           "estimated and rejects too often" if method == "bootstrap" else
+           "the asymptotic chi-square p-values are unreliable (G2 rejects too often)")
+    return (
+        f"sparse tables in the test of {', '.join(orders)}: more than "
+        f"{COCHRAN_SHARE:.0%} of the expected counts are below 5 or one is below 1 "
+        f"(Cochran's rule), so {why}; use method='conditional' "
+        "(markovtest --method conditional) or 'auto'"
+    )
 
 
 @dataclass(frozen=True)
@@ -78,9 +248,11 @@ class MarkovTestResult:
     df : int
         Degrees of freedom of the asymptotic chi-square distribution.
     pvalue : float
-        Asymptotic chi-square p-value, or the parametric bootstrap p-value.
+        Asymptotic chi-square p-value, or the Monte-Carlo p-value of the conditional test
+        or the parametric bootstrap.
     method : str
-        ``"g2"``, ``"pearson"`` or ``"bootstrap"``.
+        The method that made ``pvalue``: ``"g2"``, ``"pearson"``, ``"conditional"`` or
+        ``"bootstrap"`` (``method="auto"`` resolves to ``"g2"`` or ``"conditional"``).
     order : int
         Order h of the null hypothesis.
     nobs : int
@@ -88,14 +260,23 @@ class MarkovTestResult:
     parameters : str
         Degrees-of-freedom convention.
     n_boot : int
-        Number of bootstrap replicates (0 unless ``method="bootstrap"``).
+        Number of Monte-Carlo replicates (0 for an asymptotic p-value).
+    small_expected : float
+        Share of the expected counts below 5 in the informative tables (Cochran's rule
+        asks for at most 0.2).
+    min_expected : float
+        Smallest expected count in the informative tables (Cochran's rule: at least 1).
+    sparse : bool
+        Whether Cochran's rule fails, so that asymptotic p-values are unreliable.
+    boot_statistics : numpy.ndarray or None
+        The replicated statistics of a Monte-Carlo p-value.
 
     Examples
     --------
     >>> from markovtest import markov_test
-    >>> res = markov_test([0, 1, 0, 1, 1, 0, 1, 0, 0, 1], order=0)
-    >>> res.df, res.method
-    (1, 'g2')
+    >>> res = markov_test([0, 1, 0, 1, 1, 0, 1, 0, 0, 1], order=0, random_state=0)
+    >>> res.df, res.method, res.sparse
+    (1, 'conditional', True)
     """
 
     statistic: float
@@ -106,41 +287,10 @@ class MarkovTestResult:
     nobs: int
     parameters: str
     n_boot: int = 0
+    small_expected: float = 0.0
+    min_expected: float = float("inf")
+    sparse: bool = False
     boot_statistics: np.ndarray | None = field(default=None, repr=False, compare=False)
-
-
-def _fitted_blocks(low: TransitionCounts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Contexts and cumulative probabilities of orders h, h-1, ..., 0 for the simulator."""
-    ctx, cum, offsets = [], [], [0]
-    for j in range(low.order, -1, -1):
-        c = low.marginalize(j)
-        ctx.append(c.contexts)
-        cum.append(np.cumsum(c.counts / c.counts.sum(axis=1, keepdims=True), axis=1))
-        offsets.append(offsets[-1] + len(c.contexts))
-    return np.concatenate(ctx), np.ascontiguousarray(np.vstack(cum)), np.asarray(offsets)
-
-
-def bootstrap_statistics(
-    enc: Encoded, high: TransitionCounts, start: int, parameters: str, statistic: str,
-    n_boot: int, rng: np.random.Generator,
-) -> np.ndarray:
-    """Statistics of ``n_boot`` panels simulated from the fitted order-(h) chain.
-
-    Every target of the test sample is redrawn sequentially from the fitted chain given
-    the simulated past; all other observations (the first states of each run, states
-    before a gap) and all actions stay as observed.
-    """
-    h = high.order - 1
-    low = high.marginalize(h)
-    ctx, cum, offsets = _fitted_blocks(low)
-    out = np.empty(n_boot)
-    for b in range(n_boot):
-        sim = kern.simulate_chain(enc.codes, enc.acts, enc.k, high.order, _MODES[enc.mode],
-                                  start, h, ctx, cum, offsets, rng.random(high.n_targets))
-        sim_enc = Encoded(sim, enc.acts, enc.k, enc.labels, enc.mode, enc.n_arms)
-        st = nested_statistics(count(sim_enc, high.order, start), parameters)
-        out[b] = st.g2 if statistic == "g2" else st.x2
-    return out
 
 
 def _check_n_boot(n_boot: Any) -> int:
@@ -149,10 +299,27 @@ def _check_n_boot(n_boot: Any) -> int:
     return int(n_boot)
 
 
+def _check_method(method: Any) -> str:
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}; "
+                         f"got {method!r}")
+    return str(method)
+
+
+def mc_generator(random_state: Any) -> np.random.Generator:
+    """The generator of Monte-Carlo p-values: ``random_state`` itself if it is one,
+    otherwise a stream of its seed independent of the fold assignment's."""
+    if isinstance(random_state, np.random.Generator):
+        return random_state
+    if random_state is None:
+        return np.random.default_rng()
+    return np.random.default_rng(np.random.SeedSequence(random_state).spawn(1)[0])
+
+
 def markov_test(
     data: Any,
     order: int = 1,
-    method: TestMethod = "g2",
+    method: TestMethod = "auto",
     actions: Any = None,
     action_context: ActionContext = "auto",
     parameters: Parameters = "observed",
@@ -175,12 +342,19 @@ def markov_test(
         Discrete states.
     order : int, default=1
         Order h of the null hypothesis (0 tests independence against order 1).
-    method : {"g2", "pearson", "bootstrap"}, default="g2"
+    method : {"auto", "g2", "pearson", "conditional", "bootstrap"}, default="auto"
         ``"g2"``: likelihood-ratio statistic ``2 sum O log(O/E)``; ``"pearson"``:
         ``sum (O - E)^2 / E`` over cells with ``E > 0``; both with asymptotic chi-square
-        p-values. ``"bootstrap"``: the parametric bootstrap p-value of ``statistic``,
-        ``(1 + #{T_b >= T}) / (n_boot + 1)``, simulating from the fitted order-h chain with
-        the same trajectory lengths, gaps and actions; use it for sparse tables.
+        p-values, and a :class:`~markovtest.SparseTableWarning` when the tables fail
+        Cochran's rule (more than 20 % of the expected counts below 5, or one below 1).
+        ``"conditional"``: the Monte-Carlo conditional test: every context's table is
+        redrawn ``n_boot`` times with its margins fixed, and the p-value is
+        ``(1 + #{T_b >= T}) / (n_boot + 1)``; it needs no df and keeps its level on
+        sparse panels. ``"bootstrap"``: the parametric bootstrap p-value, simulating from
+        the fitted order-h chain (shrunk toward lower orders, so that no transition
+        observed at a lower order is impossible) with the same trajectory lengths, gaps,
+        first states and actions. ``"auto"``: ``"g2"`` when Cochran's rule holds,
+        ``"conditional"`` otherwise.
     actions : array-like, optional
         Actions in {0, 1} with the layout of ``data`` (when ``data`` is not a Panel).
     action_context : {"auto", "none", "current", "history"}, default="auto"
@@ -191,15 +365,17 @@ def markov_test(
         states of ``c`` (as R markovchain 0.11 ``verifyMarkovProperty`` and PyDTMC);
         ``"full"`` is ``(n_ctx(h+1) - n_ctx(h)) (k - 1)`` (every context possible);
         ``"nonzero"`` is the difference in non-zero estimated probabilities minus
-        contexts (Berchtold & Raftery 2002).
+        contexts (Berchtold & Raftery 2002); when that difference is below 1 (the larger
+        model has no more non-zero probabilities: its zeros are sampling zeros) the
+        ``"observed"`` df is used instead.
     start : int, optional
         First target index of every trajectory; default ``order + 1``.
     n_boot : int, default=999
-        Bootstrap replicates.
+        Monte-Carlo replicates of ``"conditional"`` and ``"bootstrap"``.
     statistic : {"g2", "pearson"}, default="g2"
-        Statistic used by the bootstrap.
+        Statistic of the Monte-Carlo methods.
     random_state : int or numpy.random.Generator, optional
-        Seed of the bootstrap.
+        Seed of the Monte-Carlo methods.
 
     Returns
     -------
@@ -210,6 +386,11 @@ def markov_test(
     ValueError
         If there is no (h+2)-window, or an argument is invalid.
 
+    Warns
+    -----
+    SparseTableWarning
+        With ``method="g2"`` or ``"pearson"`` on tables that fail Cochran's rule.
+
     See Also
     --------
     select_order : Tests of every order, information criteria and held-out likelihood.
@@ -217,26 +398,32 @@ def markov_test(
     Notes
     -----
     For ``order=1`` on one sequence with ``parameters="observed"`` the statistics, df and
-    p-values equal those of R markovchain 0.11 ``verifyMarkovProperty(x, method="G")`` and
-    ``method="Pearson"``; the test suite checks this on four data sets.
+    p-values of ``"g2"`` and ``"pearson"`` equal those of R markovchain 0.11
+    ``verifyMarkovProperty(x, method="G")`` and ``method="Pearson"``; the test suite
+    checks this on four data sets. On sparse tables G² is larger than its chi-square
+    reference (the user guide's page "How far can you trust the tests?" measures it);
+    the conditional test is the contingency-table form of the exact conditional tests
+    for Markov chains (Besag & Mondal 2013), with the tables of different contexts
+    treated as independent given their margins, as in Anderson & Goodman's asymptotics.
 
     Examples
     --------
     >>> from markovtest import markov_test
     >>> x = [0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 1, 0, 0, 1, 1, 1, 0]
-    >>> res = markov_test(x, order=1)
-    >>> round(res.statistic, 3), res.df, round(res.pvalue, 4)
-    (9.941, 2, 0.0069)
-    >>> markov_test(x, order=1, method="bootstrap", n_boot=199, random_state=1).pvalue
-    0.025
+    >>> res = markov_test(x, order=1, random_state=0)   # sparse: conditional test
+    >>> round(res.statistic, 3), res.method, res.pvalue
+    (9.941, 'conditional', 0.006)
+    >>> round(markov_test(x, order=1, method="bootstrap", n_boot=199,
+    ...                   random_state=1).pvalue, 3)
+    0.005
     """
     order = check_order(order)
     parameters = check_parameters(parameters)
-    if method not in ("g2", "pearson", "bootstrap"):
-        raise ValueError(f"method must be 'g2', 'pearson' or 'bootstrap'; got {method!r}")
+    method = _check_method(method)
     if statistic not in ("g2", "pearson"):
         raise ValueError(f"statistic must be 'g2' or 'pearson'; got {statistic!r}")
     start = check_start(start, order + 1, "order + 1")
+    n_boot = _check_n_boot(n_boot)
     enc = encode(data, actions, action_context)
     high = count(enc, order + 1, start)
     if high.n_targets == 0:
@@ -245,18 +432,14 @@ def markov_test(
             f"too short to test order {order} against {order + 1}"
         )
     st = nested_statistics(high, parameters)
-    if method == "bootstrap":
-        n_boot = _check_n_boot(n_boot)
-        t_obs = st.g2 if statistic == "g2" else st.x2
-        boot = bootstrap_statistics(enc, high, start, parameters, statistic, n_boot,
-                                    np.random.default_rng(random_state))
-        # a relative tolerance keeps replicates equal to the observed value counted as >=
-        pval = (1 + int(np.sum(boot >= t_obs * (1 - 1e-10)))) / (n_boot + 1)
-        return MarkovTestResult(t_obs, st.df, pval, method, order, st.nobs, parameters,
-                                n_boot, boot)
-    value = st.g2 if method == "g2" else st.x2
-    return MarkovTestResult(value, st.df, chi2_sf(value, st.df), method, order, st.nobs,
-                            parameters)
+    if method in WARNED and st.sparse:
+        warnings.warn(sparse_message([f"{order} against {order + 1}"], method),
+                      SparseTableWarning, stacklevel=2)
+    out = run_test(enc, high, start, st, order, method, statistic, parameters, n_boot,
+                   mc_generator(random_state))
+    return MarkovTestResult(out.statistic, st.df, out.pvalue, out.method, order, st.nobs,
+                            parameters, 0 if out.boot is None else n_boot,
+                            st.small_expected, st.min_expected, st.sparse, out.boot)
 
 
 class OrderSelectionResults:
@@ -291,7 +474,9 @@ class OrderSelectionResults:
     """
 
     def __init__(self, table: pd.DataFrame, selected: dict[str, int], counts: TransitionCounts,
-                 start: int, parameters: str, cv: int | None, level: float) -> None:
+                 start: int, parameters: str, cv: int | None, level: float,
+                 method: str = "auto", n_boot: int = 0,
+                 warnings: list[str] | None = None) -> None:
         self.table = table
         self.selected = selected
         self.counts = counts
@@ -300,6 +485,9 @@ class OrderSelectionResults:
         self.parameters = parameters
         self.cv = cv
         self.level = level
+        self.method = method
+        self.n_boot = n_boot
+        self.warnings = list(warnings or [])
 
     def __repr__(self) -> str:
         return (f"OrderSelectionResults(max_order={self.counts.order}, nobs={self.nobs}, "
@@ -330,10 +518,32 @@ class OrderSelectionResults:
         ]
         if self.cv:
             head.append(f"held-out: {self.cv}-fold by arm, additive smoothing with back-off")
+        head.append(self.test_description())
+        head += [f"warning: {w}" for w in self.warnings]
         sel = ", ".join(f"{k} {v}" for k, v in self.selected.items())
         with pd.option_context("display.width", 200, "display.max_columns", 50):
             body = t.to_string(float_format=lambda v: f"{v:.4g}")
         return "\n".join([*head, body, f"selected order: {sel}"])
+
+    def test_description(self) -> str:
+        """One line: which method made the p-values of the ``pvalue`` and ``p_vs_max`` columns.
+
+        Examples
+        --------
+        >>> from markovtest import select_order
+        >>> select_order([0, 0, 1, 1] * 10, max_order=2, random_state=0).test_description()
+        'tests (method auto): conditional Monte-Carlo (B=999) at orders 1, 2'
+        """
+        used = self.table["method"].iloc[1:]
+        parts = []
+        for m in ("g2", "pearson", "conditional", "bootstrap"):
+            orders = [str(h) for h, v in used.items() if v == m]
+            if orders:
+                name = {"g2": "asymptotic G2", "pearson": "asymptotic X2",
+                        "conditional": f"conditional Monte-Carlo (B={self.n_boot})",
+                        "bootstrap": f"parametric bootstrap (B={self.n_boot})"}[m]
+                parts.append(f"{name} at orders {', '.join(orders)}")
+        return f"tests (method {self.method}): " + "; ".join(parts or ["none"])
 
     def plot(self, ax: Any = None) -> Any:
         """Relative NLL improvement over order 1, in-sample and held-out (paper Figure 3).
@@ -390,6 +600,8 @@ def select_order(
     cv: int | None = None,
     alpha: float = 0.5,
     level: float = 0.05,
+    method: TestMethod = "auto",
+    n_boot: int = 999,
     random_state: Any = None,
 ) -> OrderSelectionResults:
     """Score Markov chains of orders 0..max_order on a common sample and select one.
@@ -471,6 +683,8 @@ def select_order(
     if not 0 < level < 1:
         raise ValueError(f"level must be in (0, 1); got {level!r}")
     alpha = check_alpha(alpha)
+    method = _check_method(method)
+    n_boot = _check_n_boot(n_boot)
     enc = encode(data, actions, action_context)
     top = count(enc, max_order, start)
     if top.n_targets == 0:
@@ -478,7 +692,16 @@ def select_order(
             f"no targets: no trajectory has {max_order + 1} consecutive observed states at or "
             f"after index {start}; lower max_order or start"
         )
-    rows = []
+    rng = mc_generator(random_state)
+    rows, sparse = [], []
+
+    def test(high: TransitionCounts, low_order: int) -> tuple[NestedStatistics, _Outcome]:
+        st = nested_statistics(high, parameters, low_order)
+        if st.sparse and method in WARNED:
+            sparse.append(f"{low_order} against {high.order}")
+        return st, run_test(enc, high, start, st, low_order, method, "g2", parameters,
+                            n_boot, rng)
+
     for h in range(max_order + 1):
         c = top.marginalize(h)
         llf = c.loglik()
@@ -488,23 +711,33 @@ def select_order(
             "aic": -2 * llf + 2 * p, "bic": -2 * llf + p * np.log(c.n_targets),
         }
         if h >= 1:
-            st = nested_statistics(c, parameters)
+            st, out = test(c, h - 1)
             row.update(g2=st.g2, x2=st.x2, df=st.df, p_g2=chi2_sf(st.g2, st.df),
-                       p_x2=chi2_sf(st.x2, st.df))
+                       p_x2=chi2_sf(st.x2, st.df), small_expected=st.small_expected,
+                       method=out.method, pvalue=out.pvalue)
+        if h < max_order:
+            row["p_vs_max"] = test(top, h)[1].pvalue
         rows.append(row)
     table = pd.DataFrame(rows, index=pd.RangeIndex(max_order + 1, name="order"))
     table["df"] = table["df"].astype("Int64") if "df" in table else pd.NA
-    for col in ("g2", "x2", "p_g2", "p_x2"):
+    for col in ("g2", "x2", "p_g2", "p_x2", "small_expected", "pvalue", "p_vs_max"):
         if col not in table:
             table[col] = np.nan
+    if "method" not in table:
+        table["method"] = None
     table = table[["n_contexts", "n_params", "llf", "aic", "bic", "g2", "x2", "df", "p_g2",
-                   "p_x2"]]
+                   "p_x2", "small_expected", "method", "pvalue", "p_vs_max"]]
     if max_order >= 1:
         base = table.loc[1, "llf"]
         table["rel_nll_improvement"] = (table["llf"] - base) / -base if base else np.nan
     selected = {"aic": int(table["aic"].idxmin()), "bic": int(table["bic"].idxmin())}
-    rejected = [h for h in range(1, max_order + 1) if table.loc[h, "p_g2"] < level]
-    selected["test"] = max(rejected, default=0)
+    # the smallest order whose test against max_order is not rejected (Anderson & Goodman's
+    # test of order h against order H): P(selected > true order) <= level
+    kept = [h for h in range(max_order) if not table.loc[h, "p_vs_max"] <= level]
+    selected["test"] = min(kept, default=max_order)
+    notes = [sparse_message(sparse, method)] if sparse else []
+    if sparse:
+        warnings.warn(notes[0], SparseTableWarning, stacklevel=2)
     if cv is not None:
         cv_llf, n_cv = cv_loglik(enc, max_order, start, cv, alpha, random_state)
         table["cv_llf"] = cv_llf
@@ -512,4 +745,6 @@ def select_order(
         if max_order >= 1:
             table["cv_rel_nll_improvement"] = (cv_llf - cv_llf[1]) / -cv_llf[1]
         selected["cv"] = int(np.argmax(cv_llf))
-    return OrderSelectionResults(table, selected, top, start, parameters, cv, level)
+    return OrderSelectionResults(table, selected, top, start, parameters, cv, level, method,
+                                 n_boot, notes)
+    return res

@@ -1,0 +1,277 @@
+"""Calibration study of markovtest's order tests and order-selection criteria.
+
+Size at the 5 % level (test of the true order p against p+1), power (p-1 against p) and
+the accuracy of every ``select_order(...).selected`` criterion, over simulated panels:
+
+* k in {2, 3, 4} symbols, true order p in {1, 2, 3}; a fresh chain per panel, every row
+  of its transition matrix drawn from Dirichlet(1, ..., 1) (so the cells of a panel mix
+  common and rare transitions, as real data do); the first p states of every arm uniform;
+* designs "dense" (50 arms x 200 steps) and "sparse" (400 arms x 15 steps);
+* with an action column (0/1 with probability 1/2, unrelated to the states; the tests then
+  condition on the current action, the toolkit's default) and without;
+* methods: asymptotic "g2" and "pearson" (df convention "observed", the default),
+  "bootstrap" (parametric, B = 99) and, after issue 10, "conditional" (Monte-Carlo
+  conditional test, B = 99) and "auto" (the default: asymptotic G² where Cochran's rule
+  holds, conditional otherwise);
+* order selection with ``max_order=4`` and 5-fold cross-validation over arms.
+
+Every panel's seed is fixed (SeedSequence of the cell), so a run is reproducible. Run::
+
+    OMP_NUM_THREADS=1 nice -n 10 python benchmarks/calibration.py --label after
+    # today's behaviour, from a read-only checkout of the code before issue 10:
+    git worktree add /tmp/wt10-before 8a2d026
+    OMP_NUM_THREADS=1 PYTHONPATH=/tmp/wt10-before nice -n 10 \\
+        python benchmarks/calibration.py --label before
+
+It writes ``benchmarks/results/calibration_tests_LABEL.csv`` (rejection rates) and
+``benchmarks/results/calibration_selection_LABEL.csv`` (share of panels on which each
+criterion selects the true order, and the mean selected order). ``--issue-check`` instead
+runs the data sets of issue 10's first paragraph (order-2 chain, 3 symbols, 400 arms of
+12-24 steps, an unrelated 0/1 action column) through the ``markovtest`` command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import io
+import time
+import warnings
+from contextlib import redirect_stdout
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+import markovtest.order as mo
+from markovtest import markov_test, select_order
+
+RESULTS = Path(__file__).parent / "results"
+DESIGNS = {"dense": (50, 200, 200), "sparse": (400, 15, 15)}
+LEVEL = 0.05
+
+
+def random_chain(k: int, order: int, rng: np.random.Generator) -> np.ndarray:
+    """An order-``order`` chain: one Dirichlet(1) row of next-state probabilities per context."""
+    return rng.dirichlet(np.ones(k), size=k**order)
+
+
+def simulate_panel(
+    probs: np.ndarray, k: int, order: int, n_arms: int, lengths: tuple[int, int],
+    actions: bool, rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """States (n_arms, max_len; NaN after each arm's end) and actions, vectorised over arms.
+
+    Context id = sum_j x[t-1-j] k**j; arm lengths uniform on ``lengths`` (inclusive).
+    """
+    n = rng.integers(lengths[0], lengths[1] + 1, size=n_arms)
+    width = int(n.max())
+    x = np.zeros((n_arms, width), dtype=np.int64)
+    x[:, :order] = rng.integers(0, k, size=(n_arms, order))
+    cum = np.cumsum(probs, axis=1)
+    powers = k ** np.arange(order)
+    u = rng.random((n_arms, width))
+    for t in range(order, width):
+        ctx = x[:, t - order:t][:, ::-1] @ powers if order else np.zeros(n_arms, np.int64)
+        x[:, t] = np.minimum((u[:, t, None] > cum[ctx]).sum(axis=1), k - 1)
+    states = x.astype(float)
+    gone = np.arange(width)[None, :] >= n[:, None]
+    states[gone] = np.nan
+    if not actions:
+        return states, None
+    acts = rng.integers(0, 2, size=(n_arms, width)).astype(float)
+    acts[gone] = np.nan
+    return states, acts
+
+
+def has_new_api() -> bool:
+    return "conditional" in (inspect.getdoc(markov_test) or "")
+
+
+def _pvalue(states, acts, h, method, n_boot, seed):
+    """p-value of h vs h+1 and whether a sparse-table warning was raised (None: no test)."""
+    name, _, when = method.partition(":")
+    kw = {"n_boot": n_boot, "random_state": seed} if name in (
+        "bootstrap", "conditional", "auto") else {}
+    prior = getattr(mo, "BOOT_PRIOR", None)
+    if when == "before":  # today's bootstrap: the unsmoothed fitted chain
+        mo.BOOT_PRIOR = 0.0
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = markov_test(states, order=h, method=name, actions=acts, **kw)
+    except ValueError:
+        return None
+    finally:
+        if prior is not None:
+            mo.BOOT_PRIOR = prior
+    return res.pvalue, any("sparse" in str(w.message).lower() for w in caught)
+
+
+def run_tests(states, acts, p, methods, n_boot, seed):
+    """p-values (and sparse-table warnings) of p vs p+1 (size) and p-1 vs p (power)."""
+    out = []
+    for kind, h in (("size", p), ("power", p - 1)):
+        for m in methods:
+            if kind == "power" and m.endswith(":before"):
+                continue  # its size is off: its power means nothing
+            got = _pvalue(states, acts, h, m, n_boot, seed)
+            if got is not None:
+                out.append({"kind": kind, "h": h, "method": m.replace(":", " "),
+                            "pvalue": got[0], "warned": got[1]})
+    return out
+
+
+def run_selection(states, acts, max_order, n_boot, seed):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        kw = {"n_boot": n_boot} if has_new_api() else {}
+        res = select_order(states, max_order=max_order, actions=acts, cv=5,
+                           random_state=seed, **kw)
+    sel = dict(res.selected)
+    if has_new_api():  # today's rule: the highest order whose test against h-1 rejects
+        rejected = [h for h in range(1, max_order + 1) if res.table.loc[h, "p_g2"] < LEVEL]
+        sel["test before"] = max(rejected, default=0)
+        # the forward rule, for comparison: raise h while h-1 vs h rejects
+        fwd = 0
+        while fwd < max_order and res.table.loc[fwd + 1, "pvalue"] <= LEVEL:
+            fwd += 1
+        sel["test forward"] = fwd
+    return sel
+
+
+def study(args: argparse.Namespace) -> None:
+    new = has_new_api()
+    methods = ["g2", "pearson", "bootstrap"] + (
+        ["bootstrap:before", "conditional", "auto"] if new else [])
+    rows, sel_rows = [], []
+    cells = [(k, p, d, a) for d in args.designs for a in (False, True)
+             for k in args.k for p in args.orders]
+    t0 = time.perf_counter()
+    for ci, (k, p, design, act) in enumerate(cells):
+        n_arms, lo, hi = DESIGNS[design]
+        seeds = np.random.SeedSequence([k, p, list(DESIGNS).index(design), int(act)]).spawn(
+            args.reps)
+        tests, sel = [], []
+        for r, ss in enumerate(seeds):
+            rng = np.random.default_rng(ss)
+            probs = random_chain(k, p, rng)
+            states, acts = simulate_panel(probs, k, p, n_arms, (lo, hi), act, rng)
+            seed = int(rng.integers(2**31))
+            tests += run_tests(states, acts, p, methods, args.n_boot, seed)
+            sel.append(run_selection(states, acts, args.max_order, args.n_boot_select, seed))
+        t = pd.DataFrame(tests)
+        for (kind, m), g in t.groupby(["kind", "method"], sort=False):
+            rej = g["pvalue"] <= LEVEL
+            quiet = ~g["warned"]
+            rows.append({
+                "design": design, "actions": act, "k": k, "true_order": p, "test": kind,
+                "h": int(g["h"].iloc[0]), "method": m, "n_panels": len(g),
+                "reject": rej.mean(), "warned": g["warned"].mean(),
+                "reject_unwarned": rej[quiet].mean() if quiet.any() else np.nan,
+                "n_unwarned": int(quiet.sum()),
+            })
+        s = pd.DataFrame(sel)
+        for crit in s.columns:
+            sel_rows.append({"design": design, "actions": act, "k": k, "true_order": p,
+                             "criterion": crit, "n_panels": len(s),
+                             "correct": (s[crit] == p).mean(), "under": (s[crit] < p).mean(),
+                             "over": (s[crit] > p).mean(), "mean_selected": s[crit].mean()})
+        print(f"[{ci + 1}/{len(cells)}] k={k} p={p} {design} actions={act}: "
+              f"{time.perf_counter() - t0:.0f} s", flush=True)
+    RESULTS.mkdir(exist_ok=True)
+    tests_df = pd.DataFrame(rows)
+    sel_df = pd.DataFrame(sel_rows)
+    lo_b, hi_b = stats.binom.interval(0.95, args.reps, LEVEL)
+    header = (f"# python benchmarks/calibration.py --label {args.label} --reps {args.reps} "
+              f"--n-boot {args.n_boot} --n-boot-select {args.n_boot_select} "
+              f"--max-order {args.max_order}; reject when p <= 0.05; binomial 95 % band "
+              f"around 5 % for {args.reps} panels: [{lo_b / args.reps:.3f}, "
+              f"{hi_b / args.reps:.3f}]\n")
+    for name, df in (("tests", tests_df), ("selection", sel_df)):
+        path = RESULTS / f"calibration_{name}_{args.label}.csv"
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(header)
+            df.to_csv(fh, index=False, float_format="%.4g")
+        print(f"wrote {path}")
+
+
+def issue_panel(rng: np.random.Generator) -> pd.DataFrame:
+    """One data set of issue 10's first paragraph, in long format."""
+    probs = random_chain(3, 2, rng)
+    states, acts = simulate_panel(probs, 3, 2, 400, (12, 24), True, rng)
+    arm, time_ = np.nonzero(~np.isnan(states))
+    return pd.DataFrame({"id": arm, "week": time_, "state": states[arm, time_].astype(int),
+                         "called": acts[arm, time_].astype(int)})
+
+
+def issue_check(args: argparse.Namespace) -> None:
+    """``markovtest --max-order 5 --cv 5 --format json`` on ``--reps`` first-paragraph panels."""
+    import json
+    import tempfile
+
+    from markovtest.cli import main
+
+    picks, p34 = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for r, ss in enumerate(np.random.SeedSequence(2026).spawn(args.reps)):
+            path = f"{tmp}/panel.csv"
+            issue_panel(np.random.default_rng(ss)).to_csv(path, index=False)
+            argv = [path, "--arm", "id", "--time", "week", "--state", "state", "--action",
+                    "called", "--max-order", "5", "--cv", "5", "--format", "json",
+                    "--seed", str(r)]
+            buf = io.StringIO()
+            with redirect_stdout(buf):
+                status = main(argv)
+            assert status == 0
+            doc = json.loads(buf.getvalue())
+            picks.append(doc["selected"])
+            row4 = next(t for t in doc["table"] if t["order"] == 4)
+            p34.append(row4.get("pvalue", row4["p_g2"]))
+    sel = pd.DataFrame(picks)
+    print(f"markovtest --max-order 5 --cv 5 on {args.reps} panels (order-2 chain, 3 symbols, "
+          "400 arms x 12-24 steps, unrelated 0/1 action column):")
+    print("share selecting order 2:", {c: round(float((sel[c] == 2).mean()), 3) for c in sel})
+    print("share with the default test of 3 vs 4 rejecting at 5 %:",
+          round(float(np.mean(np.asarray(p34) <= LEVEL)), 3))
+
+
+def merge(label: str, parts: list[str]) -> None:
+    """Concatenate partial runs (e.g. one per design, run in parallel) into one label."""
+    for name in ("tests", "selection"):
+        paths = [RESULTS / f"calibration_{name}_{part}.csv" for part in parts]
+        headers = [p.open(encoding="utf-8").readline() for p in paths]
+        df = pd.concat([pd.read_csv(p, comment="#") for p in paths], ignore_index=True)
+        out = RESULTS / f"calibration_{name}_{label}.csv"
+        with open(out, "w", encoding="utf-8") as fh:
+            fh.writelines(headers)
+            df.to_csv(fh, index=False, float_format="%.4g")
+        for p in paths:
+            p.unlink()
+        print(f"wrote {out}")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--label", default="after")
+    p.add_argument("--reps", type=int, default=200)
+    p.add_argument("--n-boot", type=int, default=99)
+    p.add_argument("--max-order", type=int, default=4)
+    p.add_argument("--n-boot-select", type=int, default=199,
+                   help="Monte-Carlo replicates of select_order's conditional tests")
+    p.add_argument("--k", type=int, nargs="+", default=[2, 3, 4])
+    p.add_argument("--orders", type=int, nargs="+", default=[1, 2, 3])
+    p.add_argument("--designs", nargs="+", default=list(DESIGNS), choices=list(DESIGNS))
+    p.add_argument("--issue-check", action="store_true")
+    p.add_argument("--merge", nargs="+", metavar="PART",
+                   help="concatenate the files of labels PART... into those of --label")
+    args = p.parse_args()
+    if args.merge:
+        merge(args.label, args.merge)
+    else:
+        issue_check(args) if args.issue_check else study(args)
+
+
+if __name__ == "__main__":
+    main()
