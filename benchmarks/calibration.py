@@ -114,8 +114,8 @@ def run_tests(states, acts, p, methods, n_boot, seed):
     out = []
     for kind, h in (("size", p), ("power", p - 1)):
         for m in methods:
-            if kind == "power" and m.endswith(":before"):
-                continue  # its size is off: its power means nothing
+            if kind == "power" and m.startswith("bootstrap"):
+                continue  # the bootstrap's cost goes to its size, the question of issue 10
             got = _pvalue(states, acts, h, m, n_boot, seed)
             if got is not None:
                 out.append({"kind": kind, "h": h, "method": m.replace(":", " "),
@@ -146,8 +146,22 @@ def study(args: argparse.Namespace) -> None:
     methods = ["g2", "pearson", "bootstrap"] + (
         ["bootstrap:before", "conditional", "auto"] if new else [])
     rows, sel_rows = [], []
-    cells = [(k, p, d, a) for d in args.designs for a in (False, True)
+    act_choices = {"both": (False, True), "no": (False,), "yes": (True,)}[args.actions]
+    cells = [(k, p, d, a) for d in args.designs for a in act_choices
              for k in args.k for p in args.orders]
+    lo_b, hi_b = stats.binom.interval(0.95, args.reps, LEVEL)
+    header = (f"# python benchmarks/calibration.py --label {args.label} --reps {args.reps} "
+              f"--n-boot {args.n_boot} --n-boot-select {args.n_boot_select} "
+              f"--max-order {args.max_order} --designs {' '.join(args.designs)} --k "
+              f"{' '.join(map(str, args.k))} --orders {' '.join(map(str, args.orders))} "
+              f"--actions {args.actions}; reject when p <= 0.05; binomial 95 % band "
+              f"around 5 % for {args.reps} panels: [{lo_b / args.reps:.3f}, "
+              f"{hi_b / args.reps:.3f}]\n")
+    RESULTS.mkdir(exist_ok=True)
+    paths = {name: RESULTS / f"calibration_{name}_{args.label}.csv"
+             for name in ("tests", "selection")}
+    for path in paths.values():
+        path.write_text(header, encoding="utf-8")
     t0 = time.perf_counter()
     for ci, (k, p, design, act) in enumerate(cells):
         n_arms, lo, hi = DESIGNS[design]
@@ -178,23 +192,14 @@ def study(args: argparse.Namespace) -> None:
                              "criterion": crit, "n_panels": len(s),
                              "correct": (s[crit] == p).mean(), "under": (s[crit] < p).mean(),
                              "over": (s[crit] > p).mean(), "mean_selected": s[crit].mean()})
+        for name, new_rows in (("tests", rows), ("selection", sel_rows)):
+            with open(paths[name], "a", encoding="utf-8") as fh:  # one cell at a time
+                pd.DataFrame(new_rows).to_csv(fh, index=False, header=ci == 0,
+                                              float_format="%.4g")
+        rows, sel_rows = [], []
         print(f"[{ci + 1}/{len(cells)}] k={k} p={p} {design} actions={act}: "
               f"{time.perf_counter() - t0:.0f} s", flush=True)
-    RESULTS.mkdir(exist_ok=True)
-    tests_df = pd.DataFrame(rows)
-    sel_df = pd.DataFrame(sel_rows)
-    lo_b, hi_b = stats.binom.interval(0.95, args.reps, LEVEL)
-    header = (f"# python benchmarks/calibration.py --label {args.label} --reps {args.reps} "
-              f"--n-boot {args.n_boot} --n-boot-select {args.n_boot_select} "
-              f"--max-order {args.max_order}; reject when p <= 0.05; binomial 95 % band "
-              f"around 5 % for {args.reps} panels: [{lo_b / args.reps:.3f}, "
-              f"{hi_b / args.reps:.3f}]\n")
-    for name, df in (("tests", tests_df), ("selection", sel_df)):
-        path = RESULTS / f"calibration_{name}_{args.label}.csv"
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(header)
-            df.to_csv(fh, index=False, float_format="%.4g")
-        print(f"wrote {path}")
+    print(f"wrote {paths['tests']} and {paths['selection']}")
 
 
 def issue_panel(rng: np.random.Generator) -> pd.DataFrame:
@@ -263,6 +268,8 @@ def main() -> None:
     p.add_argument("--k", type=int, nargs="+", default=[2, 3, 4])
     p.add_argument("--orders", type=int, nargs="+", default=[1, 2, 3])
     p.add_argument("--designs", nargs="+", default=list(DESIGNS), choices=list(DESIGNS))
+    p.add_argument("--actions", choices=["both", "no", "yes"], default="both",
+                   help="panels without an action column, with one, or both")
     p.add_argument("--issue-check", action="store_true")
     p.add_argument("--merge", nargs="+", metavar="PART",
                    help="concatenate the files of labels PART... into those of --label")

@@ -256,7 +256,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     >>> from markovtest.cli import main
     >>> main(["--dataset", "heartsteps", "--threshold", "100", "--max-order", "2",
     ...       "--format", "csv"])  # doctest: +ELLIPSIS
-    order,n_contexts,n_params,llf,aic,bic,g2,x2,df,p_g2,p_x2,rel_nll_improvement
+    order,n_contexts,n_params,llf,aic,bic,g2,x2,df,p_g2,p_x2,small_expected,method,pvalue,p_vs_max,rel_nll_improvement
     0,2,2,...
     0
     """

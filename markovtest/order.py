@@ -389,7 +389,8 @@ def markov_test(
     Warns
     -----
     SparseTableWarning
-        With ``method="g2"`` or ``"pearson"`` on tables that fail Cochran's rule.
+        With ``method`` ``"g2"``, ``"pearson"`` or ``"bootstrap"`` on tables that fail
+        Cochran's rule.
 
     See Also
     --------
@@ -410,12 +411,18 @@ def markov_test(
     --------
     >>> from markovtest import markov_test
     >>> x = [0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 1, 0, 0, 1, 1, 1, 0]
-    >>> res = markov_test(x, order=1, random_state=0)   # sparse: conditional test
-    >>> round(res.statistic, 3), res.method, res.pvalue
-    (9.941, 'conditional', 0.006)
-    >>> round(markov_test(x, order=1, method="bootstrap", n_boot=199,
-    ...                   random_state=1).pvalue, 3)
-    0.005
+    >>> res = markov_test(x, order=1, random_state=0)   # sparse: the conditional test
+    >>> round(res.statistic, 3), res.df, res.method, res.pvalue
+    (9.941, 2, 'conditional', 0.036)
+    >>> round(res.small_expected, 2), res.sparse         # Cochran's rule fails
+    (1.0, True)
+    >>> import numpy as np
+    >>> y = np.random.default_rng(0).integers(0, 2, size=500)
+    >>> res = markov_test(y, order=1)                    # dense: asymptotic G2
+    >>> res.method, round(res.pvalue, 3)
+    ('g2', 0.329)
+    >>> markov_test(y, order=1, method="bootstrap", n_boot=199, random_state=1).pvalue
+    0.38
     """
     order = check_order(order)
     parameters = check_parameters(parameters)
@@ -450,12 +457,22 @@ class OrderSelectionResults:
     table : pandas.DataFrame
         One row per order: ``n_contexts`` (observed), ``n_params``, ``llf``, ``aic``,
         ``bic``, ``rel_nll_improvement`` (in-sample, relative to order 1), the test of
-        order h-1 against h (``g2``, ``x2``, ``df``, ``p_g2``, ``p_x2``), and with
-        cross-validation ``cv_llf``, ``cv_nll_mean`` and ``cv_rel_nll_improvement``.
+        order h-1 against h (``g2``, ``x2``, ``df``, their asymptotic ``p_g2`` and
+        ``p_x2``, ``small_expected`` the share of expected counts below 5, ``method`` the
+        method of ``pvalue``), ``p_vs_max`` the p-value of order h against ``max_order``,
+        and with cross-validation ``cv_llf``, ``cv_nll_mean`` and
+        ``cv_rel_nll_improvement``.
     selected : dict
-        Order chosen by ``"aic"``, ``"bic"``, ``"test"`` (the highest h whose test
-        against h-1 is rejected at ``level``; 0 if none is) and ``"cv"`` (largest held-out
-        log-likelihood) when cross-validation was run.
+        Order chosen by ``"aic"``, ``"bic"``, ``"test"`` (the smallest h whose test
+        against ``max_order`` is not rejected at ``level``; ``max_order`` if every one
+        is) and ``"cv"`` (largest held-out log-likelihood) when cross-validation was run.
+    method : str
+        Test method asked for (``"auto"`` by default).
+    n_boot : int
+        Monte-Carlo replicates of the conditional and bootstrap tests.
+    warnings : list of str
+        Sparse-table warnings of asymptotic or bootstrap tests (also issued as
+        :class:`~markovtest.SparseTableWarning`), printed by :meth:`summary`.
     nobs : int
         Number of targets, the same for every order.
     start : int
@@ -532,7 +549,7 @@ class OrderSelectionResults:
         --------
         >>> from markovtest import select_order
         >>> select_order([0, 0, 1, 1] * 10, max_order=2, random_state=0).test_description()
-        'tests (method auto): conditional Monte-Carlo (B=999) at orders 1, 2'
+        'tests (method auto): asymptotic G2 at order 1; conditional Monte-Carlo (B=999) at order 2'
         """
         used = self.table["method"].iloc[1:]
         parts = []
@@ -542,7 +559,8 @@ class OrderSelectionResults:
                 name = {"g2": "asymptotic G2", "pearson": "asymptotic X2",
                         "conditional": f"conditional Monte-Carlo (B={self.n_boot})",
                         "bootstrap": f"parametric bootstrap (B={self.n_boot})"}[m]
-                parts.append(f"{name} at orders {', '.join(orders)}")
+                plural = "s" if len(orders) > 1 else ""
+                parts.append(f"{name} at order{plural} {', '.join(orders)}")
         return f"tests (method {self.method}): " + "; ".join(parts or ["none"])
 
     def plot(self, ax: Any = None) -> Any:
@@ -620,6 +638,15 @@ def select_order(
     probabilities minus the observed contexts (Berchtold & Raftery 2002). On sparse tables
     they can flip a conclusion; they agree when every context and transition is observed.
 
+    **The test criterion.** ``selected["test"]`` is the smallest h whose test against
+    ``max_order`` (Anderson & Goodman 1957, section 3.4: order h against order H on the
+    tables of the order-h contexts, with ``G² = 2 (llf(H) - llf(h))``) is not rejected.
+    The hypotheses "order <= h" are nested, so this step-up sequence needs no
+    multiplicity correction: it selects an order above the true one p only when the test
+    of the true null p against H rejects, with probability at most ``level``. Testing
+    against ``max_order`` rather than h+1 keeps a dependence that skips a lag (s[t] on
+    s[t-2] only) from stopping the search early. Its power is that of a test with many df.
+
     Parameters
     ----------
     data : Panel, sequence, list of sequences or 2-D array
@@ -640,9 +667,16 @@ def select_order(
     alpha : float, default=0.5
         Additive smoothing of the held-out predictions.
     level : float, default=0.05
-        Significance level of the sequential test choice.
+        Significance level of the test criterion (rejected when ``p <= level``).
+    method : {"auto", "g2", "pearson", "conditional", "bootstrap"}, default="auto"
+        Method of the ``pvalue`` and ``p_vs_max`` columns (see
+        :func:`markov_test`): ``"auto"`` is the asymptotic G² where the tables meet
+        Cochran's rule and the Monte-Carlo conditional test elsewhere. ``"g2"``,
+        ``"pearson"`` and ``"bootstrap"`` warn on sparse tables.
+    n_boot : int, default=999
+        Monte-Carlo replicates per test of the conditional and bootstrap methods.
     random_state : int or numpy.random.Generator, optional
-        Seed of the fold assignment.
+        Seed of the fold assignment and of the Monte-Carlo tests (separate streams).
 
     Returns
     -------
@@ -653,9 +687,15 @@ def select_order(
     ValueError
         If no trajectory is longer than ``start``, or an argument is invalid.
 
+    Warns
+    -----
+    SparseTableWarning
+        With ``method`` ``"g2"``, ``"pearson"`` or ``"bootstrap"`` when a test's tables
+        fail Cochran's rule.
+
     See Also
     --------
-    markov_test : One test of order h against h+1, with a bootstrap option.
+    markov_test : One test of order h against h+1.
 
     Examples
     --------
@@ -665,17 +705,20 @@ def select_order(
     >>> x = [0, 1]
     >>> for _ in range(3000):   # an order-2 chain: repeat s[t-1] with probability 0.9
     ...     x.append(x[-2] if rng.random() < 0.9 else 1 - x[-2])
-    >>> res = select_order(x, max_order=4)
+    >>> res = select_order(x, max_order=4, random_state=0)
     >>> res.selected
     {'aic': 2, 'bic': 2, 'test': 2}
-    >>> res.table[["llf", "n_params", "bic", "df", "p_g2"]].round(3)
-                llf  n_params       bic    df   p_g2
+    >>> res.table[["llf", "n_params", "bic", "df", "method", "pvalue", "p_vs_max"]].round(3)
+                llf  n_params       bic    df       method  pvalue  p_vs_max
     order
-    0     -2075.811         1  4159.627  <NA>    NaN
-    1     -2075.478         2  4166.968     1  0.415
-    2      -959.317         4  1950.658     2  0.000
-    3      -956.374         8  1976.794     4  0.208
-    4      -954.522        16  2037.134     8  0.883
+    0     -2075.811         1  4159.627  <NA>          NaN     NaN     0.001
+    1     -2075.478         2  4166.968     1           g2   0.415     0.001
+    2      -959.317         4  1950.658     2           g2   0.000     0.716
+    3      -956.374         8  1976.794     4           g2   0.208     0.948
+    4      -954.522        16  2037.134     8  conditional   0.946       NaN
+
+    Order 0 against 1 is not rejected (``s[t]`` depends on ``s[t-2]`` only), but order 0
+    and order 1 against order 4 are: the test criterion selects 2.
     """
     max_order = check_order(max_order, "max_order")
     parameters = check_parameters(parameters)

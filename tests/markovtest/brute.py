@@ -102,3 +102,104 @@ def heldout(train_seqs, train_acts, test_seqs, test_acts, order, max_order, mode
             total += math.log(p)
     del symbols
     return total
+
+
+def nested_tables(seqs, acts, order, mode="none", start=None, high_order=None):
+    """{order-``order`` context: {order-``high_order`` context: Counter(next)}} on the
+    targets of ``high_order`` (default ``order + 1``)."""
+    high_order = order + 1 if high_order is None else high_order
+    high = counts(seqs, acts, high_order, mode, start)
+    out = defaultdict(dict)
+    for c_high, row in high.items():
+        c_low = c_high
+        for j in range(high_order, order, -1):
+            c_low = suffix(c_low, j, mode)
+        out[c_low][c_high] = row
+    return out
+
+
+def cochran(seqs, acts, order, mode="none"):
+    """Share of expected counts below 5 and the smallest one, over the tables of the test of
+    ``order`` against ``order + 1`` with at least two extensions and two next states."""
+    expected = []
+    for rows in nested_tables(seqs, acts, order, mode).values():
+        col = Counter()
+        for row in rows.values():
+            col.update(row)
+        nxt = [s for s, v in col.items() if v]
+        if len(rows) < 2 or len(nxt) < 2:
+            continue
+        n = sum(col.values())
+        for row in rows.values():
+            for s in nxt:
+                expected.append(sum(row.values()) * col[s] / n)
+    if not expected:
+        return 0.0, math.inf
+    return sum(e < 5 for e in expected) / len(expected), min(expected)
+
+
+def nonzero_params(table):
+    """Berchtold & Raftery: non-zero estimated probabilities minus contexts."""
+    return sum(1 for row in table.values() for v in row.values() if v) - len(table)
+
+
+def g2_of(rows, n_by_col=None):
+    """G² of one (extension x next) table {extension: Counter(next)}."""
+    col = Counter()
+    for row in rows.values():
+        col.update(row)
+    n = sum(col.values())
+    total = 0.0
+    for row in rows.values():
+        r = sum(row.values())
+        for s, o in row.items():
+            if o:
+                total += 2 * o * math.log(o / (r * col[s] / n))
+    return total
+
+
+def _tables_with_margins(rows, cols):
+    """Every non-negative integer table with the given row and column sums."""
+    if len(rows) == 1:
+        yield [list(cols)]
+        return
+    def fill(j, left, cols_left, acc):
+        if j == len(cols) - 1:
+            if left <= cols_left[j]:
+                yield acc + [left]
+            return
+        for v in range(min(left, cols_left[j]) + 1):
+            yield from fill(j + 1, left - v, cols_left, acc + [v])
+    for first in fill(0, rows[0], cols, []):
+        rest = [c - v for c, v in zip(cols, first)]
+        for tail in _tables_with_margins(rows[1:], rest):
+            yield [first] + tail
+
+
+def exact_conditional_pvalue(seqs, acts, order, mode="none"):
+    """P(sum of table G² >= observed) with every table drawn independently from the
+    multivariate hypergeometric law given its margins, by full enumeration."""
+    dist = {0.0: 1.0}
+    observed = 0.0
+    for rows in nested_tables(seqs, acts, order, mode).values():
+        col = Counter()
+        for row in rows.values():
+            col.update(row)
+        syms = sorted(s for s, v in col.items() if v)
+        r = [sum(row.values()) for row in rows.values()]
+        c = [col[s] for s in syms]
+        n = sum(r)
+        observed += g2_of(rows)
+        law = defaultdict(float)
+        const = (sum(math.lgamma(v + 1) for v in r) + sum(math.lgamma(v + 1) for v in c)
+                 - math.lgamma(n + 1))
+        for tab in _tables_with_margins(r, c):
+            logp = const - sum(math.lgamma(v + 1) for line in tab for v in line)
+            t = g2_of({i: Counter(dict(zip(syms, line))) for i, line in enumerate(tab)})
+            law[round(t, 9)] += math.exp(logp)
+        new = defaultdict(float)
+        for a, pa in dist.items():
+            for b, pb in law.items():
+                new[round(a + b, 9)] += pa * pb
+        dist = new
+    return sum(p for t, p in dist.items() if t >= observed - 1e-7)

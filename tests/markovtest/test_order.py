@@ -1,4 +1,5 @@
 import math
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -7,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from markovtest import fit_chain, markov_test, select_order
+from markovtest import SparseTableWarning, fit_chain, markov_test, select_order
 
 from . import brute
 from .strategies import panels
@@ -22,8 +23,17 @@ def test_markov_test_matches_brute_force(data, order, mode):
     n = sum(sum(r.values()) for r in brute.counts(seqs, acts, order + 1, mode).values())
     assume(n > 0)
     g2, x2, df = brute.nested_test(seqs, acts, order, mode)
-    res_g = markov_test(seqs, order, actions=acts, action_context=mode)
-    res_x = markov_test(seqs, order, method="pearson", actions=acts, action_context=mode)
+    share, smallest = brute.cochran(seqs, acts, order, mode)
+    sparse = share > 0.2 or smallest < 1
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res_g = markov_test(seqs, order, method="g2", actions=acts, action_context=mode)
+        res_x = markov_test(seqs, order, method="pearson", actions=acts, action_context=mode)
+    assert len(caught) == 2 * sparse
+    assert all(issubclass(w.category, SparseTableWarning) for w in caught)
+    assert res_g.small_expected == pytest.approx(share)
+    assert res_g.min_expected == pytest.approx(smallest)
+    assert res_g.sparse == sparse
     assert res_g.statistic == pytest.approx(max(g2, 0.0), abs=1e-8)
     assert res_x.statistic == pytest.approx(x2, abs=1e-8)
     assert res_g.df == res_x.df == df
@@ -91,15 +101,119 @@ def test_selection_finds_order_two():
     assert res.table["cv_llf"].notna().all()
 
 
+def nonzero_df(seqs, order):
+    """Brute-force nonzero df: difference of non-zero probabilities minus contexts."""
+    high = brute.counts(seqs, None, order + 1)
+    low = brute.counts(seqs, None, order, sample_order=order + 1)
+    return brute.nonzero_params(high) - brute.nonzero_params(low)
+
+
 def test_df_conventions_differ_on_sparse_tables():
     # three symbols but only a few transitions observed
     x = [0, 1, 2, 0, 1, 2, 0, 2, 1, 0, 1, 2, 0, 1, 2]
-    dfs = {p: markov_test(x, order=1, parameters=p).df for p in ("full", "observed", "nonzero")}
+    with pytest.warns(SparseTableWarning):
+        dfs = {p: markov_test(x, order=1, method="g2", parameters=p).df
+               for p in ("full", "observed", "nonzero")}
     assert dfs["full"] == (9 - 3) * 2
-    assert dfs["observed"] < dfs["full"]
-    assert dfs["nonzero"] == dfs["nonzero"]  # defined
-    g2 = brute.nested_test([x], None, 1)[2]
-    assert dfs["observed"] == g2
+    observed = brute.nested_test([x], None, 1)[2]
+    assert dfs["observed"] == observed == 3
+    # nonzero: 7 non-zero probabilities in 6 order-2 contexts (1) minus 6 in 3 order-1
+    # contexts (3) = -2, below 1, so the documented rule falls back to the observed df
+    assert nonzero_df([x], 1) == -2
+    assert dfs["nonzero"] == observed
+
+
+@pytest.mark.parametrize(
+    ("x", "order", "raw", "observed"),
+    [
+        ([0, 1] * 10, 0, -1, 1),                    # alternating: the most non-Markov data
+        ([0, 0, 1, 1] * 10, 1, -2, 2),
+        ([0, 1, 2, 0, 1, 2, 0, 2, 1, 0, 1, 2, 0, 1, 2], 1, -2, 3),
+        ([0, 0, 1, 0, 1, 1, 1, 0, 0, 1, 0, 1, 1, 0, 0, 0, 1, 1, 0, 1] * 3, 0, 1, 1),
+        ([0, 0, 1, 0, 1, 1, 1, 0, 0, 1, 0, 1, 1, 0, 0, 0, 1, 1, 0, 1] * 3, 2, 2, 4),
+    ],
+)
+@pytest.mark.filterwarnings("ignore::markovtest.SparseTableWarning")
+def test_nonzero_df_is_never_below_one(x, order, raw, observed):
+    assert nonzero_df([x], order) == raw
+    assert brute.nested_test([x], None, order)[2] == observed
+    res = markov_test(x, order=order, method="g2", parameters="nonzero")
+    assert res.df == (raw if raw >= 1 else observed)
+    assert res.df >= 1 and 0 <= res.pvalue <= 1
+    if order == 0 and raw < 1:  # the alternating sequence is rejected, not NaN
+        assert res.pvalue < 1e-4
+
+
+def test_conditional_test_matches_exact_enumeration():
+    # two small tables (order 1 against 2, binary): the exact conditional p-value by
+    # enumerating every table with the observed margins, against B = 20,000 draws
+    x = [0, 0, 1, 0, 1, 1, 0, 0, 0, 1, 1, 1, 0, 1, 0, 0, 1, 1, 0, 1, 1, 0, 0, 1]
+    exact = brute.exact_conditional_pvalue([x], None, 1)
+    res = markov_test(x, order=1, method="conditional", n_boot=20_000, random_state=3)
+    se = math.sqrt(exact * (1 - exact) / 20_000)
+    assert 0.05 < exact < 0.95
+    assert abs(res.pvalue - exact) < 4 * se + 1e-4
+    assert res.method == "conditional" and res.n_boot == 20_000
+    assert res.statistic == pytest.approx(brute.nested_test([x], None, 1)[0])
+    again = markov_test(x, order=1, method="conditional", n_boot=999, random_state=3)
+    assert again.pvalue == markov_test(x, order=1, method="conditional", n_boot=999,
+                                       random_state=3).pvalue
+
+
+def test_auto_uses_g2_on_dense_and_conditional_on_sparse_tables():
+    rng = np.random.default_rng(0)
+    dense = rng.integers(0, 2, size=2000)
+    res = markov_test(dense, order=1)
+    assert res.method == "g2" and not res.sparse and res.n_boot == 0
+    assert res.pvalue == markov_test(dense, order=1, method="g2").pvalue
+    sparse = rng.integers(0, 3, size=60)
+    res = markov_test(sparse, order=2, random_state=0)
+    assert res.method == "conditional" and res.sparse and res.n_boot == 999
+    with pytest.warns(SparseTableWarning, match="method='conditional'"):
+        markov_test(sparse, order=2, method="pearson")
+    with pytest.warns(SparseTableWarning, match="parametric bootstrap"):
+        markov_test(sparse, order=2, method="bootstrap", n_boot=9, random_state=0)
+
+
+def test_selection_tests_against_max_order():
+    rng = np.random.default_rng(5)
+    x = rng.integers(0, 2, size=(4, 400))
+    res = select_order(x, max_order=3, random_state=0)
+    llf = res.table["llf"]
+    for h in range(3):  # dense tables: auto is the asymptotic G2 of h against max_order
+        rows = brute.nested_tables(list(x), None, h, high_order=3)
+        df = 0
+        for tab in rows.values():
+            nxt = {s for row in tab.values() for s, v in row.items() if v}
+            df += (len(tab) - 1) * (len(nxt) - 1)
+        assert res.table.loc[h, "p_vs_max"] == pytest.approx(
+            stats.chi2.sf(2 * (llf[3] - llf[h]), df))
+    assert math.isnan(res.table.loc[3, "p_vs_max"])
+    assert res.table["method"].tolist()[1:] == ["g2"] * 3
+    assert res.warnings == [] and res.selected["test"] == 0
+
+
+def test_selection_rule_finds_a_skipped_lag():
+    # s[t] repeats s[t-2]: order 0 against 1 has no power at all, order 2 is the truth
+    x = order2_chain(3000, np.random.default_rng(1), p=0.9)
+    res = select_order(x, max_order=4, random_state=0)
+    assert res.table.loc[1, "pvalue"] > 0.05          # a forward rule would stop at 0
+    assert res.table.loc[0, "p_vs_max"] <= 0.05
+    assert res.selected["test"] == 2
+
+
+def test_select_order_warns_on_sparse_asymptotic_tests():
+    rng = np.random.default_rng(2)
+    x = rng.integers(0, 3, size=(20, 12))
+    with pytest.warns(SparseTableWarning, match="sparse tables in the test of"):
+        res = select_order(x, max_order=3, method="g2")
+    assert res.warnings and "Cochran" in res.warnings[0]
+    assert any(line.startswith("warning: sparse tables") for line in res.summary().splitlines())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        quiet = select_order(x, max_order=3, random_state=0, n_boot=99)
+    assert quiet.warnings == [] and "conditional Monte-Carlo (B=99)" in quiet.summary()
+    assert set(quiet.table["method"].iloc[1:]) <= {"g2", "conditional"}
 
 
 def test_bootstrap_is_seeded_and_calibrated():
@@ -148,7 +262,7 @@ def test_summary_and_plot(tmp_path):
     [
         ({"order": -1}, "order must be a non-negative integer"),
         ({"order": 1.5}, "order must be a non-negative integer"),
-        ({"method": "chi"}, "method must be 'g2', 'pearson' or 'bootstrap'"),
+        ({"method": "chi"}, "method must be one of 'auto', 'g2', 'pearson'"),
         ({"parameters": "all"}, "parameters must be 'full', 'observed' or 'nonzero'"),
         ({"start": 1}, r"start \(1\) must be at least order \+ 1 \(2\)"),
         ({"method": "bootstrap", "n_boot": 0}, "n_boot must be a positive integer"),
