@@ -123,11 +123,11 @@ def run_tests(states, acts, p, methods, n_boot, seed):
     return out
 
 
-def run_selection(states, acts, max_order, n_boot, seed):
+def run_selection(states, acts, max_order, n_boot, seed, cv=5):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         kw = {"n_boot": n_boot} if has_new_api() else {}
-        res = select_order(states, max_order=max_order, actions=acts, cv=5,
+        res = select_order(states, max_order=max_order, actions=acts, cv=cv,
                            random_state=seed, **kw)
     sel = dict(res.selected)
     if has_new_api():  # today's rule: the highest order whose test against h-1 rejects
@@ -154,7 +154,8 @@ def study(args: argparse.Namespace) -> None:
               f"--n-boot {args.n_boot} --n-boot-select {args.n_boot_select} "
               f"--max-order {args.max_order} --designs {' '.join(args.designs)} --k "
               f"{' '.join(map(str, args.k))} --orders {' '.join(map(str, args.orders))} "
-              f"--actions {args.actions}; reject when p <= 0.05; binomial 95 % band "
+              f"--actions {args.actions} --boot-k {' '.join(map(str, args.boot_k))}; "
+              f"reject when p <= 0.05; binomial 95 % band "
               f"around 5 % for {args.reps} panels: [{lo_b / args.reps:.3f}, "
               f"{hi_b / args.reps:.3f}]\n")
     RESULTS.mkdir(exist_ok=True)
@@ -168,12 +169,13 @@ def study(args: argparse.Namespace) -> None:
         seeds = np.random.SeedSequence([k, p, list(DESIGNS).index(design), int(act)]).spawn(
             args.reps)
         tests, sel = [], []
-        for r, ss in enumerate(seeds):
+        for ss in seeds:
             rng = np.random.default_rng(ss)
             probs = random_chain(k, p, rng)
             states, acts = simulate_panel(probs, k, p, n_arms, (lo, hi), act, rng)
             seed = int(rng.integers(2**31))
-            tests += run_tests(states, acts, p, methods, args.n_boot, seed)
+            use = [m for m in methods if k in args.boot_k or not m.startswith("bootstrap")]
+            tests += run_tests(states, acts, p, use, args.n_boot, seed)
             sel.append(run_selection(states, acts, args.max_order, args.n_boot_select, seed))
         t = pd.DataFrame(tests)
         for (kind, m), g in t.groupby(["kind", "method"], sort=False):
@@ -242,6 +244,147 @@ def issue_check(args: argparse.Namespace) -> None:
           round(float(np.mean(np.asarray(p34) <= LEVEL)), 3))
 
 
+def causes(args: argparse.Namespace) -> None:
+    """Why the tests of today's code fail on first-paragraph panels: one row per test.
+
+    Mean G², X² and df (observed and full), the share of expected counts below 5, and the
+    rejection rate at 5 % of G² and X² with either df, today's bootstrap (the unsmoothed
+    fitted chain) and the smoothed one (B = ``--n-boot``), and the conditional test.
+    """
+    from markovtest.counts import count, encode
+
+    rows, sel_rows = [], []
+    for act in (False, True):
+        for r, ss in enumerate(np.random.SeedSequence([2026, int(act)]).spawn(args.reps)):
+            rng = np.random.default_rng(ss)
+            states, acts = simulate_panel(random_chain(3, 2, rng), 3, 2, 400, (12, 24), act,
+                                          rng)
+            enc = encode(states, acts)
+            for h in (2, 3, 4):
+                high = count(enc, h + 1, h + 1)
+                obs, full = mo.nested_statistics(high, "observed"), mo.nested_statistics(
+                    high, "full")
+                row = {"actions": act, "test": f"{h} vs {h + 1}", "g2": obs.g2, "x2": obs.x2,
+                       "df_observed": obs.df, "df_full": full.df,
+                       "share_expected_below_5": obs.small_expected,
+                       "reject_g2_observed_df": mo.chi2_sf(obs.g2, obs.df) <= LEVEL,
+                       "reject_x2_observed_df": mo.chi2_sf(obs.x2, obs.df) <= LEVEL,
+                       "reject_g2_full_df": mo.chi2_sf(obs.g2, full.df) <= LEVEL}
+                for name in ("bootstrap:before", "bootstrap", "conditional"):
+                    got = _pvalue(states, acts, h, name, args.n_boot, r)
+                    row[f"reject_{name.replace(':', '_')}"] = got[0] <= LEVEL
+                rows.append(row)
+            picks = run_selection(states, acts, 5, args.n_boot, r, cv=None)
+            sel_rows.append({"actions": act, **{c: v == 2 for c, v in picks.items()},
+                             "test before picks 5": picks["test before"] == 5})
+    sel = pd.DataFrame(sel_rows).groupby("actions").mean().reset_index()
+    path = RESULTS / "calibration_causes_selection.csv"
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(f"# python benchmarks/calibration.py --causes --reps {args.reps} --n-boot "
+                 f"{args.n_boot}: share of first-paragraph panels on which each criterion of "
+                 "select_order(max_order=5) selects order 2\n")
+        sel.to_csv(fh, index=False, float_format="%.4g")
+    print(sel.round(3).to_string(index=False))
+    df = pd.DataFrame(rows).groupby(["actions", "test"], sort=False).mean().reset_index()
+    path = RESULTS / "calibration_causes.csv"
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(f"# python benchmarks/calibration.py --causes --reps {args.reps} --n-boot "
+                 f"{args.n_boot}: first-paragraph panels (order-2 chain, 3 symbols, 400 arms "
+                 "x 12-24 steps), means over panels; reject at p <= 0.05\n")
+        df.to_csv(fh, index=False, float_format="%.4g")
+    print(df.round(3).to_string(index=False))
+    print(f"wrote {path}")
+
+
+def _pct(rate: float, n: int, check: bool = True) -> str:
+    """A rejection rate in %, with ``!`` when outside the binomial 95 % band around 5 %."""
+    if n == 0 or rate != rate:
+        return "-"
+    lo, hi = stats.binom.interval(0.95, n, LEVEL)
+    flag = " !" if check and not lo / n <= rate <= hi / n else ""
+    return f"{100 * rate:.1f}{flag}"
+
+
+def tables(label: str) -> None:
+    """The docs' tables (plain CSV, read by the page's csv-table directives)."""
+    t = pd.read_csv(RESULTS / f"calibration_tests_{label}.csv", comment="#")
+    sel = pd.read_csv(RESULTS / f"calibration_selection_{label}.csv", comment="#")
+    keys = ["design", "actions", "k", "true_order"]
+    names = {"design": "panel", "actions": "actions", "k": "k", "true_order": "order"}
+
+    def wide(df, kind, cols, unwarned=()):
+        out = []
+        for key, g in df[df["test"] == kind].groupby(keys, sort=False):
+            row = {names[c]: v for c, v in zip(keys, key, strict=True)}
+            row["actions"] = "yes" if row["actions"] else "no"
+            by = g.set_index("method")
+            for col, (m, quiet) in cols.items():
+                if m not in by.index:
+                    row[col] = "-"
+                    continue
+                r = by.loc[m]
+                if quiet:
+                    row[col] = _pct(r["reject_unwarned"], int(r["n_unwarned"]))
+                else:
+                    row[col] = _pct(r["reject"], int(r["n_panels"]), kind == "size")
+            for col, m in unwarned:
+                row[col] = f"{100 * by.loc[m, 'warned']:.0f}" if m in by.index else "-"
+            out.append(row)
+        return pd.DataFrame(out)
+
+    before = wide(t, "size", {"G2": ("g2", False), "X2": ("pearson", False),
+                              "bootstrap": ("bootstrap before", False)})
+    after = wide(t, "size", {"auto (default)": ("auto", False),
+                             "conditional": ("conditional", False),
+                             "G2 unwarned": ("g2", True), "X2 unwarned": ("pearson", True),
+                             "bootstrap unwarned": ("bootstrap", True),
+                             "bootstrap all": ("bootstrap", False)},
+                 unwarned=[("% warned (G2)", "g2")])
+    power = wide(t, "power", {"auto (default)": ("auto", False),
+                              "conditional": ("conditional", False), "G2": ("g2", False),
+                              "X2": ("pearson", False)})
+    out = {"size_before": before, "size_after": after, "power": power}
+    for crit_set, name in (({"aic": "AIC", "bic": "BIC", "test before": "test", "cv": "CV"},
+                            "selection_before"),
+                           ({"aic": "AIC", "bic": "BIC", "test": "test",
+                             "test forward": "forward", "cv": "CV"}, "selection_after")):
+        rows = []
+        for key, g in sel.groupby(keys, sort=False):
+            row = {names[c]: v for c, v in zip(keys, key, strict=True)}
+            row["actions"] = "yes" if row["actions"] else "no"
+            by = g.set_index("criterion")
+            for c, col in crit_set.items():
+                row[col] = f"{100 * by.loc[c, 'correct']:.0f}" if c in by.index else "-"
+            rows.append(row)
+        out[name] = pd.DataFrame(rows)
+    if (RESULTS / "calibration_causes.csv").exists():
+        c = pd.read_csv(RESULTS / "calibration_causes.csv", comment="#")
+        out["causes"] = pd.DataFrame({
+            "actions": np.where(c["actions"], "yes", "no"), "test": c["test"],
+            "mean G2": c["g2"].round(1), "mean X2": c["x2"].round(1),
+            "df observed": c["df_observed"].round(1), "df full": c["df_full"].round(0),
+            "% E < 5": (100 * c["share_expected_below_5"]).round(0),
+            "G2 (obs. df)": (100 * c["reject_g2_observed_df"]).round(1),
+            "X2 (obs. df)": (100 * c["reject_x2_observed_df"]).round(1),
+            "G2 (full df)": (100 * c["reject_g2_full_df"]).round(1),
+            "bootstrap today": (100 * c["reject_bootstrap_before"]).round(1),
+            "bootstrap smoothed": (100 * c["reject_bootstrap"]).round(1),
+            "conditional": (100 * c["reject_conditional"]).round(1),
+        })
+        c = pd.read_csv(RESULTS / "calibration_causes_selection.csv", comment="#")
+        out["causes_selection"] = pd.DataFrame({
+            "actions": np.where(c["actions"], "yes", "no"),
+            **{col: (100 * c[key]).round(0) for col, key in (
+                ("AIC", "aic"), ("BIC", "bic"), ("test, today's rule", "test before"),
+                ("today's rule picks 5", "test before picks 5"),
+                ("test, forward", "test forward"), ("test, new rule", "test"))},
+        })
+    for name, df in out.items():
+        path = RESULTS / f"calibration_table_{name}.csv"
+        df.to_csv(path, index=False)
+        print(f"wrote {path}")
+
+
 def merge(label: str, parts: list[str]) -> None:
     """Concatenate partial runs (e.g. one per design, run in parallel) into one label."""
     for name in ("tests", "selection"):
@@ -263,7 +406,9 @@ def main() -> None:
     p.add_argument("--reps", type=int, default=200)
     p.add_argument("--n-boot", type=int, default=99)
     p.add_argument("--max-order", type=int, default=4)
-    p.add_argument("--n-boot-select", type=int, default=199,
+    p.add_argument("--boot-k", type=int, nargs="+", default=[3],
+                   help="run the (costly) bootstrap only on cells with these k")
+    p.add_argument("--n-boot-select", type=int, default=99,
                    help="Monte-Carlo replicates of select_order's conditional tests")
     p.add_argument("--k", type=int, nargs="+", default=[2, 3, 4])
     p.add_argument("--orders", type=int, nargs="+", default=[1, 2, 3])
@@ -271,11 +416,19 @@ def main() -> None:
     p.add_argument("--actions", choices=["both", "no", "yes"], default="both",
                    help="panels without an action column, with one, or both")
     p.add_argument("--issue-check", action="store_true")
+    p.add_argument("--tables", action="store_true",
+                   help="write the docs' tables from the results of --label")
+    p.add_argument("--causes", action="store_true",
+                   help="measure the causes of today's miscalibration (first-paragraph panels)")
     p.add_argument("--merge", nargs="+", metavar="PART",
                    help="concatenate the files of labels PART... into those of --label")
     args = p.parse_args()
     if args.merge:
         merge(args.label, args.merge)
+    elif args.causes:
+        causes(args)
+    elif args.tables:
+        tables(args.label)
     else:
         issue_check(args) if args.issue_check else study(args)
 

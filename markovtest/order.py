@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -299,11 +299,11 @@ def _check_n_boot(n_boot: Any) -> int:
     return int(n_boot)
 
 
-def _check_method(method: Any) -> str:
+def _check_method(method: Any) -> TestMethod:
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}; "
                          f"got {method!r}")
-    return str(method)
+    return cast(TestMethod, method)
 
 
 def mc_generator(random_state: Any) -> np.random.Generator:
@@ -728,6 +728,12 @@ def select_order(
     alpha = check_alpha(alpha)
     method = _check_method(method)
     n_boot = _check_n_boot(n_boot)
+    if method in ("auto", "conditional", "bootstrap") and 1 / (n_boot + 1) > level:
+        raise ValueError(
+            f"n_boot={n_boot} is too small for level={level}: the smallest Monte-Carlo "
+            f"p-value is 1/(n_boot + 1) = {1 / (n_boot + 1):.3g}, so no test could reject; "
+            f"use n_boot >= {int(np.ceil(1 / level)) - 1}"
+        )
     enc = encode(data, actions, action_context)
     top = count(enc, max_order, start)
     if top.n_targets == 0:
@@ -790,4 +796,3 @@ def select_order(
         selected["cv"] = int(np.argmax(cv_llf))
     return OrderSelectionResults(table, selected, top, start, parameters, cv, level, method,
                                  n_boot, notes)
-    return res

@@ -17,7 +17,13 @@ import matplotlib
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 
-from markovtest import arx_order_test, discretize, markov_test, select_order  # noqa: E402
+from markovtest import (  # noqa: E402
+    SparseTableWarning,
+    arx_order_test,
+    discretize,
+    markov_test,
+    select_order,
+)
 from markovtest.datasets import load_heartsteps  # noqa: E402
 
 THRESHOLD = 100  # steps in the 30 minutes after a decision point
@@ -38,7 +44,8 @@ def main(out: Path) -> None:
 
     res = select_order(binary, max_order=7, cv=5, random_state=0)
     (out / "heartsteps_order.txt").write_text(res.summary() + "\n")
-    cols = ["rel_nll_improvement", "cv_rel_nll_improvement", "aic", "bic", "p_g2"]
+    cols = ["rel_nll_improvement", "cv_rel_nll_improvement", "aic", "bic", "p_g2", "method",
+            "pvalue", "p_vs_max"]
     (out / "heartsteps_curve.txt").write_text(
         res.table.loc[1:, cols].to_string(float_format=lambda v: f"{v:.4f}") + "\n"
         + f"selected: {res.selected}\n"
@@ -49,18 +56,31 @@ def main(out: Path) -> None:
     ax.figure.savefig(out / "heartsteps_order.png", dpi=110)
 
     lines = []
-    for method in ("g2", "pearson", "bootstrap"):
-        for order in (1, 4):
-            r = markov_test(binary, order=order, method=method, n_boot=999, random_state=0)
-            lines.append(f"order {order} vs {order + 1}  {method:9s}  statistic={r.statistic:8.3f}"
-                         f"  df={r.df:3d}  p={r.pvalue:.4g}  (n={r.nobs})")
+    for order in (1, 4):
+        for method in ("auto", "g2", "pearson", "conditional", "bootstrap"):
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", SparseTableWarning)
+                r = markov_test(binary, order=order, method=method, n_boot=999, random_state=0)
+            note = "  SparseTableWarning" if caught else ""
+            lines.append(f"order {order} vs {order + 1}  {method:11s} -> {r.method:11s}  "
+                         f"statistic={r.statistic:8.3f}  df={r.df:3d}  p={r.pvalue:.4g}"
+                         f"  (n={r.nobs}){note}")
+        lines.append(f"  share of expected counts < 5: {r.small_expected:.2f}, smallest "
+                     f"{r.min_expected:.2f}: Cochran's rule {'fails' if r.sparse else 'holds'}")
     (out / "heartsteps_tests.txt").write_text("\n".join(lines) + "\n")
 
     lines = []
     for parameters in ("observed", "full", "nonzero"):
-        r = markov_test(binary, order=4, parameters=parameters, action_context="history")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SparseTableWarning)  # the point: df conventions
+            r = markov_test(binary, order=4, method="g2", parameters=parameters,
+                            action_context="history")
         lines.append(f"order 4 vs 5, actions in history, parameters={parameters:8s}: "
-                     f"G2={r.statistic:.2f}  df={r.df:4d}  p={r.pvalue:.4g}")
+                     f"G2={r.statistic:.2f}  df={r.df:4d}  asymptotic p={r.pvalue:.4g}")
+    r = markov_test(binary, order=4, method="conditional", action_context="history",
+                    random_state=0)
+    lines.append(f"the same test, conditional Monte-Carlo (no df needed, B={r.n_boot}): "
+                 f"p={r.pvalue:.4g}; share of expected counts < 5: {r.small_expected:.2f}")
     (out / "heartsteps_conventions.txt").write_text("\n".join(lines) + "\n")
 
     scaled = load_heartsteps()

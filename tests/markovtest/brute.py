@@ -143,7 +143,7 @@ def nonzero_params(table):
     return sum(1 for row in table.values() for v in row.values() if v) - len(table)
 
 
-def g2_of(rows, n_by_col=None):
+def g2_of(rows):
     """G² of one (extension x next) table {extension: Counter(next)}."""
     col = Counter()
     for row in rows.values():
@@ -171,7 +171,7 @@ def _tables_with_margins(rows, cols):
         for v in range(min(left, cols_left[j]) + 1):
             yield from fill(j + 1, left - v, cols_left, acc + [v])
     for first in fill(0, rows[0], cols, []):
-        rest = [c - v for c, v in zip(cols, first)]
+        rest = [c - v for c, v in zip(cols, first, strict=True)]
         for tail in _tables_with_margins(rows[1:], rest):
             yield [first] + tail
 
@@ -195,7 +195,8 @@ def exact_conditional_pvalue(seqs, acts, order, mode="none"):
                  - math.lgamma(n + 1))
         for tab in _tables_with_margins(r, c):
             logp = const - sum(math.lgamma(v + 1) for line in tab for v in line)
-            t = g2_of({i: Counter(dict(zip(syms, line))) for i, line in enumerate(tab)})
+            t = g2_of({i: Counter(dict(zip(syms, line, strict=True)))
+                       for i, line in enumerate(tab)})
             law[round(t, 9)] += math.exp(logp)
         new = defaultdict(float)
         for a, pa in dist.items():

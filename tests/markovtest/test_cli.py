@@ -63,6 +63,12 @@ def test_csv_json_output_and_plot(csv, tmp_path, capsys):
           "1"], "not allowed with argument"),
         (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5", "--cv",
           "5", "--max-order", "2"], "cv=5 folds need at least 5 arms"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--method", "exact"], "argument --method: invalid choice: 'exact'"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--n-boot", "0"], "argument --n-boot: must be at least 1; got 0"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--seed", "x"], "argument --seed: invalid int value: 'x'"),
     ],
 )
 def test_errors_are_one_line_exit_2(csv, tmp_path, args, message, capsys):
@@ -102,3 +108,42 @@ def test_console_script_runs():
     proc = subprocess.run([sys.executable, "-m", "markovtest.cli", "--max-order", "x"],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+
+
+def sparse_csv(tmp_path):
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    n_arms, n = 60, 10
+    df = pd.DataFrame({"id": np.repeat(np.arange(n_arms), n), "week": np.tile(np.arange(n), n_arms),
+                       "s": rng.integers(0, 3, n_arms * n), "a": rng.integers(0, 2, n_arms * n)})
+    path = tmp_path / "sparse.csv"
+    df.to_csv(path, index=False)
+    return [str(path), "--arm", "id", "--time", "week", "--state", "s", "--action", "a",
+            "--max-order", "3"]
+
+
+def test_method_seed_and_sparse_warning(tmp_path, capsys):
+    base = sparse_csv(tmp_path)
+    # asymptotic g2 on sparse tables: a warning line in the text, the same in JSON
+    code, out, err = run(base + ["--method", "g2"], capsys)
+    assert code == 0 and err == ""
+    assert "tests (method g2): asymptotic G2 at orders 1, 2, 3" in out
+    warn = [line for line in out.splitlines() if line.startswith("warning: sparse tables")]
+    assert len(warn) == 1 and "--method conditional" in warn[0]
+    code, out, err = run(base + ["--method", "g2", "--format", "json"], capsys)
+    doc = json.loads(out)
+    assert doc["method"] == "g2" and doc["warnings"] == [warn[0][len("warning: "):]]
+    # the default (auto) switches to the conditional test and does not warn
+    code, out, _ = run(base + ["--format", "json", "--n-boot", "99", "--seed", "4"], capsys)
+    doc = json.loads(out)
+    assert doc["method"] == "auto" and doc["n_boot"] == 99 and doc["warnings"] == []
+    assert "conditional Monte-Carlo (B=99)" in doc["tests"]
+    assert {row["method"] for row in doc["table"][1:]} <= {"g2", "conditional"}
+    pvals = [row["pvalue"] for row in doc["table"][1:]]
+    assert all(p >= 0.01 for p in pvals if p is not None)   # resolution 1/(B+1)
+    again = json.loads(run(base + ["--format", "json", "--n-boot", "99", "--seed", "4"],
+                           capsys)[1])
+    assert again["table"] == doc["table"]            # the seed fixes the Monte-Carlo draws
+    code, out, _ = run(base + ["--method", "bootstrap", "--n-boot", "19"], capsys)
+    assert code == 0 and "parametric bootstrap (B=19)" in out and "warning: sparse" in out

@@ -6,12 +6,15 @@ r-cran-markovchain 0.9.1 for the data sets, and markovchain 0.11's verifyMarkovP
 methods "G" and "Pearson"); the command is in that script's header.
 """
 
+import warnings
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from markovtest import markov_test
+
+from . import brute
 
 HERE = Path(__file__).parent / "reference"
 REF = pd.read_csv(HERE / "markovchain_reference.csv")
@@ -23,7 +26,12 @@ def test_equals_r_markovchain_verifymarkovproperty(row):
     x = pd.read_csv(HERE / f"{row['dataset']}.csv", dtype=str)["x"].tolist()
     assert len(x) == row["n"]
     method = "g2" if row["method"] == "G" else "pearson"
-    res = markov_test(x, order=1, method=method, parameters="observed")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = markov_test(x, order=1, method=method, parameters="observed")
+    # same numbers as R, plus a warning where the tables fail Cochran's rule
+    share, smallest = brute.cochran([x], None, 1)
+    assert len(caught) == (share > 0.2 or smallest < 1)
     assert res.statistic == pytest.approx(row["statistic"], rel=1e-10)
     assert res.df == row["dof"]
     assert res.pvalue == pytest.approx(row["p_value"], rel=1e-8)
