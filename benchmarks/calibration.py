@@ -109,10 +109,13 @@ def _pvalue(states, acts, h, method, n_boot, seed):
     return res.pvalue, any("sparse" in str(w.message).lower() for w in caught)
 
 
-def run_tests(states, acts, p, methods, n_boot, seed):
-    """p-values (and sparse-table warnings) of p vs p+1 (size) and p-1 vs p (power)."""
+def run_tests(states, acts, p, methods, n_boot, seed, high_null=None):
+    """p-values (and sparse-table warnings) of p vs p+1 (size) and p-1 vs p (power), or
+    with ``high_null`` only of that (true) null against the next order (kind "size high")."""
     out = []
-    for kind, h in (("size", p), ("power", p - 1)):
+    plan = (("size", p), ("power", p - 1)) if high_null is None else (
+        ("size high", high_null),)
+    for kind, h in plan:
         for m in methods:
             if kind == "power" and m.startswith("bootstrap"):
                 continue  # the bootstrap's cost goes to its size, the question of issue 10
@@ -148,13 +151,15 @@ def study(args: argparse.Namespace) -> None:
     rows, sel_rows = [], []
     act_choices = {"both": (False, True), "no": (False,), "yes": (True,)}[args.actions]
     cells = [(k, p, d, a) for d in args.designs for a in act_choices
-             for k in args.k for p in args.orders]
+             for k in args.k for p in args.orders
+             if args.high_null is None or p < args.high_null]
     lo_b, hi_b = stats.binom.interval(0.95, args.reps, LEVEL)
     header = (f"# python benchmarks/calibration.py --label {args.label} --reps {args.reps} "
               f"--n-boot {args.n_boot} --n-boot-select {args.n_boot_select} "
               f"--max-order {args.max_order} --designs {' '.join(args.designs)} --k "
               f"{' '.join(map(str, args.k))} --orders {' '.join(map(str, args.orders))} "
-              f"--actions {args.actions} --boot-k {' '.join(map(str, args.boot_k))}; "
+              f"--actions {args.actions} --boot-k {' '.join(map(str, args.boot_k))}"
+              f"{'' if args.high_null is None else f' --high-null {args.high_null}'}; "
               f"reject when p <= 0.05; binomial 95 % band "
               f"around 5 % for {args.reps} panels: [{lo_b / args.reps:.3f}, "
               f"{hi_b / args.reps:.3f}]\n")
@@ -175,8 +180,10 @@ def study(args: argparse.Namespace) -> None:
             states, acts = simulate_panel(probs, k, p, n_arms, (lo, hi), act, rng)
             seed = int(rng.integers(2**31))
             use = [m for m in methods if k in args.boot_k or not m.startswith("bootstrap")]
-            tests += run_tests(states, acts, p, use, args.n_boot, seed)
-            sel.append(run_selection(states, acts, args.max_order, args.n_boot_select, seed))
+            tests += run_tests(states, acts, p, use, args.n_boot, seed, args.high_null)
+            if args.high_null is None:
+                sel.append(run_selection(states, acts, args.max_order, args.n_boot_select,
+                                         seed))
         t = pd.DataFrame(tests)
         for (kind, m), g in t.groupby(["kind", "method"], sort=False):
             rej = g["pvalue"] <= LEVEL
@@ -189,7 +196,7 @@ def study(args: argparse.Namespace) -> None:
                 "n_unwarned": int(quiet.sum()),
             })
         s = pd.DataFrame(sel)
-        for crit in s.columns:
+        for crit in s.columns if sel else ():
             sel_rows.append({"design": design, "actions": act, "k": k, "true_order": p,
                              "criterion": crit, "n_panels": len(s),
                              "correct": (s[crit] == p).mean(), "under": (s[crit] < p).mean(),
@@ -415,6 +422,9 @@ def main() -> None:
     p.add_argument("--designs", nargs="+", default=list(DESIGNS), choices=list(DESIGNS))
     p.add_argument("--actions", choices=["both", "no", "yes"], default="both",
                    help="panels without an action column, with one, or both")
+    p.add_argument("--high-null", type=int, metavar="H",
+                   help="instead: size of the test of order H against H+1 (true order < H), "
+                        "the sparse end of select_order's range; no selection")
     p.add_argument("--issue-check", action="store_true")
     p.add_argument("--tables", action="store_true",
                    help="write the docs' tables from the results of --label")

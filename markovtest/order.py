@@ -635,8 +635,10 @@ def select_order(
     ``sum_c (r_c - 1)(s_c - 1)`` over the observed tables (as R markovchain 0.11);
     ``"full"`` counts every possible context, ``n_ctx(h) (k - 1)``, with df
     ``(n_ctx(h) - n_ctx(h-1)) (k - 1)``; ``"nonzero"`` counts the non-zero estimated
-    probabilities minus the observed contexts (Berchtold & Raftery 2002). On sparse tables
-    they can flip a conclusion; they agree when every context and transition is observed.
+    probabilities minus the observed contexts (Berchtold & Raftery 2002); a test whose
+    "nonzero" df would be below 1 uses the "observed" df. On sparse tables the conventions
+    can flip a conclusion; they agree when every context and transition is observed. The
+    default ``method="auto"`` needs no df where the tables are sparse.
 
     **The test criterion.** ``selected["test"]`` is the smallest h whose test against
     ``max_order`` (Anderson & Goodman 1957, section 3.4: order h against order H on the
