@@ -142,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="test of h-1 against h and of h against H: asymptotic g2 or pearson, "
                         "the Monte-Carlo conditional test, the parametric bootstrap, or auto "
                         "(g2 where Cochran's rule holds, conditional otherwise; default)")
+    m.add_argument("--level", type=float, default=0.05, metavar="A",
+                   help="level of the test criterion: the smallest order not rejected against "
+                        "H at level A (default 0.05)")
     m.add_argument("--n-boot", type=at_least(int, 1), default=999, metavar="B",
                    help="Monte-Carlo replicates of conditional and bootstrap (default 999)")
     m.add_argument("--seed", type=int, default=0,
@@ -213,7 +216,8 @@ def run(args: argparse.Namespace) -> int:
         res = select_order(panel, max_order=args.max_order,
                            action_context=args.action_context, parameters=args.parameters,
                            start=args.start, cv=args.cv, alpha=args.alpha,
-                           method=args.method, n_boot=args.n_boot, random_state=args.seed)
+                           level=args.level, method=args.method, n_boot=args.n_boot,
+                           random_state=args.seed)
     text = _render(res, args.format)
     if args.plot:
         import matplotlib

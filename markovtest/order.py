@@ -715,9 +715,9 @@ def select_order(
     order
     0     -2075.811         1  4159.627  <NA>          NaN     NaN     0.001
     1     -2075.478         2  4166.968     1           g2   0.415     0.001
-    2      -959.317         4  1950.658     2           g2   0.000     0.716
-    3      -956.374         8  1976.794     4           g2   0.208     0.948
-    4      -954.522        16  2037.134     8  conditional   0.946       NaN
+    2      -959.317         4  1950.658     2           g2   0.000     0.713
+    3      -956.374         8  1976.794     4           g2   0.208     0.949
+    4      -954.522        16  2037.134     8  conditional   0.949       NaN
 
     Order 0 against 1 is not rejected (``s[t]`` depends on ``s[t-2]`` only), but order 0
     and order 1 against order 4 are: the test criterion selects 2.
@@ -732,9 +732,9 @@ def select_order(
     n_boot = _check_n_boot(n_boot)
     if method in ("auto", "conditional", "bootstrap") and 1 / (n_boot + 1) > level:
         raise ValueError(
-            f"n_boot={n_boot} is too small for level={level}: the smallest Monte-Carlo "
-            f"p-value is 1/(n_boot + 1) = {1 / (n_boot + 1):.3g}, so no test could reject; "
-            f"use n_boot >= {int(np.ceil(1 / level)) - 1}"
+            f"n_boot={n_boot} (markovtest --n-boot) is too small for level={level}: the "
+            f"smallest Monte-Carlo p-value is 1/(n_boot + 1) = {1 / (n_boot + 1):.3g}, so no "
+            f"test could reject; use n_boot >= {int(np.ceil(1 / level)) - 1}"
         )
     enc = encode(data, actions, action_context)
     top = count(enc, max_order, start)
@@ -766,9 +766,11 @@ def select_order(
             row.update(g2=st.g2, x2=st.x2, df=st.df, p_g2=chi2_sf(st.g2, st.df),
                        p_x2=chi2_sf(st.x2, st.df), small_expected=st.small_expected,
                        method=out.method, pvalue=out.pvalue)
-        if h < max_order:
-            row["p_vs_max"] = test(top, h)[1].pvalue
         rows.append(row)
+    for h in range(max_order - 1):  # h = max_order - 1 against max_order is the last row's
+        rows[h]["p_vs_max"] = test(top, h)[1].pvalue
+    if max_order >= 1:
+        rows[max_order - 1]["p_vs_max"] = rows[max_order]["pvalue"]
     table = pd.DataFrame(rows, index=pd.RangeIndex(max_order + 1, name="order"))
     table["df"] = table["df"].astype("Int64") if "df" in table else pd.NA
     for col in ("g2", "x2", "p_g2", "p_x2", "small_expected", "pvalue", "p_vs_max"):
@@ -786,7 +788,7 @@ def select_order(
     # test of order h against order H): P(selected > true order) <= level
     kept = [h for h in range(max_order) if not table.loc[h, "p_vs_max"] <= level]
     selected["test"] = min(kept, default=max_order)
-    notes = [sparse_message(sparse, method)] if sparse else []
+    notes = [sparse_message(sorted(set(sparse)), method)] if sparse else []
     if sparse:
         warnings.warn(notes[0], SparseTableWarning, stacklevel=2)
     if cv is not None:

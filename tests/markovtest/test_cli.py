@@ -69,6 +69,10 @@ def test_csv_json_output_and_plot(csv, tmp_path, capsys):
           "--n-boot", "0"], "argument --n-boot: must be at least 1; got 0"),
         (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
           "--seed", "x"], "argument --seed: invalid int value: 'x'"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--level", "2"], "level must be in (0, 1); got 2.0"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--n-boot", "9"], "n_boot=9 (markovtest --n-boot) is too small"),
     ],
 )
 def test_errors_are_one_line_exit_2(csv, tmp_path, args, message, capsys):

@@ -296,11 +296,12 @@ def test_select_order_bad_arguments():
         select_order(x, max_order=2, level=1.5)
     with pytest.raises(ValueError, match="alpha must be a number >= 0"):
         select_order(x, max_order=2, alpha=-1)
-    with pytest.raises(ValueError, match=r"n_boot=9 is too small for level=0.05.*n_boot >= 19"):
+    with pytest.raises(ValueError, match=r"n_boot=9 \(markovtest --n-boot\) is too small for level=0.05.*n_boot >= 19"):
         select_order(x, max_order=2, n_boot=9)
     with pytest.raises(ValueError, match="method must be one of"):
         select_order(x, max_order=2, method="exact")
-    select_order(x, max_order=2, n_boot=9, method="g2", level=0.2)  # no Monte-Carlo: fine
+    with pytest.warns(SparseTableWarning):  # no Monte-Carlo: n_boot does not matter
+        select_order(x, max_order=2, n_boot=9, method="g2", level=0.2)
 
 
 def test_continuous_states_are_refused_with_advice():
