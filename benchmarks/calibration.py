@@ -350,7 +350,17 @@ def tables(label: str) -> None:
     power = wide(t, "power", {"auto (default)": ("auto", False),
                               "conditional": ("conditional", False), "G2": ("g2", False),
                               "X2": ("pearson", False)})
-    out = {"size_before": before, "size_after": after, "power": power}
+    high_before = wide(t, "size high", {"G2": ("g2", False), "X2": ("pearson", False),
+                                        "bootstrap": ("bootstrap before", False)})
+    high_after = wide(t, "size high", {"auto (default)": ("auto", False),
+                                       "conditional": ("conditional", False),
+                                       "G2 unwarned": ("g2", True),
+                                       "X2 unwarned": ("pearson", True),
+                                       "bootstrap unwarned": ("bootstrap", True),
+                                       "bootstrap all": ("bootstrap", False)},
+                      unwarned=[("% warned (G2)", "g2")])
+    out = {"size_before": before, "size_after": after, "power": power,
+           "size_high_before": high_before, "size_high_after": high_after}
     for crit_set, name in (({"aic": "AIC", "bic": "BIC", "test before": "test", "cv": "CV"},
                             "selection_before"),
                            ({"aic": "AIC", "bic": "BIC", "test": "test",
@@ -397,7 +407,9 @@ def merge(label: str, parts: list[str]) -> None:
     for name in ("tests", "selection"):
         paths = [RESULTS / f"calibration_{name}_{part}.csv" for part in parts]
         headers = [p.open(encoding="utf-8").readline() for p in paths]
-        df = pd.concat([pd.read_csv(p, comment="#") for p in paths], ignore_index=True)
+        parts_df = [pd.read_csv(p, comment="#") for p in paths
+                    if sum(1 for line in p.open(encoding="utf-8") if not line.startswith("#"))]
+        df = pd.concat(parts_df, ignore_index=True)
         out = RESULTS / f"calibration_{name}_{label}.csv"
         with open(out, "w", encoding="utf-8") as fh:
             fh.writelines(headers)
