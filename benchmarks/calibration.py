@@ -202,6 +202,8 @@ def study(args: argparse.Namespace) -> None:
                              "correct": (s[crit] == p).mean(), "under": (s[crit] < p).mean(),
                              "over": (s[crit] > p).mean(), "mean_selected": s[crit].mean()})
         for name, new_rows in (("tests", rows), ("selection", sel_rows)):
+            if not new_rows:
+                continue
             with open(paths[name], "a", encoding="utf-8") as fh:  # one cell at a time
                 pd.DataFrame(new_rows).to_csv(fh, index=False, header=ci == 0,
                                               float_format="%.4g")
@@ -333,7 +335,7 @@ def tables(label: str) -> None:
                 if quiet:
                     row[col] = _pct(r["reject_unwarned"], int(r["n_unwarned"]))
                 else:
-                    row[col] = _pct(r["reject"], int(r["n_panels"]), kind == "size")
+                    row[col] = _pct(r["reject"], int(r["n_panels"]), kind.startswith("size"))
             for col, m in unwarned:
                 row[col] = f"{100 * by.loc[m, 'warned']:.0f}" if m in by.index else "-"
             out.append(row)
@@ -407,8 +409,12 @@ def merge(label: str, parts: list[str]) -> None:
     for name in ("tests", "selection"):
         paths = [RESULTS / f"calibration_{name}_{part}.csv" for part in parts]
         headers = [p.open(encoding="utf-8").readline() for p in paths]
-        parts_df = [pd.read_csv(p, comment="#") for p in paths
-                    if sum(1 for line in p.open(encoding="utf-8") if not line.startswith("#"))]
+        parts_df = []
+        for path in paths:
+            try:
+                parts_df.append(pd.read_csv(path, comment="#"))
+            except pd.errors.EmptyDataError:  # --high-null runs select nothing
+                pass
         df = pd.concat(parts_df, ignore_index=True)
         out = RESULTS / f"calibration_{name}_{label}.csv"
         with open(out, "w", encoding="utf-8") as fh:
