@@ -14,13 +14,12 @@ from . import _count_kernels as kern
 from ._typing import ActionContext
 from .counts import _MODES, Encoded, check_order, check_start, context_width, count, encode
 from .exceptions import SparseTableWarning
+from .order import COCHRAN_MIN, COCHRAN_SHARE
 from .panel import _show, as_panel
 
 __all__ = ["HomogeneityResult", "homogeneity_test"]
 
 _METHODS = ("g2", "pearson", "permutation", "bootstrap")
-#: Cochran's (1954) rule: at most this share of the expected counts below 5, none below 1.
-_COCHRAN_SHARE, _COCHRAN_MIN = 0.2, 1.0
 
 
 @dataclass(frozen=True)
@@ -299,7 +298,7 @@ def homogeneity_test(
     if method in ("g2", "pearson"):
         value = g2 if method == "g2" else x2
         pval = float(stats.chi2.sf(value, df)) if df > 0 else float("nan")
-        if small > _COCHRAN_SHARE or e_min < _COCHRAN_MIN:
+        if small > COCHRAN_SHARE or e_min < COCHRAN_MIN:
             alternative = "'permutation'" if groups is not None else "'bootstrap'"
             warnings.warn(
                 f"sparse tables in the homogeneity test at order {order}: {small:.0%} of the "
