@@ -109,6 +109,13 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
 
     An arm leaves the replay when its record ends (its last row in the input).
 
+    A gap in the record of an arm that follows it (``gaps="model"``) is either a missing
+    next state or a missing recorded action. A missing action is not a deviation (the
+    record does not say what was done, so nothing can differ from it): the arm stays on
+    the record, and its next state comes from the counterfactual model under the policy's
+    action (marked in ``modelled``), as for a missing state. From the next recorded
+    action on, the arm is compared with the record again.
+
     Parameters
     ----------
     policy : Policy
@@ -125,9 +132,10 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
         policy's and the counterfactual model's windows).
     method : {1, 2}, default=1
     gaps : {"exclude", "model"}, default="exclude"
-        How a gap in the record of an arm that follows it is treated: ``"model"`` fills
-        it with the counterfactual model (marked in ``modelled``); ``"exclude"`` assumes
-        :func:`check_replayable` removed such arms.
+        How a gap in the record (a missing state or action) of an arm that follows it is
+        treated: ``"model"`` fills it with the counterfactual model (marked in
+        ``modelled``); ``"exclude"`` assumes :func:`check_replayable` removed such arms
+        (and raises if one is met).
     rng : numpy.random.Generator, optional
         Breaks the policy's ties.
 
@@ -191,13 +199,16 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
         acts[rows[policy.choose(view, min(budget, rows.size), rng)]] = 1
         actions[rows, t] = acts[rows]
         on_record = inside & (deviated_at < 0)
-        new_dev = on_record & (acts != rec_a[:, t])
+        unknown = on_record & (rec_a[:, t] < 0)     # the record does not say what was done
+        new_dev = on_record & ~unknown & (acts != rec_a[:, t])
         deviated_at[new_dev] = t
         follow = on_record & ~new_dev
-        gap = follow & np.isnan(rec_s[:, t + 1])
+        gap = follow & (unknown | np.isnan(rec_s[:, t + 1]))
         if gap.any() and gaps == "exclude":
-            raise ValueError(f"arm {truth.arms[np.flatnonzero(gap)[0]]!r} has no recorded state "
-                             f"at {truth.times[t + 1]!r}; exclude it or fill gaps by the model")
+            i = np.flatnonzero(gap)[0]
+            what, when = (("action", t) if unknown[i] else ("state", t + 1))
+            raise ValueError(f"arm {truth.arms[i]!r} has no recorded {what} at "
+                             f"{truth.times[when]!r}; exclude it or fill gaps by the model")
         states[follow & ~gap, t + 1] = rec_s[follow & ~gap, t + 1]
         need = np.flatnonzero(inside & ((deviated_at >= 0) | gap))
         if need.size:

@@ -38,28 +38,38 @@ def algorithm1(model, panel, threshold, H):
     return u, v
 
 
-def replay_loop(truth, schedule, model, start, method):
-    """Method 1 / 2 one arm at a time: ``schedule[t]`` is the set of arm rows acted on at t."""
+def replay_loop(truth, schedule, model, start, method, with_modelled=False):
+    """Method 1 / 2 one arm at a time: ``schedule[t]`` is the set of arm rows acted on at t.
+
+    A gap in the record of an arm that follows it (a missing next state, or a missing
+    recorded action: the record does not say what was done) is filled by the model under
+    the policy's action; a missing recorded action is never a deviation.
+    """
     h = model.layout_.history
     n, T = truth.states.shape
     out_s = np.full((n, T), np.nan)
     out_dev = np.full(n, -1)
+    out_mod = np.zeros((n, T), dtype=bool)
     for i in range(n):
         s = list(truth.states[i, :start])
         a = [float(x) for x in truth.actions[i, : start - 1]]
         deviated = False
         for t in range(start - 1, T - 1):
             act = 1.0 if i in schedule[t] else 0.0
-            if not deviated and act != truth.actions[i, t]:
+            recorded = truth.actions[i, t]
+            if not deviated and recorded >= 0 and act != recorded:
                 deviated = True
                 out_dev[i] = t
-            if deviated:
+            if deviated or recorded < 0 or np.isnan(truth.states[i, t + 1]):
                 row = [s[-1 - k] for k in range(h)] + [a[-1 - k] for k in range(h - 1)] + [act]
                 s.append(float(model.predict_next([row])[0]))
+                out_mod[i, t + 1] = True
             else:
                 s.append(float(truth.states[i, t + 1]))
             a.append(act)
             if method == 2 and deviated:
                 break
         out_s[i, : len(s)] = s
+    if with_modelled:
+        return out_s, out_dev, out_mod
     return out_s, out_dev

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from forecast import ARXForecaster, StateScale
-from markovtest import as_panel
+from markovtest import Panel, as_panel
 from policy import (
     ControlPolicy,
     CriticalRule,
@@ -56,6 +56,36 @@ def test_replay_equals_arm_by_arm_loop(record, cf, method):
     steps = np.arange(15)[None, :]
     dev = tr.deviated_at[:, None]
     np.testing.assert_array_equal(tr.modelled, (dev >= 0) & (steps > dev) & ~np.isnan(tr.states))
+
+
+@pytest.mark.parametrize("method", [1, 2])
+def test_replay_with_gaps_equals_arm_by_arm_loop(record, cf, method):
+    # gaps after the recorded input: missing states, and missing actions where the state
+    # was recorded (the record does not say what was done: not a deviation, modelled)
+    rng = np.random.default_rng(5)
+    s, a = record.states.copy(), record.actions.copy()
+    late = np.arange(15)[None, :] >= 4
+    s[late & (rng.random(s.shape) < 0.1)] = np.nan
+    a[late[:, :] & (rng.random(a.shape) < 0.15)] = -1
+    s[:, -1], a[:, -1] = record.states[:, -1], record.actions[:, -1]   # records end at 14
+    gappy = Panel(s, a.astype(np.int8), arms=record.arms, times=record.times)
+    assert (a[:, :-1] < 0).any() and np.isnan(s).any()
+    assert check_replayable(gappy, 4, "model").size == 12
+    schedule = {t: set(rng.choice(12, 2, replace=False).tolist()) for t in range(15)}
+    tr = replay(Scheduled(schedule), gappy, cf, budget=2, start=4, method=method,
+                gaps="model")
+    want_s, want_dev, want_mod = replay_loop(gappy, schedule, cf, 4, method,
+                                             with_modelled=True)
+    np.testing.assert_array_equal(tr.deviated_at, want_dev)
+    np.testing.assert_allclose(tr.states, want_s, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(tr.modelled, want_mod)
+    # a policy that repeats every recorded action never leaves the record, gaps or not
+    same = {t: set(np.flatnonzero(a[:, t] == 1).tolist()) for t in range(15)}
+    tr = replay(Scheduled(same), gappy, cf, budget=12, start=4, gaps="model")
+    assert (tr.deviated_at == -1).all()
+    with pytest.raises(ValueError, match="no recorded action"):
+        replay(Scheduled(same), Panel(record.states, a.astype(np.int8), arms=record.arms,
+                                      times=record.times), cf, budget=12, start=4)
 
 
 def test_policy_that_repeats_the_record_never_leaves_it(record, cf):
