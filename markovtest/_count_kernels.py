@@ -14,7 +14,8 @@ least significant digit, so the order-j context of an order-h id is ``id % width
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from ._numba import njit
 
 # the one place that sets the kernels' options (no fastmath: log-likelihoods meet log 0)
 jit = njit(cache=True, nogil=True)

@@ -12,7 +12,9 @@ numbers; each is tested against a plain numpy twin in tests/policy.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from markovtest._numba import njit
 
 jit = njit(cache=True, nogil=True)
 pjit = njit(cache=True, nogil=True, parallel=True)

@@ -76,9 +76,11 @@ def main(out: Path) -> None:
     (out / "whittle_indexability.txt").write_text("\n".join(lines) + "\n")
 
     import subprocess
+    import tempfile
 
-    demo = subprocess.run([sys.executable, "-m", "policy.cli", "demo", "--output-dir",
-                           str(out / "demo")], capture_output=True, text=True, check=True)
+    with tempfile.TemporaryDirectory() as tmp:   # run as a user runs it: tari-demo/ beside
+        demo = subprocess.run([sys.executable, "-m", "policy.cli", "demo"], cwd=tmp,
+                              capture_output=True, text=True, check=True)
     (out / "tari_demo.txt").write_text("$ tari demo\n" + demo.stdout)
 
 

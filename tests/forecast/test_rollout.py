@@ -75,7 +75,10 @@ def test_named_plans(synthetic_train, synthetic_test):
 # skforecast fits its estimator on a DataFrame; ours passes the same columns as an array
 @pytest.mark.filterwarnings("ignore:X does not have valid feature names:UserWarning")
 def test_rollout_equals_skforecast_recursive_multiseries(synthetic_train):
-    sk = pytest.importorskip("skforecast.recursive")
+    sk = pytest.importorskip(
+        "skforecast.recursive",
+        reason="skforecast (the reference, in the bench extra: it pins pandas < 3) is not "
+               "installed; pip install -e '.[test,bench]' runs this comparison")
     h, horizon = 4, 10
     panel = synthetic_train.subset(np.arange(40))
     names = [f"arm{i}" for i in range(panel.n_arms)]

@@ -1,0 +1,105 @@
+"""The one way this toolkit's kernels are compiled: numba's ``njit``, cached per user.
+
+numba's ``cache=True`` writes compiled kernels beside their source (``__pycache__`` of the
+installed package) when that folder is writable. Those files are not in the package's
+record, so ``pip uninstall`` leaves the folder behind, and a leftover
+``site-packages/markovtest/`` holding only them shadows a later editable install as a
+namespace package (``ImportError: cannot import name 'Panel' from 'markovtest'``).
+
+So every ``_*_kernels.py`` module imports :func:`njit` from here instead of from numba: the
+same decorator, with the cache in a per-user cache directory (``NUMBA_CACHE_DIR`` if the
+user set one; otherwise ``$XDG_CACHE_HOME/tari/numba``, ``~/.cache/tari/numba``, or the
+platform's equivalent). numba keys each cached kernel by the full path of its source file
+and checks its time stamp, so a regular and an editable install never share entries and an
+edited kernel is recompiled. Compiling every kernel the demo uses takes about 8 s, which
+the cache saves on every later run; if no cache folder can be written, kernels are
+compiled without a cache rather than into the package.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import numba
+from numba.core import config as _config
+
+config: Any = _config   # numba's settings (CACHE_DIR is NUMBA_CACHE_DIR)
+
+__all__ = ["cache_dir", "njit"]
+
+
+def cache_dir() -> str:
+    """The folder compiled kernels are cached in (it need not exist yet).
+
+    Returns
+    -------
+    str
+        ``NUMBA_CACHE_DIR`` if set, else ``tari/numba`` under the per-user cache folder.
+
+    Examples
+    --------
+    >>> from markovtest._numba import cache_dir
+    >>> cache_dir().endswith("numba")
+    True
+    """
+    if config.CACHE_DIR:
+        return str(config.CACHE_DIR)
+    home = os.path.expanduser("~")
+    if sys.platform == "win32":
+        base = os.environ.get("LOCALAPPDATA") or os.path.join(home, "AppData", "Local")
+    elif sys.platform == "darwin":
+        base = os.path.join(home, "Library", "Caches")
+    else:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(home, ".cache")
+    return os.path.join(base, "tari", "numba")
+
+
+def _writable(folder: str) -> bool:
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(folder, os.W_OK | os.X_OK)
+
+
+def njit(func: Callable[..., Any] | None = None, **options: Any) -> Any:
+    """:func:`numba.njit` with ``cache=True`` caching in :func:`cache_dir`, never the package.
+
+    Used as numba's: ``jit = njit(cache=True, nogil=True)`` then ``@jit``, or ``@njit(...)``.
+
+    Parameters
+    ----------
+    func : callable, optional
+        The function to compile; without it, a decorator is returned.
+    **options
+        numba's options.
+
+    Returns
+    -------
+    numba dispatcher, or a decorator making one
+
+    Examples
+    --------
+    >>> from markovtest._numba import cache_dir
+    >>> from markovtest._count_kernels import window_cells   # made by ``@jit``
+    >>> window_cells._cache.cache_path.startswith(cache_dir())
+    True
+    """
+    if func is None:
+        return lambda f: njit(f, **options)
+    if not options.get("cache"):
+        return numba.njit(**options)(func)
+    folder = cache_dir()
+    if not _writable(folder):
+        return numba.njit(**{**options, "cache": False})(func)
+    # numba picks a kernel's cache folder when the dispatcher is made; NUMBA_CACHE_DIR's
+    # setting is read then, so it is set for that moment only (other numba code is untouched)
+    before = config.CACHE_DIR
+    config.CACHE_DIR = folder
+    try:
+        return numba.njit(**options)(func)
+    finally:
+        config.CACHE_DIR = before
