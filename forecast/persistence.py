@@ -7,6 +7,8 @@ from typing import Any
 
 import sklearn
 
+from markovtest._files import write_file
+
 from .forecasters import NextStateForecaster
 
 __all__ = ["load_model", "save_model"]
@@ -59,14 +61,7 @@ def save_model(model: NextStateForecaster, path: str | os.PathLike[str],
         raise ValueError("save_model needs a fitted NextStateForecaster")
     doc = {"format": FORMAT, "versions": _versions(), "metadata": dict(metadata or {}),
            "model": model}
-    path = os.fspath(path)
-    tmp = path + ".tmp"
-    try:
-        sio.dump(doc, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_file(path, lambda tmp: sio.dump(doc, tmp))
 
 
 def load_model(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, dict[str, Any]]:

@@ -6,10 +6,11 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
+from ._files import write_file
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .order import OrderSelectionResults, select_order
@@ -141,8 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--format", choices=["table", "csv", "json"], default="table",
                    help="human table (default), CSV or JSON")
     o.add_argument("--output", metavar="PATH", help="write the result here instead of stdout")
-    o.add_argument("--plot", metavar="PNG",
-                   help="write the relative NLL improvement plot (paper Figure 3)")
+    o.add_argument("--plot", metavar="FILE", type=plot_file,
+                   help="write the relative NLL improvement plot (paper Figure 3); "
+                        ".png, .pdf or .svg by the suffix")
     return p
 
 
@@ -180,19 +182,16 @@ def _render(res: OrderSelectionResults, fmt: str) -> str:
     return json.dumps(doc, indent=2) + "\n"
 
 
-def _write_atomic(path: str, write: Callable[[str], None]) -> None:
-    """Write through a temporary file in the same folder; never leave a partial file."""
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise ValueError(f"output folder {folder!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=os.path.splitext(path)[1])
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+PLOT_FORMATS = (".png", ".pdf", ".svg")
+
+
+def plot_file(path: str) -> str:
+    """A ``--plot`` file name: its suffix chooses the format (.png, .pdf or .svg)."""
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix not in PLOT_FORMATS:
+        raise argparse.ArgumentTypeError(
+            f"the file's suffix chooses the format: .png, .pdf or .svg; got {path!r}")
+    return path
 
 
 def run(args: argparse.Namespace) -> int:
@@ -210,16 +209,12 @@ def run(args: argparse.Namespace) -> int:
         ax.set_title(f"{args.dataset or os.path.basename(args.file)}: "
                      f"{res.nobs} targets, {res.counts.n_arms} arms", fontsize="medium")
 
-        def save(tmp: str) -> None:
-            ax.figure.savefig(tmp, dpi=120, format="png")
+        def save(tmp: Path) -> None:
+            ax.figure.savefig(tmp, dpi=120, format=tmp.suffix[1:].lower())
 
-        _write_atomic(args.plot, save)
+        write_file(args.plot, save)
     if args.output:
-        def dump(tmp: str) -> None:
-            with open(tmp, "w", encoding="utf-8") as fh:
-                fh.write(text)
-
-        _write_atomic(args.output, dump)
+        write_file(args.output, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     else:
         sys.stdout.write(text)
     return 0

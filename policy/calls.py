@@ -15,6 +15,7 @@ from forecast import NextStateForecaster
 from forecast.rollout import History, _window_rows
 from forecast.windows import feature_matrix
 from markovtest import Panel
+from markovtest._files import atomic_write
 
 from .policies import acted_within
 from .tari import check_budget, select_top, tari_index
@@ -68,16 +69,9 @@ class CallList:
         """
         out = Path(path)
         skipped = skipped_path(out)
-        tmp = [out.with_name(out.name + ".tmp"), skipped.with_name(skipped.name + ".tmp")]
-        try:
-            self.calls.to_csv(tmp[0], index=False)
-            self.skipped.to_csv(tmp[1], index=False)
-            os.replace(tmp[0], out)
-            os.replace(tmp[1], skipped)
-        finally:
-            for t in tmp:
-                if t.exists():
-                    t.unlink()
+        with atomic_write(out, skipped) as (tmp_calls, tmp_skipped):
+            self.calls.to_csv(tmp_calls, index=False)
+            self.skipped.to_csv(tmp_skipped, index=False)
         return out, skipped
 
 
@@ -127,7 +121,8 @@ def resolve_budget(budget: Any, n_arms: int) -> int:
     if value < 1:
         k = math.floor(value * n_arms + 0.5)
         if k == 0:
-            raise ValueError(f"budget {budget!r} of {n_arms} arms rounds to 0 calls")
+            raise ValueError(f"budget {budget!r} of {n_arms} arms rounds to 0 calls; give a "
+                             "number of calls (for instance 1) or a larger fraction")
         return k
     if value != int(value):
         raise ValueError(f"budget must be a whole number of calls or a fraction in (0, 1); "

@@ -13,6 +13,7 @@ from typing import Any
 import pandas as pd
 
 from forecast import StateScale
+from markovtest._files import atomic_write, check_output, write_file
 from markovtest.cli import OneLineParser, at_least
 
 __all__ = ["build_parser", "main"]
@@ -191,6 +192,11 @@ def _say(text: str) -> None:
     sys.stdout.flush()
 
 
+def _written(folder: str | Path, names: Sequence[str]) -> str:
+    """``written: DIR/ (a, b, c)``, the folder as the user gave it."""
+    return f"written: {Path(folder)}/ ({', '.join(names)})"
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from .simulation import simulate
 
@@ -200,17 +206,20 @@ def _simulate(args: argparse.Namespace) -> int:
                            progress=not args.no_progress)
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
-    res.curves().to_csv(out / "engagement.csv")
-    res.plot().figure.savefig(out / "engagement.png", dpi=110)
+    with_tari = "TARI" in res.engagement and len(res.engagement) > 1
+    names = ["engagement.csv", "engagement.png"] + (["improvement.csv"] if with_tari else [])
+    with atomic_write(*(out / n for n in names)) as tmps:
+        res.curves().to_csv(tmps[0])
+        res.plot().figure.savefig(tmps[1], dpi=110, format="png")
+        if with_tari:
+            res.improvement().round(1).to_csv(tmps[2])
     _say(f"mean engagement (% of non-random arms), N={args.arms}, k={args.budget}, "
          f"{args.runs} runs, seed {args.seed}:")
     _say(res.curves().mean().round(1).to_string())
-    if "TARI" in res.engagement and len(res.engagement) > 1:
-        imp = res.improvement().round(1)
-        imp.to_csv(out / "improvement.csv")
+    if with_tari:
         _say("\nrelative improvement of TARI (%):")
-        _say(imp.to_string())
-    _say(f"\nwritten: {out / 'engagement.csv'}, {out / 'engagement.png'}")
+        _say(res.improvement().round(1).to_string())
+    _say("\n" + _written(out, names))
     return 0
 
 
@@ -250,6 +259,7 @@ def _scale(args: argparse.Namespace) -> StateScale:
 def _fit(args: argparse.Namespace) -> int:
     from .deployment import Columns, fit_deployment, save_deployment
 
+    check_output(args.output)
     cols = Columns(args.arm, args.time, args.state, args.action,
                    tuple(c.strip() for c in args.features.split(",") if c.strip()))
     f, dep = fit_deployment(args.history, cols, _scale(args), args.model, args.history_length,
@@ -267,8 +277,7 @@ def _rank(args: argparse.Namespace) -> int:
     from .deployment import load_deployment
 
     out = Path(args.output)
-    if not out.parent.is_dir():
-        raise ValueError(f"output directory {str(out.parent)!r} does not exist")
+    check_output(out, skipped_path(out))
     model, dep = load_deployment(args.model)
     s_star = dep.unit_threshold(args.threshold)
     t0 = time.perf_counter()
@@ -313,12 +322,17 @@ def _evaluate(args: argparse.Namespace) -> int:
                    CriticalRule(args.critical_first, args.critical_last,
                                 not args.critical_any_action), dep.scale,
                    progress=not args.no_progress, n_jobs=args.n_jobs)
-    text = res.write(args.output_dir)
+    text = res.write(args.output_dir, state_unit=cols.state)
     _say(text)
-    _say(f"written: {args.output_dir}/ (report.md, metrics.csv, engagement.csv, "
-         f"drops_prevented.csv, critical_reached.csv, deviated.csv, excluded.csv, "
-         f"evaluation.png); {time.perf_counter() - t0:.0f} s")
+    _say(f"{_written(args.output_dir, res.output_files())}; {time.perf_counter() - t0:.0f} s")
     return 0
+
+
+def _save_plot(ax: Any, path: Path, dpi: int) -> None:
+    import matplotlib.pyplot as plt
+
+    write_file(path, lambda tmp: ax.figure.savefig(tmp, dpi=dpi, format="png"))
+    plt.close(ax.figure)
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -341,8 +355,10 @@ def _demo(args: argparse.Namespace) -> int:
                        random_state=0)
     _say(res.table[["llf", "bic", "p_g2", "rel_nll_improvement",
                     "cv_rel_nll_improvement"]].round(4).to_string())
-    _say(f"   selected orders: {res.selected}")
-    res.plot().figure.savefig(out / "markov_order.png", dpi=110)
+    names = {"aic": "AIC", "bic": "BIC", "test": "LR tests", "cv": "held-out"}
+    _say("   selected order: " + ", ".join(f"{names.get(k, k)} {v}"
+                                             for k, v in res.selected.items()))
+    _save_plot(res.plot(), out / "markov_order.png", 110)
 
     _say("\n2. Forecasting engagement: kNN forecaster on synthetic agents, h = 7, test agents "
          "with the higher test noise, random agents excluded:")
@@ -356,7 +372,7 @@ def _demo(args: argparse.Namespace) -> int:
     wf = walk_forward(f, test)
     _say(f"   MAE@1 {wf.mae_1:.4f}, MAE@end {wf.mae_end:.4f} (paper's best deep models: "
          "0.0254 and 0.1473)")
-    wf.plot(n_arms=6, threshold=0.25)[0].figure.savefig(out / "forecasts.png", dpi=100)
+    _save_plot(wf.plot(n_arms=6, threshold=0.25)[0], out / "forecasts.png", 100)
 
     _say("\n3. Whom to call: N = 60 synthetic arms, k = 6 calls a step, 20 steps, 2 runs:")
     sim = simulate(["tari", "whittle", "round-robin", "random", "control"],
@@ -364,7 +380,7 @@ def _demo(args: argparse.Namespace) -> int:
     _say(sim.curves().mean().round(1).to_frame("mean engagement (%)").to_string())
     _say("   relative improvement of TARI (%):")
     _say(sim.improvement().round(1).to_string())
-    sim.plot().figure.savefig(out / "engagement.png", dpi=110)
+    _save_plot(sim.plot(), out / "engagement.png", 110)
     _say(f"\nplots in {out}/ (markov_order.png, forecasts.png, engagement.png); "
          f"{time.perf_counter() - t0:.0f} s")
     return 0

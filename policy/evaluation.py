@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,6 +14,7 @@ import pandas as pd
 
 from forecast import NextStateForecaster, StateScale, split_arms
 from markovtest import Panel
+from markovtest._files import atomic_write
 
 from .calls import resolve_budget
 from .deployment import MODELS, make_forecaster
@@ -27,7 +29,8 @@ from .policies import (
 )
 from .replay import Gaps, ReplayTrace, check_replayable, replay
 
-__all__ = ["CriticalRule", "EvaluationResults", "evaluate", "METRICS"]
+__all__ = ["CriticalRule", "EvaluationResults", "METRICS", "METRIC_UNITS", "evaluate",
+           "markdown_table"]
 
 #: Rows of the metric table, in the paper's order (appendix, "real data" tables).
 METRICS = (
@@ -37,6 +40,19 @@ METRICS = (
     "Cumulative additional duration",
     "Relative inc. cumulative additional engagement (%)",
 )
+
+#: The unit of each metric (``{state}``: the state's own unit, the column's name).
+METRIC_UNITS = (
+    "engaged arms per step",
+    "%",
+    "engaged arm-steps",
+    "{state}, summed over arms and steps",
+    "%",
+)
+
+#: Files :meth:`EvaluationResults.write` writes.
+OUTPUTS = ("report.md", "metrics.csv", "engagement.csv", "drops_prevented.csv",
+           "critical_reached.csv", "deviated.csv", "excluded.csv", "evaluation.png")
 
 
 @dataclass(frozen=True)
@@ -191,27 +207,86 @@ class EvaluationResults:
         - relative increase in cumulative additional engagement:
           ``sum_t (E_ref - E_p) / sum_t E_p``, in %.
 
+        The units are :data:`METRIC_UNITS`; :meth:`metric_intervals` gives intervals.
+
         Returns
         -------
         pandas.DataFrame
             Rows ``METRICS``, one column per other policy.
         """
-        e = self.engagement()
-        if reference not in e:
+        eng, raw = self._per_arm(reference)
+        ones = np.ones((1, len(self.arms)))
+        return self._frame(self._metric_values(ones, eng, raw, reference)[0], reference)
+
+    def metric_intervals(self, reference: str = "TARI", level: float = 0.95,
+                         n_boot: int = 1000, seed: int = 0) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """Percentile bootstrap intervals of :meth:`metrics` over the test arms.
+
+        The test arms are resampled with replacement (``n_boot`` times, the same
+        resample for every policy: the comparison is paired), each arm keeping its
+        replayed trajectories averaged over the runs; the metrics are recomputed on each
+        resample. The intervals measure how much the numbers depend on which arms were
+        evaluated (arms as draws from the programme's population); they do not cover a
+        different training split or counterfactual model.
+
+        Parameters
+        ----------
+        reference : str, default="TARI"
+        level : float, default=0.95
+        n_boot : int, default=1000
+        seed : int, default=0
+
+        Returns
+        -------
+        tuple of pandas.DataFrame
+            The lower and upper limits, laid out as :meth:`metrics`.
+        """
+        if not 0 < level < 1:
+            raise ValueError(f"level must be in (0, 1); got {level!r}")
+        eng, raw = self._per_arm(reference)
+        n = len(self.arms)
+        rng = np.random.default_rng(seed)
+        weights = rng.multinomial(n, np.full(n, 1 / n), size=n_boot).astype(float)
+        values = self._metric_values(weights, eng, raw, reference)   # (n_boot, metric, policy)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)         # an all-NaN cell stays NaN
+            lo, hi = np.nanquantile(values, [(1 - level) / 2, (1 + level) / 2], axis=0)
+        return self._frame(lo, reference), self._frame(hi, reference)
+
+    def _per_arm(self, reference: str) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """Per arm, mean over runs: engaged at each step (n, T), raw states summed (n,)."""
+        if reference not in self.traces:
             raise ValueError(f"no policy {reference!r} in the results")
-        raw = {name: np.mean([np.nansum(self.scale.to_raw(tr.states[:, tr.start:]))
-                              for tr in runs]) for name, runs in self.traces.items()}
-        ref = e[reference].to_numpy()
-        cols = {}
-        for name in e.columns.drop(reference):
-            b = e[name].to_numpy()
+        eng = {name: np.mean([tr.states[:, tr.start:] >= self.threshold for tr in runs], axis=0)
+               for name, runs in self.traces.items()}
+        raw = {name: np.mean([np.nansum(self.scale.to_raw(tr.states[:, tr.start:]), axis=1)
+                              for tr in runs], axis=0) for name, runs in self.traces.items()}
+        return eng, raw
+
+    @staticmethod
+    def _metric_values(weights: np.ndarray, eng: dict[str, np.ndarray],
+                       raw: dict[str, np.ndarray], reference: str) -> np.ndarray:
+        """The metrics for each row of arm weights (B, n): shape (B, metric, other policy)."""
+        e = {name: weights @ v for name, v in eng.items()}              # (B, T)
+        ref, raw_ref = e[reference], weights @ raw[reference]
+        cols = []
+        for name in (k for k in eng if k != reference):
+            b = e[name]
             diff = ref - b
             with np.errstate(divide="ignore", invalid="ignore"):
                 rel = np.where(b > 0, diff / b, np.nan)
-            cols[name] = [diff.mean(), np.nanmean(rel) * 100 if np.isfinite(rel).any()
-                          else np.nan, diff.sum(), raw[reference] - raw[name],
-                          diff.sum() / b.sum() * 100 if b.sum() > 0 else np.nan]
-        return pd.DataFrame(cols, index=pd.Index(METRICS, name="metric"))
+                n_rel = np.isfinite(rel).sum(axis=1)
+                mean_rel = np.where(n_rel > 0, np.nansum(rel, axis=1) / np.maximum(n_rel, 1),
+                                    np.nan)
+                total = b.sum(axis=1)
+                cum_rel = np.where(total > 0, diff.sum(axis=1) / total * 100, np.nan)
+            cols.append(np.stack([diff.mean(axis=1), mean_rel * 100, diff.sum(axis=1),
+                                  raw_ref - weights @ raw[name], cum_rel], axis=1))
+        return np.stack(cols, axis=2)
+
+    def _frame(self, values: np.ndarray, reference: str) -> pd.DataFrame:
+        return pd.DataFrame(values, index=pd.Index(METRICS, name="metric"),
+                            columns=[k for k in self.traces if k != reference])
 
     def plot(self) -> Any:
         """Engagement, drops prevented vs control, and critical arms reached (3 axes).
@@ -239,34 +314,62 @@ class EvaluationResults:
             a.set_xlabel("time")
         return axes
 
-    def write(self, out_dir: str | Path, reference: str = "TARI") -> str:
-        """Write metrics, curves and plots to ``out_dir``; return the Markdown report."""
+    def output_files(self) -> list[str]:
+        """The names of the files :meth:`write` writes (``drops_prevented.csv`` needs control)."""
+        return [f for f in OUTPUTS if f != "drops_prevented.csv" or "control" in self.traces]
+
+    def write(self, out_dir: str | Path, reference: str = "TARI", state_unit: str = "state units",
+              n_boot: int = 1000) -> str:
+        """Write the report, metrics, curves and plot to ``out_dir``; return the report.
+
+        Every file is written complete or not at all (:func:`markovtest._files.atomic_write`);
+        ``out_dir`` is created if needed.
+
+        Parameters
+        ----------
+        out_dir : str or path-like
+        reference : str, default="TARI"
+        state_unit : str, default="state units"
+            The unit of the raw states (the duration metric's unit), e.g. the column name.
+        n_boot : int, default=1000
+            Bootstrap resamples of the test arms for the intervals (:meth:`metric_intervals`).
+
+        Returns
+        -------
+        str
+            The Markdown report (``report.md``).
+        """
+        import matplotlib.pyplot as plt
+
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         m = self.metrics(reference)
-        m.to_csv(out / "metrics.csv")
+        lo, hi = self.metric_intervals(reference, n_boot=n_boot, seed=self.settings.get("seed", 0))
+        units = [u.format(state=state_unit) for u in METRIC_UNITS]
+        long = pd.DataFrame([{"metric": metric, "unit": unit, "vs": name,
+                              "estimate": m.at[metric, name], "ci_low": lo.at[metric, name],
+                              "ci_high": hi.at[metric, name]}
+                             for metric, unit in zip(METRICS, units, strict=True)
+                             for name in m.columns])
         tables = {"engagement": self.engagement(), "drops_prevented":
                   self.drops_prevented() if "control" in self.traces else None,
                   "critical_reached": self.critical_reached(), "deviated": self.deviated()}
-        for name, table in tables.items():
-            if table is not None:
-                table.to_csv(out / f"{name}.csv")
-        self.excluded.to_csv(out / "excluded.csv", index=False)
-        axes = self.plot()
-        axes[0].figure.savefig(out / "evaluation.png", dpi=100)
-        import matplotlib.pyplot as plt
-
-        plt.close(axes[0].figure)
+        shown = pd.DataFrame({name: [f"{m.at[k, name]:.2f} [{lo.at[k, name]:.2f}, "
+                                     f"{hi.at[k, name]:.2f}]" for k in METRICS]
+                              for name in m.columns}, index=m.index)
+        shown.insert(0, "unit", units)
         s = self.settings
         final = tables["drops_prevented"]
+        n = len(self.arms)
         lines = [
-            f"# Evaluation, Method {s.get('method')}: {len(self.arms)} arms, budget "
+            f"# Evaluation, Method {s.get('method')}: {n} test arms, budget "
             f"{s.get('budget')} a step, {len(self._steps())} steps after {self.start} of "
             f"input, {s.get('runs')} run(s), seed {s.get('seed')}",
             "",
-            f"TARI against each policy ({reference} minus the other):",
+            f"{reference} against each policy ({reference} minus the other; in brackets a "
+            f"95 % bootstrap interval over the {n} test arms, {n_boot} resamples):",
             "",
-            markdown(m),
+            markdown_table(shown, decimals=2),
             "",
             "Mean engaged arms per step: " + ", ".join(
                 f"{k} {v:.2f}" for k, v in self.engagement().mean().items()),
@@ -274,27 +377,57 @@ class EvaluationResults:
                 f"{k} {v:.1f}" for k, v in self.engagement(share=True).mean().items()),
         ]
         if final is not None:
-            lines.append("Drops prevented vs control by the end: " + ", ".join(
+            lines.append("Drops prevented vs control by the end (arm-steps): " + ", ".join(
                 f"{k} {v:.1f}" for k, v in final.iloc[-1].items()))
         crit = self.critical_reached().iloc[-1]
         lines.append(f"Critical arms: {int(self.critical.sum())}; reached by the end (%): "
-                     + ", ".join(f"{k} {v:.1f}" for k, v in crit.items()))
+                     + ", ".join(f"{k} {v:.1f}" for k, v in crit.items())
+                     if self.critical.any() else "Critical arms: none in the test arms")
         lines.append("Arms off the record by the end (%): " + ", ".join(
             f"{k} {v:.1f}" for k, v in self.deviated().iloc[-1].items()))
         if len(self.excluded):
             lines.append(f"Excluded arms: {len(self.excluded)} (excluded.csv)")
         text = "\n".join(lines) + "\n"
-        (out / "report.md").write_text(text)
+        names = self.output_files()
+        axes = self.plot()
+        try:
+            with atomic_write(*(out / f for f in names)) as tmps:
+                tmp = dict(zip(names, tmps, strict=True))
+                tmp["report.md"].write_text(text)
+                long.to_csv(tmp["metrics.csv"], index=False)
+                for name, table in tables.items():
+                    if table is not None:
+                        table.to_csv(tmp[f"{name}.csv"])
+                self.excluded.to_csv(tmp["excluded.csv"], index=False)
+                axes[0].figure.savefig(tmp["evaluation.png"], dpi=100, format="png")
+        finally:
+            plt.close(axes[0].figure)
         return text
 
 
-def markdown(table: pd.DataFrame) -> str:
-    """A table as GitHub Markdown with 2 decimals."""
-    head = "| " + " | ".join([str(table.index.name or "")] + list(map(str, table.columns)))
-    rule = "|" + "---|" * (len(table.columns) + 1)
-    rows = ["| " + " | ".join([str(i)] + [f"{v:.2f}" for v in r]) + " |"
-            for i, r in zip(table.index, table.to_numpy(), strict=True)]
-    return "\n".join([head + " |", rule, *rows])
+def markdown_table(df: pd.DataFrame, decimals: int = 1) -> str:
+    """A DataFrame as a GitHub Markdown table (numbers to ``decimals``, blanks for NaN).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from policy.evaluation import markdown_table
+    >>> print(markdown_table(pd.DataFrame({"mean": [44.25, None]}, index=["Whittle", "x"])))
+    |  | mean |
+    |---|---|
+    | Whittle | 44.2 |
+    | x |  |
+    """
+    def cell(v: Any) -> str:
+        if isinstance(v, float | np.floating):
+            return "" if pd.isna(v) else f"{v:.{decimals}f}"
+        return str(v)
+
+    head = "| " + str(df.index.name or "") + " | " + " | ".join(map(str, df.columns)) + " |"
+    rule = "|" + "---|" * (len(df.columns) + 1)
+    body = ["| " + str(i) + " | " + " | ".join(cell(v) for v in row) + " |"
+            for i, row in zip(df.index, df.itertuples(index=False), strict=True)]
+    return "\n".join([head, rule, *body])
 
 
 def _make(name: str, model: str, history: int, features: tuple[str, ...], threshold: float,
@@ -447,7 +580,8 @@ def evaluate(
     if progress:
         from tqdm import tqdm
 
-        iterator = tqdm(jobs, desc="replays", unit="replay")
+        iterator = tqdm(jobs, desc=f"replays ({runs} runs x {len(built)} policies)",
+                        unit="replay")
     args = (test, counterfactual, k, start, method, gaps, seed)
     if n_jobs == 1:
         done = [_replay_run(pol, r, *args) for r, pol in iterator]

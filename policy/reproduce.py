@@ -11,6 +11,7 @@ import pandas as pd
 
 from forecast import KNNForecaster
 
+from .evaluation import markdown_table
 from .policies import (
     ControlPolicy,
     MyopicPolicy,
@@ -118,30 +119,6 @@ def grid_comparison(runs: int = 10, seed: int = 0, progress: bool = False, n_job
                             index=pd.Index([f"N={n}, k={k}" for n, k in grid], name="setting"))
         out[name] = ours.join(PAPER_GRID[name].add_prefix("paper "))
     return out
-
-
-def markdown_table(df: pd.DataFrame) -> str:
-    """A DataFrame as a GitHub Markdown table (numbers to one decimal, blanks for NaN).
-
-    Examples
-    --------
-    >>> import pandas as pd
-    >>> from policy.reproduce import markdown_table
-    >>> print(markdown_table(pd.DataFrame({"mean": [44.2]}, index=["Whittle"])))
-    |  | mean |
-    |---|---|
-    | Whittle | 44.2 |
-    """
-    def cell(v: Any) -> str:
-        if isinstance(v, float):
-            return "" if pd.isna(v) else f"{v:.1f}"
-        return str(v)
-
-    head = "| " + (df.index.name or "") + " | " + " | ".join(map(str, df.columns)) + " |"
-    rule = "|" + "---|" * (len(df.columns) + 1)
-    body = ["| " + str(i) + " | " + " | ".join(cell(v) for v in row) + " |"
-            for i, row in zip(df.index, df.itertuples(index=False), strict=True)]
-    return "\n".join([head, rule, *body])
 
 
 def load_results(folder: Path) -> SimulationResults:

@@ -22,7 +22,7 @@ import pandas as pd  # noqa: E402
 from forecast import split_arms  # noqa: E402
 from markovtest import Panel  # noqa: E402
 from policy import evaluate, make_agents, simulate_agents  # noqa: E402
-from policy.evaluation import _make, markdown  # noqa: E402
+from policy.evaluation import _make, markdown_table  # noqa: E402
 
 N, T, START, SEED, RUNS, RATE = 2000, 31, 8, 0, 3, 0.02
 POLICIES = ["tari", "whittle", "round-robin", "random", "control"]
@@ -90,11 +90,11 @@ def main(out: Path) -> None:
         "",
         "Method 1's metric table (TARI against each policy):",
         "",
-        markdown(est[1].metrics()),
+        markdown_table(est[1].metrics(), decimals=2),
         "",
         "Method 2's metric table:",
         "",
-        markdown(est[2].metrics()),
+        markdown_table(est[2].metrics(), decimals=2),
     ]
     (out / "evaluation_synthetic.txt").write_text("\n".join(lines) + "\n")
     fig, ax = plt.subplots(figsize=(8, 3.4), layout="constrained")

@@ -55,9 +55,16 @@ def test_fit_rank_evaluate(files, capsys, tmp_path):
                           "--test-fraction", "0.5", "--no-progress",
                           "--output-dir", str(tmp_path / "ev")], capsys)
     assert code == 0, err
-    m = pd.read_csv(tmp_path / "ev" / "metrics.csv", index_col=0)
-    assert m.columns.tolist() == ["Whittle", "round-robin", "random", "control"]
-    assert len(m) == 5 and "Method 1" in out
+    m = pd.read_csv(tmp_path / "ev" / "metrics.csv")
+    assert m.columns.tolist() == ["metric", "unit", "vs", "estimate", "ci_low", "ci_high"]
+    assert m.vs.unique().tolist() == ["Whittle", "round-robin", "random", "control"]
+    assert len(m) == 20 and "Method 1" in out
+    assert (m.ci_low <= m.estimate + 1e-9).all() and (m.estimate <= m.ci_high + 1e-9).all()
+    assert m.unit[m.metric == "Cumulative additional duration"].str.startswith("secs").all()
+    report = (tmp_path / "ev" / "report.md").read_text()
+    assert "| Cumulative additional duration | secs, summed over arms and steps |" in report
+    assert "95 % bootstrap interval over the" in report
+    assert f"written: {tmp_path / 'ev'}/ (report.md, metrics.csv," in out
     for f in ("report.md", "engagement.csv", "drops_prevented.csv", "critical_reached.csv",
               "deviated.csv", "excluded.csv", "evaluation.png"):
         assert (tmp_path / "ev" / f).exists(), f

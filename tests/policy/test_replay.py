@@ -145,6 +145,31 @@ def test_metrics_by_hand():
     assert res.critical_reached()["control"].tolist() == [0, 0, 0]
 
 
+def test_metric_intervals_equal_a_loop_over_resampled_arms():
+    rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
+    res = evaluate(rec, budget=2, history=4, features=("feature",), test_fraction=0.5,
+                   runs=2, horizon=8, policies=["tari", "random", "control"])
+    lo, hi = res.metric_intervals(n_boot=200, seed=3)
+    # the same resamples, one at a time: each a results object of the drawn arms
+    n = len(res.arms)
+    weights = np.random.default_rng(3).multinomial(n, np.full(n, 1 / n), size=200)
+    draws = []
+    for w in weights:
+        rows = np.repeat(np.arange(n), w)
+        sub = {k: [ReplayTrace(tr.states[rows], tr.actions[rows], tr.deviated_at[rows],
+                               tr.modelled[rows], tr.start) for tr in runs]
+               for k, runs in res.traces.items()}
+        draws.append(EvaluationResults(sub, res.threshold, res.scale, res.critical[rows],
+                                       res.arms[rows], res.times).metrics().to_numpy())
+    want_lo, want_hi = np.nanquantile(np.stack(draws), [0.025, 0.975], axis=0)
+    np.testing.assert_allclose(lo.to_numpy(), want_lo, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(hi.to_numpy(), want_hi, rtol=1e-10, atol=1e-10)
+    m = res.metrics()
+    assert ((lo <= m + 1e-9) & (m <= hi + 1e-9)).to_numpy().all()
+    with pytest.raises(ValueError, match="level"):
+        res.metric_intervals(level=1.5)
+
+
 def critical_loop(s, a, thr, first, last, untreated):
     out = []
     for i in range(len(s)):
