@@ -6,10 +6,12 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from sklearn.utils.validation import check_is_fitted
 
 from markovtest import Panel
 
 from .forecasters import NextStateForecaster
+from .rollout import History, rollout
 from .windows import check_unit_states, feature_matrix, require_actions, sliding_windows
 
 __all__ = ["WalkForwardResults", "walk_forward"]
@@ -138,8 +140,7 @@ def walk_forward(forecaster: NextStateForecaster, panel: Panel) -> WalkForwardRe
     >>> walk_forward(ARXForecaster(history=3).fit(train), test)
     WalkForwardResults(n_arms=30, mae_1=0.1251, mae_end=0.2304)
     """
-    if not hasattr(forecaster, "layout_"):
-        raise ValueError("the forecaster is not fitted; call fit first")
+    check_is_fitted(forecaster, "layout_")
     layout = forecaster.layout_
     check_unit_states(panel)
     acts = require_actions(panel)
@@ -163,34 +164,31 @@ def walk_forward(forecaster: NextStateForecaster, panel: Panel) -> WalkForwardRe
     start = np.where(valid.any(axis=1), np.argmax(valid, axis=1), -1)
     present_end = np.where(panel.present.any(axis=1),
                            T - 1 - np.argmax(panel.present[:, ::-1], axis=1), -1)
-    paths = np.full((n, T), np.nan)
-    S = np.zeros((n, h))
-    A = np.zeros((n, max(h - 1, 0)))
-    for t in range(max(start.min(), 0), T - 1):
-        begin = np.flatnonzero(start == t)
-        if begin.size:
-            S[begin] = s[begin, t - h + 1: t + 1][:, ::-1]
-            if h > 1:
-                A[begin] = acts[begin, t - h + 1: t][:, ::-1]
-        act = np.flatnonzero((start >= 0) & (start <= t) & (t < present_end))
-        if act.size == 0:
-            continue
-        a_now = acts[act, t]
-        if (a_now < 0).any():
-            i = act[np.flatnonzero(a_now < 0)[0]]
-            raise ValueError(
-                f"{panel.where(i, t)}: no action after the start of the recursion; fill the "
-                "missing actions (say what they mean) first"
-            )
-        X = layout.assemble(S[act], A[act], a_now, None if feats is None else feats[act],
-                            np.full(act.size, t))
-        pred = forecaster._predict(X)
-        paths[act, t + 1] = pred
-        S[act] = np.hstack([pred[:, None], S[act, :-1]])
-        if h > 1:
-            A[act] = np.hstack([a_now[:, None].astype(float), A[act, :-1]])
     if (start < 0).all():
         raise ValueError(f"no arm has {h} consecutive observed states to start from")
+    paths = np.full((n, T), np.nan)
+    # each arm's recursion is one rollout from its first window under its real actions,
+    # to its last recorded step: all arms in one batch (shorter ones padded, then dropped)
+    length = np.where(start >= 0, present_end - start, 0)
+    rows = np.flatnonzero(length > 0)
+    if rows.size:
+        t0 = start[rows]
+        lags = t0[:, None] - np.arange(h)[None, :]                 # t, t-1, ..., t-h+1
+        cols = t0[:, None] + np.arange(length.max())[None, :]     # the steps acted at
+        inside = cols < present_end[rows][:, None]
+        plan = np.where(inside, acts[rows[:, None], np.minimum(cols, T - 1)], 0)
+        missing = np.argwhere(inside & (plan < 0))
+        if missing.size:
+            r, j = missing[np.lexsort((missing[:, 0], cols[missing[:, 0], missing[:, 1]]))[0]]
+            raise ValueError(
+                f"{panel.where(rows[r], cols[r, j])}: no action after the start of the "
+                "recursion; fill the missing actions (say what they mean) first"
+            )
+        hist = History(s[rows[:, None], lags], acts[rows[:, None], lags[:, 1:]].astype(float),
+                       None if feats is None else feats[rows], t0, panel.arms[rows])
+        res = rollout(forecaster, hist, plan.astype(float), horizon=int(length.max()))
+        r, j = np.nonzero(inside)
+        paths[rows[r], cols[r, j] + 1] = res.paths[r, j]
     err_end = np.abs(paths - s)
     scored = ~np.isnan(err_end)
     n_end = scored.sum(axis=1)

@@ -77,6 +77,11 @@ class NextStateForecaster(BaseEstimator):
                  features: tuple[str, ...] = (), step_index: bool = False,
                  target: Target = "level", clip: bool = True) -> None:
         self.regressor = regressor
+        self._set_window(history, action_history, features, step_index, target, clip)
+
+    def _set_window(self, history: int, action_history: bool, features: tuple[str, ...],
+                    step_index: bool, target: Target, clip: bool) -> None:
+        """Store the window's parameters (each subclass's ``__init__`` sets only its own)."""
         self.history = history
         self.action_history = action_history
         self.features = features
@@ -213,7 +218,7 @@ class ARXForecaster(NextStateForecaster):
                  features: tuple[str, ...] = (), step_index: bool = False,
                  target: Target = "level", interactions: bool = True, alpha: float = 0.0,
                  clip: bool = True) -> None:
-        super().__init__(None, history, action_history, features, step_index, target, clip)
+        self._set_window(history, action_history, features, step_index, target, clip)
         self.interactions = interactions
         self.alpha = alpha
 
@@ -253,7 +258,7 @@ class GBMForecaster(NextStateForecaster):
                  features: tuple[str, ...] = (), step_index: bool = False,
                  target: Target = "change", max_iter: int = 300, learning_rate: float = 0.1,
                  max_leaf_nodes: int = 31, random_state: int = 0, clip: bool = True) -> None:
-        super().__init__(None, history, action_history, features, step_index, target, clip)
+        self._set_window(history, action_history, features, step_index, target, clip)
         self.max_iter = max_iter
         self.learning_rate = learning_rate
         self.max_leaf_nodes = max_leaf_nodes
@@ -294,7 +299,7 @@ class KNNForecaster(NextStateForecaster):
                  features: tuple[str, ...] = (), step_index: bool = False,
                  target: Target = "change", n_neighbors: int = 10, weights: str = "distance",
                  clip: bool = True) -> None:
-        super().__init__(None, history, action_history, features, step_index, target, clip)
+        self._set_window(history, action_history, features, step_index, target, clip)
         self.n_neighbors = n_neighbors
         self.weights = weights
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from sklearn.utils.validation import check_is_fitted
 
 from markovtest import Panel
 
@@ -248,8 +249,7 @@ def rollout(
     ([[0.45, 0.35, 0.25, nan]], [3])
     """
     horizon = check_horizon(horizon)
-    if not hasattr(forecaster, "layout_"):
-        raise ValueError("the forecaster is not fitted; call fit first")
+    check_is_fitted(forecaster, "layout_")
     hist = history_from_panel(forecaster, history) if isinstance(history, Panel) else history
     layout = forecaster.layout_
     n = len(hist.states)

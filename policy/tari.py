@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from sklearn.utils.validation import check_is_fitted
 
 from forecast import History, NextStateForecaster, history_from_panel, rollout
 from forecast.rollout import check_horizon
@@ -82,8 +83,7 @@ def tari_index(forecaster: NextStateForecaster, history: Panel | History,
     """
     if not 0 <= threshold <= 1:
         raise ValueError(f"threshold must be in [0, 1]; got {threshold!r}")
-    if not hasattr(forecaster, "layout_"):
-        raise ValueError("the forecaster is not fitted; call fit first")
+    check_is_fitted(forecaster, "layout_")
     hist = history_from_panel(forecaster, history) if isinstance(history, Panel) else history
     n = len(hist.states)
     # both plans in one batch: rows 0..n-1 act now then never, rows n..2n-1 never act

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from sklearn.base import clone
 from sklearn.linear_model import Ridge
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
@@ -73,3 +74,14 @@ def test_forecaster_bad_input(synthetic_train):
     with pytest.raises(ValueError, match="no training window"):
         ARXForecaster(history=60).fit(synthetic_train)
     assert WindowLayout(2).action_column == 3
+
+
+@pytest.mark.parametrize("cls", [NextStateForecaster, ARXForecaster, GBMForecaster,
+                                 KNNForecaster])
+def test_init_sets_only_its_parameters(cls):
+    from sklearn.utils.estimator_checks import check_no_attributes_set_in_init
+
+    est = cls()
+    check_no_attributes_set_in_init(cls.__name__, est)
+    assert set(vars(est)) == set(est.get_params())     # not even a parent's parameter
+    assert set(vars(clone(est))) == set(est.get_params())
