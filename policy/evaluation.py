@@ -219,7 +219,8 @@ class EvaluationResults:
         return self._frame(self._metric_values(ones, eng, raw, reference)[0], reference)
 
     def metric_intervals(self, reference: str = "TARI", level: float = 0.95,
-                         n_boot: int = 1000, seed: int = 0) -> tuple[pd.DataFrame, pd.DataFrame]:
+                         n_boot: int = 1000, random_state: int = 0
+                         ) -> tuple[pd.DataFrame, pd.DataFrame]:
         """Percentile bootstrap intervals of :meth:`metrics` over the test arms.
 
         The test arms are resampled with replacement (``n_boot`` times, the same
@@ -234,7 +235,8 @@ class EvaluationResults:
         reference : str, default="TARI"
         level : float, default=0.95
         n_boot : int, default=1000
-        seed : int, default=0
+        random_state : int, default=0
+            Seed of the resampling.
 
         Returns
         -------
@@ -245,7 +247,7 @@ class EvaluationResults:
             raise ValueError(f"level must be in (0, 1); got {level!r}")
         eng, raw = self._per_arm(reference)
         n = len(self.arms)
-        rng = np.random.default_rng(seed)
+        rng = np.random.default_rng(random_state)
         weights = rng.multinomial(n, np.full(n, 1 / n), size=n_boot).astype(float)
         values = self._metric_values(weights, eng, raw, reference)   # (n_boot, metric, policy)
         with warnings.catch_warnings():
@@ -344,7 +346,8 @@ class EvaluationResults:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         m = self.metrics(reference)
-        lo, hi = self.metric_intervals(reference, n_boot=n_boot, seed=self.settings.get("seed", 0))
+        lo, hi = self.metric_intervals(reference, n_boot=n_boot,
+                                       random_state=self.settings.get("seed", 0))
         units = [u.format(state=state_unit) for u in METRIC_UNITS]
         long = pd.DataFrame([{"metric": metric, "unit": unit, "vs": name,
                               "estimate": m.at[metric, name], "ci_low": lo.at[metric, name],
