@@ -207,7 +207,7 @@ class EvaluationResults:
         - relative increase in cumulative additional engagement:
           ``sum_t (E_ref - E_p) / sum_t E_p``, in %.
 
-        The units are :data:`METRIC_UNITS`; :meth:`metric_intervals` gives intervals.
+        The units are ``METRIC_UNITS``; :meth:`metric_intervals` gives intervals.
 
         Returns
         -------
@@ -324,7 +324,7 @@ class EvaluationResults:
               n_boot: int = 1000) -> str:
         """Write the report, metrics, curves and plot to ``out_dir``; return the report.
 
-        Every file is written complete or not at all (:func:`markovtest._files.atomic_write`);
+        Every file is written complete or not at all (``markovtest._files.atomic_write``);
         ``out_dir`` is created if needed.
 
         Parameters
