@@ -6,8 +6,9 @@ Usage::
 
 Looks, in every text file of the built site and every tracked text file of the repository,
 for this checkout's path, the home folder, the Python installation's prefix, and the usual
-roots of user and temporary folders (home folders, a ``site-packages`` folder, a
-``mkdtemp`` name, the top folder holding this checkout). Prints each hit as
+roots of user and temporary folders (home folders, an absolute ``.../site-packages``
+path, a ``mkdtemp`` name, the top folder holding this checkout, an absolute path into
+any checkout of this project). Prints each hit as
 ``file:line: text`` and exits 1 if there is one.
 """
 
@@ -34,8 +35,11 @@ def patterns() -> re.Pattern[str]:
     literal = {p for p in literal if p not in ("", "/")}
     generic = [
         r"/home/[A-Za-z0-9_.-]+", r"/Users/[A-Za-z0-9_.-]+", r"/root/", r"[A-Za-z]:\\Users\\",
-        r"site-packages", r"/private/var/", r"/var/folders/",
+        r"/[^\s'\"`]*/site-packages", r"/private/var/", r"/var/folders/",
         re.escape(tempfile.gettempdir()) + r"/tmp[a-z0-9_]{6,}",
+        # an absolute path into a checkout of this project (not a URL's path)
+        r"(?<![\w.:/-])/[\w.-]+(?:/[\w.-]+)*/(?:docs|markovtest|forecast|policy|tests|"
+        r"benchmarks)/",
     ]
     return re.compile("|".join([*map(re.escape, sorted(literal)), *generic]))
 
