@@ -10,7 +10,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from ._files import write_file
+from ._files import check_output, write_file
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .order import OrderSelectionResults, select_order
@@ -196,6 +196,7 @@ def plot_file(path: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command on parsed arguments; errors propagate as exceptions."""
+    check_output(*(p for p in (args.output, args.plot) if p))
     panel = _load(args)
     res = select_order(panel, max_order=args.max_order, action_context=args.action_context,
                        parameters=args.parameters, start=args.start, cv=args.cv,

@@ -62,10 +62,15 @@ def test_every_command_writes_0666_less_the_umask(history, tmp_path, capsys, uma
 @pytest.mark.parametrize("argv", [
     ["fit", "{h}", *COLS, "--output", "nodir/m.skops"],
     ["rank", "{h}", "--model", "{h}", "--budget", "2", "--output", "nodir/calls.csv"],
+    ["markovtest", "{h}", "--arm", "id", "--time", "week", "--state", "secs", "--threshold",
+     "60", "--output", "nodir/o.txt"],
+    ["markovtest", "{h}", "--arm", "id", "--time", "week", "--state", "secs", "--threshold",
+     "60", "--plot", "nodir/p.png"],
 ])
 def test_output_in_a_missing_folder_is_one_line(history, argv, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    code = main([a.format(h=history) for a in argv])
+    cli = markovtest_main if argv[0] == "markovtest" else main
+    code = cli([a.format(h=history) for a in argv[argv[0] == "markovtest":]])
     _, err = capsys.readouterr()
     assert code == 2 and err.count("\n") == 1
     assert "output folder 'nodir' does not exist" in err, err
