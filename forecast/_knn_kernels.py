@@ -12,7 +12,9 @@ validation and draw no random numbers; the twin is ``tests/forecast/test_knn.py:
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from markovtest._numba import njit
 
 jit = njit(cache=True, nogil=True)
 pjit = njit(cache=True, nogil=True, parallel=True)
