@@ -1,8 +1,8 @@
 """markovtest: is a panel of trajectories Markovian, and of which order?
 
 Order-h empirical transition counts over many arms, log-likelihoods, the Anderson–Goodman
-test of order h against h+1, order selection on a common sample with held-out
-likelihood, and nested autoregressions for continuous states.
+tests of order h against h+1 and of one chain for all arms, order selection on a common
+sample with held-out likelihood, and nested autoregressions for continuous states.
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -11,7 +11,9 @@ from .arx import ARXOrderResults, arx_order_test
 from .chain import MarkovChainResults, fit_chain
 from .counts import TransitionCounts, transition_counts
 from .discretize import discretize
+from .exceptions import SparseTableWarning
 from .heldout import heldout_loglik
+from .homogeneity import HomogeneityResult, homogeneity_test
 from .order import MarkovTestResult, OrderSelectionResults, markov_test, select_order
 from .panel import Panel, as_panel
 
@@ -22,9 +24,11 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 
 __all__ = [
     "ARXOrderResults",
+    "HomogeneityResult",
     "MarkovChainResults",
     "MarkovTestResult",
     "OrderSelectionResults",
+    "SparseTableWarning",
     "Panel",
     "TransitionCounts",
     "arx_order_test",
@@ -32,6 +36,7 @@ __all__ = [
     "discretize",
     "fit_chain",
     "heldout_loglik",
+    "homogeneity_test",
     "markov_test",
     "select_order",
     "transition_counts",

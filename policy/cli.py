@@ -14,7 +14,7 @@ import pandas as pd
 
 from forecast import StateScale
 from markovtest._files import atomic_write, check_output, write_file
-from markovtest.cli import OneLineParser, at_least
+from markovtest.cli import OneLineParser, at_least, command_message
 
 __all__ = ["build_parser", "main"]
 
@@ -392,6 +392,13 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 }
 
 
+#: How ``tari`` words the data reader's advice: it reads numeric states and integer times.
+TARI_ADVICE = {
+    "categorical": "",
+    "time_step": "tari reads integer time steps: number the dates 0, 1, 2, ... first",
+}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tari`` command.
 
@@ -418,7 +425,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except (ValueError, TypeError, OSError) as exc:
-        sys.stderr.write(f"tari: error: {' '.join(str(exc).split())}\n")
+        sys.stderr.write(f"tari: error: {command_message(exc, TARI_ADVICE)}\n")
         return 2
 
 
