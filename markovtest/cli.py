@@ -19,7 +19,7 @@ from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
 from .homogeneity import homogeneity_test
-from .order import OrderSelectionResults, format_table, select_order
+from .order import METHODS, OrderSelectionResults, format_table, select_order
 from .panel import ADVICE, Panel
 
 __all__ = ["OneLineParser", "at_least", "build_parser", "command_message", "main"]
@@ -40,6 +40,9 @@ MARKOVTEST_NAMES = (
      r"--start (\1) must be at least --max-order (\2)"),
     (r"lower max_order or start", "lower --max-order or --start"),
     (r"\btime_step\b", "--time-step"),
+    (r"\bn_boot=(\d+) \(markovtest --n-boot\) is too small for level=",
+     r"--n-boot \1 is too small for --level "),
+    (r"use n_boot >= ", "use --n-boot >= "),
     (r"feature column ('[^']*') varies within an arm; features must be static per arm",
      r"--groups column \1 varies within an arm; each arm must belong to one group"),
 )
@@ -208,7 +211,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="held-out log-likelihood by K-fold over arms")
     m.add_argument("--alpha", type=float, default=0.5,
                    help="additive smoothing of held-out predictions (default 0.5)")
-    m.add_argument("--seed", type=int, default=0, help="seed of the fold assignment (default 0)")
+    m.add_argument("--method", choices=list(METHODS), default="auto",
+                   help="test of h-1 against h and of h against H: asymptotic g2 or pearson, "
+                        "the Monte-Carlo conditional test, the parametric bootstrap, or auto "
+                        "(g2 where Cochran's rule holds, conditional otherwise; default)")
+    m.add_argument("--level", type=float, default=0.05, metavar="A",
+                   help="level of the test criterion: the smallest order not rejected against "
+                        "H at level A (default 0.05)")
+    m.add_argument("--n-boot", type=at_least(int, 1), default=999, metavar="B",
+                   help="Monte-Carlo replicates of conditional and bootstrap (default 999)")
+    m.add_argument("--seed", type=int, default=0,
+                   help="seed of the fold assignment and the Monte-Carlo tests (default 0)")
     o = p.add_argument_group("output")
     o.add_argument("--format", choices=["table", "csv", "json"], default="table",
                    help="human table (default), CSV or JSON")
@@ -304,7 +317,8 @@ def _render(res: OrderSelectionResults, fmt: str,
         "nobs": res.nobs, "start": res.start, "parameters": res.parameters,
         "n_arms": res.counts.n_arms, "states": [str(s) for s in res.counts.labels],
         "action_context": res.counts.action_context, "selected": res.selected,
-        "table": table,
+        "method": res.method, "n_boot": res.n_boot, "tests": res.test_description(),
+        "warnings": res.warnings, "table": table,
     }
     if hom is not None:
         doc["homogeneity"] = {**hom[1], "table": json.loads(
@@ -328,9 +342,13 @@ def run(args: argparse.Namespace) -> int:
     """Run the command on parsed arguments; errors propagate as exceptions."""
     check_output(*(p for p in (args.output, args.plot) if p))
     panel = _load(args)
-    res = select_order(panel, max_order=args.max_order, action_context=args.action_context,
-                       parameters=args.parameters, start=args.start, cv=args.cv,
-                       alpha=args.alpha, random_state=args.seed)
+    with warnings.catch_warnings():  # reported in the output (a "warning:" line, JSON field)
+        warnings.simplefilter("ignore", SparseTableWarning)
+        res = select_order(panel, max_order=args.max_order,
+                           action_context=args.action_context, parameters=args.parameters,
+                           start=args.start, cv=args.cv, alpha=args.alpha,
+                           level=args.level, method=args.method, n_boot=args.n_boot,
+                           random_state=args.seed)
     hom = _homogeneity(panel, res, args) if args.groups else None
     text = _render(res, args.format, hom)
     if args.plot:
@@ -370,7 +388,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     >>> from markovtest.cli import main
     >>> main(["--dataset", "heartsteps", "--threshold", "100", "--max-order", "2",
     ...       "--format", "csv"])  # doctest: +ELLIPSIS
-    order,n_contexts,n_params,llf,aic,bic,g2,x2,df,p_g2,p_x2,rel_nll_improvement
+    order,n_contexts,n_params,llf,aic,bic,g2,x2,df,p_g2,p_x2,small_expected,method,pvalue,p_vs_max,rel_nll_improvement
     0,2,2,...
     0
     """
