@@ -19,6 +19,7 @@ from _timing import best_of, report
 
 from forecast import ARXForecaster
 from policy import SyntheticConfig, make_agents, simulate_agents, tari_index
+from policy.synthetic import FEATURES
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
 from tests.policy.test_tari import algorithm1  # noqa: E402
@@ -29,7 +30,7 @@ def main() -> None:
     ap.add_argument("--arms", type=int, default=10_000)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    f = ARXForecaster(features=("feature",)).fit(
+    f = ARXForecaster(features=FEATURES).fit(
         simulate_agents(make_agents(1000, random_state=0), random_state=0))
     now = simulate_agents(make_agents(args.arms, config=SyntheticConfig.test(), random_state=1),
                    n_steps=10, random_state=1)

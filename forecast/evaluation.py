@@ -136,7 +136,7 @@ def walk_forward(forecaster: NextStateForecaster, panel: Panel) -> WalkForwardRe
     >>> train = simulate_agents(make_agents(90, random_state=0), random_state=0)
     >>> test = simulate_agents(make_agents(30, random_state=1), random_state=1)
     >>> walk_forward(ARXForecaster(history=3).fit(train), test)
-    WalkForwardResults(n_arms=30, mae_1=0.1251, mae_end=0.2304)
+    WalkForwardResults(n_arms=30, mae_1=0.1252, mae_end=0.2361)
     """
     if not hasattr(forecaster, "layout_"):
         raise ValueError("the forecaster is not fitted; call fit first")

@@ -9,6 +9,7 @@ from .policies import (
     Policy,
     RandomPolicy,
     RoundRobinPolicy,
+    TARIOraclePolicy,
     TARIPolicy,
     WhittlePolicy,
     make_policy,
@@ -16,8 +17,10 @@ from .policies import (
 from .simulation import SimulationResults, simulate
 from .synthetic import (
     AGENT_TYPES,
+    FEATURES,
     SyntheticAgents,
     SyntheticConfig,
+    feature_columns,
     make_agents,
     simulate_agents,
 )
@@ -26,6 +29,7 @@ from .whittle import WhittleResult, whittle_index
 
 __all__ = [
     "AGENT_TYPES",
+    "FEATURES",
     "CallList",
     "Columns",
     "ControlPolicy",
@@ -40,10 +44,12 @@ __all__ = [
     "SyntheticAgents",
     "SyntheticConfig",
     "TARIIndex",
+    "TARIOraclePolicy",
     "TARIPolicy",
     "WhittlePolicy",
     "WhittleResult",
     "evaluate",
+    "feature_columns",
     "fit_deployment",
     "load_deployment",
     "make_agents",

@@ -330,7 +330,7 @@ def _demo(args: argparse.Namespace) -> int:
     from markovtest.datasets import load_heartsteps
 
     from .simulation import simulate
-    from .synthetic import SyntheticConfig, make_agents, simulate_agents
+    from .synthetic import FEATURES, SyntheticConfig, make_agents, simulate_agents
 
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -352,7 +352,7 @@ def _demo(args: argparse.Namespace) -> int:
                     random_state=4)
     types = test.features["type"].to_numpy() if test.features is not None else None
     test = test.subset(types != "random")
-    f = KNNForecaster(features=("feature",)).fit(train)
+    f = KNNForecaster(features=FEATURES).fit(train)
     wf = walk_forward(f, test)
     _say(f"   MAE@1 {wf.mae_1:.4f}, MAE@end {wf.mae_end:.4f} (paper's best deep models: "
          "0.0254 and 0.1473)")

@@ -16,15 +16,7 @@ from markovtest import Panel
 
 from .calls import resolve_budget
 from .deployment import MODELS, make_forecaster
-from .policies import (
-    ControlPolicy,
-    MyopicPolicy,
-    Policy,
-    RandomPolicy,
-    RoundRobinPolicy,
-    TARIPolicy,
-    WhittlePolicy,
-)
+from .policies import Policy, make_policy
 from .replay import Gaps, ReplayTrace, check_replayable, replay
 
 __all__ = ["CriticalRule", "EvaluationResults", "evaluate", "METRICS"]
@@ -297,23 +289,6 @@ def markdown(table: pd.DataFrame) -> str:
     return "\n".join([head + " |", rule, *rows])
 
 
-def _make(name: str, model: str, history: int, features: tuple[str, ...], threshold: float,
-          horizon: int, seed: int) -> Policy:
-    def forecaster() -> NextStateForecaster:
-        return make_forecaster(model, history, features, seed)
-
-    table: dict[str, Any] = {
-        "tari": lambda: TARIPolicy(forecaster(), threshold=threshold, horizon=horizon),
-        "myopic": lambda: MyopicPolicy(forecaster()),
-        "whittle": lambda: WhittlePolicy(threshold=threshold, features=features,
-                                         random_state=seed),
-        "round-robin": RoundRobinPolicy, "random": RandomPolicy, "control": ControlPolicy,
-    }
-    if name not in table:
-        raise ValueError(f"unknown policy {name!r}; choose from {', '.join(table)}")
-    return table[name]()
-
-
 def _replay_run(pol: Policy, r: int, test: Panel, counterfactual: NextStateForecaster,
                 k: int, start: int, method: int, gaps: Gaps, seed: int) -> ReplayTrace:
     """One replay of a fresh copy of the fitted policy; run ``r`` has its own seed.
@@ -402,20 +377,22 @@ def evaluate(
 
     Examples
     --------
-    >>> from policy import evaluate, make_agents, simulate_agents
+    >>> from policy import FEATURES, evaluate, make_agents, simulate_agents
     >>> rec = simulate_agents(make_agents(60, random_state=0), n_steps=20, random_state=0)
-    >>> res = evaluate(rec, budget=3, history=4, features=("feature",), test_fraction=0.5,
+    >>> res = evaluate(rec, budget=3, history=4, features=FEATURES, test_fraction=0.5,
     ...                runs=2, horizon=10)
     >>> res.metrics().columns.tolist()
     ['Whittle', 'round-robin', 'random', 'control']
     >>> res.engagement().mean().round(2).tolist()
-    [29.41, 29.38, 29.56, 29.34, 29.38]
+    [29.41, 29.56, 29.56, 29.31, 29.38]
     """
     names = [p.strip().lower() for p in policies]
     if not names or names[0] != "tari":
         raise ValueError("policies must start with 'tari' (the reference of the metrics)")
     if len(set(names)) != len(names):
         raise ValueError(f"a policy is listed twice: {names}")
+    if "tari-oracle" in names:
+        raise ValueError("tari-oracle needs the true simulator; it runs only in simulate")
     if "control" not in names:
         names.append("control")
     if model not in MODELS:
@@ -424,7 +401,8 @@ def evaluate(
         raise ValueError(f"test_fraction must be in (0, 1); got {test_fraction!r}")
     start = history if start is None else start
     feats = (features,) if isinstance(features, str) else tuple(features)
-    built = [_make(n, model, history, feats, threshold, horizon, seed) for n in names]
+    built = [make_policy(n, model, history=history, features=feats, threshold=threshold,
+                         horizon=horizon, seed=seed) for n in names]
     train, test = split_arms(panel, (1 - test_fraction, test_fraction), random_state=seed)
     if start < history:
         raise ValueError(f"start ({start}) must be at least the history ({history})")

@@ -22,8 +22,11 @@ __all__ = [
     "Policy",
     "RandomPolicy",
     "RoundRobinPolicy",
+    "POLICY_NAMES",
+    "TARIOraclePolicy",
     "TARIPolicy",
     "WhittlePolicy",
+    "make_policy",
 ]
 
 
@@ -121,12 +124,12 @@ class TARIPolicy(_ForecastingPolicy):
     --------
     >>> import numpy as np
     >>> from forecast import KNNForecaster
-    >>> from policy import TARIPolicy, make_agents, simulate_agents
+    >>> from policy import FEATURES, TARIPolicy, make_agents, simulate_agents
     >>> hist = simulate_agents(make_agents(300, random_state=0), random_state=0)
-    >>> pol = TARIPolicy(KNNForecaster(features=("feature",)), horizon=20).fit(hist)
+    >>> pol = TARIPolicy(KNNForecaster(features=FEATURES), horizon=20).fit(hist)
     >>> now = simulate_agents(make_agents(9, random_state=1), n_steps=10, random_state=1)
     >>> pol.choose(now, budget=2, rng=np.random.default_rng(0)).tolist()
-    [5, 7]
+    [7, 4]
     """
 
     name = "TARI"
@@ -290,9 +293,9 @@ class WhittlePolicy(Policy):
     Examples
     --------
     >>> import numpy as np
-    >>> from policy import WhittlePolicy, make_agents, simulate_agents
+    >>> from policy import FEATURES, WhittlePolicy, make_agents, simulate_agents
     >>> hist = simulate_agents(make_agents(300, random_state=0), random_state=0)
-    >>> pol = WhittlePolicy(features=("feature",)).fit(hist)
+    >>> pol = WhittlePolicy(features=FEATURES).fit(hist)
     >>> pol.indices_.shape            # 3 clusters x 2 states
     (3, 2)
     >>> now = simulate_agents(make_agents(9, random_state=1), n_steps=10, random_state=1)
@@ -396,26 +399,154 @@ class WhittlePolicy(Policy):
         return select_top(idx, budget, rng, _cooldown_eligible(panel, self.cooldown))
 
 
-def make_policy(name: str, **kwargs: Any) -> Policy:
-    """A policy by name: tari, whittle, myopic, round-robin, random or control.
+class TARIOraclePolicy(Policy):
+    """Algorithm 1 with the true simulator in place of the forecaster (a diagnostic bound).
+
+    Each step, u and v of every arm are the steps until its *true* state falls below the
+    threshold if acted on now and never again, and if never acted on, simulated with the
+    agents' own parameters and the hidden habit counter; random agents are forecast at
+    their mean 0.5 (so u = v = H + 1 and their index is 1). The gap between TARI and this
+    policy is the price of the learned dynamics. Only :func:`policy.simulate` can run it:
+    it binds the agents and their hidden state before every decision (``bind``).
+
+    Parameters
+    ----------
+    threshold : float, default=0.25
+    horizon : int, default=52
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from policy import make_agents
+    >>> from policy.policies import TARIOraclePolicy
+    >>> agents = make_agents(3, random_state=0)
+    >>> pol = TARIOraclePolicy(horizon=20)
+    >>> pol.bind(agents, np.zeros(3, dtype=int))
+    >>> res = pol.index(np.array([0.3, 0.3, 0.5]))    # habit, motivation, random
+    >>> res.u.tolist(), res.v.tolist()
+    ([4, 11, 21], [1, 1, 21])
+    """
+
+    name = "TARI-oracle"
+    uses_simulator = True
+
+    def __init__(self, threshold: float = 0.25, horizon: int = 52) -> None:
+        self.threshold = threshold
+        self.horizon = horizon
+
+    def bind(self, agents: Any, habit_left: np.ndarray) -> None:
+        """Give the policy the true agents and their hidden habit counters for this step."""
+        self.agents_ = agents
+        self.habit_left_ = np.asarray(habit_left)
+
+    def index(self, states: np.ndarray) -> Any:
+        """The true TARI index (u, v as in :func:`policy.tari_index`) from current states."""
+        from .tari import TARIIndex
+
+        if not hasattr(self, "agents_"):
+            raise ValueError("TARI-oracle needs the true simulator: run it with "
+                             "policy.simulate (it binds the agents every step)")
+        agents, H = self.agents_, self.horizon
+        n = len(agents)
+        rnd = agents.types == "random"
+        stopped = {}
+        for plan in ("once", "never"):
+            s = np.where(rnd, 0.5, np.asarray(states, dtype=float))
+            left = self.habit_left_.copy()
+            out = np.full(n, H + 1, dtype=np.int64)
+            alive = np.ones(n, dtype=bool)
+            dummy = np.random.default_rng(0)   # random agents' draws are replaced by 0.5
+            for j in range(H):
+                act = np.full(n, int(plan == "once" and j == 0), dtype=np.int8)
+                s, left = agents.step(s, act, left, dummy)
+                s = np.where(rnd, 0.5, s)
+                below = alive & (s < self.threshold)
+                out[below] = j + 1
+                alive &= ~below
+                if not alive.any():
+                    break
+            stopped[plan] = out
+        u, v = stopped["once"], stopped["never"]
+        return TARIIndex(u / v, u, v, np.arange(n))
+
+    def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
+        """The ``budget`` arms with the largest true TARI index."""
+        check_budget(budget, panel.n_arms)
+        return select_top(self.index(panel.states[:, -1]).index, budget, rng)
+
+
+#: Names :func:`make_policy` knows.
+POLICY_NAMES = ("tari", "tari-oracle", "whittle", "myopic", "round-robin", "random", "control")
+
+
+def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
+                features: tuple[str, ...] = (), threshold: float = 0.25, horizon: int = 52,
+                bins: int | None = None, whittle_history: int = 1, cooldown: int = 0,
+                seed: int = 0) -> Policy:
+    """A policy by name: the one factory of the command line, the evaluation and the
+    reproduction.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`POLICY_NAMES` (case-insensitive).
+    forecaster : {"arx", "gbm", "knn"} or NextStateForecaster, default="knn"
+        TARI's and myopic's forecaster: a model name (built with ``history``, ``features``
+        and ``seed``) or an unfitted forecaster (cloned, so policies never share one).
+    history : int, default=7
+        The forecaster's history (when given by name).
+    features : tuple of str, default=()
+        Static feature columns, for the forecaster (by name) and the Whittle clusters.
+    threshold, horizon : float, int
+        Engagement threshold and TARI's horizon.
+    bins, whittle_history : int
+        The Whittle baseline's state space (binary at ``threshold`` when ``bins`` is None).
+    cooldown : int, default=0
+    seed : int, default=0
+        Seed of the gbm model and of the Whittle k-means.
+
+    Returns
+    -------
+    Policy
+
+    Raises
+    ------
+    ValueError
+        If the name or the model name is unknown.
 
     Examples
     --------
     >>> from policy import make_policy
     >>> make_policy("round-robin").name
     'round-robin'
+    >>> make_policy("whittle", bins=5, features=("x",)).bins
+    5
+    >>> make_policy("tari", "arx", history=3).forecaster
+    ARXForecaster(history=3)
     """
-    from forecast import KNNForecaster
+    from sklearn.base import clone
 
-    feats = kwargs.pop("features", ("feature",))
-    table = {
-        "tari": lambda: TARIPolicy(KNNForecaster(features=feats), **kwargs),
-        "whittle": lambda: WhittlePolicy(features=feats, **kwargs),
-        "myopic": lambda: MyopicPolicy(KNNForecaster(features=feats)),
-        "round-robin": RoundRobinPolicy,
-        "random": RandomPolicy,
-        "control": ControlPolicy,
-    }
-    if name not in table:
-        raise ValueError(f"unknown policy {name!r}; choose from {', '.join(table)}")
-    return table[name]()
+    key = str(name).strip().lower()
+    feats = (features,) if isinstance(features, str) else tuple(features)
+
+    def model() -> NextStateForecaster:
+        if isinstance(forecaster, str):
+            from .deployment import make_forecaster
+
+            return make_forecaster(forecaster, history, feats, seed)
+        return clone(forecaster)
+
+    if key == "tari":
+        return TARIPolicy(model(), threshold=threshold, horizon=horizon, cooldown=cooldown)
+    if key == "tari-oracle":
+        return TARIOraclePolicy(threshold=threshold, horizon=horizon)
+    if key == "myopic":
+        return MyopicPolicy(model(), cooldown=cooldown)
+    if key == "whittle":
+        return WhittlePolicy(threshold=threshold, bins=bins, history=whittle_history,
+                             features=feats, cooldown=cooldown, random_state=seed)
+    simple = {"round-robin": RoundRobinPolicy, "random": RandomPolicy,
+              "control": ControlPolicy}
+    if key not in simple:
+        raise ValueError(f"unknown policy {name!r}; choose from {', '.join(POLICY_NAMES)}")
+    return simple[key]()

@@ -9,18 +9,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from forecast import KNNForecaster
-
-from .policies import (
-    ControlPolicy,
-    MyopicPolicy,
-    Policy,
-    RandomPolicy,
-    RoundRobinPolicy,
-    TARIPolicy,
-    WhittlePolicy,
-)
-from .simulation import SimulationResults, simulate
+from .policies import Policy, make_policy
+from .simulation import SimulationResults, simulate, synthetic_forecaster
+from .synthetic import FEATURES
 
 __all__ = ["GRID", "PAPER", "PAPER_GRID", "grid_comparison", "load_results", "main_comparison",
            "write_grid", "write_report"]
@@ -56,22 +47,41 @@ PAPER_NOTE = (
 )
 
 
-def policies(features: tuple[str, ...] = ("feature",), horizon: int = 52) -> dict[str, Policy]:
-    """TARI, the baselines and the Whittle variants of the appendix, by display name."""
-    out: dict[str, Policy] = {
-        "TARI": TARIPolicy(KNNForecaster(features=features), horizon=horizon),
-        "Whittle": WhittlePolicy(features=features),
-        "Whittle 5 bins": WhittlePolicy(bins=5, features=features),
-        "Whittle 9 bins": WhittlePolicy(bins=9, features=features),
-        "Whittle h=2": WhittlePolicy(history=2, features=features),
-        "Whittle h=3": WhittlePolicy(history=3, features=features),
-        "Whittle h=5": WhittlePolicy(history=5, features=features),
-        "myopic": MyopicPolicy(KNNForecaster(features=features)),
-        "round-robin": RoundRobinPolicy(),
-        "random": RandomPolicy(),
-        "control": ControlPolicy(),
+def policies(features: tuple[str, ...] = FEATURES, horizon: int = 52,
+             forecaster: Any = "gbm", oracle: bool = True) -> dict[str, Policy]:
+    """TARI, the baselines and the Whittle variants of the appendix, by display name.
+
+    Every policy comes from :func:`policy.make_policy`; ``forecaster`` is TARI's and
+    myopic's (a name for :func:`policy.simulation.synthetic_forecaster`, or a forecaster),
+    ``oracle`` adds ``TARI-oracle``.
+
+    Examples
+    --------
+    >>> from policy.reproduce import policies
+    >>> list(policies())[:3]
+    ['TARI', 'TARI-oracle', 'Whittle']
+    """
+    model = synthetic_forecaster(forecaster, features) if isinstance(forecaster, str) \
+        else forecaster
+    kw: dict[str, Any] = {"features": features, "horizon": horizon}
+    specs: dict[str, tuple[str, dict[str, Any]]] = {
+        "TARI": ("tari", {}),
+        "TARI-oracle": ("tari-oracle", {}),
+        "Whittle": ("whittle", {}),
+        "Whittle 5 bins": ("whittle", {"bins": 5}),
+        "Whittle 9 bins": ("whittle", {"bins": 9}),
+        "Whittle h=2": ("whittle", {"whittle_history": 2}),
+        "Whittle h=3": ("whittle", {"whittle_history": 3}),
+        "Whittle h=5": ("whittle", {"whittle_history": 5}),
+        "myopic": ("myopic", {}),
+        "round-robin": ("round-robin", {}),
+        "random": ("random", {}),
+        "control": ("control", {}),
     }
-    return out
+    if not oracle:
+        del specs["TARI-oracle"]
+    return {label: make_policy(name, model, **kw, **extra)
+            for label, (name, extra) in specs.items()}
 
 
 def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9,
@@ -84,7 +94,7 @@ def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int
     >>> from policy.reproduce import main_comparison
     >>> res = main_comparison(runs=1, n_arms=12, budget=2, horizon=4, n_train=120)
     >>> sorted(res.engagement)[:3]
-    ['TARI', 'Whittle', 'Whittle 5 bins']
+    ['TARI', 'TARI-oracle', 'Whittle']
     """
     return simulate(policies(), n_arms=n_arms, budget=budget, runs=runs, seed=seed,
                             progress=progress, n_jobs=n_jobs, **kwargs)

@@ -3,20 +3,44 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import partial
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
+from forecast import NextStateForecaster
 from markovtest import Panel
 
 from .policies import Policy, make_policy
-from .synthetic import SyntheticConfig, make_agents, simulate_agents
+from .synthetic import SyntheticConfig, feature_columns, make_agents, simulate_agents
 from .tari import check_budget
 
-__all__ = ["SimulationResults", "simulate"]
+__all__ = ["IMPROVEMENT_METRICS", "WARMUPS", "SimulationResults", "simulate",
+           "synthetic_forecaster"]
+
+#: Readings of "relative improvement" (:meth:`SimulationResults.improvement`).
+IMPROVEMENT_METRICS = ("steps", "run-steps", "runs")
+#: How the history before the first decision is made (:func:`simulate`).
+WARMUPS = ("passive", "pad")
+Warmup = Literal["passive", "pad"]
+
+
+def _t_interval(mean: float, se: float, n: int, level: float) -> tuple[float, float]:
+    """``mean ± t_{n-1} se`` (NaN with fewer than two runs)."""
+    if n < 2 or not np.isfinite(se):
+        return np.nan, np.nan
+    half = stats.t.ppf(0.5 + level / 2, n - 1) * se
+    return mean - half, mean + half
+
+
+def _rel_curve(ref: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """Relative difference of the run-averaged curves at the steps where ``other`` > 0."""
+    c_ref, c = ref.mean(axis=0), other.mean(axis=0)
+    pos = c > 0
+    return (c_ref[pos] - c[pos]) / c[pos]
 
 
 @dataclass
@@ -28,7 +52,9 @@ class SimulationResults:
     engagement : dict of str to numpy.ndarray, shape (runs, horizon)
         Share of the non-random arms at or above the threshold after each step's actions.
     settings : dict
-        Arms, budget, horizon, runs, seed, threshold.
+        Arms, budget, horizon, runs, seed, threshold, and the readings used.
+    calls, random_calls : dict of str to numpy.ndarray, shape (runs,)
+        Actions taken per run, in all and on random agents.
 
     Examples
     --------
@@ -37,43 +63,139 @@ class SimulationResults:
     >>> res = SimulationResults({"TARI": np.array([[0.5, 0.4]]),
     ...                          "control": np.array([[0.25, 0.2]])}, {"horizon": 2})
     >>> res.improvement().round(1)
-             mean  ci_low  ci_high    max
+             mean  ci_low  ci_high    max  steps
     vs
-    control 100.0     NaN      NaN  100.0
+    control 100.0     NaN      NaN  100.0      2
     """
 
     engagement: dict[str, np.ndarray]
     settings: dict[str, Any]
+    calls: dict[str, np.ndarray] = field(default_factory=dict)
+    random_calls: dict[str, np.ndarray] = field(default_factory=dict)
 
     def curves(self) -> pd.DataFrame:
         """Mean engagement per step and policy (across runs), in percent."""
         return pd.DataFrame({k: 100 * v.mean(axis=0) for k, v in self.engagement.items()},
                             index=pd.RangeIndex(1, self.settings["horizon"] + 1, name="step"))
 
-    def improvement(self, reference: str = "TARI") -> pd.DataFrame:
+    def improvement(self, reference: str = "TARI", how: str = "steps",
+                    level: float = 0.95) -> pd.DataFrame:
         """Relative improvement of ``reference`` over every other policy, in percent.
 
-        ``mean``: per run, the relative difference of the time-averaged engagement, then the
-        mean over runs with a normal 95 % interval (``ci_low``, ``ci_high``); ``max``: the
-        largest relative difference of the run-averaged curves over the steps where the
-        other policy's engagement is positive.
+        Parameters
+        ----------
+        reference : str, default="TARI"
+        how : {"steps", "run-steps", "runs"}, default="steps"
+            ``"steps"`` (the paper's "on average (across timesteps and independent runs)"):
+            the relative difference of the run-averaged engagement curves at every step
+            where the other policy's engagement is positive; ``mean`` is its mean over
+            those steps, ``max`` its largest value ("up to"), and the interval a
+            jackknife over runs (leave one run out, standard error
+            ``sqrt((n-1)/n Σ (θ_(i) - θ_(.))²)``, Student t with n - 1 df).
+            ``"run-steps"``: the relative difference per (run, step) where the other is
+            positive, averaged over all such cells; ``max`` the largest cell; interval a
+            t interval over the runs' own means. ``"runs"``: per run, the relative
+            difference of the time-averaged engagement, its mean over runs with a t
+            interval; ``max`` as for ``"steps"``.
+        level : float, default=0.95
+            Coverage of the interval (``scipy.stats.t`` quantiles).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per other policy: ``mean``, ``ci_low``, ``ci_high``, ``max`` (%) and
+            ``steps`` (steps, or cells, averaged).
+
+        Raises
+        ------
+        ValueError
+            If ``how`` or ``reference`` is unknown, or ``level`` is not in (0, 1).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import SimulationResults
+        >>> res = SimulationResults({"TARI": np.array([[0.5, 0.4], [0.3, 0.4]]),
+        ...                          "control": np.array([[0.2, 0.2], [0.2, 0.0]])},
+        ...                         {"horizon": 2})
+        >>> res.improvement().round(1)[["mean", "max", "steps"]]
+                  mean    max  steps
+        vs
+        control  200.0  300.0      2
+        >>> float(res.improvement(how="runs")["mean"].iloc[0].round(1))
+        187.5
         """
+        if how not in IMPROVEMENT_METRICS:
+            raise ValueError(f"how must be one of {', '.join(IMPROVEMENT_METRICS)}; got {how!r}")
+        if reference not in self.engagement:
+            raise ValueError(f"unknown reference policy {reference!r}; the results hold "
+                             f"{', '.join(self.engagement)}")
+        if not 0 < level < 1:
+            raise ValueError(f"level must be in (0, 1); got {level!r}")
         ref = self.engagement[reference]
+        n = len(ref)
         rows = []
         for name, eng in self.engagement.items():
             if name == reference:
                 continue
-            per_run = (ref.mean(axis=1) - eng.mean(axis=1)) / eng.mean(axis=1)
-            curve_ref, curve = ref.mean(axis=0), eng.mean(axis=0)
-            pos = curve > 0
-            half = 1.96 * per_run.std(ddof=1) / np.sqrt(len(per_run)) if len(per_run) > 1 \
-                else np.nan
-            rows.append({
-                "vs": name, "mean": 100 * per_run.mean(), "ci_low": 100 * (per_run.mean() - half),
-                "ci_high": 100 * (per_run.mean() + half),
-                "max": 100 * np.max((curve_ref[pos] - curve[pos]) / curve[pos]),
-            })
+            rel = _rel_curve(ref, eng)
+            top = rel.max() if rel.size else np.nan
+            if how == "steps":
+                est = rel.mean() if rel.size else np.nan
+                loo = np.array([np.mean(_rel_curve(np.delete(ref, i, 0), np.delete(eng, i, 0)))
+                                if n > 1 else np.nan for i in range(n)])
+                se = np.sqrt((n - 1) / n * np.sum((loo - loo.mean()) ** 2)) if n > 1 \
+                    else np.nan
+                used = int(rel.size)
+            elif how == "run-steps":
+                pos = eng > 0
+                cells = np.where(pos, (ref - eng) / np.where(pos, eng, 1.0), np.nan)
+                est = np.nanmean(cells) if pos.any() else np.nan
+                top = np.nanmax(cells) if pos.any() else np.nan
+                per_run = np.array([np.mean(c[~np.isnan(c)]) for c in cells
+                                    if (~np.isnan(c)).any()])
+                n = len(per_run)
+                se = per_run.std(ddof=1) / np.sqrt(n) if n > 1 else np.nan
+                used = int(pos.sum())
+            else:
+                per_run = (ref.mean(axis=1) - eng.mean(axis=1)) / eng.mean(axis=1)
+                est = per_run.mean()
+                se = per_run.std(ddof=1) / np.sqrt(n) if n > 1 else np.nan
+                used = int(ref.shape[1])
+            lo, hi = _t_interval(est, se, n, level)
+            rows.append({"vs": name, "mean": 100 * est, "ci_low": 100 * lo,
+                         "ci_high": 100 * hi, "max": 100 * top, "steps": used})
+            n = len(ref)
         return pd.DataFrame(rows).set_index("vs")
+
+    def calls_on_random(self) -> pd.DataFrame:
+        """Actions per run spent on random agents, per policy (mean over runs).
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``calls`` (all actions per run), ``on random`` (per run) and ``share (%)``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import SimulationResults
+        >>> res = SimulationResults({"TARI": np.zeros((1, 2))}, {"horizon": 2},
+        ...                         calls={"TARI": np.array([4])},
+        ...                         random_calls={"TARI": np.array([1])})
+        >>> res.calls_on_random()["share (%)"].tolist()
+        [25.0]
+        """
+        rows = {name: {"calls": float(np.mean(self.calls[name])),
+                       "on random": float(np.mean(self.random_calls[name]))}
+                for name in self.engagement if name in self.calls}
+        out = pd.DataFrame.from_dict(rows, orient="index")
+        if out.empty:
+            return pd.DataFrame(columns=["calls", "on random", "share (%)"])
+        out["share (%)"] = np.where(out["calls"] > 0, 100 * out["on random"]
+                                    / out["calls"].where(out["calls"] > 0, 1.0), 0.0)
+        out.index.name = "policy"
+        return out
 
     def plot(self, ax: Any = None) -> Any:
         """Engagement curves (percent of non-random arms engaging) per policy.
@@ -96,48 +218,94 @@ class SimulationResults:
         return ax
 
 
-def _run_env(policy: Policy, agents: Any, pad: int, horizon: int, budget: int,
-             threshold: float, seed: int, rng: np.random.Generator) -> np.ndarray:
+def synthetic_forecaster(model: str = "gbm", features: tuple[str, ...] = ()) -> Any:
+    """The forecaster TARI and myopic ride on in the synthetic experiment, by name.
+
+    ``"gbm"`` (default): gradient boosting on the change ``s[t+1] - s[t]``, h = 7, tuned on
+    the paper's protocol (see the reproduction page); ``"knn"``: k nearest neighbours on
+    the change; ``"arx"``: the linear model. Any other forecaster can be passed to
+    :func:`simulate` directly.
+
+    Examples
+    --------
+    >>> from policy.simulation import synthetic_forecaster
+    >>> synthetic_forecaster("knn").target
+    'change'
+    """
+    from forecast import ARXForecaster, GBMForecaster, KNNForecaster
+
+    feats = tuple(features)
+    table = {
+        "gbm": lambda: GBMForecaster(features=feats, **GBM_SETTINGS),
+        "knn": lambda: KNNForecaster(features=feats, **KNN_SETTINGS),
+        "arx": lambda: ARXForecaster(features=feats),
+    }
+    if model not in table:
+        raise ValueError(f"unknown forecaster {model!r}; choose from {', '.join(table)}")
+    return table[model]()
+
+
+#: The synthetic experiment's GBM and kNN settings (chosen on the validation arms).
+GBM_SETTINGS: dict[str, Any] = {"target": "change"}
+KNN_SETTINGS: dict[str, Any] = {"target": "change"}
+
+
+def _run_env(policy: Policy, agents: Any, warmup: str, pad: int, horizon: int, budget: int,
+             threshold: float, seed: int, rng: np.random.Generator
+             ) -> tuple[np.ndarray, int, int]:
     n = len(agents)
     T = pad + horizon + 1
     states = np.full((n, T), np.nan)
     actions = np.full((n, T), -1, dtype=np.int8)
     env_rng = np.random.default_rng(seed)   # the same random-agent draws for every policy
-    # arms start at their initial state; the forecasters' window before it is padded with
-    # that state and passive actions
-    states[:, : pad + 1] = agents.start[:, None]
-    actions[:, :pad] = 0
     left = np.zeros(n, dtype=np.int64)
+    states[:, 0] = agents.start
+    actions[:, :pad] = 0
+    if warmup == "passive":
+        # pad real passive steps from the start state: the first decision sees a real history
+        for t in range(pad):
+            states[:, t + 1], left = agents.step(states[:, t], actions[:, t], left, env_rng)
+    else:
+        # the window before the first decision is padded with the start state
+        states[:, : pad + 1] = agents.start[:, None]
     keep = agents.types != "random"
-    feats = pd.DataFrame({"type": agents.types, "feature": agents.feature})
+    feats = agents.features_frame()
     out = np.empty(horizon)
+    bind = getattr(policy, "uses_simulator", False)
+    n_calls = n_random = 0
     for t in range(pad, T - 1):
         acts = np.zeros(n, dtype=np.int8)
         view = Panel(states[:, : t + 1], actions[:, : t + 1], features=feats)
+        if bind:
+            policy.bind(agents, left)  # type: ignore[attr-defined]
         acts[policy.choose(view, budget, rng)] = 1
+        n_calls += int(acts.sum())
+        n_random += int(acts[~keep].sum())
         actions[:, t] = acts
         states[:, t + 1], left = agents.step(states[:, t], acts, left, env_rng)
         out[t - pad] = np.mean(states[keep, t + 1] >= threshold)
-    return out
+    return out, n_calls, n_random
 
 
 def _one_run(r: int, named: dict[str, Policy], seed: int, n_train: int, n_arms: int,
-             test_config: SyntheticConfig, pad: int, horizon: int, budget: int,
-             threshold: float) -> dict[str, np.ndarray]:
+             train_config: SyntheticConfig, test_config: SyntheticConfig, warmup: str,
+             pad: int, horizon: int, budget: int, threshold: float
+             ) -> dict[str, tuple[np.ndarray, int, int]]:
     """One independent run: its own training population, test agents and seeds."""
     ss = np.random.SeedSequence([seed, r])
     s_train, s_hist, s_test, s_env, s_pol = (int(x) for x in ss.generate_state(5))
-    history = simulate_agents(make_agents(n_train, random_state=s_train), random_state=s_hist)
+    history = simulate_agents(make_agents(n_train, config=train_config, random_state=s_train),
+                              random_state=s_hist)
     agents = make_agents(n_arms, config=test_config, random_state=s_test)
     out = {}
     for name, pol in named.items():
         pol.fit(history)
-        out[name] = _run_env(pol, agents, pad, horizon, budget, threshold, s_env,
+        out[name] = _run_env(pol, agents, warmup, pad, horizon, budget, threshold, s_env,
                              np.random.default_rng(s_pol))
     return out
 
 
-def _one_run_of(job: tuple[Any, ...], r: int) -> dict[str, np.ndarray]:
+def _one_run_of(job: tuple[Any, ...], r: int) -> dict[str, tuple[np.ndarray, int, int]]:
     return _one_run(r, *job)
 
 
@@ -156,30 +324,37 @@ def simulate(
     progress: bool = False,
     n_jobs: int = 1,
     client: Any = None,
+    warmup: Warmup = "passive",
+    train_config: SyntheticConfig | None = None,
+    forecaster: str | NextStateForecaster = "gbm",
 ) -> SimulationResults:
     """Simulate policies on the paper's synthetic agents and record engagement.
 
     Each run draws a training population (training noise) with historical schedules, on
     which every policy is fitted, and a test population of ``n_arms`` agents (test noise).
     Every policy then schedules the same test agents (same random-agent draws) for
-    ``horizon`` steps with ``budget`` actions each, from their initial states; the history
-    window before the first step is padded with the initial state and passive actions.
+    ``horizon`` steps with ``budget`` actions each. Before the first decision the agents
+    live ``pad`` real passive steps from their start state (``warmup="passive"``), so the
+    first decision sees a real history, as Algorithm 1 takes one; ``warmup="pad"`` instead
+    fills that window with copies of the start state (all arms start engaged).
 
     Parameters
     ----------
     policies : list of str or dict of str to Policy
-        Names (``tari``, ``whittle``, ``myopic``, ``round-robin``, ``random``,
-        ``control``) or ready policies (refitted every run).
+        Names (``tari``, ``tari-oracle``, ``whittle``, ``myopic``, ``round-robin``,
+        ``random``, ``control``; built by :func:`policy.make_policy` with the agents'
+        feature columns) or ready policies (refitted every run).
     n_arms, budget, horizon, runs, seed : int
         Population, actions per step, steps, independent runs, seed.
     n_train : int, default=1000
         Agents in the training population.
     pad : int, default=7
-        Steps of padded history before the first decision (at least the policies' history).
+        Steps of history before the first decision (at least the policies' history).
     threshold : float, default=0.25
         Engagement threshold.
-    test_config : SyntheticConfig, optional
-        Test agents' parameters; default the paper's test noise.
+    test_config, train_config : SyntheticConfig, optional
+        Test and training agents' parameters; default the paper's test and training noise.
+        Both must carry the same kind of feature.
     progress : bool, default=False
         Show a progress bar (tqdm).
     n_jobs : int, default=1
@@ -187,6 +362,11 @@ def simulate(
         has its own seeds).
     client : distributed.Client, optional
         Run the runs as tasks on this Dask cluster instead (same results).
+    warmup : {"passive", "pad"}, default="passive"
+        The history before the first decision (see above).
+    forecaster : {"gbm", "knn", "arx"} or NextStateForecaster, default="gbm"
+        TARI's and myopic's forecaster when policies are given by name
+        (:func:`synthetic_forecaster`).
 
     Returns
     -------
@@ -195,36 +375,47 @@ def simulate(
     Raises
     ------
     ValueError
-        If the budget is negative or larger than the population, a policy name is
-        unknown, or a count is not positive.
+        If the budget is negative or larger than the population, a policy name, warm-up
+        or forecaster is unknown, a count is not positive, or the two configurations
+        carry different features.
 
     Examples
     --------
     >>> from policy import simulate
     >>> res = simulate(["tari", "random", "control"], n_arms=30, budget=3,
-    ...                        horizon=8, runs=2, n_train=300)
+    ...                horizon=8, runs=2, n_train=300)
     >>> res.curves().shape
     (8, 3)
     """
     for name, value in (("n_arms", n_arms), ("horizon", horizon), ("runs", runs),
-                        ("n_train", n_train)):
+                        ("n_train", n_train), ("pad", pad)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
             raise ValueError(f"{name} must be a positive integer; got {value!r}")
     check_budget(budget, n_arms)
+    if warmup not in WARMUPS:
+        raise ValueError(f"warmup must be 'passive' or 'pad'; got {warmup!r}")
+    train_config = train_config or SyntheticConfig()
+    test_config = test_config or SyntheticConfig.test()
+    if feature_columns(train_config) != feature_columns(test_config):
+        raise ValueError(f"the training agents carry feature {train_config.feature!r}, the "
+                         f"test agents {test_config.feature!r}; they must be the same")
+    feats = feature_columns(train_config)
     if isinstance(policies, dict):
         named = dict(policies)
     else:
+        model = synthetic_forecaster(forecaster, feats) if isinstance(forecaster, str) \
+            else forecaster
         named = {}
         for p in policies:
-            pol = make_policy(p)
+            pol = make_policy(p, model, features=feats, threshold=threshold)
             named[pol.name] = pol
-    test_config = test_config or SyntheticConfig.test()
     iterator: Any = range(runs)
     if progress:
         from tqdm import tqdm
 
         iterator = tqdm(iterator, desc="runs", unit="run")
-    job = (named, seed, n_train, n_arms, test_config, pad, horizon, budget, threshold)
+    job = (named, seed, n_train, n_arms, train_config, test_config, warmup, pad, horizon,
+           budget, threshold)
     if client is not None:
         futures = client.map(partial(_one_run_of, job), range(runs), pure=False)
         per_run = client.gather(futures)
@@ -234,7 +425,12 @@ def simulate(
         from joblib import Parallel, delayed
 
         per_run = Parallel(n_jobs=n_jobs)(delayed(_one_run)(r, *job) for r in iterator)
-    engagement = {name: np.stack([run[name] for run in per_run]) for name in named}
+    engagement = {name: np.stack([run[name][0] for run in per_run]) for name in named}
+    calls = {name: np.array([run[name][1] for run in per_run]) for name in named}
+    on_random = {name: np.array([run[name][2] for run in per_run]) for name in named}
     settings = {"n_arms": n_arms, "budget": budget, "horizon": horizon, "runs": runs,
-                "seed": seed, "threshold": threshold, "n_train": n_train, "pad": pad}
-    return SimulationResults(engagement, settings)
+                "seed": seed, "threshold": threshold, "n_train": n_train, "pad": pad,
+                "warmup": warmup, "feature": train_config.feature,
+                "feature_noise": train_config.feature_noise,
+                "forecaster": forecaster if isinstance(forecaster, str) else repr(forecaster)}
+    return SimulationResults(engagement, settings, calls, on_random)

@@ -12,6 +12,17 @@ Three agent types in equal numbers:
   it to the baseline.
 * **random** -- a uniform state in [0, 1] at every step, whatever the action.
 
+Every agent carries a noisy "demographic" feature related to its type. The default
+(``feature="type"``) is one number per type: the one-hot code of the agent's type plus
+Gaussian noise of sd ``feature_noise`` (0.25) in each of the three columns
+``feature_habit``, ``feature_motivation``, ``feature_random``. At that noise a classifier
+recovers the type of 99.5 % of agents (the largest column is the type's for all but
+0.46 % of 10^6 draws; the k-means clusters of the Whittle baseline agree with the types
+as often), as the paper's Whittle baseline, which "learns ... transition probabilities
+for each type of agent", needs. ``feature="index"`` is the
+one-number reading (the type's index 0, 1, 2 plus noise, column ``feature``; with
+``feature_noise=0.5`` 21 % of the agents sit nearer another type's index).
+
 ``U(x)`` is uniform noise in ``[0, x]``, drawn once per agent. Where the paper is silent
 the choice is a parameter of :class:`SyntheticConfig` with a stated default: ``±`` is
 symmetric (``c ± U(x)`` is uniform on ``[c - x, c + x]``), the drop is additive, states
@@ -28,9 +39,13 @@ import pandas as pd
 
 from markovtest import Panel
 
-__all__ = ["AGENT_TYPES", "SyntheticAgents", "SyntheticConfig", "make_agents", "simulate_agents"]
+__all__ = ["AGENT_TYPES", "FEATURES", "SyntheticAgents", "SyntheticConfig", "feature_columns",
+           "make_agents", "simulate_agents"]
 
 AGENT_TYPES = ("habit", "motivation", "random")
+#: The feature columns of the default per-type feature (``SyntheticConfig(feature="type")``).
+FEATURES = tuple(f"feature_{t}" for t in AGENT_TYPES)
+_FEATURE_KINDS = ("type", "index")
 
 
 @dataclass(frozen=True)
@@ -59,9 +74,13 @@ class SyntheticConfig:
         ``+`` only, uniform on ``[c, c + x]``.
     multiplicative_drop : bool
         Drop ``s' = (1 - r) s`` instead of the default additive ``s' = s - r``.
+    feature : {"type", "index"}
+        The "demographic" feature: ``"type"`` (default) the one-hot code of the type plus
+        noise, three columns (:data:`FEATURES`); ``"index"`` the type index (0, 1, 2) plus
+        noise, one column ``feature``.
     feature_noise : float
-        The "demographic" feature of an agent is its type index (0, 1, 2) plus Gaussian
-        noise of this standard deviation (0.5).
+        Standard deviation of the feature's Gaussian noise (0.25; the "index" reading was
+        used with 0.5).
 
     Examples
     --------
@@ -83,7 +102,18 @@ class SyntheticConfig:
     min_drop: float = 0.01
     symmetric_noise: bool = True
     multiplicative_drop: bool = False
-    feature_noise: float = 0.5
+    feature: str = "type"
+    feature_noise: float = 0.25
+
+    def __post_init__(self) -> None:
+        if self.feature not in _FEATURE_KINDS:
+            raise ValueError(f"feature must be 'type' or 'index'; got {self.feature!r}")
+        if not self.feature_noise >= 0:
+            raise ValueError(f"feature_noise must be >= 0; got {self.feature_noise!r}")
+        lo, hi = self.habit_duration
+        if not 1 <= lo <= hi:
+            raise ValueError(f"habit_duration must be (lo, hi) with 1 <= lo <= hi; got "
+                             f"{self.habit_duration!r}")
 
     @classmethod
     def test(cls, **changes: Any) -> SyntheticConfig:
@@ -111,8 +141,8 @@ class SyntheticAgents:
     start, drop, gain, duration : numpy.ndarray, shape (n,)
         Initial state, drop rate, habit growth and habit duration of each agent (unused
         entries are NaN or 0).
-    feature : numpy.ndarray, shape (n,)
-        The noisy type feature.
+    feature : numpy.ndarray, shape (n, n_features)
+        The noisy type feature (columns named by :func:`feature_columns`).
     config : SyntheticConfig
         The parameters they were drawn with.
 
@@ -135,6 +165,19 @@ class SyntheticAgents:
     def __len__(self) -> int:
         return len(self.types)
 
+    def features_frame(self) -> pd.DataFrame:
+        """The true type (column ``type``, for evaluation) and the noisy feature columns.
+
+        Examples
+        --------
+        >>> from policy import make_agents
+        >>> make_agents(3, random_state=0).features_frame().columns.tolist()
+        ['type', 'feature_habit', 'feature_motivation', 'feature_random']
+        """
+        frame = pd.DataFrame(self.feature, columns=list(feature_columns(self.config)))
+        frame.insert(0, "type", self.types)
+        return frame
+
     def step(self, states: np.ndarray, actions: np.ndarray, habit_left: np.ndarray,
              rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Next states of all agents given current states and actions.
@@ -146,7 +189,9 @@ class SyntheticAgents:
         actions : numpy.ndarray of int, shape (n,)
             Actions in {0, 1}.
         habit_left : numpy.ndarray of int, shape (n,)
-            Remaining steps of a formed habit (0 if none); updated copy returned.
+            Remaining steps of a formed habit after this one (0 if none); updated copy
+        returned. A habit of duration d holds the state at 1 for d steps: the step it
+        reaches 1 and ``d - 1`` more, whatever the action.
         rng : numpy.random.Generator
             Draws the random agents' states.
 
@@ -182,7 +227,7 @@ class SyntheticAgents:
         out[holding] = 1.0
         left[holding] -= 1
         formed = grow & (out >= 1.0)
-        left[formed] = self.duration[formed]
+        left[formed] = self.duration[formed] - 1
         mot = self.types == "motivation"
         out[mot & act] = self.start[mot & act]
         out[mot & ~act] = dropped[mot & ~act]
@@ -247,9 +292,26 @@ def make_agents(n_agents: int, config: SyntheticConfig | None = None,
     gain[habit] = c.habit_gain + rng.uniform(0, c.habit_gain_noise, int(habit.sum()))
     lo, hi = c.habit_duration
     duration = np.where(habit, rng.integers(lo, hi + 1, n), 0)
-    type_index = np.array([AGENT_TYPES.index(t) for t in types], dtype=float)
-    feature = type_index + rng.normal(0, c.feature_noise, n)
+    type_index = np.array([AGENT_TYPES.index(t) for t in types])
+    if c.feature == "type":
+        feature = np.eye(len(AGENT_TYPES))[type_index] + rng.normal(0, c.feature_noise,
+                                                                     (n, len(AGENT_TYPES)))
+    else:
+        feature = (type_index + rng.normal(0, c.feature_noise, n))[:, None]
     return SyntheticAgents(types, start, drop, gain, duration, feature, c)
+
+
+def feature_columns(config: SyntheticConfig | None = None) -> tuple[str, ...]:
+    """Names of the noisy feature columns the agents of ``config`` carry.
+
+    Examples
+    --------
+    >>> from policy.synthetic import SyntheticConfig, feature_columns
+    >>> feature_columns(), feature_columns(SyntheticConfig(feature="index"))
+    (('feature_habit', 'feature_motivation', 'feature_random'), ('feature',))
+    """
+    c = config or SyntheticConfig()
+    return FEATURES if c.feature == "type" else ("feature",)
 
 
 def schedule_actions(n_agents: int, n_steps: int, rng: np.random.Generator,
@@ -289,15 +351,15 @@ def simulate_agents(agents: SyntheticAgents, n_steps: int = 52, actions: np.ndar
     Returns
     -------
     Panel
-        States, actions, and features ``type`` (true type, for evaluation) and ``feature``
-        (the noisy numeric feature a model may use).
+        States, actions, and features ``type`` (true type, for evaluation) and the noisy
+        feature columns a model may use (:func:`feature_columns`).
 
     Examples
     --------
     >>> from policy.synthetic import make_agents, simulate_agents
     >>> p = simulate_agents(make_agents(30, random_state=1), random_state=2)
-    >>> p
-    Panel(n_arms=30, n_steps=52, observed states=1560, actions=yes, features=type, feature)
+    >>> p.states.shape, p.features.columns.tolist()
+    ((30, 52), ['type', 'feature_habit', 'feature_motivation', 'feature_random'])
     >>> bool(((p.states >= 0) & (p.states <= 1)).all())
     True
     """
@@ -313,6 +375,5 @@ def simulate_agents(agents: SyntheticAgents, n_steps: int = 52, actions: np.ndar
     left = np.zeros(n, dtype=np.int64)
     for t in range(n_steps - 1):
         states[:, t + 1], left = agents.step(states[:, t], actions[:, t], left, rng)
-    feats = pd.DataFrame({"type": agents.types, "feature": agents.feature})
-    return Panel(states, actions, features=feats,
+    return Panel(states, actions, features=agents.features_frame(),
                  names={"arm": "arm", "time": "step", "state": "state", "action": "action"})

@@ -72,13 +72,13 @@ def tari_index(forecaster: NextStateForecaster, history: Panel | History,
     Examples
     --------
     >>> from forecast import KNNForecaster
-    >>> from policy import make_agents, simulate_agents, tari_index
+    >>> from policy import FEATURES, make_agents, simulate_agents, tari_index
     >>> train = simulate_agents(make_agents(300, random_state=0), random_state=0)
-    >>> f = KNNForecaster(history=7, features=("feature",)).fit(train)
+    >>> f = KNNForecaster(history=7, features=FEATURES).fit(train)
     >>> now = simulate_agents(make_agents(6, random_state=1), n_steps=10, random_state=1)
     >>> res = tari_index(f, now, threshold=0.25, horizon=20)
     >>> res.u.tolist(), res.v.tolist()
-    ([21, 18, 14, 20, 12, 19], [13, 10, 11, 21, 12, 8])
+    ([21, 18, 4, 21, 12, 21], [16, 6, 21, 21, 10, 21])
     """
     if not 0 <= threshold <= 1:
         raise ValueError(f"threshold must be in [0, 1]; got {threshold!r}")

@@ -21,12 +21,12 @@ import pandas as pd  # noqa: E402
 
 from forecast import split_arms  # noqa: E402
 from markovtest import Panel  # noqa: E402
-from policy import evaluate, make_agents, simulate_agents  # noqa: E402
-from policy.evaluation import _make, markdown  # noqa: E402
+from policy import FEATURES, evaluate, make_agents, make_policy, simulate_agents  # noqa: E402
+from policy.evaluation import markdown  # noqa: E402
 
 N, T, START, SEED, RUNS, RATE = 2000, 31, 8, 0, 3, 0.02
 POLICIES = ["tari", "whittle", "round-robin", "random", "control"]
-SETUP = dict(budget=0.02, model="knn", history=START, features=("feature",),
+SETUP = dict(budget=0.02, model="knn", history=START, features=FEATURES,
              test_fraction=0.2, runs=RUNS, seed=SEED, horizon=26)
 
 
@@ -53,7 +53,7 @@ def main(out: Path) -> None:
     record_actions = (rng.random((N, T)) < RATE).astype(np.int8)
     env_seed = SEED + 2
     record = simulate_agents(agents, n_steps=T, actions=record_actions, random_state=env_seed)
-    record.features = record.features[["feature"]]
+    record.features = record.features[list(FEATURES)]
     est = {m: evaluate(record, POLICIES, method=m, **SETUP) for m in (1, 2)}
     # the same split, fits and seeds as evaluate()
     train, test = split_arms(record, (0.8, 0.2), random_state=SEED)
@@ -61,7 +61,8 @@ def main(out: Path) -> None:
     k = est[1].settings["budget"]
     rows, curves = [], {}
     for name in POLICIES:
-        pol = _make(name, "knn", START, ("feature",), 0.25, 26, SEED).fit(train)
+        pol = make_policy(name, "knn", history=START, features=FEATURES, threshold=0.25,
+                          horizon=26, seed=SEED).fit(train)
         runs = [truth(agents, record_actions, test_rows, copy.deepcopy(pol),  # fresh each run
                       k, np.random.default_rng(np.random.SeedSequence([SEED, r])), env_seed)
                 for r in range(RUNS)]

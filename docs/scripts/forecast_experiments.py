@@ -30,7 +30,12 @@ from forecast import (  # noqa: E402
     walk_forward,
 )
 from markovtest.datasets import load_heartsteps  # noqa: E402
-from policy.synthetic import SyntheticConfig, make_agents, simulate_agents  # noqa: E402
+from policy.synthetic import (  # noqa: E402
+    FEATURES,  # noqa: E402
+    SyntheticConfig,
+    make_agents,
+    simulate_agents,
+)
 
 N_AGENTS = 5000          # 4000 with training noise (train + validation), 1000 with test noise
 SEEDS = {"train_agents": 1, "train_history": 2, "test_agents": 3, "test_history": 4,
@@ -86,7 +91,7 @@ def synthetic(out: Path) -> None:
                               random_state=SEEDS["test_agents"])
     test = simulate_agents(test_agents, random_state=SEEDS["test_history"])
     rows, fitted = [], {}
-    for name, f in models(("feature",)).items():
+    for name, f in models(FEATURES).items():
         t0 = time.perf_counter()
         f.fit(train)
         fit_s = time.perf_counter() - t0

@@ -26,12 +26,13 @@ from policy import (  # noqa: E402
     tari_index,
 )
 from policy.exceptions import NonIndexableWarning  # noqa: E402
+from policy.synthetic import FEATURES  # noqa: E402
 
 
 def main(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     history = simulate_agents(make_agents(1000, random_state=1), random_state=2)
-    f = KNNForecaster(features=("feature",)).fit(history)
+    f = KNNForecaster(features=FEATURES).fit(history)
     now = simulate_agents(make_agents(9, config=SyntheticConfig.test(), random_state=3), n_steps=12,
                    random_state=4)
     idx = tari_index(f, now, threshold=0.25, horizon=52)
@@ -68,7 +69,7 @@ def main(out: Path) -> None:
         warnings.simplefilter("always", NonIndexableWarning)
         lines = []
         for bins, h in ((None, 1), (5, 1), (None, 3), (None, 5)):
-            pol = WhittlePolicy(bins=bins, history=h, features=("feature",)).fit(history)
+            pol = WhittlePolicy(bins=bins, history=h, features=FEATURES).fit(history)
             n = pol.indices_.shape[1]
             lines.append(f"bins={bins or 2}, history={h}: {n} states per cluster, "
                          f"non-indexable clusters {pol.nonindexable_.tolist()}")

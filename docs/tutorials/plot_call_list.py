@@ -15,6 +15,7 @@ import numpy as np
 
 from forecast import StateScale, rollout
 from policy import Columns, fit_deployment, make_agents, rank_arms, simulate_agents
+from policy.synthetic import FEATURES
 
 rec = simulate_agents(make_agents(400, random_state=0), n_steps=20, random_state=1)
 df = rec.to_frame().rename(columns={"arm": "id", "step": "week", "state": "secs",
@@ -24,10 +25,10 @@ print(df.head())
 
 # %%
 # Fit a linear (ARX) forecaster on 8-week windows; the threshold is 30 seconds. The
-# static ``feature`` column (a noisy indicator of the agent's type, as registration data
+# static ``feature_*`` columns (a noisy indicator of the agent's type, as registration data
 # would be) lets the model tell people whose listening is pure noise from those whose
 # engagement responds to a call: without it, the top of the list holds such people.
-cols = Columns("id", "week", "secs", "called", features=("feature",))
+cols = Columns("id", "week", "secs", "called", features=FEATURES)
 model, dep = fit_deployment(df, cols, StateScale(0, 120), model="arx", history_length=8,
                             threshold=30)
 print(dep.info, "threshold on [0, 1]:", dep.unit_threshold())

@@ -3,6 +3,7 @@ import pytest
 
 from forecast import ARXForecaster, KNNForecaster, walk_forward
 from markovtest import as_panel
+from policy.synthetic import FEATURES
 
 
 def brute_walk_forward(f, panel):
@@ -12,20 +13,20 @@ def brute_walk_forward(f, panel):
         s, a = panel.states[i], panel.actions[i]
         for t in range(h - 1, panel.n_steps - 1):
             row = [s[t - k] for k in range(h)] + [a[t - k] for k in range(1, h)] + [a[t]]
-            row += [float(panel.features["feature"].iloc[i])]
+            row += [float(v) for v in panel.features[list(FEATURES)].iloc[i]]
             err1.append(abs(f.predict_next([row])[0] - s[t + 1]))
         hist = list(s[:h])
         for t in range(h - 1, panel.n_steps - 1):
             row = [hist[-1 - k] for k in range(h)] + [a[t - k] for k in range(1, h)] + [a[t]]
-            row += [float(panel.features["feature"].iloc[i])]
+            row += [float(v) for v in panel.features[list(FEATURES)].iloc[i]]
             nxt = f.predict_next([row])[0]
             hist.append(nxt)
             err_end.append(abs(nxt - s[t + 1]))
     return np.mean(err1), np.mean(err_end)
 
 
-@pytest.mark.parametrize("model", [ARXForecaster(history=3, features=("feature",)),
-                                   KNNForecaster(history=4, features=("feature",))])
+@pytest.mark.parametrize("model", [ARXForecaster(history=3, features=FEATURES),
+                                   KNNForecaster(history=4, features=FEATURES)])
 def test_walk_forward_matches_per_arm_loop(model, synthetic_train, synthetic_test):
     f = model.fit(synthetic_train)
     test = synthetic_test.subset(np.arange(10))

@@ -12,6 +12,7 @@ from forecast import (
     WindowLayout,
     sliding_windows,
 )
+from policy.synthetic import FEATURES
 
 
 @parametrize_with_checks([ARXRegressor(), ARXRegressor(action_column=0, interaction_columns=(1,)),
@@ -36,7 +37,7 @@ def test_arx_regressor_matches_least_squares_with_interactions():
 @pytest.mark.parametrize("cls", [ARXForecaster, GBMForecaster, KNNForecaster])
 def test_forecasters_fit_predict_clip(cls, synthetic_train):
     kw = {"max_iter": 30} if cls is GBMForecaster else {}
-    f = cls(history=3, features=("feature",), **kw).fit(synthetic_train)
+    f = cls(history=3, features=FEATURES, **kw).fit(synthetic_train)
     w = sliding_windows(synthetic_train, f.layout_)
     pred = f.predict_next(w.X)
     assert pred.shape == w.y.shape

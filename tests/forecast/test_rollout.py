@@ -14,6 +14,7 @@ from forecast import (
     rollout,
 )
 from markovtest import as_panel
+from policy.synthetic import FEATURES
 
 
 def literal_rollout(forecaster, panel, plan, horizon, stop_below):
@@ -46,7 +47,7 @@ def literal_rollout(forecaster, panel, plan, horizon, stop_below):
     return paths, stopped
 
 
-@pytest.mark.parametrize("model", [ARXForecaster(history=4, features=("feature",)),
+@pytest.mark.parametrize("model", [ARXForecaster(history=4, features=FEATURES),
                                    GBMForecaster(history=3, max_iter=30, step_index=True),
                                    KNNForecaster(history=5, action_history=False)])
 @pytest.mark.parametrize("stop_below", [None, 0.25])

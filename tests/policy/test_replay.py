@@ -13,6 +13,7 @@ from policy import (
     simulate_agents,
 )
 from policy.replay import ReplayTrace, check_replayable, replay
+from policy.synthetic import FEATURES
 
 from .oracles import replay_loop
 
@@ -140,7 +141,7 @@ def test_critical_rule_equals_loop(untreated):
 
 def test_evaluate_is_reproducible_and_checks_input():
     rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
-    kw = dict(budget=2, history=4, features=("feature",), test_fraction=0.5, runs=2,
+    kw = dict(budget=2, history=4, features=FEATURES, test_fraction=0.5, runs=2,
               horizon=8)
     a, b = evaluate(rec, **kw), evaluate(rec, **kw)
     for name in a.traces:
@@ -167,7 +168,7 @@ def test_evaluate_is_reproducible_and_checks_input():
 
 def test_method_2_arms_leave_after_one_modelled_step():
     rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
-    res = evaluate(rec, budget=2, history=4, features=("feature",), test_fraction=0.5,
+    res = evaluate(rec, budget=2, history=4, features=FEATURES, test_fraction=0.5,
                    runs=1, horizon=8, method=2)
     for runs in res.traces.values():
         tr = runs[0]

@@ -19,8 +19,53 @@ def test_parameters_follow_the_appendix():
     assert t.drop[t.types == "habit"].min() >= 0.05 and t.drop[t.types == "habit"].max() <= 0.15
     assert t.gain[t.types == "habit"].max() <= 0.3
     assert t.drop[t.types == "motivation"].min() >= 0.05
-    corr = np.corrcoef(a.feature, [("habit", "motivation", "random").index(x) for x in a.types])
+    assert a.feature.shape == (3000, 3)                    # one-hot of the type + noise
+    onehot = np.eye(3)[[("habit", "motivation", "random").index(x) for x in a.types]]
+    assert np.std(a.feature - onehot) == pytest.approx(0.25, rel=0.05)
+    idx = make_agents(3000, config=SyntheticConfig(feature="index", feature_noise=0.5),
+                      random_state=0)
+    corr = np.corrcoef(idx.feature[:, 0], [("habit", "motivation", "random").index(x)
+                                           for x in idx.types])
     assert 0.7 < corr[0, 1] < 0.95                         # noisy, but related to the type
+
+
+def test_type_is_recoverable_from_the_default_feature():
+    """"for each type of agent": a classifier and the Whittle k-means recover the type."""
+    from sklearn.cluster import KMeans
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.preprocessing import StandardScaler
+
+    train, test = make_agents(3000, random_state=0), make_agents(3000, random_state=1)
+    clf = LogisticRegression().fit(train.feature, train.types)
+    assert np.mean(clf.predict(test.feature) == test.types) > 0.99     # measured 0.995
+    X = StandardScaler().fit_transform(train.feature)
+    labels = KMeans(3, n_init=10, random_state=0).fit_predict(X)
+    agree = max(np.mean(labels[train.types == t] == np.bincount(
+        labels[train.types == t]).argmax()) for t in ("habit", "motivation", "random"))
+    majority = [np.bincount(labels[train.types == t]).argmax()
+                for t in ("habit", "motivation", "random")]
+    assert len(set(majority)) == 3 and agree > 0.99
+    # the one-number reading at sd 0.5 confuses a fifth of the agents
+    old = SyntheticConfig(feature="index", feature_noise=0.5)
+    tr, te = make_agents(3000, config=old, random_state=0), make_agents(3000, config=old,
+                                                                          random_state=1)
+    acc = np.mean(LogisticRegression().fit(tr.feature, tr.types).predict(te.feature)
+                  == te.types)
+    assert 0.74 < acc < 0.84                                        # 1 - 0.21
+
+
+def test_panel_carries_the_feature_columns():
+    from policy.synthetic import FEATURES, feature_columns
+
+    p = simulate_agents(make_agents(6, random_state=0), random_state=0)
+    assert p.features.columns.tolist() == ["type", *FEATURES]
+    c = SyntheticConfig(feature="index")
+    q = simulate_agents(make_agents(6, config=c, random_state=0), random_state=0)
+    assert q.features.columns.tolist() == ["type", *feature_columns(c)] == ["type", "feature"]
+    with pytest.raises(ValueError, match="feature must be 'type' or 'index'; got 'onehot'"):
+        SyntheticConfig(feature="onehot")
+    with pytest.raises(ValueError, match="feature_noise must be >= 0"):
+        SyntheticConfig(feature_noise=-1)
 
 
 def test_dynamics_rules():
@@ -37,12 +82,28 @@ def test_dynamics_rules():
     # a habit at 1 holds for its duration whatever the action, then drops
     s = np.array([0.99, 0.7, 0.3])
     nxt, left = a.step(s, np.array([1, 0, 0]), np.zeros(3, int), rng)
-    assert nxt[0] == 1.0 and left[0] == a.duration[0]
-    for _ in range(a.duration[0]):
+    assert nxt[0] == 1.0 and left[0] == a.duration[0] - 1
+    for _ in range(a.duration[0] - 1):
         nxt, left = a.step(nxt, np.array([0, 0, 0]), left, rng)
         assert nxt[0] == 1.0
     nxt, left = a.step(nxt, np.array([0, 0, 0]), left, rng)
     assert nxt[0] == pytest.approx(1 - a.drop[0])
+
+
+def test_habit_duration_against_a_hand_computed_trace():
+    """The appendix: once at 1 the state "stays there ... for a duration" d: d steps at 1."""
+    from policy.synthetic import SyntheticAgents
+
+    one = SyntheticAgents(types=np.array(["habit"]), start=np.array([0.9]),
+                          drop=np.array([0.05]), gain=np.array([0.25]),
+                          duration=np.array([8]), feature=np.zeros((1, 3)))
+    acts = np.zeros((1, 14), dtype=np.int8)
+    acts[0, 0] = 1                      # 0.9 * 1.25 >= 1: the habit forms at step 1
+    acts[0, 3] = 1                      # acting during the habit changes nothing
+    states = simulate_agents(one, n_steps=14, actions=acts, random_state=0).states[0]
+    # step:      0    1..8 (8 steps at 1)    9     10    11    12    13
+    expected = [0.9] + [1.0] * 8 + [0.95, 0.90, 0.85, 0.80, 0.75]
+    np.testing.assert_allclose(states, expected)
 
 
 def test_random_agents_ignore_actions():

@@ -18,6 +18,7 @@ from policy import (
     tari_index,
     whittle_index,
 )
+from policy.synthetic import FEATURES
 
 from .oracles import algorithm1
 
@@ -27,8 +28,8 @@ def training():
     return simulate_agents(make_agents(240, random_state=0), random_state=0)
 
 
-@pytest.mark.parametrize("model", [ARXForecaster(features=("feature",)),
-                                   KNNForecaster(history=5, features=("feature",)),
+@pytest.mark.parametrize("model", [ARXForecaster(features=FEATURES),
+                                   KNNForecaster(history=5, features=FEATURES),
                                    GBMForecaster(history=3, max_iter=30, step_index=True)])
 def test_batched_tari_equals_literal_algorithm_1(model, training):
     f = model.fit(training)
@@ -99,7 +100,7 @@ def test_myopic_picks_the_largest_one_step_gain(training):
 
 @pytest.mark.parametrize(("bins", "history"), [(None, 1), (5, 1), (None, 3)])
 def test_whittle_policy_model(bins, history, training):
-    pol = WhittlePolicy(bins=bins, history=history, features=("feature",)).fit(training)
+    pol = WhittlePolicy(bins=bins, history=history, features=FEATURES).fit(training)
     k = 2 if bins is None else bins
     n = k**history
     P = pol.transitions_

@@ -1,0 +1,184 @@
+"""The synthetic experiment's readings: warm-up, metric, calls on random agents, oracle."""
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from forecast import ARXForecaster
+from policy import (
+    FEATURES,
+    Policy,
+    SimulationResults,
+    SyntheticConfig,
+    TARIOraclePolicy,
+    make_agents,
+    make_policy,
+    simulate,
+)
+from policy.simulation import _run_env
+from policy.synthetic import simulate_agents
+
+
+class _Recorder(Policy):
+    name = "recorder"
+
+    def __init__(self):
+        self.seen = []
+
+    def choose(self, panel, budget, rng):
+        self.seen.append((panel.states.copy(), panel.actions.copy()))
+        return np.empty(0, dtype=np.int64)
+
+
+def test_passive_warmup_is_a_real_history():
+    agents = make_agents(9, config=SyntheticConfig.test(), random_state=0)
+    rec = _Recorder()
+    _run_env(rec, agents, "passive", 7, 3, 0, 0.25, 11, np.random.default_rng(0))
+    states, actions = rec.seen[0]
+    assert states.shape == (9, 8) and (actions[:, :7] == 0).all() and (actions[:, 7] == -1).all()
+    # the same as the agents' own trajectory under 7 passive steps (same random draws)
+    truth = simulate_agents(agents, n_steps=8, actions=np.zeros((9, 8), np.int8),
+                            random_state=11)
+    np.testing.assert_allclose(states, truth.states)
+    assert not np.allclose(states[:, -1], agents.start)       # they have dropped
+    pad = _Recorder()
+    _run_env(pad, agents, "pad", 7, 3, 0, 0.25, 11, np.random.default_rng(0))
+    np.testing.assert_allclose(pad.seen[0][0], np.repeat(agents.start[:, None], 8, axis=1))
+
+
+def test_passive_warmup_lowers_control():
+    kw = {"n_arms": 30, "budget": 3, "horizon": 10, "runs": 2, "n_train": 60}
+    real = simulate(["control"], **kw).engagement["control"].mean()
+    padded = simulate(["control"], warmup="pad", **kw).engagement["control"].mean()
+    assert real < padded
+    with pytest.raises(ValueError, match="warmup must be 'passive' or 'pad'; got 'zero'"):
+        simulate(["control"], warmup="zero", **kw)
+    with pytest.raises(ValueError, match="the training agents carry feature 'index'"):
+        simulate(["control"], train_config=SyntheticConfig(feature="index"), **kw)
+
+
+def _results(rng, runs=6, steps=8):
+    ref = rng.uniform(0.3, 0.6, (runs, steps))
+    other = rng.uniform(0.0, 0.3, (runs, steps))
+    other[:, -1] = 0.0                                   # a step where the other is 0
+    other[0, 2] = 0.0
+    return SimulationResults({"TARI": ref, "other": other}, {"horizon": steps}), ref, other
+
+
+def test_improvement_runs_matches_scipy_t_interval():
+    res, ref, other = _results(np.random.default_rng(0))
+    per_run = (ref.mean(1) - other.mean(1)) / other.mean(1)
+    lo, hi = stats.t.interval(0.95, len(per_run) - 1, loc=per_run.mean(),
+                              scale=stats.sem(per_run))
+    row = res.improvement(how="runs").loc["other"]
+    assert row["mean"] == pytest.approx(100 * per_run.mean())
+    assert (row["ci_low"], row["ci_high"]) == pytest.approx((100 * lo, 100 * hi))
+    # 1.96 would be too narrow with 6 runs
+    assert row["ci_high"] - row["mean"] > 100 * 1.96 * stats.sem(per_run) * 1.2
+
+
+def test_improvement_steps_is_the_curve_average_with_a_jackknife_interval():
+    res, ref, other = _results(np.random.default_rng(1))
+    n = len(ref)
+
+    def stat(r, o):
+        cr, co = r.mean(0), o.mean(0)
+        return np.mean([(a - b) / b for a, b in zip(cr, co) if b > 0])
+
+    curve = [(a - b) / b for a, b in zip(ref.mean(0), other.mean(0)) if b > 0]
+    loo = np.array([stat(np.delete(ref, i, 0), np.delete(other, i, 0)) for i in range(n)])
+    se = np.sqrt((n - 1) / n * ((loo - loo.mean()) ** 2).sum())
+    q = stats.t.ppf(0.975, n - 1)
+    row = res.improvement().loc["other"]
+    assert row["steps"] == 7                              # the last step's 0 is left out
+    assert row["mean"] == pytest.approx(100 * np.mean(curve))
+    assert row["max"] == pytest.approx(100 * np.max(curve))
+    assert row["ci_low"] == pytest.approx(100 * (np.mean(curve) - q * se))
+    assert row["ci_high"] == pytest.approx(100 * (np.mean(curve) + q * se))
+
+
+def test_improvement_run_steps_cells():
+    res, ref, other = _results(np.random.default_rng(2))
+    pos = other > 0
+    cells = (ref[pos] - other[pos]) / other[pos]
+    per_run = np.array([np.mean((r[o > 0] - o[o > 0]) / o[o > 0]) for r, o in zip(ref, other)])
+    lo, hi = stats.t.interval(0.95, len(per_run) - 1, loc=np.mean(cells),
+                              scale=stats.sem(per_run))
+    row = res.improvement(how="run-steps").loc["other"]
+    assert row["steps"] == pos.sum()
+    assert row["mean"] == pytest.approx(100 * cells.mean())
+    assert row["max"] == pytest.approx(100 * cells.max())
+    assert (row["ci_low"], row["ci_high"]) == pytest.approx((100 * lo, 100 * hi))
+    with pytest.raises(ValueError, match="how must be one of steps, run-steps, runs"):
+        res.improvement(how="mean")
+    with pytest.raises(ValueError, match="unknown reference policy 'TAR'"):
+        res.improvement("TAR")
+
+
+def test_calls_on_random_agents_are_counted():
+    kw = {"n_arms": 30, "budget": 3, "horizon": 12, "runs": 2, "n_train": 60}
+    res = simulate(["random", "control", "round-robin"], **kw)
+    tab = res.calls_on_random()
+    assert tab.loc["control", "calls"] == 0 and tab.loc["control", "on random"] == 0
+    assert tab.loc["random", "calls"] == 36
+    assert tab.loc["round-robin", "on random"] == 12    # every third arm, in turn
+    assert 10 < tab.loc["random", "share (%)"] < 60
+
+
+def test_oracle_index_against_a_per_arm_loop():
+    agents = make_agents(12, config=SyntheticConfig.test(), random_state=4)
+    rng = np.random.default_rng(0)
+    states = rng.uniform(0.2, 1.0, 12)
+    left = np.where(agents.types == "habit", rng.integers(0, 3, 12), 0)
+    pol = TARIOraclePolicy(horizon=15)
+    pol.bind(agents, left)
+    res = pol.index(states)
+    for i in range(12):
+        if agents.types[i] == "random":
+            assert res.u[i] == res.v[i] == 16
+            continue
+        for plan, got in (("once", res.u[i]), ("never", res.v[i])):
+            s, lft = states[i], int(left[i])
+            want = 16
+            for j in range(15):            # the appendix's rules, written out for one arm
+                a = plan == "once" and j == 0
+                if agents.types[i] == "habit":
+                    if lft > 0:
+                        s, lft = 1.0, lft - 1
+                    elif a:
+                        s = min(1.0, (1 + agents.gain[i]) * s)
+                        if s >= 1.0:
+                            lft = agents.duration[i] - 1
+                    else:
+                        s = max(0.0, s - agents.drop[i])
+                else:
+                    s = agents.start[i] if a else max(0.0, s - agents.drop[i])
+                if s < 0.25:
+                    want = j + 1
+                    break
+            assert got == want, (i, plan)
+
+
+def test_oracle_runs_in_simulate_and_leaves_random_agents_alone():
+    kw = {"n_arms": 30, "budget": 3, "horizon": 15, "runs": 2, "n_train": 60}
+    res = simulate(["tari-oracle", "control"], **kw)
+    assert "TARI-oracle" in res.engagement
+    assert res.engagement["TARI-oracle"].mean() > res.engagement["control"].mean()
+    assert res.calls_on_random().loc["TARI-oracle", "share (%)"] < 5
+    with pytest.raises(ValueError, match="needs the true simulator"):
+        TARIOraclePolicy().choose(simulate_agents(make_agents(3), n_steps=3), 1,
+                                  np.random.default_rng(0))
+
+
+def test_one_policy_factory():
+    for name in ("tari", "tari-oracle", "whittle", "myopic", "round-robin", "random",
+                 "control"):
+        assert make_policy(name).name.lower().startswith(name.split("-")[0][:5])
+    f = ARXForecaster(history=3, features=FEATURES)
+    a, b = make_policy("tari", f), make_policy("myopic", f)
+    assert a.forecaster is not f and a.forecaster is not b.forecaster
+    assert make_policy("Whittle", bins=5, whittle_history=2, features=FEATURES).history == 2
+    with pytest.raises(ValueError, match="unknown policy 'best'; choose from tari, tari-oracle"):
+        make_policy("best")
+    with pytest.raises(ValueError, match="unknown model 'lstm'"):
+        make_policy("tari", "lstm")
