@@ -59,6 +59,34 @@ def _engine_args(p: argparse.ArgumentParser) -> None:
                         "cluster on this machine)")
 
 
+def _reading_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--warmup", choices=["passive", "pad"], default="passive",
+                   help="history before the first decision: 7 real passive steps (default) "
+                        "or padded with the start state")
+    p.add_argument("--feature", choices=["type", "index"], default="type",
+                   help="the agents' noisy feature: one-hot of the type (default) or the "
+                        "type index as one number")
+    p.add_argument("--feature-noise", type=float, default=None, metavar="SD",
+                   help="sd of the feature's noise (default 0.25)")
+    p.add_argument("--forecaster", choices=["gbm", "knn", "arx"], default="gbm",
+                   help="TARI's and myopic's forecaster (default gbm on the change)")
+    p.add_argument("--metric", choices=["steps", "run-steps", "runs"], default="steps",
+                   help="relative improvement: of the run-averaged curves per step "
+                        "(default), per (run, step), or of per-run time averages")
+
+
+def _configs(args: argparse.Namespace) -> dict[str, Any]:
+    from .synthetic import SyntheticConfig
+
+    kw: dict[str, Any] = {"feature": args.feature}
+    if args.feature_noise is not None:
+        if not args.feature_noise >= 0:
+            raise ValueError(f"--feature-noise must be >= 0; got {args.feature_noise}")
+        kw["feature_noise"] = args.feature_noise
+    return {"train_config": SyntheticConfig(**kw), "test_config": SyntheticConfig.test(**kw),
+            "warmup": args.warmup, "forecaster": args.forecaster}
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tari`` command.
 
@@ -87,8 +115,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--train", type=_positive, default=1000,
                      help="agents in the training population (default 1000)")
     sim.add_argument("--policies", default="tari,whittle,round-robin,random,control",
-                     help="comma-separated: tari, whittle, myopic, round-robin, random, "
-                          "control (default: all but myopic)")
+                     help="comma-separated: tari, tari-oracle (Algorithm 1 with the true "
+                          "simulator), whittle, myopic, round-robin, random, control "
+                          "(default: tari, whittle, round-robin, random, control)")
+    _reading_args(sim)
     sim.add_argument("--output-dir", default="tari-simulation", metavar="DIR",
                      help="where engagement.csv/png and improvement.csv go")
     sim.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -105,6 +135,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="runs in parallel processes (default 2; results do not depend on it)")
     rep.add_argument("--no-grid", action="store_true",
                      help="skip the tables varying N (30, 90, 120, 600) and k (1, 9, 18)")
+    rep.add_argument("--sensitivity", action="store_true",
+                     help="also the main table under each reading toggled one at a time "
+                          "(warm-up, feature, metric, forecaster, training population)")
+    rep.add_argument("--sensitivity-runs", type=_positive, metavar="N",
+                     help="runs per reading of the sensitivity table (default --runs)")
     _engine_args(rep)
     fit = sub.add_parser("fit", help="train a forecaster on your own history file",
                          description="Train a next-state forecaster on a long-format CSV or "
@@ -196,28 +231,41 @@ def _simulate(args: argparse.Namespace) -> int:
 
     names = [s.strip() for s in args.policies.split(",") if s.strip()]
     res = simulate(names, n_arms=args.arms, budget=args.budget, horizon=args.horizon,
-                           runs=args.runs, seed=args.seed, n_train=args.train,
-                           progress=not args.no_progress)
+                   runs=args.runs, seed=args.seed, n_train=args.train,
+                   progress=not args.no_progress, **_configs(args))
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     res.curves().to_csv(out / "engagement.csv")
     res.plot().figure.savefig(out / "engagement.png", dpi=110)
+    written = [out / "engagement.csv", out / "engagement.png"]
     _say(f"mean engagement (% of non-random arms), N={args.arms}, k={args.budget}, "
-         f"{args.runs} runs, seed {args.seed}:")
+         f"{args.runs} runs, seed {args.seed}, warm-up {args.warmup}, feature "
+         f"{args.feature}, forecaster {args.forecaster}:")
     _say(res.curves().mean().round(1).to_string())
+    _say("\nactions per run, and on random agents:")
+    _say(res.calls_on_random().round(1).to_string())
     if "TARI" in res.engagement and len(res.engagement) > 1:
-        imp = res.improvement().round(1)
+        imp = res.improvement(how=args.metric).round(1)
         imp.to_csv(out / "improvement.csv")
-        _say("\nrelative improvement of TARI (%):")
+        written.append(out / "improvement.csv")
+        _say(f"\nrelative improvement of TARI (%, metric {args.metric!r}, 95 % t interval "
+             "over runs):")
         _say(imp.to_string())
-    _say(f"\nwritten: {out / 'engagement.csv'}, {out / 'engagement.png'}")
+    _say(f"\nwritten: {', '.join(map(str, written))}")
     return 0
 
 
 def _reproduce(args: argparse.Namespace) -> int:
     from contextlib import ExitStack
 
-    from .reproduce import grid_comparison, main_comparison, write_grid, write_report
+    from .reproduce import (
+        grid_comparison,
+        main_comparison,
+        sensitivity,
+        write_grid,
+        write_report,
+        write_sensitivity,
+    )
 
     t0 = time.perf_counter()
     n_jobs = args.n_jobs
@@ -236,7 +284,11 @@ def _reproduce(args: argparse.Namespace) -> int:
                                    progress=not args.no_progress, n_jobs=n_jobs, main=res,
                                    **extra)
             text += "\n" + write_grid(grid, out)
-            (out / "report.md").write_text(text)
+        if args.sensitivity:
+            tab = sensitivity(runs=args.sensitivity_runs or args.runs, seed=args.seed,
+                              progress=not args.no_progress, n_jobs=n_jobs, **extra)
+            text += "\n" + write_sensitivity(tab, out)
+        (out / "report.md").write_text(text)
     _say(text)
     where = "on Dask" if args.engine == "dask" else f"with {args.n_jobs} process(es)"
     _say(f"{time.perf_counter() - t0:.0f} s {where}")

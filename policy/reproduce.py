@@ -11,10 +11,12 @@ import pandas as pd
 
 from .policies import Policy, make_policy
 from .simulation import SimulationResults, simulate, synthetic_forecaster
-from .synthetic import FEATURES
+from .synthetic import FEATURES, SyntheticConfig, feature_columns
 
-__all__ = ["GRID", "PAPER", "PAPER_GRID", "grid_comparison", "load_results", "main_comparison",
-           "write_grid", "write_report"]
+__all__ = ["GRID", "PAPER", "PAPER_FORECASTS", "PAPER_GRID", "PROTOCOL", "SENSITIVITY",
+           "effect_error", "forecast_protocol", "forecaster_models", "forecaster_table",
+           "grid_comparison", "load_results", "main_comparison", "policies", "sensitivity",
+           "write_grid", "write_report", "write_sensitivity"]
 
 #: The paper's appendix, synthetic data, N = 90, k = 9: relative improvement of TARI (%).
 PAPER = {
@@ -42,8 +44,9 @@ PAPER_GRID = {
 GRID = {"arms": [(30, 3), (90, 9), (120, 12), (600, 60)], "budget": [(90, 1), (90, 9), (90, 18)]}
 PAPER_NOTE = (
     "Paper: appendix tables 'synthetic algos', 'synthetic bins' and 'synthetic history' "
-    "(N = 90, k = 9). The paper does not define its mean and max precisely; ours are "
-    "defined in SimulationResults.improvement."
+    "(N = 90, k = 9): 'higher engagement on average (across timesteps and independent "
+    "runs), and up to', read as the mean and max over steps of the run-averaged curves' "
+    "relative difference."
 )
 
 
@@ -130,6 +133,220 @@ def grid_comparison(runs: int = 10, seed: int = 0, progress: bool = False, n_job
     return out
 
 
+#: The readings the sensitivity table toggles one at a time (simulate's keyword arguments;
+#: the metric readings re-read the default's runs).
+SENSITIVITY: dict[str, dict[str, Any]] = {
+    "as the text reads (defaults)": {},
+    "warm-up: padded with the start state": {"warmup": "pad"},
+    "feature: one number, sd 0.5": {
+        "train_config": SyntheticConfig(feature="index", feature_noise=0.5),
+        "test_config": SyntheticConfig.test(feature="index", feature_noise=0.5)},
+    "metric: per-run time average": {"how": "runs"},
+    "metric: per (run, step)": {"how": "run-steps"},
+    "forecaster: kNN (change)": {"forecaster": "knn"},
+    "training population: 300 agents": {"n_train": 300},
+    "training population: 3000 agents": {"n_train": 3000},
+}
+SENSITIVITY_POLICIES = ("TARI", "Whittle", "myopic", "round-robin", "random", "control")
+
+
+def sensitivity(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9,
+                progress: bool = False, n_jobs: int = 1, readings: dict[str, dict[str, Any]]
+                | None = None, **kwargs: Any) -> pd.DataFrame:
+    """The main table under each reading of :data:`SENSITIVITY` toggled one at a time.
+
+    One row per reading: TARI's relative improvement over every baseline (mean and 95 %
+    interval, %), the mean engagement of every policy (%), and the share of TARI's calls
+    spent on random agents (%).
+
+    Examples
+    --------
+    >>> from policy.reproduce import sensitivity
+    >>> tab = sensitivity(runs=2, n_arms=12, budget=2, horizon=4, n_train=60,
+    ...                   readings={"defaults": {}, "pad": {"warmup": "pad"}})
+    >>> tab.index.tolist(), "TARI vs Whittle" in tab.columns
+    (['defaults', 'pad'], True)
+    """
+    readings = SENSITIVITY if readings is None else readings
+    rows = {}
+    base: SimulationResults | None = None
+    for label, change in readings.items():
+        change = dict(change)
+        how = change.pop("how", "steps")
+        if not change and base is not None:
+            res = base
+        else:
+            forecaster = change.pop("forecaster", "gbm")
+            feats = feature_columns(change.get("train_config"))
+            pols = policies(feats, forecaster=forecaster, oracle=False)
+            pols = {k: pols[k] for k in SENSITIVITY_POLICIES}
+            res = simulate(pols, n_arms=n_arms, budget=budget, runs=runs, seed=seed,
+                           progress=progress, n_jobs=n_jobs, **kwargs, **change)
+            if not change and forecaster == "gbm":
+                base = res
+        imp = res.improvement("TARI", how=how)
+        row: dict[str, Any] = {}
+        for other in SENSITIVITY_POLICIES[1:]:
+            r = imp.loc[other]
+            row[f"TARI vs {other}"] = (f"{r['mean']:+.1f} [{r['ci_low']:+.1f}, "
+                                       f"{r['ci_high']:+.1f}]")
+        means = res.curves().mean()
+        for name in SENSITIVITY_POLICIES:
+            row[f"{name} (%)"] = round(float(means[name]), 1)
+        row["TARI calls on random (%)"] = round(
+            float(res.calls_on_random().loc["TARI", "share (%)"]), 1)
+        rows[label] = row
+    out = pd.DataFrame.from_dict(rows, orient="index")
+    out.index.name = "reading"
+    return out
+
+
+#: The paper's synthetic forecast protocol: agents with the training noise split 80/20 into
+#: training and validation arms, agents with the test noise for testing (seeds fixed).
+PROTOCOL = {"n_agents": 5000, "train_share": 0.8, "seeds": {
+    "train_agents": 1, "train_history": 2, "test_agents": 3, "test_history": 4, "split": 5}}
+#: The paper's deep models on this protocol (appendix, synthetic forecast table).
+PAPER_FORECASTS = pd.DataFrame(
+    {"MAE@1": [0.034262, 0.035208, 0.041949, 0.109652, 0.025425, 0.057951, 0.054733],
+     "MAE@end": [0.228129, 0.147303, 0.193646, 0.355122, 0.150013, 0.220191, 0.219718]},
+    index=pd.Index(["LSTM", "BiLSTM", "AttentionBiLSTM", "Seq2SeqAttention", "Time2VecBiLSTM",
+                    "Time2VecTransformer", "TSTransformer"], name="model"))
+
+
+def forecast_protocol(config: SyntheticConfig | None = None) -> dict[str, Any]:
+    """Training, validation and test panels (and the test agents) of :data:`PROTOCOL`.
+
+    Examples
+    --------
+    >>> from policy.reproduce import forecast_protocol
+    >>> data = forecast_protocol()
+    >>> data["train"].n_arms, data["val"].n_arms, data["test"].n_arms
+    (3200, 800, 1000)
+    """
+    from forecast import split_arms
+
+    from .synthetic import make_agents, simulate_agents
+
+    seeds, n = PROTOCOL["seeds"], PROTOCOL["n_agents"]
+    n_train = int(PROTOCOL["train_share"] * n)
+    train_config = config or SyntheticConfig()
+    test_config = SyntheticConfig.test(feature=train_config.feature,
+                                       feature_noise=train_config.feature_noise)
+    history = simulate_agents(make_agents(n_train, train_config, seeds["train_agents"]),
+                              random_state=seeds["train_history"])
+    train, val = split_arms(history, (0.8, 0.2), random_state=seeds["split"])
+    agents = make_agents(n - n_train, config=test_config, random_state=seeds["test_agents"])
+    test = simulate_agents(agents, random_state=seeds["test_history"])
+    return {"train": train, "val": val, "test": test, "test_agents": agents}
+
+
+def effect_error(forecaster: Any, agents: Any, panel: Any, t: int = 20,
+                 horizon: int = 10, random_state: int = 4) -> float:
+    """Mean |forecast - true| effect of acting once at step t (act-once minus never).
+
+    For every non-random agent the forecaster's two rollouts from its history up to t are
+    compared with the simulator's two true paths (same random draws), step by step over
+    ``horizon`` steps: this is what TARI's u / v is built from.
+
+    Examples
+    --------
+    >>> from forecast import ARXForecaster
+    >>> from policy import make_agents, simulate_agents
+    >>> from policy.reproduce import effect_error
+    >>> agents = make_agents(30, random_state=0)
+    >>> panel = simulate_agents(agents, random_state=4)
+    >>> f = ARXForecaster(history=3).fit(panel)
+    >>> 0 < effect_error(f, agents, panel) < 1
+    True
+    """
+    from forecast import rollout
+
+    from .synthetic import simulate_agents
+
+    n = len(agents)
+    paths = {}
+    for name, a_t in (("once", 1), ("never", 0)):
+        acts = np.zeros((n, t + horizon + 1), dtype=np.int8)
+        acts[:, :t] = panel.actions[:, :t]
+        acts[:, t] = a_t
+        true = simulate_agents(agents, n_steps=t + horizon + 1, actions=acts,
+                               random_state=random_state)
+        paths[name] = true.states[:, t + 1: t + 1 + horizon]
+    hist = panel.subset(np.arange(n))
+    hist.states = hist.states[:, : t + 1].copy()
+    hist.actions = hist.actions[:, : t + 1].copy()
+    f_once = rollout(forecaster, hist, "act-once", horizon=horizon).paths
+    f_never = rollout(forecaster, hist, "never", horizon=horizon).paths
+    keep = agents.types != "random"
+    true_gap = (paths["once"] - paths["never"])[keep]
+    return float(np.mean(np.abs((f_once - f_never)[keep] - true_gap)))
+
+
+def forecaster_table(models: dict[str, Any] | None = None, runs: int = 3, seed: int = 0,
+                     n_jobs: int = 1, simulate_calls: bool = True) -> pd.DataFrame:
+    """Accuracy and decision quality of each forecaster on the paper's protocol.
+
+    MAE@1 and MAE@end (walk-forward, random agents excluded) on the validation and test
+    arms of :func:`forecast_protocol`; the effect error (:func:`effect_error`); and, with
+    ``simulate_calls``, TARI with that forecaster in the main experiment (N = 90, k = 9,
+    ``runs`` runs): its mean engagement and the share of its calls on random agents.
+
+    Examples
+    --------
+    >>> from forecast import ARXForecaster
+    >>> from policy.reproduce import forecaster_table
+    >>> tab = forecaster_table({"ARX": ARXForecaster()}, simulate_calls=False)
+    >>> tab.columns.tolist()[:4]
+    ['val MAE@1', 'val MAE@end', 'test MAE@1', 'test MAE@end']
+    """
+    from forecast import walk_forward
+
+    data = forecast_protocol()
+    models = forecaster_models() if models is None else models
+
+    def not_random(p: Any) -> Any:
+        return p.subset(p.features["type"].to_numpy() != "random")
+
+    rows = {}
+    for name, f in models.items():
+        f.fit(data["train"])
+        r_val, r_test = walk_forward(f, not_random(data["val"])), \
+            walk_forward(f, not_random(data["test"]))
+        row = {"val MAE@1": r_val.mae_1, "val MAE@end": r_val.mae_end,
+               "test MAE@1": r_test.mae_1, "test MAE@end": r_test.mae_end,
+               "effect error": effect_error(f, data["test_agents"], data["test"])}
+        if simulate_calls:
+            res = simulate({"TARI": make_policy("tari", f)}, runs=runs, seed=seed,
+                           n_jobs=n_jobs)
+            row["TARI engagement (%)"] = float(res.curves()["TARI"].mean())
+            row["TARI calls on random (%)"] = float(
+                res.calls_on_random().loc["TARI", "share (%)"])
+        rows[name] = row
+    out = pd.DataFrame.from_dict(rows, orient="index")
+    out.index.name = "model"
+    return out
+
+
+def forecaster_models(features: tuple[str, ...] = FEATURES) -> dict[str, Any]:
+    """The classical forecasters compared on the paper's protocol, by display name.
+
+    Examples
+    --------
+    >>> from policy.reproduce import forecaster_models
+    >>> list(forecaster_models())[:2]
+    ['ARX (level, interactions)', 'GBM (change, 31 leaves)']
+    """
+    from forecast import ARXForecaster, GBMForecaster
+
+    return {
+        "ARX (level, interactions)": ARXForecaster(features=features),
+        "GBM (change, 31 leaves)": GBMForecaster(features=features),
+        "GBM (level, 31 leaves)": GBMForecaster(features=features, target="level"),
+        "GBM (change, 127 leaves): TARI's": synthetic_forecaster("gbm", features),
+        "kNN (change, k=10)": synthetic_forecaster("knn", features),
+    }
+
+
 def markdown_table(df: pd.DataFrame) -> str:
     """A DataFrame as a GitHub Markdown table (numbers to one decimal, blanks for NaN).
 
@@ -200,6 +417,25 @@ def write_grid(tables: dict[str, pd.DataFrame], out: Path) -> str:
     return "\n".join(lines)
 
 
+def write_sensitivity(table: pd.DataFrame, out: Path) -> str:
+    """Write the sensitivity table (CSV) and return it as Markdown.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import pandas as pd
+    >>> from policy.reproduce import write_sensitivity
+    >>> t = pd.DataFrame({"TARI (%)": [40.0]}, index=pd.Index(["defaults"], name="reading"))
+    >>> print(write_sensitivity(t, Path(tempfile.mkdtemp())).splitlines()[-1])
+    | defaults | 40.0 |
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out / "sensitivity.csv")
+    return "\n".join(["## Sensitivity: the main table under each reading, one at a time", "",
+                      markdown_table(table)])
+
+
 def write_report(res: SimulationResults, out: Path) -> str:
     """Write the Markdown report, the CSV tables and the engagement figure; return the text.
 
@@ -215,6 +451,8 @@ def write_report(res: SimulationResults, out: Path) -> str:
     curves.to_csv(out / "engagement.csv")
     imp.round(1).to_csv(out / "improvement.csv")
     curves.mean().round(1).to_frame("mean engagement (%)").to_csv(out / "mean_engagement.csv")
+    calls = res.calls_on_random().round(1)
+    calls.to_csv(out / "calls_on_random.csv")
     side = pd.concat([imp.reindex(t.index).join(t.add_prefix("paper "))
                       for t in PAPER.values()])
     side[~side.index.duplicated()].round(1).to_csv(out / "paper_comparison.csv")
@@ -226,13 +464,23 @@ def write_report(res: SimulationResults, out: Path) -> str:
         "",
         f"N = {s['n_arms']} arms, budget k = {s['budget']}, horizon {s['horizon']}, "
         f"{s['runs']} runs, seed {s['seed']}, training population {s['n_train']} agents; "
-        "engagement = share of non-random arms with s >= 0.25.",
+        "engagement = share of non-random arms with s >= 0.25; warm-up "
+        f"{s.get('warmup', 'pad')!r}, feature {s.get('feature', 'index')!r} (noise sd "
+        f"{s.get('feature_noise', 0.5)}), forecaster {s.get('forecaster', 'knn')!r}.",
         "",
         "## Mean engagement (%)",
         "",
         markdown_table(curves.mean().to_frame("mean engagement (%)")),
         "",
+        "## Actions per run, and on random agents",
+        "",
+        markdown_table(calls) if len(calls) else "(not recorded)",
+        "",
         "## Relative improvement of TARI (%), with the paper's",
+        "",
+        "Mean over steps of the relative difference of the run-averaged curves, with a "
+        "jackknife 95 % t interval over runs; max over steps (SimulationResults.improvement, "
+        "how='steps').",
         "",
     ]
     for name, paper in PAPER.items():

@@ -36,6 +36,11 @@ def _t_interval(mean: float, se: float, n: int, level: float) -> tuple[float, fl
     return mean - half, mean + half
 
 
+def _mean(x: np.ndarray) -> float:
+    """Mean, NaN for an empty array (no step where the other policy engages anyone)."""
+    return float(np.mean(x)) if np.size(x) else np.nan
+
+
 def _rel_curve(ref: np.ndarray, other: np.ndarray) -> np.ndarray:
     """Relative difference of the run-averaged curves at the steps where ``other`` > 0."""
     c_ref, c = ref.mean(axis=0), other.mean(axis=0)
@@ -141,8 +146,8 @@ class SimulationResults:
             rel = _rel_curve(ref, eng)
             top = rel.max() if rel.size else np.nan
             if how == "steps":
-                est = rel.mean() if rel.size else np.nan
-                loo = np.array([np.mean(_rel_curve(np.delete(ref, i, 0), np.delete(eng, i, 0)))
+                est = _mean(rel)
+                loo = np.array([_mean(_rel_curve(np.delete(ref, i, 0), np.delete(eng, i, 0)))
                                 if n > 1 else np.nan for i in range(n)])
                 se = np.sqrt((n - 1) / n * np.sum((loo - loo.mean()) ** 2)) if n > 1 \
                     else np.nan
@@ -246,7 +251,7 @@ def synthetic_forecaster(model: str = "gbm", features: tuple[str, ...] = ()) -> 
 
 
 #: The synthetic experiment's GBM and kNN settings (chosen on the validation arms).
-GBM_SETTINGS: dict[str, Any] = {"target": "change"}
+GBM_SETTINGS: dict[str, Any] = {"target": "change", "max_leaf_nodes": 127}
 KNN_SETTINGS: dict[str, Any] = {"target": "change"}
 
 
