@@ -259,8 +259,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     from contextlib import ExitStack
 
     from .reproduce import (
-        grid_comparison,
-        main_comparison,
+        reproduction,
         sensitivity,
         write_grid,
         write_report,
@@ -275,14 +274,11 @@ def _reproduce(args: argparse.Namespace) -> int:
             from .engine import dask_client
 
             extra["client"] = stack.enter_context(dask_client(args.scheduler))
-        res = main_comparison(runs=args.runs, seed=args.seed, progress=not args.no_progress,
-                              n_jobs=n_jobs, **extra)
+        res, grid = reproduction(runs=args.runs, seed=args.seed, grid=not args.no_grid,
+                                 progress=not args.no_progress, n_jobs=n_jobs, **extra)
         out = Path(args.output_dir)
         text = write_report(res, out)
-        if not args.no_grid:
-            grid = grid_comparison(runs=args.runs, seed=args.seed,
-                                   progress=not args.no_progress, n_jobs=n_jobs, main=res,
-                                   **extra)
+        if grid:
             text += "\n" + write_grid(grid, out)
         if args.sensitivity:
             tab = sensitivity(runs=args.sensitivity_runs or args.runs, seed=args.seed,

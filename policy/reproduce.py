@@ -9,13 +9,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .policies import Policy, make_policy
-from .simulation import SimulationResults, simulate, synthetic_forecaster
+from .policies import MyopicPolicy, Policy, make_policy
+from .simulation import SimulationResults, simulate, simulate_grid, synthetic_forecaster
 from .synthetic import FEATURES, SyntheticConfig, feature_columns
 
 __all__ = ["GRID", "PAPER", "PAPER_FORECASTS", "PAPER_GRID", "PROTOCOL", "SENSITIVITY",
            "effect_error", "forecast_protocol", "forecaster_models", "forecaster_table",
-           "grid_comparison", "load_results", "main_comparison", "policies", "sensitivity",
+           "grid_comparison", "load_results", "main_comparison", "policies", "reproduction",
+           "sensitivity",
            "write_grid", "write_report", "write_sensitivity"]
 
 #: The paper's appendix, synthetic data, N = 90, k = 9: relative improvement of TARI (%).
@@ -83,12 +84,15 @@ def policies(features: tuple[str, ...] = FEATURES, horizon: int = 52,
     }
     if not oracle:
         del specs["TARI-oracle"]
-    return {label: make_policy(name, model, **kw, **extra)
-            for label, (name, extra) in specs.items()}
+    out = {label: make_policy(name, model, **kw, **extra)
+           for label, (name, extra) in specs.items()}
+    # myopic ranks with TARI's forecaster (one object: the simulation fits it once a run)
+    out["myopic"] = MyopicPolicy(out["TARI"].forecaster)  # type: ignore[attr-defined]
+    return out
 
 
 def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9,
-                    progress: bool = False, n_jobs: int = 1,
+                    progress: bool = False, n_jobs: int = 1, forecaster: Any = "gbm",
                     **kwargs: Any) -> SimulationResults:
     """The N = 90, k = 9 experiment with every baseline and Whittle variant in one run.
 
@@ -99,16 +103,63 @@ def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int
     >>> sorted(res.engagement)[:3]
     ['TARI', 'TARI-oracle', 'Whittle']
     """
-    return simulate(policies(), n_arms=n_arms, budget=budget, runs=runs, seed=seed,
-                            progress=progress, n_jobs=n_jobs, **kwargs)
+    main, _ = reproduction(runs, seed, progress=progress, n_jobs=n_jobs, grid=False,
+                           main_cell=(n_arms, budget), forecaster=forecaster, **kwargs)
+    return main
+
+
+def reproduction(runs: int = 10, seed: int = 0, progress: bool = False, n_jobs: int = 1,
+                 grid: bool = True, main_cell: tuple[int, int] = (90, 9),
+                 forecaster: Any = "gbm", **kwargs: Any
+                 ) -> tuple[SimulationResults, dict[str, pd.DataFrame]]:
+    """The main comparison and the N and k grids, every cell in the same runs.
+
+    One simulation fits every policy once per run and runs each cell on it: the main cell
+    with every policy, the grid's other cells with TARI and the binary Whittle policy.
+    Each cell's numbers are those a separate :func:`policy.simulate` call with the same
+    seed gives.
+
+    Returns
+    -------
+    main : SimulationResults
+    grid : dict of str to pandas.DataFrame
+        TARI vs the binary Whittle per cell of :data:`GRID`, with the paper's (empty when
+        ``grid=False``).
+
+    Examples
+    --------
+    >>> from policy.reproduce import reproduction
+    >>> main, grid = reproduction(runs=1, grid=False, main_cell=(12, 2), horizon=4,
+    ...                           n_train=60)
+    >>> main.settings["n_arms"], grid
+    (12, {})
+    """
+    pols = policies(horizon=kwargs.get("horizon", 52), forecaster=forecaster)
+    cells: list[tuple[int, int, tuple[str, ...] | None]] = [(*main_cell, None)]
+    if grid:
+        cells += [(n, k, ("TARI", "Whittle")) for n, k in dict.fromkeys(GRID["arms"]
+                                                                        + GRID["budget"])
+                  if (n, k) != main_cell]
+    out = simulate_grid(pols, cells, runs=runs, seed=seed, progress=progress, n_jobs=n_jobs,
+                        **kwargs)
+    name = forecaster if isinstance(forecaster, str) else repr(forecaster)
+    for res in out.values():
+        res.settings["forecaster"] = name
+    main = out[main_cell]
+    tables: dict[str, pd.DataFrame] = {}
+    if grid:
+        tables = grid_comparison(runs, seed, cells=out)
+    return main, tables
 
 
 def grid_comparison(runs: int = 10, seed: int = 0, progress: bool = False, n_jobs: int = 1,
                     main: SimulationResults | None = None,
+                    cells: dict[tuple[int, int], SimulationResults] | None = None,
                     **kwargs: Any) -> dict[str, pd.DataFrame]:
     """TARI against the binary Whittle baseline for the paper's N and k grids.
 
-    ``main`` (the N = 90, k = 9 comparison) is reused for that cell when given.
+    ``cells`` (results per (N, k), as :func:`reproduction` makes them) and ``main`` (the
+    N = 90, k = 9 comparison) are reused when given; missing cells are simulated.
 
     Examples
     --------
@@ -116,18 +167,19 @@ def grid_comparison(runs: int = 10, seed: int = 0, progress: bool = False, n_job
     >>> GRID["arms"][:1]
     [(30, 3)]
     """
-    cells: dict[tuple[int, int], pd.Series] = {}
-    for n, k in dict.fromkeys(GRID["arms"] + GRID["budget"]):
-        if main is not None and (n, k) == (main.settings["n_arms"], main.settings["budget"]):
-            res = main
-        else:
-            pols = {name: p for name, p in policies().items() if name in ("TARI", "Whittle")}
-            res = simulate(pols, n_arms=n, budget=k, runs=runs, seed=seed,
-                                   progress=progress, n_jobs=n_jobs, **kwargs)
-        cells[(n, k)] = res.improvement("TARI").loc["Whittle"]
+    have = dict(cells or {})
+    if main is not None:
+        have[(main.settings["n_arms"], main.settings["budget"])] = main
+    missing = [(n, k, None) for n, k in dict.fromkeys(GRID["arms"] + GRID["budget"])
+               if (n, k) not in have]
+    if missing:
+        pols = {name: p for name, p in policies(oracle=False).items()
+                if name in ("TARI", "Whittle")}
+        have.update(simulate_grid(pols, missing, runs=runs, seed=seed, progress=progress,
+                                  n_jobs=n_jobs, **kwargs))
     out = {}
     for name, grid in GRID.items():
-        ours = pd.DataFrame([cells[c] for c in grid],
+        ours = pd.DataFrame([have[c].improvement("TARI").loc["Whittle"] for c in grid],
                             index=pd.Index([f"N={n}, k={k}" for n, k in grid], name="setting"))
         out[name] = ours.join(PAPER_GRID[name].add_prefix("paper "))
     return out

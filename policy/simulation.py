@@ -18,7 +18,7 @@ from .policies import Policy, make_policy
 from .synthetic import SyntheticConfig, feature_columns, make_agents, simulate_agents
 from .tari import check_budget
 
-__all__ = ["IMPROVEMENT_METRICS", "WARMUPS", "SimulationResults", "simulate",
+__all__ = ["IMPROVEMENT_METRICS", "WARMUPS", "SimulationResults", "simulate", "simulate_grid",
            "synthetic_forecaster"]
 
 #: Readings of "relative improvement" (:meth:`SimulationResults.improvement`).
@@ -292,25 +292,45 @@ def _run_env(policy: Policy, agents: Any, warmup: str, pad: int, horizon: int, b
     return out, n_calls, n_random
 
 
-def _one_run(r: int, named: dict[str, Policy], seed: int, n_train: int, n_arms: int,
-             train_config: SyntheticConfig, test_config: SyntheticConfig, warmup: str,
-             pad: int, horizon: int, budget: int, threshold: float
-             ) -> dict[str, tuple[np.ndarray, int, int]]:
-    """One independent run: its own training population, test agents and seeds."""
+Cell = tuple[int, int, "tuple[str, ...] | None"]
+
+
+def _one_run(r: int, named: dict[str, Policy], seed: int, n_train: int,
+             cells: Sequence[Cell], train_config: SyntheticConfig,
+             test_config: SyntheticConfig, warmup: str, pad: int, horizon: int,
+             threshold: float) -> list[dict[str, tuple[np.ndarray, int, int]]]:
+    """One independent run: its own training population, test agents and seeds.
+
+    The seeds depend on (seed, r) only, so every cell (N, k) of a run sees the same
+    training population and the policies are fitted once per run; policies that share
+    one forecaster object fit it once. Each cell's test agents are the first draws of
+    the same seed, as separate calls of :func:`simulate` would make them.
+    """
     ss = np.random.SeedSequence([seed, r])
     s_train, s_hist, s_test, s_env, s_pol = (int(x) for x in ss.generate_state(5))
     history = simulate_agents(make_agents(n_train, config=train_config, random_state=s_train),
                               random_state=s_hist)
-    agents = make_agents(n_arms, config=test_config, random_state=s_test)
-    out = {}
+    wanted = {name for _, _, only in cells for name in (named if only is None else only)}
+    fitted: set[int] = set()
     for name, pol in named.items():
+        if name not in wanted:
+            continue
+        shared = getattr(pol, "forecaster", None)
+        if shared is not None and id(shared) in fitted:
+            continue
         pol.fit(history)
-        out[name] = _run_env(pol, agents, warmup, pad, horizon, budget, threshold, s_env,
-                             np.random.default_rng(s_pol))
+        if shared is not None:
+            fitted.add(id(shared))
+    out = []
+    for n_arms, budget, only in cells:
+        agents = make_agents(n_arms, config=test_config, random_state=s_test)
+        out.append({name: _run_env(pol, agents, warmup, pad, horizon, budget, threshold,
+                                   s_env, np.random.default_rng(s_pol))
+                    for name, pol in named.items() if only is None or name in only})
     return out
 
 
-def _one_run_of(job: tuple[Any, ...], r: int) -> dict[str, tuple[np.ndarray, int, int]]:
+def _one_run_of(job: tuple[Any, ...], r: int) -> list[dict[str, tuple[np.ndarray, int, int]]]:
     return _one_run(r, *job)
 
 
@@ -414,13 +434,25 @@ def simulate(
         for p in policies:
             pol = make_policy(p, model, features=feats, threshold=threshold)
             named[pol.name] = pol
+    cell = (int(n_arms), int(budget), None)
+    label = "given policies" if isinstance(policies, dict) else forecaster
+    return _simulate_cells(named, [cell], runs, seed, n_train, train_config, test_config,
+                           warmup, pad, horizon, threshold, progress, n_jobs, client,
+                           label)[(cell[0], cell[1])]
+
+
+def _simulate_cells(named: dict[str, Policy], cells: Sequence[Cell], runs: int, seed: int,
+                    n_train: int, train_config: SyntheticConfig,
+                    test_config: SyntheticConfig, warmup: str, pad: int, horizon: int,
+                    threshold: float, progress: bool, n_jobs: int, client: Any,
+                    forecaster: Any) -> dict[tuple[int, int], SimulationResults]:
     iterator: Any = range(runs)
     if progress:
         from tqdm import tqdm
 
         iterator = tqdm(iterator, desc="runs", unit="run")
-    job = (named, seed, n_train, n_arms, train_config, test_config, warmup, pad, horizon,
-           budget, threshold)
+    job = (named, seed, n_train, list(cells), train_config, test_config, warmup, pad,
+           horizon, threshold)
     if client is not None:
         futures = client.map(partial(_one_run_of, job), range(runs), pure=False)
         per_run = client.gather(futures)
@@ -430,12 +462,49 @@ def simulate(
         from joblib import Parallel, delayed
 
         per_run = Parallel(n_jobs=n_jobs)(delayed(_one_run)(r, *job) for r in iterator)
-    engagement = {name: np.stack([run[name][0] for run in per_run]) for name in named}
-    calls = {name: np.array([run[name][1] for run in per_run]) for name in named}
-    on_random = {name: np.array([run[name][2] for run in per_run]) for name in named}
-    settings = {"n_arms": n_arms, "budget": budget, "horizon": horizon, "runs": runs,
-                "seed": seed, "threshold": threshold, "n_train": n_train, "pad": pad,
-                "warmup": warmup, "feature": train_config.feature,
-                "feature_noise": train_config.feature_noise,
-                "forecaster": forecaster if isinstance(forecaster, str) else repr(forecaster)}
-    return SimulationResults(engagement, settings, calls, on_random)
+    out = {}
+    for i, (n_arms, budget, _) in enumerate(cells):
+        runs_i = [run[i] for run in per_run]
+        names = list(runs_i[0])
+        engagement = {name: np.stack([run[name][0] for run in runs_i]) for name in names}
+        calls = {name: np.array([run[name][1] for run in runs_i]) for name in names}
+        on_random = {name: np.array([run[name][2] for run in runs_i]) for name in names}
+        settings = {"n_arms": n_arms, "budget": budget, "horizon": horizon, "runs": runs,
+                    "seed": seed, "threshold": threshold, "n_train": n_train, "pad": pad,
+                    "warmup": warmup, "feature": train_config.feature,
+                    "feature_noise": train_config.feature_noise,
+                    "forecaster": forecaster if isinstance(forecaster, str)
+                    else repr(forecaster)}
+        out[(n_arms, budget)] = SimulationResults(engagement, settings, calls, on_random)
+    return out
+
+
+def simulate_grid(policies: dict[str, Policy], cells: Sequence[Cell], runs: int = 10,
+                  seed: int = 0, n_train: int = 1000, pad: int = 7, threshold: float = 0.25,
+                  horizon: int = 52, train_config: SyntheticConfig | None = None,
+                  test_config: SyntheticConfig | None = None, warmup: Warmup = "passive",
+                  progress: bool = False, n_jobs: int = 1, client: Any = None
+                  ) -> dict[tuple[int, int], SimulationResults]:
+    """:func:`simulate` for several (N, k) cells at once, fitting the policies once per run.
+
+    Each cell ``(n_arms, budget, names)`` runs the policies ``names`` (all when None);
+    every cell's results equal those of a separate :func:`simulate` call with the same
+    seed, which would refit the same policies on the same training population.
+
+    Examples
+    --------
+    >>> from policy import make_policy
+    >>> from policy.simulation import simulate_grid
+    >>> pols = {"random": make_policy("random"), "control": make_policy("control")}
+    >>> out = simulate_grid(pols, [(12, 2, None), (24, 3, ("control",))], runs=2,
+    ...                     horizon=4, n_train=30)
+    >>> sorted(out), list(out[(24, 3)].engagement)
+    ([(12, 2), (24, 3)], ['control'])
+    """
+    for n_arms, budget, _ in cells:
+        check_budget(budget, n_arms)
+    train_config = train_config or SyntheticConfig()
+    test_config = test_config or SyntheticConfig.test()
+    return _simulate_cells(dict(policies), cells, runs, seed, n_train, train_config,
+                           test_config, warmup, pad, horizon, threshold, progress, n_jobs,
+                           client, "given policies")

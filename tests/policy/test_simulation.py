@@ -182,3 +182,25 @@ def test_one_policy_factory():
         make_policy("best")
     with pytest.raises(ValueError, match="unknown model 'lstm'"):
         make_policy("tari", "lstm")
+
+
+def test_grid_cells_equal_separate_simulations():
+    from policy.simulation import simulate_grid
+
+    f = ARXForecaster(history=3, features=FEATURES)
+
+    def pols():
+        tari = make_policy("tari", f, horizon=10)
+        from policy import MyopicPolicy
+        return {"TARI": tari, "myopic": MyopicPolicy(tari.forecaster),
+                "random": make_policy("random")}
+
+    kw = {"runs": 2, "seed": 5, "n_train": 60, "horizon": 6}
+    grid = simulate_grid(pols(), [(15, 2, None), (30, 4, ("TARI",))], **kw)
+    for (n, k) in [(15, 2), (30, 4)]:
+        alone = simulate(pols(), n_arms=n, budget=k, **kw)
+        for name, eng in grid[(n, k)].engagement.items():
+            np.testing.assert_array_equal(eng, alone.engagement[name])
+            np.testing.assert_array_equal(grid[(n, k)].random_calls[name],
+                                          alone.random_calls[name])
+    assert list(grid[(30, 4)].engagement) == ["TARI"]
