@@ -15,6 +15,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from markovtest import Panel
 
+from ._trees import hgb_predict
 from .regressors import ARXRegressor
 from .windows import WindowLayout, sliding_windows
 
@@ -171,9 +172,13 @@ class NextStateForecaster(BaseEstimator):
         Xm = self._check_matrix(X, self.layout_)
         return self._predict(Xm)
 
+    def _regress(self, Xm: np.ndarray) -> np.ndarray:
+        """The fitted regressor's predictions for a validated design matrix."""
+        return np.asarray(self.regressor_.predict(Xm), dtype=float)
+
     def _predict(self, Xm: np.ndarray) -> np.ndarray:
         """predict_next without validation (the rollout's hot path)."""
-        out = np.asarray(self.regressor_.predict(Xm), dtype=float)
+        out = self._regress(Xm)
         if self.target == "change":
             out = out + Xm[:, 0]
         return np.clip(out, 0.0, 1.0) if self.clip else out
@@ -258,6 +263,11 @@ class GBMForecaster(NextStateForecaster):
         self.learning_rate = learning_rate
         self.max_leaf_nodes = max_leaf_nodes
         self.random_state = random_state
+
+    def _regress(self, Xm: np.ndarray) -> np.ndarray:
+        # the trees walked in one compiled loop: scikit-learn's own predict calls Python
+        # once per tree, which dominates on a rollout's small batches (same results)
+        return hgb_predict(self.regressor_, Xm)
 
     def _make_regressor(self, layout: WindowLayout) -> Any:
         return HistGradientBoostingRegressor(

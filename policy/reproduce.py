@@ -255,7 +255,7 @@ def sensitivity(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9
 
 #: The paper's synthetic forecast protocol: agents with the training noise split 80/20 into
 #: training and validation arms, agents with the test noise for testing (seeds fixed).
-PROTOCOL = {"n_agents": 5000, "train_share": 0.8, "seeds": {
+PROTOCOL: dict[str, Any] = {"n_agents": 5000, "train_share": 0.8, "seeds": {
     "train_agents": 1, "train_history": 2, "test_agents": 3, "test_history": 4, "split": 5}}
 #: The paper's deep models on this protocol (appendix, synthetic forecast table).
 PAPER_FORECASTS = pd.DataFrame(

@@ -155,8 +155,8 @@ class SimulationResults:
             elif how == "run-steps":
                 pos = eng > 0
                 cells = np.where(pos, (ref - eng) / np.where(pos, eng, 1.0), np.nan)
-                est = np.nanmean(cells) if pos.any() else np.nan
-                top = np.nanmax(cells) if pos.any() else np.nan
+                est = float(np.nanmean(cells)) if pos.any() else np.nan
+                top = float(np.nanmax(cells)) if pos.any() else np.nan
                 per_run = np.array([np.mean(c[~np.isnan(c)]) for c in cells
                                     if (~np.isnan(c)).any()])
                 n = len(per_run)

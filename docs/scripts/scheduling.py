@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from forecast import KNNForecaster, rollout  # noqa: E402
+from forecast import rollout  # noqa: E402
 from policy import (  # noqa: E402
     SyntheticConfig,
     WhittlePolicy,
@@ -26,15 +26,16 @@ from policy import (  # noqa: E402
     tari_index,
 )
 from policy.exceptions import NonIndexableWarning  # noqa: E402
+from policy.simulation import synthetic_forecaster  # noqa: E402
 from policy.synthetic import FEATURES  # noqa: E402
 
 
 def main(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     history = simulate_agents(make_agents(1000, random_state=1), random_state=2)
-    f = KNNForecaster(features=FEATURES).fit(history)
-    now = simulate_agents(make_agents(9, config=SyntheticConfig.test(), random_state=3), n_steps=12,
-                   random_state=4)
+    f = synthetic_forecaster("gbm", FEATURES).fit(history)   # TARI's in the reproduction
+    now = simulate_agents(make_agents(9, config=SyntheticConfig.test(), random_state=3),
+                          n_steps=12, random_state=4)
     idx = tari_index(f, now, threshold=0.25, horizon=52)
     table = pd.DataFrame({"type": now.features["type"], "s[t]": now.states[:, -1].round(3),
                           "u (call now)": idx.u, "v (never)": idx.v,
@@ -57,10 +58,14 @@ def main(out: Path) -> None:
     plt.close(fig)
 
     res = simulate(["tari", "whittle", "myopic", "round-robin", "random", "control"],
-                           n_arms=90, budget=9, horizon=30, runs=3, n_train=600, seed=0)
-    text = ["N = 90, k = 9, 30 steps, 3 runs, seed 0, training population 600 agents",
+                   n_arms=90, budget=9, horizon=30, runs=3, n_train=600, seed=0)
+    text = ["N = 90, k = 9, 30 steps, 3 runs, seed 0, training population 600 agents, "
+            "7 passive steps before the first decision, GBM forecaster",
             "", res.curves().mean().round(1).to_frame("mean engagement (%)").to_string(), "",
-            "relative improvement of TARI (%):", res.improvement().round(1).to_string()]
+            "relative improvement of TARI (%, mean over steps, jackknife 95 % interval):",
+            res.improvement().round(1).to_string(), "",
+            "actions per run, and on random agents:",
+            res.calls_on_random().round(1).to_string()]
     (out / "policy_comparison.txt").write_text("\n".join(text) + "\n")
     res.plot().figure.savefig(out / "policy_comparison.png", dpi=100)
     plt.close("all")

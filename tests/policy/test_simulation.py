@@ -83,9 +83,9 @@ def test_improvement_steps_is_the_curve_average_with_a_jackknife_interval():
 
     def stat(r, o):
         cr, co = r.mean(0), o.mean(0)
-        return np.mean([(a - b) / b for a, b in zip(cr, co) if b > 0])
+        return np.mean([(a - b) / b for a, b in zip(cr, co, strict=True) if b > 0])
 
-    curve = [(a - b) / b for a, b in zip(ref.mean(0), other.mean(0)) if b > 0]
+    curve = [(a - b) / b for a, b in zip(ref.mean(0), other.mean(0), strict=True) if b > 0]
     loo = np.array([stat(np.delete(ref, i, 0), np.delete(other, i, 0)) for i in range(n)])
     se = np.sqrt((n - 1) / n * ((loo - loo.mean()) ** 2).sum())
     q = stats.t.ppf(0.975, n - 1)
@@ -101,7 +101,8 @@ def test_improvement_run_steps_cells():
     res, ref, other = _results(np.random.default_rng(2))
     pos = other > 0
     cells = (ref[pos] - other[pos]) / other[pos]
-    per_run = np.array([np.mean((r[o > 0] - o[o > 0]) / o[o > 0]) for r, o in zip(ref, other)])
+    per_run = np.array([np.mean((r[o > 0] - o[o > 0]) / o[o > 0]) for r, o in
+                        zip(ref, other, strict=True)])
     lo, hi = stats.t.interval(0.95, len(per_run) - 1, loc=np.mean(cells),
                               scale=stats.sem(per_run))
     row = res.improvement(how="run-steps").loc["other"]
