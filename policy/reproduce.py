@@ -445,7 +445,14 @@ def load_results(folder: Path) -> SimulationResults:
     with np.load(folder / "engagement_runs.npz") as data:
         engagement = {k: data[k] for k in data.files}
     settings = json.loads((folder / "settings.json").read_text())
-    return SimulationResults(engagement, settings)
+    calls: dict[str, np.ndarray] = {}
+    on_random: dict[str, np.ndarray] = {}
+    if (folder / "calls_runs.npz").exists():
+        with np.load(folder / "calls_runs.npz") as data:
+            for key in data.files:
+                kind, name = key.split("/", 1)
+                (calls if kind == "calls" else on_random)[name] = data[key]
+    return SimulationResults(engagement, settings, calls, on_random)
 
 
 def write_grid(tables: dict[str, pd.DataFrame], out: Path) -> str:
@@ -497,6 +504,10 @@ def write_report(res: SimulationResults, out: Path) -> str:
     """
     out.mkdir(parents=True, exist_ok=True)
     np.savez(str(out / "engagement_runs.npz"), **res.engagement)  # type: ignore[arg-type]
+    if res.calls:
+        np.savez(str(out / "calls_runs.npz"),  # type: ignore[arg-type]
+                 **{f"calls/{k}": v for k, v in res.calls.items()},
+                 **{f"random/{k}": v for k, v in res.random_calls.items()})
     (out / "settings.json").write_text(json.dumps(res.settings, indent=2) + "\n")
     imp = res.improvement("TARI")
     curves = res.curves()

@@ -17,6 +17,18 @@ def test_simulate_writes_outputs(tmp_path, capsys):
     assert pd.read_csv(tmp_path / "improvement.csv")["vs"].tolist() == ["random", "control"]
 
 
+def test_simulate_readings_and_oracle(tmp_path, capsys):
+    code = main(["simulate", "--arms", "12", "--budget", "2", "--horizon", "5", "--runs", "2",
+                 "--train", "60", "--policies", "tari,tari-oracle,control", "--no-progress",
+                 "--warmup", "pad", "--feature", "index", "--feature-noise", "0.5",
+                 "--forecaster", "arx", "--metric", "runs", "--output-dir", str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert "warm-up pad, feature index, forecaster arx" in out
+    assert "on random" in out and "TARI-oracle" in out and "metric 'runs'" in out
+    assert "improvement.csv" in out.splitlines()[-1]
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
@@ -25,6 +37,8 @@ def test_simulate_writes_outputs(tmp_path, capsys):
         (["simulate", "--policies", "tari,best"], "unknown policy 'best'"),
         (["simulate", "--runs", "0"], "must be at least 1"),
         (["reproduce", "everything"], "invalid choice"),
+        (["simulate", "--feature-noise", "-1"], "--feature-noise must be >= 0"),
+        (["simulate", "--warmup", "zeros"], "invalid choice"),
         (["fly"], "invalid choice"),
     ],
 )
@@ -51,6 +65,8 @@ def test_reproduce_report_roundtrip(tmp_path):
     assert back.settings == res.settings
     for k, v in res.engagement.items():
         assert (back.engagement[k] == v).all()
+        assert (back.random_calls[k] == res.random_calls[k]).all()
+    assert "| TARI-oracle |" in text and "on random" in text
     side = pd.read_csv(tmp_path / "paper_comparison.csv", index_col=0)
     assert side.loc["random", "paper mean"] == 128.6
     assert side.loc["Whittle h=5", "paper max"] == 467.3
