@@ -16,12 +16,12 @@ Every agent carries a noisy "demographic" feature related to its type. The defau
 (``feature="type"``) is one number per type: the one-hot code of the agent's type plus
 Gaussian noise of sd ``feature_noise`` (0.25) in each of the three columns
 ``feature_habit``, ``feature_motivation``, ``feature_random``. At that noise a classifier
-recovers the type of 99.5 % of agents (the largest column is the type's for all but
-0.46 % of 10^6 draws; the k-means clusters of the Whittle baseline agree with the types
-as often), as the paper's Whittle baseline, which "learns ... transition probabilities
-for each type of agent", needs. ``feature="index"`` is the
+recovers the type of 99.5 % of agents (a logistic regression on 3 x 10^4 held-out agents:
+99.48 %; the largest column is the type's for all but 0.46 % of 10^6 draws; the k-means
+clusters of the Whittle baseline match the types for 99.54 %), as the paper's Whittle
+baseline, which "learns ... transition probabilities for each type of agent", needs. ``feature="index"`` is the
 one-number reading (the type's index 0, 1, 2 plus noise, column ``feature``; with
-``feature_noise=0.5`` 21 % of the agents sit nearer another type's index).
+``feature_noise=0.5`` the same classifier recovers 78.7 % of the types, k-means 78.4 %).
 
 ``U(x)`` is uniform noise in ``[0, x]``, drawn once per agent. Where the paper is silent
 the choice is a parameter of :class:`SyntheticConfig` with a stated default: ``±`` is
