@@ -181,6 +181,7 @@ def grid_comparison(runs: int = 10, seed: int = 0, progress: bool = False, n_job
     for name, grid in GRID.items():
         ours = pd.DataFrame([have[c].improvement("TARI").loc["Whittle"] for c in grid],
                             index=pd.Index([f"N={n}, k={k}" for n, k in grid], name="setting"))
+        ours["steps"] = ours["steps"].astype(int)
         out[name] = ours.join(PAPER_GRID[name].add_prefix("paper "))
     return out
 
