@@ -506,9 +506,9 @@ def write_report(res: SimulationResults, out: Path) -> str:
     out.mkdir(parents=True, exist_ok=True)
     np.savez(str(out / "engagement_runs.npz"), **res.engagement)  # type: ignore[arg-type]
     if res.calls:
-        np.savez(str(out / "calls_runs.npz"),  # type: ignore[arg-type]
-                 **{f"calls/{k}": v for k, v in res.calls.items()},
-                 **{f"random/{k}": v for k, v in res.random_calls.items()})
+        arrays = {**{f"calls/{k}": v for k, v in res.calls.items()},
+                  **{f"random/{k}": v for k, v in res.random_calls.items()}}
+        np.savez(str(out / "calls_runs.npz"), **arrays)  # type: ignore[arg-type]
     (out / "settings.json").write_text(json.dumps(res.settings, indent=2) + "\n")
     imp = res.improvement("TARI")
     curves = res.curves()

@@ -19,9 +19,10 @@ Gaussian noise of sd ``feature_noise`` (0.25) in each of the three columns
 recovers the type of 99.5 % of agents (a logistic regression on 3 x 10^4 held-out agents:
 99.48 %; the largest column is the type's for all but 0.46 % of 10^6 draws; the k-means
 clusters of the Whittle baseline match the types for 99.54 %), as the paper's Whittle
-baseline, which "learns ... transition probabilities for each type of agent", needs. ``feature="index"`` is the
-one-number reading (the type's index 0, 1, 2 plus noise, column ``feature``; with
-``feature_noise=0.5`` the same classifier recovers 78.7 % of the types, k-means 78.4 %).
+baseline, which "learns ... transition probabilities for each type of agent", needs.
+``feature="index"`` is the one-number reading (the type's index 0, 1, 2 plus noise,
+column ``feature``; with ``feature_noise=0.5`` the same classifier recovers 78.7 % of the
+types, k-means 78.4 %).
 
 ``U(x)`` is uniform noise in ``[0, x]``, drawn once per agent. Where the paper is silent
 the choice is a parameter of :class:`SyntheticConfig` with a stated default: ``±`` is
