@@ -10,7 +10,7 @@ loaded machine. The metric rows re-read the defaults' runs.)
   near 0 at many steps); with the per-type feature it is the best of the simple
   baselines, as the paper has it.
 * **The warm-up moves every level, not the order.** Padding the first window with the
-  start state adds about 10 points to every policy (control 1.3 -> 11.4 %, round-robin
+  start state adds 8 to 11 points to every policy (control 1.3 -> 11.4 %, round-robin
   35.8 -> 46.0 %), which shrinks TARI's relative margins over the weak baselines
   (round-robin +47 -> +39 %).
 * **TARI vs myopic is the fragile comparison**: +4.7 % with the defaults, +8.2 % padded,
