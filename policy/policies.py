@@ -489,7 +489,7 @@ def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
     Parameters
     ----------
     name : str
-        One of :data:`POLICY_NAMES` (case-insensitive).
+        One of ``policy.policies.POLICY_NAMES`` (case-insensitive).
     forecaster : {"arx", "gbm", "knn"} or NextStateForecaster, default="knn"
         TARI's and myopic's forecaster: a model name (built with ``history``, ``features``
         and ``seed``) or an unfitted forecaster (cloned, so policies never share one).

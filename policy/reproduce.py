@@ -123,7 +123,7 @@ def reproduction(runs: int = 10, seed: int = 0, progress: bool = False, n_jobs: 
     -------
     main : SimulationResults
     grid : dict of str to pandas.DataFrame
-        TARI vs the binary Whittle per cell of :data:`GRID`, with the paper's (empty when
+        TARI vs the binary Whittle per cell of ``GRID``, with the paper's (empty when
         ``grid=False``).
 
     Examples
@@ -206,7 +206,7 @@ SENSITIVITY_POLICIES = ("TARI", "Whittle", "myopic", "round-robin", "random", "c
 def sensitivity(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9,
                 progress: bool = False, n_jobs: int = 1, readings: dict[str, dict[str, Any]]
                 | None = None, **kwargs: Any) -> pd.DataFrame:
-    """The main table under each reading of :data:`SENSITIVITY` toggled one at a time.
+    """The main table under each reading of ``SENSITIVITY`` toggled one at a time.
 
     One row per reading: TARI's relative improvement over every baseline (mean and 95 %
     interval, %), the mean engagement of every policy (%), and the share of TARI's calls
@@ -267,7 +267,7 @@ PAPER_FORECASTS = pd.DataFrame(
 
 
 def forecast_protocol(config: SyntheticConfig | None = None) -> dict[str, Any]:
-    """Training, validation and test panels (and the test agents) of :data:`PROTOCOL`.
+    """Training, validation and test panels (and the test agents) of ``PROTOCOL``.
 
     Examples
     --------
@@ -295,7 +295,7 @@ def forecast_protocol(config: SyntheticConfig | None = None) -> dict[str, Any]:
 
 def effect_error(forecaster: Any, agents: Any, panel: Any, t: int = 20,
                  horizon: int = 10, random_state: int = 4) -> float:
-    """Mean |forecast - true| effect of acting once at step t (act-once minus never).
+    """Mean absolute error of the forecast effect of acting once at step t (act-once minus never).
 
     For every non-random agent the forecaster's two rollouts from its history up to t are
     compared with the simulator's two true paths (same random draws), step by step over

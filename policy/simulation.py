@@ -23,7 +23,7 @@ __all__ = ["IMPROVEMENT_METRICS", "WARMUPS", "SimulationResults", "simulate", "s
 
 #: Readings of "relative improvement" (:meth:`SimulationResults.improvement`).
 IMPROVEMENT_METRICS = ("steps", "run-steps", "runs")
-#: How the history before the first decision is made (:func:`simulate`).
+#: How the history before the first decision is made (:func:`~policy.simulate`).
 WARMUPS = ("passive", "pad")
 Warmup = Literal["passive", "pad"]
 
@@ -229,7 +229,7 @@ def synthetic_forecaster(model: str = "gbm", features: tuple[str, ...] = ()) -> 
     ``"gbm"`` (default): gradient boosting on the change ``s[t+1] - s[t]``, h = 7, tuned on
     the paper's protocol (see the reproduction page); ``"knn"``: k nearest neighbours on
     the change; ``"arx"``: the linear model. Any other forecaster can be passed to
-    :func:`simulate` directly.
+    :func:`~policy.simulate` directly.
 
     Examples
     --------
@@ -304,7 +304,7 @@ def _one_run(r: int, named: dict[str, Policy], seed: int, n_train: int,
     The seeds depend on (seed, r) only, so every cell (N, k) of a run sees the same
     training population and the policies are fitted once per run; policies that share
     one forecaster object fit it once. Each cell's test agents are the first draws of
-    the same seed, as separate calls of :func:`simulate` would make them.
+    the same seed, as separate calls of :func:`~policy.simulate` would make them.
     """
     ss = np.random.SeedSequence([seed, r])
     s_train, s_hist, s_test, s_env, s_pol = (int(x) for x in ss.generate_state(5))
@@ -391,7 +391,7 @@ def simulate(
         The history before the first decision (see above).
     forecaster : {"gbm", "knn", "arx"} or NextStateForecaster, default="gbm"
         TARI's and myopic's forecaster when policies are given by name
-        (:func:`synthetic_forecaster`).
+        (:func:`~policy.simulation.synthetic_forecaster`).
 
     Returns
     -------
@@ -485,10 +485,10 @@ def simulate_grid(policies: dict[str, Policy], cells: Sequence[Cell], runs: int 
                   test_config: SyntheticConfig | None = None, warmup: Warmup = "passive",
                   progress: bool = False, n_jobs: int = 1, client: Any = None
                   ) -> dict[tuple[int, int], SimulationResults]:
-    """:func:`simulate` for several (N, k) cells at once, fitting the policies once per run.
+    """:func:`~policy.simulate` for several (N, k) cells at once, fitting the policies once per run.
 
     Each cell ``(n_arms, budget, names)`` runs the policies ``names`` (all when None);
-    every cell's results equal those of a separate :func:`simulate` call with the same
+    every cell's results equal those of a separate :func:`~policy.simulate` call with the same
     seed, which would refit the same policies on the same training population.
 
     Examples

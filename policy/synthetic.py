@@ -77,7 +77,7 @@ class SyntheticConfig:
         Drop ``s' = (1 - r) s`` instead of the default additive ``s' = s - r``.
     feature : {"type", "index"}
         The "demographic" feature: ``"type"`` (default) the one-hot code of the type plus
-        noise, three columns (:data:`FEATURES`); ``"index"`` the type index (0, 1, 2) plus
+        noise, three columns (``policy.FEATURES``); ``"index"`` the type index (0, 1, 2) plus
         noise, one column ``feature``.
     feature_noise : float
         Standard deviation of the feature's Gaussian noise (0.25; the "index" reading was
@@ -143,7 +143,7 @@ class SyntheticAgents:
         Initial state, drop rate, habit growth and habit duration of each agent (unused
         entries are NaN or 0).
     feature : numpy.ndarray, shape (n, n_features)
-        The noisy type feature (columns named by :func:`feature_columns`).
+        The noisy type feature (columns named by :func:`~policy.feature_columns`).
     config : SyntheticConfig
         The parameters they were drawn with.
 
@@ -353,7 +353,7 @@ def simulate_agents(agents: SyntheticAgents, n_steps: int = 52, actions: np.ndar
     -------
     Panel
         States, actions, and features ``type`` (true type, for evaluation) and the noisy
-        feature columns a model may use (:func:`feature_columns`).
+        feature columns a model may use (:func:`~policy.feature_columns`).
 
     Examples
     --------
