@@ -1,9 +1,9 @@
 """Numba kernel of a fitted gradient-boosting ensemble's prediction on raw (numeric) data.
 
 scikit-learn's ``HistGradientBoostingRegressor.predict`` walks its trees one Python call
-per tree; on the small batches of a rollout (tens to hundreds of rows, hundreds of trees)
-that per-tree overhead is nearly all of the time. The kernel walks every tree for every
-row in one compiled loop over the same node arrays, adding the leaves in the same order
+per tree, each with an OpenMP region; on the small batches of a rollout (tens to hundreds
+of rows, hundreds of trees) that overhead dominates, and the threads stall when the
+machine is busy. The kernel walks every tree for every row in one serial compiled loop over the same node arrays, adding the leaves in the same order
 as scikit-learn (so the sums are identical to the bit).
 
 Kernels take contiguous arrays, do no validation and draw no random numbers; each is

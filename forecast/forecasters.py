@@ -264,8 +264,9 @@ class GBMForecaster(NextStateForecaster):
         self.random_state = random_state
 
     def _regress(self, Xm: np.ndarray) -> np.ndarray:
-        # the trees walked in one compiled loop: scikit-learn's own predict calls Python
-        # once per tree, which dominates on a rollout's small batches (same results)
+        # the trees walked in one serial compiled loop: scikit-learn's own predict makes a
+        # Python call and an OpenMP region per tree, which dominate on a rollout's small
+        # batches (same results; benchmarks/bench_gbm_predict.py)
         return hgb_predict(self.regressor_, Xm)
 
     def _make_regressor(self, layout: WindowLayout) -> Any:

@@ -3,8 +3,11 @@ N = 90 with every policy plus the N and k tables, used 231 s of CPU; it took 1,5
 wall time because it ran under ``nice -n 10`` on a two-core machine whose load average
 was 12 to 15 at the time. On two idle cores that is about two minutes. Profile of a
 2-run run of the same command, by cumulative time: 74 % in the gradient-boosting
-forecasts of TARI's rollouts (the compiled tree loop of ``forecast/_tree_kernels.py``;
-before it, scikit-learn's per-tree Python calls cost 30 times more), 13 % fitting the
+forecasts of TARI's rollouts (the compiled tree loop of ``forecast/_tree_kernels.py``,
+2.6 times faster than scikit-learn's ``predict`` on a rollout's 180 rows with one thread,
+``benchmarks/bench_gbm_predict.py``, and immune to the OpenMP oversubscription that made
+scikit-learn's default-threaded ``predict`` take 2.6 s a call on this loaded machine),
+13 % fitting the
 forecaster (once a run, shared by TARI and myopic and by every cell of the grid), 4 %
 the Whittle policies' choices, 3 % imports, 2 % the report and its figure.)
 
