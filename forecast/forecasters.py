@@ -14,6 +14,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from markovtest import Panel
 
+from ._trees import hgb_predict
 from .regressors import ARXRegressor, KNNRegressor
 from .windows import WindowLayout, sliding_windows
 
@@ -76,6 +77,11 @@ class NextStateForecaster(BaseEstimator):
                  features: tuple[str, ...] = (), step_index: bool = False,
                  target: Target = "level", clip: bool = True) -> None:
         self.regressor = regressor
+        self._set_window(history, action_history, features, step_index, target, clip)
+
+    def _set_window(self, history: int, action_history: bool, features: tuple[str, ...],
+                    step_index: bool, target: Target, clip: bool) -> None:
+        """Store the window's parameters (each subclass's ``__init__`` sets only its own)."""
         self.history = history
         self.action_history = action_history
         self.features = features
@@ -170,9 +176,13 @@ class NextStateForecaster(BaseEstimator):
         Xm = self._check_matrix(X, self.layout_)
         return self._predict(Xm)
 
+    def _regress(self, Xm: np.ndarray) -> np.ndarray:
+        """The fitted regressor's predictions for a validated design matrix."""
+        return np.asarray(self.regressor_.predict(Xm), dtype=float)
+
     def _predict(self, Xm: np.ndarray) -> np.ndarray:
         """predict_next without validation (the rollout's hot path)."""
-        out = np.asarray(self.regressor_.predict(Xm), dtype=float)
+        out = self._regress(Xm)
         if self.target == "change":
             out = out + Xm[:, 0]
         return np.clip(out, 0.0, 1.0) if self.clip else out
@@ -212,7 +222,7 @@ class ARXForecaster(NextStateForecaster):
                  features: tuple[str, ...] = (), step_index: bool = False,
                  target: Target = "level", interactions: bool = True, alpha: float = 0.0,
                  clip: bool = True) -> None:
-        super().__init__(None, history, action_history, features, step_index, target, clip)
+        self._set_window(history, action_history, features, step_index, target, clip)
         self.interactions = interactions
         self.alpha = alpha
 
@@ -252,11 +262,17 @@ class GBMForecaster(NextStateForecaster):
                  features: tuple[str, ...] = (), step_index: bool = False,
                  target: Target = "change", max_iter: int = 300, learning_rate: float = 0.1,
                  max_leaf_nodes: int = 31, random_state: int = 0, clip: bool = True) -> None:
-        super().__init__(None, history, action_history, features, step_index, target, clip)
+        self._set_window(history, action_history, features, step_index, target, clip)
         self.max_iter = max_iter
         self.learning_rate = learning_rate
         self.max_leaf_nodes = max_leaf_nodes
         self.random_state = random_state
+
+    def _regress(self, Xm: np.ndarray) -> np.ndarray:
+        # the trees walked in one serial compiled loop: scikit-learn's own predict makes a
+        # Python call and an OpenMP region per tree, which dominate on a rollout's small
+        # batches (same results; benchmarks/bench_gbm_predict.py)
+        return hgb_predict(self.regressor_, Xm)
 
     def _make_regressor(self, layout: WindowLayout) -> Any:
         return HistGradientBoostingRegressor(
@@ -298,7 +314,7 @@ class KNNForecaster(NextStateForecaster):
                  features: tuple[str, ...] = (), step_index: bool = False,
                  target: Target = "change", n_neighbors: int = 10, weights: str = "distance",
                  clip: bool = True) -> None:
-        super().__init__(None, history, action_history, features, step_index, target, clip)
+        self._set_window(history, action_history, features, step_index, target, clip)
         self.n_neighbors = n_neighbors
         self.weights = weights
 

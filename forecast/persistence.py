@@ -30,6 +30,8 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted
 
+from markovtest._files import write_file
+
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
 from .regressors import ARXRegressor, KNNRegressor
 from .windows import WindowLayout
@@ -318,8 +320,9 @@ def _check_gbm(reg: HistGradientBoostingRegressor, n: int) -> None:
                 and type(trees[0]) is TreePredictor, f"iteration {it} is not one tree")
         nodes = _array(trees[0], "nodes", (None,), PREDICTOR_RECORD_DTYPE, finite=False)
         inner = np.flatnonzero(nodes["is_leaf"] == 0)
-        # prediction follows left/right from node 0 without bounds checks: children come
-        # after their parent (so every path ends) and inside the array
+        # prediction (forecast._tree_kernels, or scikit-learn's) follows left/right from
+        # node 0 without bounds checks: children come after their parent (so every path
+        # ends) and inside the tree's own array
         _expect(len(nodes) >= 1 and np.isin(nodes["is_leaf"], (0, 1)).all()
                 and not nodes["is_categorical"].any()
                 and (nodes["feature_idx"][inner] >= 0).all()
@@ -480,16 +483,9 @@ def save_model(model: NextStateForecaster, path: str | os.PathLike[str],
         raise ValueError("save_model needs a fitted NextStateForecaster")
     _check_metadata(dict(metadata or {}))
     _check(model, "save_model writes only tari's own forecasters as they fitted themselves")
-    doc = _document(model, metadata)
-    _audit(sio.dumps(doc), "the model", "write")
-    path = os.fspath(path)
-    tmp = path + ".tmp"
-    try:
-        sio.dump(doc, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    data = sio.dumps(_document(model, metadata))
+    _audit(data, "the model", "write")
+    write_file(path, lambda tmp: tmp.write_bytes(data))  # the bytes audited
 
 
 def load_model(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, dict[str, Any]]:

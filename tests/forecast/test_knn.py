@@ -14,6 +14,7 @@ from forecast import (
     sliding_windows,
 )
 from forecast import _knn_kernels as kern
+from policy.synthetic import FEATURES
 
 
 def brute_knn(X, Q, k):
@@ -104,7 +105,7 @@ def test_knn_forecaster_equals_scikit_learn_pipeline_on_windows(synthetic_train,
     windows at state 0 or 1): the same distances as scikit-learn's k-d tree always, the same
     neighbours wherever the 10th is not tied, and here the same predictions everywhere (the
     tied windows are copies with the same target)."""
-    f = KNNForecaster(history=4, features=("feature",)).fit(synthetic_train)
+    f = KNNForecaster(history=4, features=FEATURES).fit(synthetic_train)
     scaler, ours = f.regressor_[0], f.regressor_[-1]
     train = sliding_windows(synthetic_train, f.layout_)
     Xs = scaler.transform(train.X)
@@ -137,7 +138,7 @@ def test_parallel_batch_equals_serial(monkeypatch):
 
 
 def test_knn_model_file_roundtrip(synthetic_train, tmp_path):
-    f = KNNForecaster(history=3, features=("feature",)).fit(synthetic_train)
+    f = KNNForecaster(history=3, features=FEATURES).fit(synthetic_train)
     save_model(f, tmp_path / "knn.skops")
     g, _ = load_model(tmp_path / "knn.skops")
     X = sliding_windows(synthetic_train, f.layout_).X[:200]
