@@ -111,11 +111,11 @@ def test_the_allow_list_is_what_save_model_writes():
 CONFIGS = [
     (ARXForecaster, {"history": 1}), (ARXForecaster, {"history": 4, "interactions": False,
                                                       "alpha": 0.5, "target": "change"}),
-    (ARXForecaster, {"history": 3, "features": ("feature",), "step_index": True}),
-    (GBMForecaster, {"history": 2, "max_iter": 5, "features": ("feature",)}),
+    (ARXForecaster, {"history": 3, "features": ("feature_habit",), "step_index": True}),
+    (GBMForecaster, {"history": 2, "max_iter": 5, "features": ("feature_habit",)}),
     (GBMForecaster, {"history": 8, "max_iter": 5, "step_index": True, "target": "level"}),
     (KNNForecaster, {"history": 2, "weights": "uniform"}),
-    (KNNForecaster, {"history": 8, "features": ("feature",), "step_index": True}),
+    (KNNForecaster, {"history": 8, "features": ("feature_habit",), "step_index": True}),
 ]
 
 
