@@ -148,7 +148,7 @@ def test_metrics_by_hand():
 
 def test_metric_intervals_equal_a_loop_over_resampled_arms():
     rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
-    res = evaluate(rec, budget=2, history=4, features=("feature",), test_fraction=0.5,
+    res = evaluate(rec, budget=2, history=4, features=FEATURES, test_fraction=0.5,
                    runs=2, horizon=8, policies=["tari", "random", "control"])
     lo, hi = res.metric_intervals(n_boot=200, random_state=3)
     # the same resamples, one at a time: each a results object of the drawn arms
