@@ -99,9 +99,16 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
     return indexable
 
 
-@pjit
+@jit
 def exact_batch(P0, P1, R, gamma, tol, out, ok):  # pragma: no cover - jitted
-    """exact_one over arms (prange: arms are independent)."""
+    """exact_one over arms, one after the other."""
+    for i in range(P0.shape[0]):
+        ok[i] = exact_one(P0[i], P1[i], R[i], gamma, tol, out[i])
+
+
+@pjit
+def exact_batch_parallel(P0, P1, R, gamma, tol, out, ok):  # pragma: no cover - jitted
+    """exact_one over arms on numba's threads (prange: arms are independent)."""
     for i in prange(P0.shape[0]):
         ok[i] = exact_one(P0[i], P1[i], R[i], gamma, tol, out[i])
 
@@ -156,8 +163,15 @@ def bisection_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
     return indexable
 
 
-@pjit
+@jit
 def bisection_batch(P0, P1, R, gamma, tol, out, ok):  # pragma: no cover - jitted
-    """bisection_one over arms."""
+    """bisection_one over arms, one after the other."""
+    for i in range(P0.shape[0]):
+        ok[i] = bisection_one(P0[i], P1[i], R[i], gamma, tol, out[i])
+
+
+@pjit
+def bisection_batch_parallel(P0, P1, R, gamma, tol, out, ok):  # pragma: no cover - jitted
+    """bisection_one over arms on numba's threads."""
     for i in prange(P0.shape[0]):
         ok[i] = bisection_one(P0[i], P1[i], R[i], gamma, tol, out[i])

@@ -13,6 +13,20 @@ from .exceptions import NonIndexableWarning
 
 __all__ = ["WhittleResult", "whittle_index"]
 
+# A batch runs on numba's threads only when its work, n_arms * (n**3 + 2000) (the sweep is
+# O(n^3) per arm; 2000 stands for the per-arm overhead), reaches this: about 50 ms of
+# serial work on this project's machines. Below it, and always for one arm, one thread is
+# as fast or faster, and on a two-core machine whose other core is busy, entering a
+# parallel region can cost more than a small batch itself (benchmarks/bench_whittle.py).
+PARALLEL_MIN_WORK = 50_000_000
+
+
+def _use_threads(n_arms: int, n_states: int) -> bool:
+    import numba
+
+    return n_arms > 1 and numba.get_num_threads() > 1 and \
+        n_arms * (n_states**3 + 2000) >= PARALLEL_MIN_WORK
+
 
 @dataclass(frozen=True)
 class WhittleResult:
@@ -97,7 +111,8 @@ def whittle_index(
         Discount factor in [0, 1).
     method : {"exact", "bisection"}, default="exact"
         ``"exact"``: a parametric sweep in m with Sherman–Morrison updates, O(n^3) per
-        arm, numba-compiled and parallel over arms. ``"bisection"``: for each state,
+        arm, numba-compiled; a large batch runs in parallel over arms (one arm or a
+        small batch never enters a parallel region). ``"bisection"``: for each state,
         bisection on m with value iteration inside (the textbook reference; slow).
     tol : float, default=1e-10
         Numerical tolerance (relative to ``max|R| / (1 - discount)``; the bisection
@@ -133,7 +148,11 @@ def whittle_index(
     P0, P1, Rb, single = _check_model(P, R, discount)
     out = np.empty(Rb.shape)
     ok = np.empty(Rb.shape[0], dtype=np.bool_)
-    kernel = kern.exact_batch if method == "exact" else kern.bisection_batch
+    if _use_threads(*Rb.shape):
+        kernel = kern.exact_batch_parallel if method == "exact" else \
+            kern.bisection_batch_parallel
+    else:
+        kernel = kern.exact_batch if method == "exact" else kern.bisection_batch
     kernel(P0, P1, Rb, float(discount), float(tol), out, ok)
     if not ok.all():
         warnings.warn(

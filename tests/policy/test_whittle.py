@@ -131,3 +131,35 @@ def passive_sets_nested(P, R, gamma, grid=2001):
 def test_bad_input(P, R, kw, match):
     with pytest.raises(ValueError, match=match):
         whittle_index(P, R, **kw)
+
+
+@pytest.mark.parametrize("method", ["exact", "bisection"])
+def test_parallel_batch_equals_serial_and_small_work_stays_serial(method, monkeypatch):
+    from policy import _whittle_kernels as kern
+    from policy import whittle as wh
+
+    rng = np.random.default_rng(11)
+    P = np.stack([random_arm(rng, 3)[0] for _ in range(12)])
+    R = rng.random((12, 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NonIndexableWarning)
+        serial = whittle_index(P, R, discount=0.9, method=method, tol=1e-8)
+
+        def refuse(*args):
+            raise AssertionError("a parallel region was entered")
+
+        # one arm, and a small batch: never the parallel kernel, whatever the thread count
+        monkeypatch.setattr(kern, f"{method}_batch_parallel", refuse)
+        whittle_index(P[0], R[0], discount=0.9, method=method, tol=1e-8)
+        whittle_index(P, R, discount=0.9, method=method, tol=1e-8)
+        monkeypatch.undo()
+        monkeypatch.setattr(wh, "PARALLEL_MIN_WORK", 0)
+        monkeypatch.setattr("numba.get_num_threads", lambda: 2)
+        called = []
+        real = getattr(kern, f"{method}_batch_parallel")
+        monkeypatch.setattr(kern, f"{method}_batch_parallel",
+                            lambda *a: called.append(1) or real(*a))
+        par = whittle_index(P, R, discount=0.9, method=method, tol=1e-8)
+    assert called == [1]
+    np.testing.assert_array_equal(serial.indices, par.indices)
+    np.testing.assert_array_equal(serial.indexable, par.indexable)
