@@ -4,6 +4,8 @@
 each forecaster (ARX, GBM, kNN, fitted on 1,000 synthetic agents): the batched index
 against the literal loop, the test oracle ``tests/policy/oracles.py::algorithm1`` (one arm
 at a time, one forecast at a time, the same fitted model). Both must give the same u and v.
+The GBM loop runs on the first ``--gbm-loop-arms`` arms only (its ratio is against the
+batched index of those same arms, which is slower per arm than of all 10,000).
 For kNN also the batched index with scikit-learn's ``KNeighborsRegressor`` (k-d tree) in
 place of ours, on the same scaled windows: the speed before, and the number of arms whose u
 or v differ (only where equally distant neighbours with different targets are picked
@@ -50,6 +52,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arms", type=int, default=10_000)
     ap.add_argument("--models", default="arx,gbm,knn")
+    ap.add_argument("--gbm-loop-arms", type=int, default=1000,
+                    help="arms of the GBM literal loop (5 ms per forecast: 10^4 arms take "
+                         "25 minutes)")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     train = simulate_agents(make_agents(1000, random_state=0), random_state=0)
@@ -59,10 +64,16 @@ def main() -> None:
     for name in args.models.split(","):
         f = MODELS[name](features=("feature",)).fit(train)
         t_batch, res = best_of(lambda f=f: tari_index(f, now, 0.25, 52), args.repeat)
-        t_loop, (u, v) = best_of(lambda f=f: algorithm1(f, now, 0.25, 52), 1)
-        assert np.array_equal(res.u, u) and np.array_equal(res.v, v), name
-        row = {"model": name, "arms": args.arms, "literal_loop_s": round(t_loop, 2),
-               "batched_s": round(t_batch, 3), "ratio": round(t_loop / t_batch, 1),
+        m = min(args.gbm_loop_arms, args.arms) if name == "gbm" else args.arms
+        sub = now if m == args.arms else now.subset(np.arange(m))
+        t_same, same = (t_batch, res) if m == args.arms else \
+            best_of(lambda f=f, sub=sub: tari_index(f, sub, 0.25, 52), args.repeat)
+        t_loop, (u, v) = best_of(lambda f=f, sub=sub: algorithm1(f, sub, 0.25, 52), 1)
+        assert np.array_equal(same.u, u) and np.array_equal(same.v, v), name
+        assert np.array_equal(res.u[:m], u) and np.array_equal(res.v[:m], v), name
+        row = {"model": name, "arms": args.arms, "batched_s": round(t_batch, 3),
+               "loop_arms": m, "literal_loop_s": round(t_loop, 1),
+               "batched_same_arms_s": round(t_same, 3), "ratio": round(t_loop / t_same, 1),
                "same_u_v": True, "sklearn_knn_batched_s": "", "arms_differing_from_sklearn": ""}
         if name == "knn":
             ref_f = SklearnKNN(features=("feature",)).fit(train)
