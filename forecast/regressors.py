@@ -158,15 +158,15 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
     n_features_in_ : int
     n_samples_fit_ : int
         Number of training rows.
-    y_ : numpy.ndarray, shape (n_samples_fit_,)
+    y_ : numpy.ndarray, shape (``n_samples_fit_``,)
         Training targets.
-    tree_X_ : numpy.ndarray, shape (n_features_in_, n_samples_fit_)
+    tree_X_ : numpy.ndarray, shape (``n_features_in_``, ``n_samples_fit_``)
         Training rows in tree order, one column per row.
     tree_index_ : numpy.ndarray of int
         Training index of each column of ``tree_X_``.
     tree_nodes_ : numpy.ndarray of int, shape (n_nodes, 4)
         Start, end, left and right child (-1 at a leaf) of each node.
-    tree_lo_, tree_hi_ : numpy.ndarray, shape (n_nodes, n_features_in_)
+    tree_lo_, tree_hi_ : numpy.ndarray, shape (n_nodes, ``n_features_in_``)
         Bounding box of each node's rows.
     tree_depth_ : int
 
