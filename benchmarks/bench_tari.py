@@ -32,6 +32,7 @@ from sklearn.preprocessing import StandardScaler
 
 from forecast import ARXForecaster, GBMForecaster, KNNForecaster
 from policy import SyntheticConfig, make_agents, simulate_agents, tari_index
+from policy.synthetic import FEATURES
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
 from tests.policy.oracles import algorithm1  # noqa: E402
@@ -62,7 +63,7 @@ def main() -> None:
                           n_steps=10, random_state=1)
     rows = []
     for name in args.models.split(","):
-        f = MODELS[name](features=("feature",)).fit(train)
+        f = MODELS[name](features=FEATURES).fit(train)
         t_batch, res = best_of(lambda f=f: tari_index(f, now, 0.25, 52), args.repeat)
         m = min(args.gbm_loop_arms, args.arms) if name == "gbm" else args.arms
         sub = now if m == args.arms else now.subset(np.arange(m))
@@ -76,7 +77,7 @@ def main() -> None:
                "batched_same_arms_s": round(t_same, 3), "ratio": round(t_loop / t_same, 1),
                "same_u_v": True, "sklearn_knn_batched_s": "", "arms_differing_from_sklearn": ""}
         if name == "knn":
-            ref_f = SklearnKNN(features=("feature",)).fit(train)
+            ref_f = SklearnKNN(features=FEATURES).fit(train)
             t_ref, ref = best_of(lambda ref_f=ref_f: tari_index(ref_f, now, 0.25, 52), 1)
             row["sklearn_knn_batched_s"] = round(t_ref, 2)
             row["arms_differing_from_sklearn"] = int(((ref.u != res.u) | (ref.v != res.v)).sum())

@@ -7,18 +7,19 @@ import json
 import os
 import re
 import sys
-import tempfile
 import warnings
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import pandas as pd
 
+from ._files import check_output, write_file
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
 from .homogeneity import homogeneity_test
-from .order import OrderSelectionResults, format_table, select_order
+from .order import METHODS, OrderSelectionResults, format_table, select_order
 from .panel import ADVICE, Panel
 
 __all__ = ["OneLineParser", "at_least", "build_parser", "command_message", "main"]
@@ -39,6 +40,9 @@ MARKOVTEST_NAMES = (
      r"--start (\1) must be at least --max-order (\2)"),
     (r"lower max_order or start", "lower --max-order or --start"),
     (r"\btime_step\b", "--time-step"),
+    (r"\bn_boot=(\d+) \(markovtest --n-boot\) is too small for level=",
+     r"--n-boot \1 is too small for --level "),
+    (r"use n_boot >= ", "use --n-boot >= "),
     (r"feature column ('[^']*') varies within an arm; features must be static per arm",
      r"--groups column \1 varies within an arm; each arm must belong to one group"),
 )
@@ -207,13 +211,24 @@ def build_parser() -> argparse.ArgumentParser:
                    help="held-out log-likelihood by K-fold over arms")
     m.add_argument("--alpha", type=float, default=0.5,
                    help="additive smoothing of held-out predictions (default 0.5)")
-    m.add_argument("--seed", type=int, default=0, help="seed of the fold assignment (default 0)")
+    m.add_argument("--method", choices=list(METHODS), default="auto",
+                   help="test of h-1 against h and of h against H: asymptotic g2 or pearson, "
+                        "the Monte-Carlo conditional test, the parametric bootstrap, or auto "
+                        "(g2 where Cochran's rule holds, conditional otherwise; default)")
+    m.add_argument("--level", type=float, default=0.05, metavar="A",
+                   help="level of the test criterion: the smallest order not rejected against "
+                        "H at level A (default 0.05)")
+    m.add_argument("--n-boot", type=at_least(int, 1), default=999, metavar="B",
+                   help="Monte-Carlo replicates of conditional and bootstrap (default 999)")
+    m.add_argument("--seed", type=int, default=0,
+                   help="seed of the fold assignment and the Monte-Carlo tests (default 0)")
     o = p.add_argument_group("output")
     o.add_argument("--format", choices=["table", "csv", "json"], default="table",
                    help="human table (default), CSV or JSON")
     o.add_argument("--output", metavar="PATH", help="write the result here instead of stdout")
-    o.add_argument("--plot", metavar="PNG",
-                   help="write the relative NLL improvement plot (paper Figure 3)")
+    o.add_argument("--plot", metavar="FILE", type=plot_file,
+                   help="write the relative NLL improvement plot (paper Figure 3); "
+                        ".png, .pdf or .svg by the suffix")
     return p
 
 
@@ -302,7 +317,8 @@ def _render(res: OrderSelectionResults, fmt: str,
         "nobs": res.nobs, "start": res.start, "parameters": res.parameters,
         "n_arms": res.counts.n_arms, "states": [str(s) for s in res.counts.labels],
         "action_context": res.counts.action_context, "selected": res.selected,
-        "table": table,
+        "method": res.method, "n_boot": res.n_boot, "tests": res.test_description(),
+        "warnings": res.warnings, "table": table,
     }
     if hom is not None:
         doc["homogeneity"] = {**hom[1], "table": json.loads(
@@ -310,27 +326,29 @@ def _render(res: OrderSelectionResults, fmt: str,
     return json.dumps(doc, indent=2) + "\n"
 
 
-def _write_atomic(path: str, write: Callable[[str], None]) -> None:
-    """Write through a temporary file in the same folder; never leave a partial file."""
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise ValueError(f"output folder {folder!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=os.path.splitext(path)[1])
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+PLOT_FORMATS = (".png", ".pdf", ".svg")
+
+
+def plot_file(path: str) -> str:
+    """A ``--plot`` file name: its suffix chooses the format (.png, .pdf or .svg)."""
+    suffix = os.path.splitext(path)[1].lower()
+    if suffix not in PLOT_FORMATS:
+        raise argparse.ArgumentTypeError(
+            f"the file's suffix chooses the format: .png, .pdf or .svg; got {path!r}")
+    return path
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the command on parsed arguments; errors propagate as exceptions."""
+    check_output(*(p for p in (args.output, args.plot) if p))
     panel = _load(args)
-    res = select_order(panel, max_order=args.max_order, action_context=args.action_context,
-                       parameters=args.parameters, start=args.start, cv=args.cv,
-                       alpha=args.alpha, random_state=args.seed)
+    with warnings.catch_warnings():  # reported in the output (a "warning:" line, JSON field)
+        warnings.simplefilter("ignore", SparseTableWarning)
+        res = select_order(panel, max_order=args.max_order,
+                           action_context=args.action_context, parameters=args.parameters,
+                           start=args.start, cv=args.cv, alpha=args.alpha,
+                           level=args.level, method=args.method, n_boot=args.n_boot,
+                           random_state=args.seed)
     hom = _homogeneity(panel, res, args) if args.groups else None
     text = _render(res, args.format, hom)
     if args.plot:
@@ -341,16 +359,12 @@ def run(args: argparse.Namespace) -> int:
         ax.set_title(f"{args.dataset or os.path.basename(args.file)}: "
                      f"{res.nobs} targets, {res.counts.n_arms} arms", fontsize="medium")
 
-        def save(tmp: str) -> None:
-            ax.figure.savefig(tmp, dpi=120, format="png")
+        def save(tmp: Path) -> None:
+            ax.figure.savefig(tmp, dpi=120, format=tmp.suffix[1:].lower())
 
-        _write_atomic(args.plot, save)
+        write_file(args.plot, save)
     if args.output:
-        def dump(tmp: str) -> None:
-            with open(tmp, "w", encoding="utf-8") as fh:
-                fh.write(text)
-
-        _write_atomic(args.output, dump)
+        write_file(args.output, lambda tmp: tmp.write_text(text, encoding="utf-8"))
     else:
         sys.stdout.write(text)
     return 0
@@ -374,7 +388,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     >>> from markovtest.cli import main
     >>> main(["--dataset", "heartsteps", "--threshold", "100", "--max-order", "2",
     ...       "--format", "csv"])  # doctest: +ELLIPSIS
-    order,n_contexts,n_params,llf,aic,bic,g2,x2,df,p_g2,p_x2,rel_nll_improvement
+    order,n_contexts,n_params,llf,aic,bic,g2,x2,df,p_g2,p_x2,small_expected,method,pvalue,p_vs_max,rel_nll_improvement
     0,2,2,...
     0
     """

@@ -13,6 +13,7 @@ from typing import Any
 import pandas as pd
 
 from forecast import StateScale
+from markovtest._files import atomic_write, check_output, write_file
 from markovtest.cli import OneLineParser, at_least, command_message
 
 __all__ = ["build_parser", "main"]
@@ -59,6 +60,34 @@ def _engine_args(p: argparse.ArgumentParser) -> None:
                         "cluster on this machine)")
 
 
+def _reading_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--warmup", choices=["passive", "pad"], default="passive",
+                   help="history before the first decision: 7 real passive steps (default) "
+                        "or padded with the start state")
+    p.add_argument("--feature", choices=["type", "index"], default="type",
+                   help="the agents' noisy feature: one-hot of the type (default) or the "
+                        "type index as one number")
+    p.add_argument("--feature-noise", type=float, default=None, metavar="SD",
+                   help="sd of the feature's noise (default 0.25)")
+    p.add_argument("--forecaster", choices=["gbm", "knn", "arx"], default="gbm",
+                   help="TARI's and myopic's forecaster (default gbm on the change)")
+    p.add_argument("--metric", choices=["steps", "run-steps", "runs"], default="steps",
+                   help="relative improvement: of the run-averaged curves per step "
+                        "(default), per (run, step), or of per-run time averages")
+
+
+def _configs(args: argparse.Namespace) -> dict[str, Any]:
+    from .synthetic import SyntheticConfig
+
+    kw: dict[str, Any] = {"feature": args.feature}
+    if args.feature_noise is not None:
+        if not args.feature_noise >= 0:
+            raise ValueError(f"--feature-noise must be >= 0; got {args.feature_noise}")
+        kw["feature_noise"] = args.feature_noise
+    return {"train_config": SyntheticConfig(**kw), "test_config": SyntheticConfig.test(**kw),
+            "warmup": args.warmup, "forecaster": args.forecaster}
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``tari`` command.
 
@@ -87,8 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--train", type=_positive, default=1000,
                      help="agents in the training population (default 1000)")
     sim.add_argument("--policies", default="tari,whittle,round-robin,random,control",
-                     help="comma-separated: tari, whittle, myopic, round-robin, random, "
-                          "control (default: all but myopic)")
+                     help="comma-separated: tari, tari-oracle (Algorithm 1 with the true "
+                          "simulator), whittle, myopic, round-robin, random, control "
+                          "(default: tari, whittle, round-robin, random, control)")
+    _reading_args(sim)
     sim.add_argument("--output-dir", default="tari-simulation", metavar="DIR",
                      help="where engagement.csv/png and improvement.csv go")
     sim.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -105,6 +136,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="runs in parallel processes (default 2; results do not depend on it)")
     rep.add_argument("--no-grid", action="store_true",
                      help="skip the tables varying N (30, 90, 120, 600) and k (1, 9, 18)")
+    rep.add_argument("--sensitivity", action="store_true",
+                     help="also the main table under each reading toggled one at a time "
+                          "(warm-up, feature, metric, forecaster, training population)")
+    rep.add_argument("--sensitivity-runs", type=_positive, metavar="N",
+                     help="runs per reading of the sensitivity table (default --runs)")
     _engine_args(rep)
     fit = sub.add_parser("fit", help="train a forecaster on your own history file",
                          description="Train a next-state forecaster on a long-format CSV or "
@@ -191,33 +227,52 @@ def _say(text: str) -> None:
     sys.stdout.flush()
 
 
+def _written(folder: str | Path, names: Sequence[str]) -> str:
+    """``written: DIR/ (a, b, c)``, the folder as the user gave it."""
+    return f"written: {Path(folder)}/ ({', '.join(names)})"
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from .simulation import simulate
 
     names = [s.strip() for s in args.policies.split(",") if s.strip()]
     res = simulate(names, n_arms=args.arms, budget=args.budget, horizon=args.horizon,
-                           runs=args.runs, seed=args.seed, n_train=args.train,
-                           progress=not args.no_progress)
+                   runs=args.runs, seed=args.seed, n_train=args.train,
+                   progress=not args.no_progress, **_configs(args))
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
-    res.curves().to_csv(out / "engagement.csv")
-    res.plot().figure.savefig(out / "engagement.png", dpi=110)
+    with_tari = "TARI" in res.engagement and len(res.engagement) > 1
+    imp = res.improvement(how=args.metric).round(1) if with_tari else None
+    names = ["engagement.csv", "engagement.png"] + (["improvement.csv"] if with_tari else [])
+    with atomic_write(*(out / n for n in names)) as tmps:
+        res.curves().to_csv(tmps[0])
+        res.plot().figure.savefig(tmps[1], dpi=110, format="png")
+        if imp is not None:
+            imp.to_csv(tmps[2])
     _say(f"mean engagement (% of non-random arms), N={args.arms}, k={args.budget}, "
-         f"{args.runs} runs, seed {args.seed}:")
+         f"{args.runs} runs, seed {args.seed}, warm-up {args.warmup}, feature "
+         f"{args.feature}, forecaster {args.forecaster}:")
     _say(res.curves().mean().round(1).to_string())
-    if "TARI" in res.engagement and len(res.engagement) > 1:
-        imp = res.improvement().round(1)
-        imp.to_csv(out / "improvement.csv")
-        _say("\nrelative improvement of TARI (%):")
+    _say("\nactions per run, and on random agents:")
+    _say(res.calls_on_random().round(1).to_string())
+    if imp is not None:
+        _say(f"\nrelative improvement of TARI (%, metric {args.metric!r}, 95 % t interval "
+             "over runs):")
         _say(imp.to_string())
-    _say(f"\nwritten: {out / 'engagement.csv'}, {out / 'engagement.png'}")
+    _say("\n" + _written(out, names))
     return 0
 
 
 def _reproduce(args: argparse.Namespace) -> int:
     from contextlib import ExitStack
 
-    from .reproduce import grid_comparison, main_comparison, write_grid, write_report
+    from .reproduce import (
+        reproduction,
+        sensitivity,
+        write_grid,
+        write_report,
+        write_sensitivity,
+    )
 
     t0 = time.perf_counter()
     n_jobs = args.n_jobs
@@ -227,16 +282,17 @@ def _reproduce(args: argparse.Namespace) -> int:
             from .engine import dask_client
 
             extra["client"] = stack.enter_context(dask_client(args.scheduler))
-        res = main_comparison(runs=args.runs, seed=args.seed, progress=not args.no_progress,
-                              n_jobs=n_jobs, **extra)
+        res, grid = reproduction(runs=args.runs, seed=args.seed, grid=not args.no_grid,
+                                 progress=not args.no_progress, n_jobs=n_jobs, **extra)
         out = Path(args.output_dir)
         text = write_report(res, out)
-        if not args.no_grid:
-            grid = grid_comparison(runs=args.runs, seed=args.seed,
-                                   progress=not args.no_progress, n_jobs=n_jobs, main=res,
-                                   **extra)
+        if grid:
             text += "\n" + write_grid(grid, out)
-            (out / "report.md").write_text(text)
+        if args.sensitivity:
+            tab = sensitivity(runs=args.sensitivity_runs or args.runs, seed=args.seed,
+                              progress=not args.no_progress, n_jobs=n_jobs, **extra)
+            text += "\n" + write_sensitivity(tab, out)
+        (out / "report.md").write_text(text)
     _say(text)
     where = "on Dask" if args.engine == "dask" else f"with {args.n_jobs} process(es)"
     _say(f"{time.perf_counter() - t0:.0f} s {where}")
@@ -250,6 +306,7 @@ def _scale(args: argparse.Namespace) -> StateScale:
 def _fit(args: argparse.Namespace) -> int:
     from .deployment import Columns, fit_deployment, save_deployment
 
+    check_output(args.output)
     cols = Columns(args.arm, args.time, args.state, args.action,
                    tuple(c.strip() for c in args.features.split(",") if c.strip()))
     f, dep = fit_deployment(args.history, cols, _scale(args), args.model, args.history_length,
@@ -267,8 +324,7 @@ def _rank(args: argparse.Namespace) -> int:
     from .deployment import load_deployment
 
     out = Path(args.output)
-    if not out.parent.is_dir():
-        raise ValueError(f"output directory {str(out.parent)!r} does not exist")
+    check_output(out, skipped_path(out))
     model, dep = load_deployment(args.model)
     s_star = dep.unit_threshold(args.threshold)
     t0 = time.perf_counter()
@@ -313,12 +369,17 @@ def _evaluate(args: argparse.Namespace) -> int:
                    CriticalRule(args.critical_first, args.critical_last,
                                 not args.critical_any_action), dep.scale,
                    progress=not args.no_progress, n_jobs=args.n_jobs)
-    text = res.write(args.output_dir)
+    text = res.write(args.output_dir, state_unit=cols.state)
     _say(text)
-    _say(f"written: {args.output_dir}/ (report.md, metrics.csv, engagement.csv, "
-         f"drops_prevented.csv, critical_reached.csv, deviated.csv, excluded.csv, "
-         f"evaluation.png); {time.perf_counter() - t0:.0f} s")
+    _say(f"{_written(args.output_dir, res.output_files())}; {time.perf_counter() - t0:.0f} s")
     return 0
+
+
+def _save_plot(ax: Any, path: Path, dpi: int) -> None:
+    import matplotlib.pyplot as plt
+
+    write_file(path, lambda tmp: ax.figure.savefig(tmp, dpi=dpi, format="png"))
+    plt.close(ax.figure)
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -330,7 +391,7 @@ def _demo(args: argparse.Namespace) -> int:
     from markovtest.datasets import load_heartsteps
 
     from .simulation import simulate
-    from .synthetic import SyntheticConfig, make_agents, simulate_agents
+    from .synthetic import FEATURES, SyntheticConfig, make_agents, simulate_agents
 
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -341,8 +402,10 @@ def _demo(args: argparse.Namespace) -> int:
                        random_state=0)
     _say(res.table[["llf", "bic", "p_g2", "rel_nll_improvement",
                     "cv_rel_nll_improvement"]].round(4).to_string())
-    _say(f"   selected orders: {res.selected}")
-    res.plot().figure.savefig(out / "markov_order.png", dpi=110)
+    names = {"aic": "AIC", "bic": "BIC", "test": "LR tests", "cv": "held-out"}
+    _say("   selected order: " + ", ".join(f"{names.get(k, k)} {v}"
+                                             for k, v in res.selected.items()))
+    _save_plot(res.plot(), out / "markov_order.png", 110)
 
     _say("\n2. Forecasting engagement: kNN forecaster on synthetic agents, h = 7, test agents "
          "with the higher test noise, random agents excluded:")
@@ -352,11 +415,11 @@ def _demo(args: argparse.Namespace) -> int:
                     random_state=4)
     types = test.features["type"].to_numpy() if test.features is not None else None
     test = test.subset(types != "random")
-    f = KNNForecaster(features=("feature",)).fit(train)
+    f = KNNForecaster(features=FEATURES).fit(train)
     wf = walk_forward(f, test)
     _say(f"   MAE@1 {wf.mae_1:.4f}, MAE@end {wf.mae_end:.4f} (paper's best deep models: "
          "0.0254 and 0.1473)")
-    wf.plot(n_arms=6, threshold=0.25)[0].figure.savefig(out / "forecasts.png", dpi=100)
+    _save_plot(wf.plot(n_arms=6, threshold=0.25)[0], out / "forecasts.png", 100)
 
     _say("\n3. Whom to call: N = 60 synthetic arms, k = 6 calls a step, 20 steps, 2 runs:")
     sim = simulate(["tari", "whittle", "round-robin", "random", "control"],
@@ -364,7 +427,7 @@ def _demo(args: argparse.Namespace) -> int:
     _say(sim.curves().mean().round(1).to_frame("mean engagement (%)").to_string())
     _say("   relative improvement of TARI (%):")
     _say(sim.improvement().round(1).to_string())
-    sim.plot().figure.savefig(out / "engagement.png", dpi=110)
+    _save_plot(sim.plot(), out / "engagement.png", 110)
     _say(f"\nplots in {out}/ (markov_order.png, forecasts.png, engagement.png); "
          f"{time.perf_counter() - t0:.0f} s")
     return 0
