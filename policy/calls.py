@@ -17,9 +17,9 @@ from forecast.windows import feature_matrix
 from markovtest import Panel
 
 from .policies import acted_within
-from .tari import check_budget, select_top, tari_index
+from .tari import check_budget, tari_index
 
-__all__ = ["CallList", "rank_arms", "resolve_budget", "score_arms", "select_calls"]
+__all__ = ["CallList", "TopCalls", "rank_arms", "resolve_budget", "score_arms", "select_calls"]
 
 #: Columns of :func:`score_arms`' table, in order.
 SCORE_COLUMNS = ["arm", "time", "state", "tari_index", "steps_if_called", "steps_if_not",
@@ -137,7 +137,7 @@ def resolve_budget(budget: Any, n_arms: int) -> int:
 
 def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25,
                horizon: int = 52, cooldown: int = 0,
-               max_age: int | None = None) -> pd.DataFrame:
+               max_age: int | None = None, *, latest: int | None = None) -> pd.DataFrame:
     """TARI index of every arm that can be ranked, and the reason for every one that cannot.
 
     This is the part of :func:`rank_arms` that runs arm by arm; it can run on any
@@ -159,7 +159,13 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
         Arms acted on in the ``cooldown`` steps before their last state may not be called.
     max_age : int, optional
         Arms whose last state is more than ``max_age`` steps older than the latest time
-        in the panel are not ranked (default: no limit; the ``time`` column shows it).
+        are not ranked (default: no limit; the ``time`` column shows it).
+    latest : int, optional
+        Position on ``panel.times`` of the latest time with an observed state in the
+        whole population. Default: the latest in ``panel``. A part of the population
+        (a block of a file, a Dask partition) must be put on the population's time grid
+        and given the population's ``latest``, so that its arms are judged stale, and its
+        step index counted, as in one piece (:func:`policy.stream.on_grid`).
 
     Returns
     -------
@@ -186,7 +192,9 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
     states, actions, last, reason, arms = _window_rows(model, panel)
     reason = reason.copy()
     if max_age is not None:
-        latest = panel.n_steps - 1 - np.argmax((~np.isnan(panel.states)).any(axis=0)[::-1])
+        if latest is None:
+            latest = int(panel.n_steps - 1
+                         - np.argmax((~np.isnan(panel.states)).any(axis=0)[::-1]))
         stale = (reason == "") & (latest - last > max_age)
         for i in np.flatnonzero(stale):
             reason[i] = (f"last state at time {panel.times[last[i]]!r}, more than {max_age} "
@@ -255,20 +263,87 @@ def select_calls(scores: pd.DataFrame, budget: Any,
     n = len(scores)
     if n == 0:
         raise ValueError("there are no arms to rank")
-    k = resolve_budget(budget, n)
-    ok = (scores["reason"] == "").to_numpy()
-    if k > ok.sum():
-        counts = scores.loc[~ok, "reason"].str.split(r" \(|,", regex=True).str[0]
-        top = counts.value_counts().head(2)
-        why = "; ".join(f"{v}: {r}" for r, v in top.items())
-        raise ValueError(f"budget {k} is more than the {int(ok.sum())} of {n} arms that can be "
-                         f"called ({int((~ok).sum())} not: {why})")
-    rng = np.random.default_rng(random_state)
-    pick = select_top(scores["tari_index"].to_numpy(dtype=float), k, rng, ok)
-    calls = scores.iloc[pick].drop(columns="reason").reset_index(drop=True)
-    calls.insert(0, "rank", np.arange(1, k + 1))
-    skipped = scores.loc[~ok, ["arm", "reason"]].reset_index(drop=True)
-    return CallList(calls, skipped, k, n)
+    top = TopCalls(n, resolve_budget(budget, n), random_state)
+    top.add(scores, np.arange(n))
+    return top.result()
+
+
+class TopCalls:
+    """The running top ``budget`` of scored arms, and the skipped ones, block by block.
+
+    The same pick as :func:`select_calls` on all the scores at once (ties broken by the
+    same random permutation of the arms in arm order), holding only the best ``budget``
+    candidates and the skipped arms, so a population can be scored one block at a time.
+
+    Parameters
+    ----------
+    n_arms : int
+        Arms in the whole population.
+    budget : int
+        Calls.
+    random_state : int or numpy.random.Generator
+        Breaks ties.
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from policy.calls import TopCalls
+    >>> top = TopCalls(3, 1, random_state=0)
+    >>> block = pd.DataFrame({"arm": ["a", "b"], "time": [5, 5], "state": [0.5, 0.6],
+    ...                       "tari_index": [2.0, 1.0], "steps_if_called": [4, 3],
+    ...                       "steps_if_not": [2, 3], "reason": ["", ""]})
+    >>> top.add(block, np.array([0, 1]))
+    >>> top.add(block.iloc[:1].assign(arm="c", tari_index=3.0), np.array([2]))
+    >>> top.result().calls.arm.tolist()
+    ['c']
+    """
+
+    def __init__(self, n_arms: int, budget: int,
+                 random_state: int | np.random.Generator | None = 0) -> None:
+        self.n_arms, self.budget = n_arms, budget
+        order = np.random.default_rng(random_state).permutation(n_arms)
+        self._tie = np.empty(n_arms, dtype=np.int64)
+        self._tie[order] = np.arange(n_arms)
+        self._best: pd.DataFrame | None = None
+        self._skipped: list[pd.DataFrame] = []
+        self.n_ok = 0
+
+    def add(self, scores: pd.DataFrame, codes: np.ndarray) -> None:
+        """Take a block of :func:`score_arms`' table; ``codes``: each row's arm-order position."""
+        codes = np.asarray(codes)
+        ok = (scores["reason"] == "").to_numpy()
+        self.n_ok += int(ok.sum())
+        self._skipped.append(scores.loc[~ok, ["arm", "reason"]].assign(_code=codes[~ok]))
+        cand = scores.loc[ok, SCORE_COLUMNS[:-1]].assign(_code=codes[ok],
+                                                          _tie=self._tie[codes[ok]])
+        if self._best is not None:
+            cand = pd.concat([self._best, cand], ignore_index=True)
+        order = np.lexsort((cand["_tie"].to_numpy(), -cand["tari_index"].to_numpy(float)))
+        self._best = cand.iloc[order[:self.budget]].reset_index(drop=True)
+
+    def result(self) -> CallList:
+        """The call list of everything added.
+
+        Raises
+        ------
+        ValueError
+            If fewer arms may be called than the budget.
+        """
+        skipped = pd.concat(self._skipped, ignore_index=True).sort_values("_code",
+                                                                          kind="stable")
+        k, n = self.budget, self.n_arms
+        if k > self.n_ok:
+            counts = skipped["reason"].str.split(r" \(|,", regex=True).str[0]
+            top = counts.value_counts().head(2)
+            why = "; ".join(f"{v}: {r}" for r, v in top.items())
+            raise ValueError(f"budget {k} is more than the {self.n_ok} of {n} arms that can "
+                             f"be called ({n - self.n_ok} not: {why})")
+        assert self._best is not None
+        calls = self._best.drop(columns=["_code", "_tie"])
+        calls["time"] = calls["time"].infer_objects()  # one dtype, however the arms were cut
+        calls.insert(0, "rank", np.arange(1, k + 1))
+        skipped = skipped.drop(columns="_code").reset_index(drop=True)
+        return CallList(calls, skipped, k, n)
 
 
 def rank_arms(model: NextStateForecaster, current: Panel, budget: Any,

@@ -141,6 +141,9 @@ def build_parser() -> argparse.ArgumentParser:
                            "latest (default: no limit)")
     rank.add_argument("--seed", type=int, default=0, help="breaks ties (default 0)")
     rank.add_argument("--output", required=True, metavar="CALLS.csv")
+    rank.add_argument("--block-rows", type=_positive, default=500_000, metavar="N",
+                      help="local engine: read and score the file N rows at a time "
+                           "(default 500000)")
     _engine_args(rank)
     ev = sub.add_parser("evaluate", help="compare policies on your data by replay",
                         description="The paper's real-data evaluation: policies learn from "
@@ -263,8 +266,9 @@ def _fit(args: argparse.Namespace) -> int:
 
 
 def _rank(args: argparse.Namespace) -> int:
-    from .calls import rank_arms, select_calls, skipped_path
+    from .calls import select_calls, skipped_path
     from .deployment import load_deployment
+    from .stream import rank_file
 
     out = Path(args.output)
     if not out.parent.is_dir():
@@ -280,8 +284,8 @@ def _rank(args: argparse.Namespace) -> int:
                                      args.cooldown, args.max_age)
         calls = select_calls(scores, args.budget, args.seed)
     else:
-        calls = rank_arms(model, dep.read(args.current), args.budget, s_star, args.horizon,
-                          args.cooldown, args.max_age, args.seed)
+        calls = rank_file(args.current, model, dep, args.budget, s_star, args.horizon,
+                          args.cooldown, args.max_age, args.seed, args.block_rows)
     raw = dep.columns.state if dep.columns.state not in calls.calls else "state_raw"
     calls.calls.insert(calls.calls.columns.get_loc("state") + 1, raw,
                        dep.scale.to_raw(calls.calls["state"].to_numpy(dtype=float)))

@@ -13,12 +13,14 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from forecast import NextStateForecaster
 
 from .calls import SCORE_COLUMNS, score_arms
 from .deployment import Deployment
+from .stream import on_grid, time_grid
 
 __all__ = ["dask_client", "score_arms_dask"]
 
@@ -86,11 +88,11 @@ def dask_client(scheduler: str | None = None, n_workers: int | None = None) -> I
 
 def _score_partition(df: pd.DataFrame, model: NextStateForecaster, deployment: Deployment,
                      threshold: float, horizon: int, cooldown: int,
-                     max_age: int | None) -> pd.DataFrame:
+                     max_age: int | None, times: np.ndarray, latest: int) -> pd.DataFrame:
     if len(df) == 0:
         return _meta(df, deployment)
-    panel = deployment.read(df.reset_index(drop=True))
-    return score_arms(model, panel, threshold, horizon, cooldown, max_age)
+    panel = on_grid(deployment.read(df.reset_index(drop=True)), times)
+    return score_arms(model, panel, threshold, horizon, cooldown, max_age, latest=latest)
 
 
 def _meta(df: Any, deployment: Deployment) -> pd.DataFrame:
@@ -110,7 +112,9 @@ def score_arms_dask(source: str | os.PathLike[str], model: NextStateForecaster,
     """:func:`policy.score_arms` over the partitions of a file or directory, on a cluster.
 
     The rows are shuffled so that every arm lies whole in one partition, each partition is
-    read and validated like a single file, scored, and the tables are concatenated.
+    read and validated like a single file, put on the whole file's time grid (so that
+    ``max_age`` and a step-index model judge its arms as in one piece), scored, and the
+    tables are concatenated.
     :func:`policy.select_calls` on the result gives the same call list as the
     single-process :func:`policy.rank_arms`.
 
@@ -157,10 +161,19 @@ def score_arms_dask(source: str | os.PathLike[str], model: NextStateForecaster,
                          f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") \
             from None
     deployment.check_columns(ddf.columns)
-    ddf = ddf[deployment.columns.names()].shuffle(on=deployment.columns.arm)
+    c = deployment.columns
+    ddf = ddf[c.names()]
+    distinct, observed = client.compute(
+        [ddf[c.time].drop_duplicates(), ddf[c.time][~ddf[c.state].isna()].drop_duplicates()],
+        sync=True)
+    if len(distinct) == 0:
+        raise ValueError("the data are empty: no rows")
+    times, latest = time_grid(distinct, observed, c.time)
+    ddf = ddf.shuffle(on=c.arm)
     [model_f] = client.scatter([model], broadcast=True)
     parts = ddf.map_partitions(_score_partition, model_f, deployment, threshold, horizon,
-                               cooldown, max_age, meta=_meta(ddf._meta, deployment))
+                               cooldown, max_age, times, latest,
+                               meta=_meta(ddf._meta, deployment))
     out = client.compute(parts).result()
     dup = out["arm"].duplicated()
     if dup.any():  # cannot happen after the shuffle; a guard, not a fallback

@@ -1,0 +1,434 @@
+"""`tari rank` block by block: the file read in pieces, only the running top-k kept in memory.
+
+Two passes over the file. The first reads the arm, time and state columns block by block
+and keeps what the ranking needs of the whole population: the sorted arm identifiers
+(their number fixes a fractional budget and the tie-breaking permutation), the block in
+which each arm's rows end, and the time grid with its latest observed time (so that
+``--max-age`` and a step-index model judge every arm against the whole file). The second
+reads all the model's columns block by block, scores every arm whose rows are complete and
+feeds :class:`policy.calls.TopCalls`, which keeps the best ``budget`` arms and the skipped
+ones.
+
+An arm's rows may lie anywhere in the file: the rows of an arm that continues in a later
+block wait (and only they) until the block where its last row is, so a boundary inside an
+arm, an arm cut across files or row groups, and an arm whose rows are scattered all give
+the call list of the whole file read at once. Memory stays bounded by the block size when
+each arm's rows are together (the usual layout, one arm after another); a file sorted by
+time instead holds most rows back until its last block, which costs the memory of reading
+it whole, never a different answer.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from forecast import NextStateForecaster
+from markovtest import Panel
+
+from .calls import CallList, TopCalls, resolve_budget, score_arms
+from .deployment import Deployment
+
+__all__ = ["FileIndex", "index_file", "on_grid", "rank_file", "read_blocks", "time_grid"]
+
+#: Rows per block when ``tari rank`` reads a file.
+BLOCK_ROWS = 500_000
+
+
+def _is_parquet(path: str) -> bool:
+    return os.path.isdir(path) or path.lower().endswith((".parquet", ".pq"))
+
+
+def _cannot_read(path: str, exc: BaseException) -> ValueError:
+    if isinstance(exc, UnicodeDecodeError):
+        return ValueError(f"file {path!r} is not UTF-8 text: {exc.reason}")
+    if isinstance(exc, pd.errors.EmptyDataError):
+        return ValueError(f"file {path!r} is empty")
+    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return ValueError(f"cannot read {path!r} as a table: {msg}")
+
+
+_READ_ERRORS = (UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError, OSError,
+                ValueError, ImportError)
+
+
+def _columns_of(path: str) -> list[str]:
+    """The file's column names, read without its rows."""
+    try:
+        if _is_parquet(path):
+            import pyarrow.dataset as ds
+
+            names = ds.dataset(path, format="parquet").schema.names
+            return [c for c in names if not c.startswith("__index_level_")]
+        head = pd.read_csv(path, nrows=0)
+    except _READ_ERRORS as exc:
+        raise _cannot_read(path, exc) from None
+    if head.shape[1] == 1 and head.columns[0].count(";") + head.columns[0].count("\t") > 0:
+        raise ValueError(
+            f"file {path!r} has a single column {head.columns[0]!r}: is it comma-separated?")
+    return [str(c) for c in head.columns]
+
+
+def read_blocks(source: str | os.PathLike[str], columns: list[str], block_rows: int,
+                dtype: dict[str, Any] | None = None) -> Iterator[pd.DataFrame]:
+    """The rows of a CSV file, a Parquet file or a directory of Parquet files, in blocks.
+
+    Parameters
+    ----------
+    source : str or path-like
+    columns : list of str
+        Columns to read (checked to exist first).
+    block_rows : int
+        At most this many rows per block: CSV chunks, Parquet batches (within and across
+        files, in the order of the files' names).
+    dtype : dict, optional
+        CSV column types, so that every chunk reads a column alike.
+
+    Yields
+    ------
+    pandas.DataFrame
+        Each block with a default index.
+
+    Raises
+    ------
+    ValueError
+        If the file does not exist, cannot be read, or is empty.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import pandas as pd
+    >>> from policy.stream import read_blocks
+    >>> path = os.path.join(tempfile.mkdtemp(), "x.csv")
+    >>> pd.DataFrame({"a": range(5), "b": range(5)}).to_csv(path, index=False)
+    >>> [len(b) for b in read_blocks(path, ["a"], 2)]
+    [2, 2, 1]
+    """
+    path = os.fspath(source)
+    if not os.path.exists(path):
+        raise ValueError(f"file {path!r} does not exist")
+    try:
+        if _is_parquet(path):
+            import pyarrow.dataset as ds
+            import pyarrow.parquet as pq
+
+            for name in sorted(ds.dataset(path, format="parquet").files):
+                for batch in pq.ParquetFile(name).iter_batches(batch_size=block_rows,
+                                                               columns=columns):
+                    yield batch.to_pandas()
+        else:
+            with pd.read_csv(path, usecols=columns, chunksize=block_rows, dtype=dtype) as it:
+                yield from it
+    except _READ_ERRORS as exc:
+        raise _cannot_read(path, exc) from None
+
+
+def time_grid(distinct: Any, observed: Any, time: str) -> tuple[np.ndarray, int]:
+    """The time grid of a whole population, and the position of its latest observed time.
+
+    The grid follows :meth:`markovtest.Panel.from_frame`'s rule (every integer between
+    the first and last integer time; otherwise the sorted distinct values), built from the
+    distinct time values alone, so it can be computed block by block or partition by
+    partition.
+
+    Parameters
+    ----------
+    distinct : array-like
+        The distinct values of the time column (repeats allowed).
+    observed : array-like
+        The distinct times of rows whose state is not missing.
+    time : str
+        The time column's name, for messages.
+
+    Returns
+    -------
+    times : numpy.ndarray
+        The grid.
+    latest : int
+        Position of the latest observed time on it (the last position if none is observed).
+
+    Examples
+    --------
+    >>> from policy.stream import time_grid
+    >>> times, latest = time_grid([3, 7, 4], [3, 4], "week")
+    >>> times.tolist(), latest
+    ([3, 4, 5, 6, 7], 1)
+    """
+    def grid(values: Any) -> np.ndarray:
+        values = pd.unique(pd.Series(values))
+        frame = pd.DataFrame({"arm": 0, time: values, "state": 0.0})
+        return Panel.from_frame(frame, arm="arm", time=time, state="state",
+                                state_type="numeric").times
+
+    times = grid(distinct)
+    if len(pd.unique(pd.Series(observed))) == 0:
+        return times, len(times) - 1
+    pos = pd.Index(times).get_indexer(grid(observed))
+    return times, int(pos.max())
+
+
+def on_grid(panel: Panel, times: np.ndarray) -> Panel:
+    """``panel`` (a part of a population) put on the population's time grid ``times``.
+
+    Parameters
+    ----------
+    panel : markovtest.Panel
+        Arms read from a block or partition of the file (their own grid).
+    times : numpy.ndarray
+        The whole file's grid (:func:`time_grid`).
+
+    Returns
+    -------
+    markovtest.Panel
+        The same arms and rows on ``times``, missing elsewhere.
+
+    Raises
+    ------
+    ValueError
+        If a time of the part is not on the grid (the time column is read as numbers in
+        one part of the file and as text in another).
+
+    Examples
+    --------
+    >>> from markovtest import Panel
+    >>> from policy.stream import on_grid
+    >>> p = Panel([[0.5, 0.4]], times=[3, 4])
+    >>> on_grid(p, np.arange(2, 6)).states.tolist()
+    [[nan, 0.5, 0.4, nan]]
+    """
+    pos = pd.Index(times).get_indexer(panel.times)
+    if (pos < 0).any():
+        bad = panel.times[pos < 0][0]
+        raise ValueError(f"time {bad!r} of column {panel.names['time']!r} is not on the "
+                         "file's time grid: the column mixes numbers and text")
+    if len(pos) == len(times) and (pos == np.arange(len(times))).all():
+        return panel
+    shape = (panel.n_arms, len(times))
+    states = np.full(shape, np.nan)
+    states[:, pos] = panel.states
+    actions = None
+    if panel.actions is not None:
+        actions = np.full(shape, -1, dtype=np.int8)
+        actions[:, pos] = panel.actions
+    present = np.zeros(shape, dtype=bool)
+    present[:, pos] = panel.present
+    return Panel(states, actions, arms=panel.arms, times=times, features=panel.features,
+                 categories=panel.categories, present=present, names=panel.names)
+
+
+@dataclass(frozen=True)
+class FileIndex:
+    """What the ranking needs to know of the whole file before scoring any block.
+
+    Attributes
+    ----------
+    arms : pandas.Index
+        The distinct arms, sorted.
+    last_block : numpy.ndarray of int
+        For each arm, the block holding its last row.
+    times : numpy.ndarray
+        The file's time grid.
+    latest : int
+        Position on ``times`` of the latest time with an observed state.
+    dtype : dict
+        Column types every CSV chunk is read with.
+    n_rows : int
+
+    Examples
+    --------
+    See :func:`index_file`.
+    """
+
+    arms: pd.Index
+    last_block: np.ndarray
+    times: np.ndarray
+    latest: int
+    dtype: dict[str, Any]
+    n_rows: int
+
+
+def _common_dtype(kinds: set[Any]) -> Any:
+    """One type for a CSV column that chunks read differently (text wins, then float)."""
+    if len(kinds) <= 1:
+        return None
+    if any(not (pd.api.types.is_numeric_dtype(k) or pd.api.types.is_bool_dtype(k))
+           for k in kinds):
+        return str
+    return float
+
+
+def index_file(source: str | os.PathLike[str], deployment: Deployment,
+               block_rows: int = BLOCK_ROWS) -> FileIndex:
+    """The first pass of :func:`rank_file`: arms, their last blocks and the time grid.
+
+    Parameters
+    ----------
+    source : str or path-like
+        A CSV or Parquet file, or a directory of Parquet files.
+    deployment : Deployment
+        Columns of the file.
+    block_rows : int, default=500000
+        Rows per block.
+
+    Returns
+    -------
+    FileIndex
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be read, lacks the model's columns, is empty, or has a row
+        without an arm or a time (the row is named by its position in the file).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import pandas as pd
+    >>> from forecast import StateScale
+    >>> from policy import Columns, Deployment
+    >>> from policy.stream import index_file
+    >>> path = os.path.join(tempfile.mkdtemp(), "now.csv")
+    >>> pd.DataFrame({"id": [2, 1, 2, 1], "week": [0, 0, 1, 1], "secs": [9, 8, 7, None],
+    ...               "called": 0}).to_csv(path, index=False)
+    >>> dep = Deployment(Columns("id", "week", "secs", "called"), StateScale(0, 120))
+    >>> ix = index_file(path, dep, block_rows=3)
+    >>> ix.arms.tolist(), ix.last_block.tolist(), ix.times.tolist(), ix.latest
+    ([1, 2], [1, 0], [0, 1], 1)
+    """
+    path = os.fspath(source)
+    if not os.path.exists(path):
+        raise ValueError(f"file {path!r} does not exist")
+    c = deployment.columns
+    deployment.check_columns(_columns_of(path))
+    dtype: dict[str, Any] = {}
+    for _ in range(2):  # a second pass only if CSV chunks read the arm or time differently
+        arms, blocks, times, observed = [], [], [], []
+        kinds: dict[str, set[Any]] = {c.arm: set(), c.time: set()}
+        n_rows = 0
+        for b, df in enumerate(read_blocks(path, [c.arm, c.time, c.state], block_rows,
+                                           dtype or None)):
+            for col in (c.arm, c.time):
+                kinds[col].add(df[col].dtype)
+                if df[col].isna().any():
+                    row = n_rows + int(np.flatnonzero(df[col].isna().to_numpy())[0])
+                    raise ValueError(f"column {col!r} has a missing value (row {row})")
+            uniq = pd.unique(df[c.arm])
+            arms.append(pd.Series(uniq))
+            blocks.append(np.full(len(uniq), b))
+            times.append(pd.Series(pd.unique(df[c.time])))
+            observed.append(pd.Series(pd.unique(df.loc[df[c.state].notna(), c.time])))
+            n_rows += len(df)
+        common = {col: t for col, k in kinds.items() if (t := _common_dtype(k)) is not None}
+        if not common or _is_parquet(path):
+            break
+        dtype = common
+    if n_rows == 0:
+        raise ValueError("the data are empty: no rows")
+    codes, uniq_arms = pd.factorize(pd.concat(arms, ignore_index=True), sort=True)
+    last_block = np.zeros(len(uniq_arms), dtype=np.int64)
+    np.maximum.at(last_block, codes, np.concatenate(blocks))
+    grid, latest = time_grid(pd.concat(times), pd.concat(observed), c.time)
+    return FileIndex(pd.Index(uniq_arms), last_block, grid, latest, dtype, n_rows)
+
+
+def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:
+    """Refuse repeated (arm, time) rows, named by their rows in the whole file."""
+    dup = df.duplicated([arm, time], keep=False).to_numpy()
+    if dup.any():
+        first = df[dup].sort_values("_row").iloc[0]
+        same = df[(df[arm] == first[arm]) & (df[time] == first[time])]["_row"].sort_values()
+        raise ValueError(
+            f"duplicate (arm, time) rows: {arm}={first[arm]!r}, {time}={first[time]!r} "
+            f"appears {len(same)} times (rows {', '.join(map(str, same.iloc[:2]))}, ...)")
+
+
+def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
+              deployment: Deployment, budget: Any, threshold: float, horizon: int = 52,
+              cooldown: int = 0, max_age: int | None = None,
+              random_state: int | np.random.Generator | None = 0,
+              block_rows: int = BLOCK_ROWS) -> CallList:
+    """:func:`policy.rank_arms` on a file, read and scored block by block.
+
+    The same call list and skipped arms as reading the whole file into one panel and
+    calling :func:`policy.rank_arms`, in memory bounded by the block size when each arm's
+    rows are together in the file (see the module's notes).
+
+    Parameters
+    ----------
+    source : str or path-like
+        A CSV or Parquet file, or a directory of Parquet files.
+    model : NextStateForecaster
+    deployment : Deployment
+        Columns and scale of the file.
+    budget : int, float or str
+        Calls, or a fraction of all arms in the file.
+    threshold : float
+        On [0, 1].
+    horizon, cooldown, max_age
+        See :func:`policy.score_arms`.
+    random_state : int or numpy.random.Generator, default=0
+        Breaks ties.
+    block_rows : int, default=500000
+        Rows per block.
+
+    Returns
+    -------
+    CallList
+
+    Raises
+    ------
+    ValueError
+        As :meth:`Deployment.read` and :func:`policy.select_calls`; a repeated
+        (arm, time) row is an error wherever its copies lie.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from forecast import ARXForecaster, StateScale
+    >>> from policy import Columns, Deployment, make_agents, simulate_agents
+    >>> from policy.stream import rank_file
+    >>> f = ARXForecaster(history=3).fit(simulate_agents(make_agents(50, random_state=0),
+    ...                                                  random_state=0))
+    >>> now = simulate_agents(make_agents(20, random_state=1), n_steps=6, random_state=1)
+    >>> path = os.path.join(tempfile.mkdtemp(), "now.csv")
+    >>> now.to_frame().to_csv(path, index=False)
+    >>> dep = Deployment(Columns("arm", "time", "state", "action"), StateScale(0, 1))
+    >>> rank_file(path, f, dep, 0.1, 0.25, horizon=20, block_rows=7).calls.arm.tolist()
+    [2, 4]
+    """
+    if isinstance(block_rows, bool) or not isinstance(block_rows, (int, np.integer)) \
+            or block_rows < 1:
+        raise ValueError(f"block_rows must be a positive integer; got {block_rows!r}")
+    ix = index_file(source, deployment, block_rows)
+    top = TopCalls(len(ix.arms), resolve_budget(budget, len(ix.arms)), random_state)
+    c = deployment.columns
+    waiting: pd.DataFrame | None = None
+    start = 0
+    for b, df in enumerate(read_blocks(source, c.names(), block_rows, ix.dtype or None)):
+        code = ix.arms.get_indexer(df[c.arm])
+        if (code < 0).any():
+            raise ValueError(f"the file changed while it was read (arm "
+                             f"{df[c.arm].iloc[int(np.flatnonzero(code < 0)[0])]!r} is new)")
+        df = df.assign(_row=np.arange(start, start + len(df)), _code=code)
+        start += len(df)
+        if waiting is not None:
+            df = pd.concat([waiting, df], ignore_index=True)
+        done = ix.last_block[df["_code"].to_numpy()] <= b
+        waiting = None if done.all() else df[~done]
+        df = df[done]
+        if len(df) == 0:
+            continue
+        _check_duplicates(df, c.arm, c.time)
+        panel = on_grid(deployment.read(df[c.names()].reset_index(drop=True)), ix.times)
+        scores = score_arms(model, panel, threshold, horizon, cooldown, max_age,
+                            latest=ix.latest)
+        top.add(scores, ix.arms.get_indexer(scores["arm"]))
+    if waiting is not None:
+        raise ValueError("the file changed while it was read (rows of "
+                         f"{waiting[c.arm].iloc[0]!r} are missing)")
+    return top.result()
