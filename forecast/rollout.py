@@ -6,10 +6,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from sklearn.ensemble import HistGradientBoostingRegressor
 
 from markovtest import Panel
 
+from ._rollout_kernels import MAX_TERMS, rollout_rows
 from .forecasters import NextStateForecaster
+from .regressors import ARXRegressor
 from .windows import check_unit_states, feature_matrix, require_actions
 
 __all__ = ["History", "RolloutResult", "history_from_panel", "history_status", "rollout"]
@@ -194,7 +197,7 @@ def _plan(plan: Any, n_arms: int, horizon: int) -> np.ndarray:
         arr = np.broadcast_to(arr, (n_arms, len(arr)))
     if arr.shape != (n_arms, horizon):
         raise ValueError(f"plan must have shape ({n_arms}, {horizon}); got {arr.shape}")
-    if not np.isin(arr, (0, 1)).all():
+    if not ((arr == 0) | (arr == 1)).all():
         raise ValueError("plan actions must be 0 or 1")
     return arr
 
@@ -205,6 +208,8 @@ def rollout(
     plan: Any = "never",
     horizon: int = 52,
     stop_below: float | None = None,
+    *,
+    keep_paths: bool = True,
 ) -> RolloutResult:
     """Iterated multi-step forecasts for all arms at once under per-arm action plans.
 
@@ -225,6 +230,9 @@ def rollout(
         Number of forecast steps.
     stop_below : float, optional
         Engagement threshold s*.
+    keep_paths : bool, default=True
+        ``False``: only ``stopped_at`` is wanted (TARI); ``paths`` is then an empty
+        (n_arms, 0) array, which saves its memory.
 
     Returns
     -------
@@ -254,10 +262,13 @@ def rollout(
     layout = forecaster.layout_
     n = len(hist.states)
     actions_plan = _plan(plan, n, horizon)
+    model = _compiled(forecaster)
+    if model is not None:
+        return _compiled_rollout(forecaster, model, hist, actions_plan, stop_below, keep_paths)
     S = np.array(hist.states, dtype=float)
     A = np.array(hist.actions, dtype=float)
     step = np.asarray(hist.step, dtype=float).copy()
-    paths = np.full((n, horizon), np.nan)
+    paths = np.full((n, horizon if keep_paths else 0), np.nan)
     stopped = np.full(n, horizon + 1, dtype=np.int64)
     active = np.arange(n)
     for j in range(horizon):
@@ -267,7 +278,8 @@ def rollout(
         X = layout.assemble(S, A, a_now, None if hist.features is None else
                             hist.features[active], step)
         pred = forecaster._predict(X)
-        paths[active, j] = pred
+        if keep_paths:
+            paths[active, j] = pred
         S = np.hstack([pred[:, None], S[:, :-1]])
         A = np.hstack([a_now[:, None], A[:, :-1]]) if A.shape[1] else A
         step = step + 1
@@ -276,4 +288,60 @@ def rollout(
             stopped[active[below]] = j + 1
             keep = ~below
             active, S, A, step = active[keep], S[keep], A[keep], step[keep]
+    return RolloutResult(paths, stopped, np.asarray(hist.arms))
+
+
+def _compiled(forecaster: NextStateForecaster) -> tuple[Any, ...] | None:
+    """The model's arrays for the compiled rollout, or None where it cannot serve.
+
+    The kernel serves the stock ``_predict`` with an :class:`ARXRegressor` (at most
+    ``MAX_TERMS`` terms) or a fitted ``HistGradientBoostingRegressor`` with squared error
+    and no categorical features; anything else takes the loop on ``predict``.
+    """
+    if type(forecaster)._predict is not NextStateForecaster._predict:
+        return None
+    reg, width = getattr(forecaster, "regressor_", None), len(forecaster.layout_.names)
+    none_i, none_f = np.empty(0, dtype=np.int64), np.empty(0)
+    if isinstance(reg, ARXRegressor):
+        inter = np.asarray([c % width for c in reg.interaction_columns], dtype=np.int64)
+        if width + len(inter) > MAX_TERMS:
+            return None
+        return (0, np.ascontiguousarray(reg.coef_, dtype=float), float(reg.intercept_), inter,
+                int(reg.action_column or 0) % width, none_i, none_i, none_f, none_i, none_i,
+                np.empty(0, dtype=bool), none_f, np.empty(0, dtype=bool))
+    if isinstance(reg, HistGradientBoostingRegressor) and type(reg._loss).__name__ == \
+            "HalfSquaredError" and reg.is_categorical_ is None and reg.n_trees_per_iteration_ == 1:
+        nodes = [p[0].nodes for p in reg._predictors]
+        sizes = np.array([len(nd) for nd in nodes], dtype=np.int64)
+        roots = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        allnodes = np.concatenate(nodes)
+        offset = np.repeat(roots, sizes)
+        if allnodes["is_categorical"].any():
+            return None
+        return (1, none_f, float(reg._baseline_prediction.ravel()[0]), none_i, 0, roots,
+                allnodes["feature_idx"].astype(np.int64),
+                allnodes["num_threshold"].astype(float),
+                allnodes["left"].astype(np.int64) + offset,
+                allnodes["right"].astype(np.int64) + offset,
+                allnodes["is_leaf"].astype(bool), allnodes["value"].astype(float),
+                allnodes["missing_go_to_left"].astype(bool))
+    return None
+
+
+def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], hist: History,
+                      plan: np.ndarray, stop_below: float | None,
+                      keep_paths: bool) -> RolloutResult:
+    """:func:`rollout` in one compiled pass over the arms (the same bits as the loop)."""
+    layout = forecaster.layout_
+    n, horizon = plan.shape
+    f = (np.empty((n, 0)) if hist.features is None or not layout.features
+         else np.ascontiguousarray(hist.features, dtype=float))
+    paths = np.full((n, horizon if keep_paths else 0), np.nan)
+    stopped = np.full(n, horizon + 1, dtype=np.int64)
+    rollout_rows(np.ascontiguousarray(hist.states, dtype=float),
+                 np.ascontiguousarray(hist.actions, dtype=float).reshape(n, -1),
+                 np.ascontiguousarray(plan, dtype=float), f,
+                 np.asarray(hist.step, dtype=float), layout.action_history, layout.step_index,
+                 forecaster.target == "change", bool(forecaster.clip),
+                 np.nan if stop_below is None else float(stop_below), paths, stopped, *model)
     return RolloutResult(paths, stopped, np.asarray(hist.arms))

@@ -21,7 +21,9 @@ it whole, never a different answer.
 from __future__ import annotations
 
 import os
+from collections import deque
 from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -342,8 +344,9 @@ def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:
     if dup.any():
         first = df[dup].sort_values("_row").iloc[0]
         same = df[(df[arm] == first[arm]) & (df[time] == first[time])]["_row"].sort_values()
+        a, t = (v.item() if isinstance(v, np.generic) else v for v in (first[arm], first[time]))
         raise ValueError(
-            f"duplicate (arm, time) rows: {arm}={first[arm]!r}, {time}={first[time]!r} "
+            f"duplicate (arm, time) rows: {arm}={a!r}, {time}={t!r} "
             f"appears {len(same)} times (rows {', '.join(map(str, same.iloc[:2]))}, ...)")
 
 
@@ -351,7 +354,7 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
               deployment: Deployment, budget: Any, threshold: float, horizon: int = 52,
               cooldown: int = 0, max_age: int | None = None,
               random_state: int | np.random.Generator | None = 0,
-              block_rows: int = BLOCK_ROWS) -> CallList:
+              block_rows: int = BLOCK_ROWS, n_threads: int | None = None) -> CallList:
     """:func:`policy.rank_arms` on a file, read and scored block by block.
 
     The same call list and skipped arms as reading the whole file into one panel and
@@ -375,6 +378,9 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
         Breaks ties.
     block_rows : int, default=500000
         Rows per block.
+    n_threads : int, optional
+        Blocks scored at once, each in a thread (default: the cores this process may
+        use). The result does not depend on it.
 
     Returns
     -------
@@ -406,6 +412,32 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
         raise ValueError(f"block_rows must be a positive integer; got {block_rows!r}")
     ix = index_file(source, deployment, block_rows)
     top = TopCalls(len(ix.arms), resolve_budget(budget, len(ix.arms)), random_state)
+
+    def score(df: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray]:
+        panel = on_grid(deployment.read(df), ix.times)
+        scores = score_arms(model, panel, threshold, horizon, cooldown, max_age,
+                            latest=ix.latest)
+        return scores, ix.arms.get_indexer(scores["arm"])
+
+    workers = n_threads or len(os.sched_getaffinity(0))
+    pending: deque[Future[tuple[pd.DataFrame, np.ndarray]]] = deque()
+    pool = ThreadPoolExecutor(max_workers=workers)
+    try:
+        for df in _complete_arms(source, deployment, ix, block_rows):
+            pending.append(pool.submit(score, df))
+            if len(pending) > workers:
+                top.add(*pending.popleft().result())
+        while pending:
+            top.add(*pending.popleft().result())
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    return top.result()
+
+
+def _complete_arms(source: str | os.PathLike[str], deployment: Deployment, ix: FileIndex,
+                   block_rows: int) -> Iterator[pd.DataFrame]:
+    """The file's rows in blocks of whole arms, in file order: an arm continuing in a later
+    block waits there (its rows only), checked for repeated (arm, time) rows."""
     c = deployment.columns
     waiting: pd.DataFrame | None = None
     start = 0
@@ -421,14 +453,9 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
         done = ix.last_block[df["_code"].to_numpy()] <= b
         waiting = None if done.all() else df[~done]
         df = df[done]
-        if len(df) == 0:
-            continue
-        _check_duplicates(df, c.arm, c.time)
-        panel = on_grid(deployment.read(df[c.names()].reset_index(drop=True)), ix.times)
-        scores = score_arms(model, panel, threshold, horizon, cooldown, max_age,
-                            latest=ix.latest)
-        top.add(scores, ix.arms.get_indexer(scores["arm"]))
+        if len(df):
+            _check_duplicates(df, c.arm, c.time)
+            yield df[c.names()].reset_index(drop=True)
     if waiting is not None:
         raise ValueError("the file changed while it was read (rows of "
                          f"{waiting[c.arm].iloc[0]!r} are missing)")
-    return top.result()

@@ -94,7 +94,8 @@ def tari_index(forecaster: NextStateForecaster, history: Panel | History,
     )
     plan = np.zeros((2 * n, check_horizon(horizon)))
     plan[:n, 0] = 1
-    res = rollout(forecaster, both, plan, horizon=horizon, stop_below=threshold)
+    res = rollout(forecaster, both, plan, horizon=horizon, stop_below=threshold,
+                  keep_paths=False)
     u, v = res.stopped_at[:n], res.stopped_at[n:]
     return TARIIndex(u / v, u, v, np.asarray(hist.arms))
 

@@ -6,6 +6,8 @@ weeks (so a block's own first week is not the file's), and the model uses the st
 The reference is the one-process ranking of the same rows read as one table.
 """
 
+import itertools
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -44,7 +46,7 @@ def files(tmp_path_factory):
     # file 0 and 1: stale arms only; then files cut inside arms, in row groups of 7 rows
     bounds = [0, int((df.id.isin(stale[:6])).sum()), int(df.id.isin(stale).sum())]
     bounds += [bounds[-1] + 45, bounds[-1] + 130, len(df)]
-    for j, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
+    for j, (lo, hi) in enumerate(itertools.pairwise(bounds)):
         df.iloc[lo:hi].to_parquet(parts / f"part-{j}.parquet", index=False, row_group_size=7)
     train = history_frame(n_arms=80, n_steps=16, seed=3)
     model = ARXForecaster(history=3, step_index=True).fit(read_panel(train, COLS, SCALE))

@@ -1,0 +1,69 @@
+"""The compiled ARX rollout against its numpy twin: the generic loop on ``predict``, bit for bit."""
+
+import importlib
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from forecast import ARXForecaster, GBMForecaster, rollout
+from forecast._rollout_kernels import pairwise_sum
+from policy.synthetic import make_agents, simulate_agents
+
+ro = importlib.import_module("forecast.rollout")  # the module (the package exports the function)
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 7, 8, 9, 15, 16, 17, 24, 31, 64, 127, 128])
+def test_pairwise_sum_is_numpys(n):
+    rng = np.random.default_rng(n)
+    rows = rng.random((200, n)) * rng.choice([1.0, 1e9, 1e-9, -3.0], (200, n))
+    np.testing.assert_array_equal([pairwise_sum(r, n) for r in rows], rows.sum(axis=1))
+
+
+def _panel(n_arms, seed, features=False):
+    p = simulate_agents(make_agents(n_arms, random_state=seed), n_steps=14, random_state=seed)
+    if features:
+        rng = np.random.default_rng(seed)
+        p.features = pd.DataFrame({"age": rng.normal(30, 5, n_arms),
+                                   "w": rng.random(n_arms)}, index=p.features.index)
+    return p
+
+
+@pytest.mark.parametrize("kw", [
+    dict(history=1), dict(history=3), dict(history=8),
+    dict(model="gbm", history=3), dict(model="gbm", history=4, step_index=True,
+                                       target="level", features=("age", "w")),
+    dict(history=4, action_history=False), dict(history=3, step_index=True),
+    dict(history=3, features=("age", "w")), dict(history=5, target="change"),
+    dict(history=3, interactions=False), dict(history=3, alpha=2.0, clip=False),
+])
+@pytest.mark.parametrize("stop", [None, 0.3])
+def test_kernel_equals_the_numpy_loop(kw, stop, monkeypatch):
+    kw = dict(kw)
+    feats = bool(kw.get("features"))
+    make = GBMForecaster if kw.pop("model", "arx") == "gbm" else ARXForecaster
+    if make is GBMForecaster:
+        kw["max_iter"] = 40
+    f = make(**kw).fit(_panel(150, 0, feats))
+    now = _panel(300, 1, feats)
+    rng = np.random.default_rng(2)
+    plan = (rng.random((300, 20)) < 0.2).astype(float)
+    assert ro._compiled(f) is not None
+    fast = rollout(f, now, plan, horizon=20, stop_below=stop)
+    monkeypatch.setattr(ro, "_compiled", lambda forecaster: None)
+    slow = rollout(f, now, plan, horizon=20, stop_below=stop)
+    np.testing.assert_array_equal(fast.paths, slow.paths)
+    np.testing.assert_array_equal(fast.stopped_at, slow.stopped_at)
+    lean = rollout(f, now, plan, horizon=20, stop_below=stop, keep_paths=False)
+    assert lean.paths.shape == (300, 0)
+    np.testing.assert_array_equal(lean.stopped_at, slow.stopped_at)
+
+
+def test_a_subclass_with_its_own_predict_takes_the_loop():
+    class Shifted(ARXForecaster):
+        def _predict(self, Xm):
+            return super()._predict(Xm) * 0.5
+
+    f = Shifted(history=2).fit(_panel(60, 0))
+    assert ro._compiled(f) is None
+    assert rollout(f, _panel(5, 1), "never", horizon=3).paths.shape == (5, 3)

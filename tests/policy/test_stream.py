@@ -1,0 +1,140 @@
+"""tari rank block by block (policy.stream) against the whole file read into one panel."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from forecast import ARXForecaster, StateScale
+from policy import Columns, Deployment, rank_arms
+from policy.cli import main
+from policy.deployment import read_panel, save_deployment
+from policy.stream import _complete_arms, index_file, rank_file
+
+from .test_cli_real_data import history_frame
+
+COLS = Columns("id", "week", "secs", "called")
+DEP = Deployment(COLS, StateScale(0, 120), 30.0)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return ARXForecaster(history=3).fit(read_panel(history_frame(60, 14, seed=1), COLS,
+                                                   DEP.scale))
+
+
+@pytest.fixture(scope="module")
+def frame():
+    df = history_frame(n_arms=40, n_steps=9, seed=5)
+    df = df[~((df.id == "m003") & (df.week < 7))]  # too short to rank: a skipped arm
+    return df.reset_index(drop=True)
+
+
+def whole(model, df, budget=5, **kw):
+    return rank_arms(model, DEP.read(df), budget, 0.25, 12, random_state=3, **kw)
+
+
+def assert_same(a, b):
+    pd.testing.assert_frame_equal(a.calls, b.calls)
+    pd.testing.assert_frame_equal(a.skipped, b.skipped)
+    assert (a.budget, a.n_arms) == (b.budget, b.n_arms)
+
+
+@pytest.mark.parametrize("order", ["by arm", "by time", "shuffled"])
+@pytest.mark.parametrize("block_rows", [1, 4, 9, 10, 100, 10_000])
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_any_cut_and_any_row_order_gives_the_whole_file_result(model, frame, tmp_path, order,
+                                                               block_rows, fmt):
+    """Boundaries inside arms, arms scattered over the file: the same list, not re-sorted."""
+    df = {"by arm": frame, "by time": frame.sort_values(["week", "id"]),
+          "shuffled": frame.sample(frac=1, random_state=0)}[order].reset_index(drop=True)
+    path = tmp_path / f"now.{fmt}"
+    df.to_csv(path, index=False) if fmt == "csv" else df.to_parquet(path, row_group_size=7)
+    ref = whole(model, pd.read_csv(path) if fmt == "csv" else pd.read_parquet(path))
+    assert_same(rank_file(path, model, DEP, 5, 0.25, 12, random_state=3,
+                          block_rows=block_rows), ref)
+
+
+def test_blocks_hold_whole_arms_and_only_continuing_arms_wait(frame, tmp_path):
+    frame.to_csv(tmp_path / "now.csv", index=False)
+    ix = index_file(tmp_path / "now.csv", DEP, 10)
+    blocks = list(_complete_arms(tmp_path / "now.csv", DEP, ix, 10))
+    arms = [set(b.id) for b in blocks]
+    assert all(not (a & b) for i, a in enumerate(arms) for b in arms[i + 1:])
+    assert sum(map(len, blocks)) == len(frame)
+    assert max(map(len, blocks)) <= 10 + 9  # a block plus the rest of one arm
+
+
+def test_threads_do_not_change_the_result(model, frame, tmp_path):
+    frame.to_parquet(tmp_path / "now.parquet")
+    one = rank_file(tmp_path / "now.parquet", model, DEP, 5, 0.25, 12, block_rows=20,
+                    n_threads=1)
+    assert_same(rank_file(tmp_path / "now.parquet", model, DEP, 5, 0.25, 12, block_rows=20,
+                          n_threads=3), one)
+
+
+def test_a_directory_of_files_cut_inside_arms(model, frame, tmp_path):
+    (tmp_path / "parts").mkdir()
+    for j, rows in enumerate(np.array_split(np.arange(len(frame)), 4)):
+        frame.iloc[rows].to_parquet(tmp_path / "parts" / f"p{j}.parquet", row_group_size=5)
+    assert_same(rank_file(tmp_path / "parts", model, DEP, 0.1, 0.25, 12, random_state=3,
+                          block_rows=8), whole(model, frame, budget=0.1))
+
+
+def test_duplicates_across_blocks_are_an_error_naming_the_file_rows(model, frame, tmp_path,
+                                                                    capsys):
+    df = pd.concat([frame, frame.iloc[[2]]], ignore_index=True)
+    df.to_csv(tmp_path / "dup.csv", index=False)
+    with pytest.raises(ValueError, match=r"id='m000', week=2 appears 2 times \(rows 2, "
+                                         f"{len(df) - 1}, ...\\)"):
+        rank_file(tmp_path / "dup.csv", model, DEP, 2, 0.25, 12, block_rows=5)
+    out = tmp_path / "c.csv"
+    save_deployment(model, DEP, tmp_path / "m.skops")
+    code = main(["rank", str(tmp_path / "dup.csv"), "--model", str(tmp_path / "m.skops"),
+                 "--budget", "2", "--block-rows", "5", "--output", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "duplicate (arm, time) rows" in err
+    assert not out.exists()
+
+
+def test_a_missing_arm_late_in_the_file_is_named_by_its_row(model, frame, tmp_path):
+    df = frame.copy()
+    df.loc[200, "id"] = None
+    df.to_csv(tmp_path / "gap.csv", index=False)
+    with pytest.raises(ValueError, match=r"column 'id' has a missing value \(row 200\)"):
+        rank_file(tmp_path / "gap.csv", model, DEP, 2, 0.25, 12, block_rows=16)
+
+
+def test_csv_chunks_that_read_a_column_differently_are_read_as_the_whole_file(model, frame,
+                                                                              tmp_path):
+    df = frame.copy()
+    df["id"] = df.id.str[1:]  # numbers ...
+    df.loc[df.id == "039", "id"] = "x39"  # ... and, in the last chunk only, text
+    df.to_csv(tmp_path / "mixed.csv", index=False)
+    ref = whole(model, pd.read_csv(tmp_path / "mixed.csv"))
+    assert ref.calls.arm.dtype == object  # the whole file reads every id as text
+    assert_same(rank_file(tmp_path / "mixed.csv", model, DEP, 5, 0.25, 12, random_state=3,
+                          block_rows=50), ref)
+
+
+def test_the_budget_error_is_the_whole_file_one(model, frame, tmp_path):
+    frame.to_csv(tmp_path / "now.csv", index=False)
+    with pytest.raises(ValueError) as whole_err:
+        whole(model, frame, budget=40, max_age=0)
+    with pytest.raises(ValueError) as block_err:
+        rank_file(tmp_path / "now.csv", model, DEP, 40, 0.25, 12, max_age=0, block_rows=7)
+    assert str(block_err.value) == str(whole_err.value)
+
+
+@pytest.mark.parametrize("bad, message", [(0, "positive integer"), (True, "positive integer")])
+def test_block_rows_must_be_positive(model, frame, tmp_path, bad, message):
+    frame.to_csv(tmp_path / "now.csv", index=False)
+    with pytest.raises(ValueError, match=message):
+        rank_file(tmp_path / "now.csv", model, DEP, 2, 0.25, block_rows=bad)
+
+
+def test_a_part_off_the_files_time_grid_is_refused():
+    from markovtest import Panel
+    from policy.stream import on_grid
+
+    with pytest.raises(ValueError, match="not on the file's time grid"):
+        on_grid(Panel([[0.5]], times=np.array(["w1"], dtype=object)), np.arange(3))
