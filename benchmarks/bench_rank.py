@@ -1,12 +1,21 @@
-"""`tari rank` on a generated population: wall time and peak memory, one process vs Dask.
+"""`tari rank` on a generated population: wall time and peak memory per engine, same calls.
 
     OMP_NUM_THREADS=1 python benchmarks/make_population.py --arms 1000000 --out /tmp/pop
-    OMP_NUM_THREADS=1 python benchmarks/bench_rank.py --population /tmp/pop
+    OMP_NUM_THREADS=1 flock /work/coord/bench.lock \
+        python benchmarks/bench_rank.py --population /tmp/pop [--models arx,gbm,knn]
 
-Fits an ARX and a GBM model on ``history.parquet`` with ``tari fit``, then for each runs
-``tari rank`` on ``current/`` in this process's engine and with ``--engine dask`` (a local
-cluster, one worker per core), sampling the resident memory of the whole process tree
-(workers included) every 0.1 s. Checks that both engines write the same call list.
+Fits each model on ``history.parquet`` with ``tari fit``, then ranks ``current/`` three
+ways, each a fresh process:
+
+* ``whole``: the reference, the whole file read into one panel and ranked in memory
+  (:func:`policy.rank_arms` on :meth:`policy.Deployment.read`, the path ``tari rank`` took
+  before it read files block by block);
+* ``local``: ``tari rank`` (the file read and scored block by block, two threads);
+* ``dask``: ``tari rank --engine dask`` (a local cluster, one worker process per core).
+
+The resident memory of the whole process tree (workers included) is sampled every 0.1 s.
+``same_calls`` says whether the call list and the skipped list of ``local`` and ``dask``
+are byte for byte those of ``whole``.
 """
 
 from __future__ import annotations
@@ -23,6 +32,20 @@ from _timing import report
 
 COLUMNS = ["--arm", "id", "--time", "week", "--state", "secs", "--action", "called",
            "--state-scale", "0", "120"]
+
+# the in-memory reference, written as `tari rank` writes its files
+WHOLE = """
+import sys
+from policy import rank_arms
+from policy.deployment import load_deployment
+current, model_file, budget, horizon, out = sys.argv[1:]
+model, dep = load_deployment(model_file)
+calls = rank_arms(model, dep.read(current), budget, dep.unit_threshold(), int(horizon))
+calls.calls.insert(calls.calls.columns.get_loc("state") + 1, dep.columns.state,
+                   dep.scale.to_raw(calls.calls["state"].to_numpy(dtype=float)))
+calls.write(out)
+print(f"{calls.n_arms} arms, {calls.budget} calls (whole file in memory)")
+"""
 
 
 def run(cmd: list[str]) -> tuple[float, float]:
@@ -41,7 +64,7 @@ def run(cmd: list[str]) -> tuple[float, float]:
     out, err = proc.communicate()
     if proc.returncode:
         raise SystemExit(f"{' '.join(cmd)} failed: {err.strip().splitlines()[-1]}")
-    print(out.strip().splitlines()[0])
+    print(out.strip().splitlines()[0], flush=True)
     return wall, peak / 2**30
 
 
@@ -50,32 +73,45 @@ def main() -> None:
     ap.add_argument("--population", required=True)
     ap.add_argument("--budget", default="0.02")
     ap.add_argument("--horizon", default="52")
+    ap.add_argument("--models", default="arx,gbm", help="comma-separated: arx, gbm, knn")
     a = ap.parse_args()
     pop = Path(a.population)
     n_arms = sum(len(pd.read_parquet(f, columns=["id"]).id.unique())
                  for f in sorted((pop / "current").glob("*.parquet")))
     tari = [sys.executable, "-m", "policy.cli"]
     rows = []
-    for model in ("arx", "gbm"):
+    for model in a.models.split(","):
         mfile = pop / f"{model}.skops"
         subprocess.run([*tari, "fit", str(pop / "history.parquet"), *COLUMNS, "--threshold",
                         "30", "--model", model, "--history", "8", "--output", str(mfile)],
                        check=True, capture_output=True)
         outs = {}
-        for engine in ("local", "dask"):
+        for engine in ("whole", "local", "dask"):
             outs[engine] = pop / f"calls_{model}_{engine}.csv"
-            wall, mem = run([*tari, "rank", str(pop / "current"), "--model", str(mfile),
-                             "--budget", a.budget, "--horizon", a.horizon, "--engine",
-                             engine, "--output", str(outs[engine])])
+            if engine == "whole":
+                cmd = [sys.executable, "-c", WHOLE, str(pop / "current"), str(mfile),
+                       a.budget, a.horizon, str(outs[engine])]
+            else:
+                cmd = [*tari, "rank", str(pop / "current"), "--model", str(mfile),
+                       "--budget", a.budget, "--horizon", a.horizon, "--engine", engine,
+                       "--output", str(outs[engine])]
+            wall, mem = run(cmd)
             rows.append({"arms": n_arms, "model": model, "engine": engine,
                          "wall_s": round(wall, 1), "peak_rss_gib": round(mem, 2)})
-        same = outs["local"].read_bytes() == outs["dask"].read_bytes()
-        for r in rows[-2:]:
-            r["same_calls"] = same
+
+        def same(engine: str) -> bool:
+            return all((pop / f"calls_{model}_{engine}{s}.csv").read_bytes()
+                       == (pop / f"calls_{model}_whole{s}.csv").read_bytes()
+                       for s in ("", "_skipped"))
+
+        for r in rows[-3:]:
+            r["same_calls"] = same(r["engine"])
     table = pd.DataFrame(rows)
-    for model in ("arx", "gbm"):
-        t = table[table.model == model].set_index("engine").wall_s
-        table.loc[table.model == model, "dask_over_local"] = round(t["dask"] / t["local"], 2)
+    whole = table[table.engine == "whole"].set_index("model")
+    table["wall_over_whole"] = [round(r.wall_s / whole.wall_s[r.model], 2)
+                                for r in table.itertuples()]
+    table["rss_over_whole"] = [round(r.peak_rss_gib / whole.peak_rss_gib[r.model], 2)
+                               for r in table.itertuples()]
     report(table, "rank")
 
 
