@@ -205,9 +205,11 @@ def on_grid(panel: Panel, times: np.ndarray) -> Panel:
     """
     pos = pd.Index(times).get_indexer(panel.times)
     if (pos < 0).any():
-        bad = panel.times[pos < 0][0]
-        raise ValueError(f"time {bad!r} of column {panel.names['time']!r} is not on the "
-                         "file's time grid: the column mixes numbers and text")
+        words = pd.to_numeric(pd.Series(times), errors="coerce").isna().to_numpy()
+        text = times[words] if words.any() else times
+        raise ValueError(f"column {panel.names['time']!r} mixes numbers and text (times "
+                         f"such as {text[0]!r} in the file): give every row a number or "
+                         "every row a label")
     if len(pos) == len(times) and (pos == np.arange(len(times))).all():
         return panel
     shape = (panel.n_arms, len(times))
@@ -342,12 +344,14 @@ def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:
     """Refuse repeated (arm, time) rows, named by their rows in the whole file."""
     dup = df.duplicated([arm, time], keep=False).to_numpy()
     if dup.any():
-        first = df[dup].sort_values("_row").iloc[0]
-        same = df[(df[arm] == first[arm]) & (df[time] == first[time])]["_row"].sort_values()
-        a, t = (v.item() if isinstance(v, np.generic) else v for v in (first[arm], first[time]))
+        rows = df["_row"].to_numpy()
+        i = int(np.flatnonzero(dup)[np.argmin(rows[dup])])
+        a, t = (df[col].to_numpy()[i] for col in (arm, time))
+        same = np.sort(rows[(df[arm] == a).to_numpy() & (df[time] == t).to_numpy()])
+        a, t = (v.item() if isinstance(v, np.generic) else v for v in (a, t))
         raise ValueError(
             f"duplicate (arm, time) rows: {arm}={a!r}, {time}={t!r} "
-            f"appears {len(same)} times (rows {', '.join(map(str, same.iloc[:2]))}, ...)")
+            f"appears {len(same)} times (rows {', '.join(map(str, same[:2]))}, ...)")
 
 
 def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,

@@ -136,5 +136,5 @@ def test_a_part_off_the_files_time_grid_is_refused():
     from markovtest import Panel
     from policy.stream import on_grid
 
-    with pytest.raises(ValueError, match="not on the file's time grid"):
+    with pytest.raises(ValueError, match="'time' mixes numbers and text"):
         on_grid(Panel([[0.5]], times=np.array(["w1"], dtype=object)), np.arange(3))
