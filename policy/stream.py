@@ -407,7 +407,7 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
     >>> now = simulate_agents(make_agents(20, random_state=1), n_steps=6, random_state=1)
     >>> path = os.path.join(tempfile.mkdtemp(), "now.csv")
     >>> now.to_frame().to_csv(path, index=False)
-    >>> dep = Deployment(Columns("arm", "time", "state", "action"), StateScale(0, 1))
+    >>> dep = Deployment(Columns("arm", "step", "state", "action"), StateScale(0, 1))
     >>> rank_file(path, f, dep, 0.1, 0.25, horizon=20, block_rows=7).calls.arm.tolist()
     [2, 4]
     """
