@@ -72,7 +72,7 @@ def dask_client(scheduler: str | None = None, n_workers: int | None = None) -> I
         else:
             cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1,
                                    threads_per_worker=1, host="127.0.0.1",
-                                   dashboard_address=None, processes=True)
+                                   dashboard_address=":0", processes=True)
             client = Client(cluster)
     except OSError as exc:
         if cluster is not None:

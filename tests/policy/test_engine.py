@@ -18,7 +18,7 @@ from .test_cli_real_data import COLS, history_frame  # noqa: E402
 @pytest.fixture(scope="module")
 def cluster():
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
-                                  dashboard_address=None, processes=True) as c:
+                                  dashboard_address=":0", processes=True) as c:
         with distributed.Client(c) as client:
             yield c, client
 

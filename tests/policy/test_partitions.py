@@ -78,7 +78,7 @@ def cluster():
     distributed = pytest.importorskip("distributed")
     pytest.importorskip("dask.dataframe")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
-                                  dashboard_address=None, processes=True) as c:
+                                  dashboard_address=":0", processes=True) as c:
         yield c
 
 
