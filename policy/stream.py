@@ -21,6 +21,7 @@ it whole, never a different answer.
 from __future__ import annotations
 
 import os
+import re
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -32,6 +33,7 @@ import pandas as pd
 
 from forecast import NextStateForecaster
 from markovtest import Panel
+from markovtest.panel import _time_grid
 
 from .calls import CallList, TopCalls, resolve_budget, score_arms
 from .deployment import Deployment
@@ -198,6 +200,7 @@ def on_grid(panel: Panel, times: np.ndarray) -> Panel:
     Examples
     --------
     >>> from markovtest import Panel
+from markovtest.panel import _time_grid
     >>> from policy.stream import on_grid
     >>> p = Panel([[0.5, 0.4]], times=[3, 4])
     >>> on_grid(p, np.arange(2, 6)).states.tolist()
@@ -321,6 +324,7 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
                 if df[col].isna().any():
                     row = n_rows + int(np.flatnonzero(df[col].isna().to_numpy())[0])
                     raise ValueError(f"column {col!r} has a missing value (row {row})")
+            _check_times(df, c.arm, c.time, n_rows)
             uniq = pd.unique(df[c.arm])
             arms.append(pd.Series(uniq))
             blocks.append(np.full(len(uniq), b))
@@ -338,6 +342,17 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
     np.maximum.at(last_block, codes, np.concatenate(blocks))
     grid, latest = time_grid(pd.concat(times), pd.concat(observed), c.time)
     return FileIndex(pd.Index(uniq_arms), last_block, grid, latest, dtype, n_rows)
+
+
+def _check_times(df: pd.DataFrame, arm: str, time: str, start: int) -> None:
+    """The time column of a block, checked by the panel's own rule; the bad row is named by
+    its row in the whole file (the block starts at row ``start``)."""
+    try:
+        _time_grid(df[time], time, None, df[arm])
+    except ValueError as exc:
+        msg = re.sub(r"\brow (\d+) \(arm", lambda m: f"row {int(m.group(1)) + start} (arm",
+                     str(exc), count=1)
+        raise ValueError(msg) from None
 
 
 def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:

@@ -138,3 +138,12 @@ def test_a_part_off_the_files_time_grid_is_refused():
 
     with pytest.raises(ValueError, match="'time' mixes numbers and text"):
         on_grid(Panel([[0.5]], times=np.array(["w1"], dtype=object)), np.arange(3))
+
+
+def test_a_bad_time_late_in_the_file_is_named_by_its_row(model, frame, tmp_path):
+    df = frame.astype({"week": object})
+    df.loc[250, "week"] = "w5"
+    df.to_csv(tmp_path / "t.csv", index=False)
+    arm = df.id[250]
+    with pytest.raises(ValueError, match=rf"row 250 \(arm '{arm}'\) has 'w5'"):
+        rank_file(tmp_path / "t.csv", model, DEP, 2, 0.25, 12, block_rows=16)
