@@ -271,7 +271,7 @@ def select_calls(scores: pd.DataFrame, budget: Any,
 class TopCalls:
     """The running top ``budget`` of scored arms, and the skipped ones, block by block.
 
-    The same pick as :func:`select_calls` on all the scores at once (ties broken by the
+    The same pick as :func:`policy.select_calls` on all the scores at once (ties broken by the
     same random permutation of the arms in arm order), holding only the best ``budget``
     candidates and the skipped arms, so a population can be scored one block at a time.
 
@@ -309,7 +309,7 @@ class TopCalls:
         self.n_ok = 0
 
     def add(self, scores: pd.DataFrame, codes: np.ndarray) -> None:
-        """Take a block of :func:`score_arms`' table; ``codes``: each row's arm-order position."""
+        """Take a block of :func:`policy.score_arms`' table; ``codes``: each row's arm-order position."""
         codes = np.asarray(codes)
         ok = (scores["reason"] == "").to_numpy()
         self.n_ok += int(ok.sum())

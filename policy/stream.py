@@ -184,7 +184,7 @@ def on_grid(panel: Panel, times: np.ndarray) -> Panel:
     panel : markovtest.Panel
         Arms read from a block or partition of the file (their own grid).
     times : numpy.ndarray
-        The whole file's grid (:func:`time_grid`).
+        The whole file's grid (:func:`policy.stream.time_grid`).
 
     Returns
     -------
@@ -199,8 +199,8 @@ def on_grid(panel: Panel, times: np.ndarray) -> Panel:
 
     Examples
     --------
+    >>> import numpy as np
     >>> from markovtest import Panel
-from markovtest.panel import _time_grid
     >>> from policy.stream import on_grid
     >>> p = Panel([[0.5, 0.4]], times=[3, 4])
     >>> on_grid(p, np.arange(2, 6)).states.tolist()
@@ -248,7 +248,7 @@ class FileIndex:
 
     Examples
     --------
-    See :func:`index_file`.
+    See :func:`policy.stream.index_file`.
     """
 
     arms: pd.Index
@@ -271,7 +271,7 @@ def _common_dtype(kinds: set[Any]) -> Any:
 
 def index_file(source: str | os.PathLike[str], deployment: Deployment,
                block_rows: int = BLOCK_ROWS) -> FileIndex:
-    """The first pass of :func:`rank_file`: arms, their last blocks and the time grid.
+    """The first pass of :func:`policy.stream.rank_file`: arms, their last blocks and the time grid.
 
     Parameters
     ----------
@@ -408,7 +408,7 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
     Raises
     ------
     ValueError
-        As :meth:`Deployment.read` and :func:`policy.select_calls`; a repeated
+        As :meth:`policy.Deployment.read` and :func:`policy.select_calls`; a repeated
         (arm, time) row is an error wherever its copies lie.
 
     Examples
