@@ -15,7 +15,8 @@ regressor's ``predict`` (``tests/forecast/test_rollout_kernels.py``).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from markovtest._numba import njit
 
 # the one place that sets the kernels' options (no fastmath: the sums must be numpy's)
 jit = njit(cache=True, nogil=True)

@@ -6,12 +6,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from sklearn.ensemble import HistGradientBoostingRegressor
+from sklearn.utils.validation import check_is_fitted
 
 from markovtest import Panel
 
 from ._rollout_kernels import MAX_TERMS, rollout_rows
-from .forecasters import NextStateForecaster
+from ._trees import pack_hgb
+from .forecasters import GBMForecaster, NextStateForecaster
 from .regressors import ARXRegressor
 from .windows import check_unit_states, feature_matrix, require_actions
 
@@ -256,8 +257,7 @@ def rollout(
     ([[0.45, 0.35, 0.25, nan]], [3])
     """
     horizon = check_horizon(horizon)
-    if not hasattr(forecaster, "layout_"):
-        raise ValueError("the forecaster is not fitted; call fit first")
+    check_is_fitted(forecaster, "layout_")
     hist = history_from_panel(forecaster, history) if isinstance(history, Panel) else history
     layout = forecaster.layout_
     n = len(hist.states)
@@ -295,37 +295,29 @@ def _compiled(forecaster: NextStateForecaster) -> tuple[Any, ...] | None:
     """The model's arrays for the compiled rollout, or None where it cannot serve.
 
     The kernel serves the stock ``_predict`` with an :class:`ARXRegressor` (at most
-    ``MAX_TERMS`` terms) or a fitted ``HistGradientBoostingRegressor`` with squared error
-    and no categorical features; anything else takes the loop on ``predict``.
+    ``MAX_TERMS`` terms) or a fitted ``HistGradientBoostingRegressor`` that
+    :func:`forecast._trees.pack_hgb` packs (numeric splits, one output, identity link);
+    anything else (kNN, a subclass with its own prediction) takes the loop on ``predict``.
     """
-    if type(forecaster)._predict is not NextStateForecaster._predict:
+    regress = type(forecaster)._regress
+    if type(forecaster)._predict is not NextStateForecaster._predict or regress not in (
+            NextStateForecaster._regress, GBMForecaster._regress):
         return None
     reg, width = getattr(forecaster, "regressor_", None), len(forecaster.layout_.names)
     none_i, none_f = np.empty(0, dtype=np.int64), np.empty(0)
     if isinstance(reg, ARXRegressor):
         inter = np.asarray([c % width for c in reg.interaction_columns], dtype=np.int64)
-        if width + len(inter) > MAX_TERMS:
+        if width + len(inter) > MAX_TERMS or regress is not NextStateForecaster._regress:
             return None
         return (0, np.ascontiguousarray(reg.coef_, dtype=float), float(reg.intercept_), inter,
                 int(reg.action_column or 0) % width, none_i, none_i, none_f, none_i, none_i,
                 np.empty(0, dtype=bool), none_f, np.empty(0, dtype=bool))
-    if isinstance(reg, HistGradientBoostingRegressor) and type(reg._loss).__name__ == \
-            "HalfSquaredError" and reg.is_categorical_ is None and reg.n_trees_per_iteration_ == 1:
-        nodes = [p[0].nodes for p in reg._predictors]
-        sizes = np.array([len(nd) for nd in nodes], dtype=np.int64)
-        roots = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
-        allnodes = np.concatenate(nodes)
-        offset = np.repeat(roots, sizes)
-        if allnodes["is_categorical"].any():
-            return None
-        return (1, none_f, float(reg._baseline_prediction.ravel()[0]), none_i, 0, roots,
-                allnodes["feature_idx"].astype(np.int64),
-                allnodes["num_threshold"].astype(float),
-                allnodes["left"].astype(np.int64) + offset,
-                allnodes["right"].astype(np.int64) + offset,
-                allnodes["is_leaf"].astype(bool), allnodes["value"].astype(float),
-                allnodes["missing_go_to_left"].astype(bool))
-    return None
+    packed = pack_hgb(reg)
+    if packed is None:
+        return None
+    feature, threshold, left, right, leaf, missing_left, value, roots, baseline = packed
+    return (1, none_f, baseline, none_i, 0, roots, feature, threshold, left, right, leaf,
+            value, missing_left)
 
 
 def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], hist: History,

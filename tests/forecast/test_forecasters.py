@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from sklearn.base import clone
 from sklearn.linear_model import Ridge
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
@@ -12,6 +13,7 @@ from forecast import (
     WindowLayout,
     sliding_windows,
 )
+from policy.synthetic import FEATURES
 
 
 @parametrize_with_checks([ARXRegressor(), ARXRegressor(action_column=0, interaction_columns=(1,)),
@@ -36,7 +38,7 @@ def test_arx_regressor_matches_least_squares_with_interactions():
 @pytest.mark.parametrize("cls", [ARXForecaster, GBMForecaster, KNNForecaster])
 def test_forecasters_fit_predict_clip(cls, synthetic_train):
     kw = {"max_iter": 30} if cls is GBMForecaster else {}
-    f = cls(history=3, features=("feature",), **kw).fit(synthetic_train)
+    f = cls(history=3, features=FEATURES, **kw).fit(synthetic_train)
     w = sliding_windows(synthetic_train, f.layout_)
     pred = f.predict_next(w.X)
     assert pred.shape == w.y.shape
@@ -73,3 +75,14 @@ def test_forecaster_bad_input(synthetic_train):
     with pytest.raises(ValueError, match="no training window"):
         ARXForecaster(history=60).fit(synthetic_train)
     assert WindowLayout(2).action_column == 3
+
+
+@pytest.mark.parametrize("cls", [NextStateForecaster, ARXForecaster, GBMForecaster,
+                                 KNNForecaster])
+def test_init_sets_only_its_parameters(cls):
+    from sklearn.utils.estimator_checks import check_no_attributes_set_in_init
+
+    est = cls()
+    check_no_attributes_set_in_init(cls.__name__, est)
+    assert set(vars(est)) == set(est.get_params())     # not even a parent's parameter
+    assert set(vars(clone(est))) == set(est.get_params())

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from forecast import ARXForecaster, StateScale
-from markovtest import as_panel
+from markovtest import Panel, as_panel
 from policy import (
     ControlPolicy,
     CriticalRule,
@@ -13,6 +13,7 @@ from policy import (
     simulate_agents,
 )
 from policy.replay import ReplayTrace, check_replayable, replay
+from policy.synthetic import FEATURES
 
 from .oracles import replay_loop
 
@@ -56,6 +57,36 @@ def test_replay_equals_arm_by_arm_loop(record, cf, method):
     steps = np.arange(15)[None, :]
     dev = tr.deviated_at[:, None]
     np.testing.assert_array_equal(tr.modelled, (dev >= 0) & (steps > dev) & ~np.isnan(tr.states))
+
+
+@pytest.mark.parametrize("method", [1, 2])
+def test_replay_with_gaps_equals_arm_by_arm_loop(record, cf, method):
+    # gaps after the recorded input: missing states, and missing actions where the state
+    # was recorded (the record does not say what was done: not a deviation, modelled)
+    rng = np.random.default_rng(5)
+    s, a = record.states.copy(), record.actions.copy()
+    late = np.arange(15)[None, :] >= 4
+    s[late & (rng.random(s.shape) < 0.1)] = np.nan
+    a[late[:, :] & (rng.random(a.shape) < 0.15)] = -1
+    s[:, -1], a[:, -1] = record.states[:, -1], record.actions[:, -1]   # records end at 14
+    gappy = Panel(s, a.astype(np.int8), arms=record.arms, times=record.times)
+    assert (a[:, :-1] < 0).any() and np.isnan(s).any()
+    assert check_replayable(gappy, 4, "model").size == 12
+    schedule = {t: set(rng.choice(12, 2, replace=False).tolist()) for t in range(15)}
+    tr = replay(Scheduled(schedule), gappy, cf, budget=2, start=4, method=method,
+                gaps="model")
+    want_s, want_dev, want_mod = replay_loop(gappy, schedule, cf, 4, method,
+                                             with_modelled=True)
+    np.testing.assert_array_equal(tr.deviated_at, want_dev)
+    np.testing.assert_allclose(tr.states, want_s, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(tr.modelled, want_mod)
+    # a policy that repeats every recorded action never leaves the record, gaps or not
+    same = {t: set(np.flatnonzero(a[:, t] == 1).tolist()) for t in range(15)}
+    tr = replay(Scheduled(same), gappy, cf, budget=12, start=4, gaps="model")
+    assert (tr.deviated_at == -1).all()
+    with pytest.raises(ValueError, match="no recorded action"):
+        replay(Scheduled(same), Panel(record.states, a.astype(np.int8), arms=record.arms,
+                                      times=record.times), cf, budget=12, start=4)
 
 
 def test_policy_that_repeats_the_record_never_leaves_it(record, cf):
@@ -115,6 +146,31 @@ def test_metrics_by_hand():
     assert res.critical_reached()["control"].tolist() == [0, 0, 0]
 
 
+def test_metric_intervals_equal_a_loop_over_resampled_arms():
+    rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
+    res = evaluate(rec, budget=2, history=4, features=("feature",), test_fraction=0.5,
+                   runs=2, horizon=8, policies=["tari", "random", "control"])
+    lo, hi = res.metric_intervals(n_boot=200, random_state=3)
+    # the same resamples, one at a time: each a results object of the drawn arms
+    n = len(res.arms)
+    weights = np.random.default_rng(3).multinomial(n, np.full(n, 1 / n), size=200)
+    draws = []
+    for w in weights:
+        rows = np.repeat(np.arange(n), w)
+        sub = {k: [ReplayTrace(tr.states[rows], tr.actions[rows], tr.deviated_at[rows],
+                               tr.modelled[rows], tr.start) for tr in runs]
+               for k, runs in res.traces.items()}
+        draws.append(EvaluationResults(sub, res.threshold, res.scale, res.critical[rows],
+                                       res.arms[rows], res.times).metrics().to_numpy())
+    want_lo, want_hi = np.nanquantile(np.stack(draws), [0.025, 0.975], axis=0)
+    np.testing.assert_allclose(lo.to_numpy(), want_lo, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(hi.to_numpy(), want_hi, rtol=1e-10, atol=1e-10)
+    m = res.metrics()
+    assert ((lo <= m + 1e-9) & (m <= hi + 1e-9)).to_numpy().all()
+    with pytest.raises(ValueError, match="level"):
+        res.metric_intervals(level=1.5)
+
+
 def critical_loop(s, a, thr, first, last, untreated):
     out = []
     for i in range(len(s)):
@@ -140,7 +196,7 @@ def test_critical_rule_equals_loop(untreated):
 
 def test_evaluate_is_reproducible_and_checks_input():
     rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
-    kw = dict(budget=2, history=4, features=("feature",), test_fraction=0.5, runs=2,
+    kw = dict(budget=2, history=4, features=FEATURES, test_fraction=0.5, runs=2,
               horizon=8)
     a, b = evaluate(rec, **kw), evaluate(rec, **kw)
     for name in a.traces:
@@ -167,7 +223,7 @@ def test_evaluate_is_reproducible_and_checks_input():
 
 def test_method_2_arms_leave_after_one_modelled_step():
     rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
-    res = evaluate(rec, budget=2, history=4, features=("feature",), test_fraction=0.5,
+    res = evaluate(rec, budget=2, history=4, features=FEATURES, test_fraction=0.5,
                    runs=1, horizon=8, method=2)
     for runs in res.traces.values():
         tr = runs[0]
