@@ -99,7 +99,7 @@ def main() -> None:
             rows.append({"arms": n_arms, "model": model, "engine": engine,
                          "wall_s": round(wall, 1), "peak_rss_gib": round(mem, 2)})
 
-        def same(engine: str) -> bool:
+        def same(engine: str, model: str = model) -> bool:
             return all((pop / f"calls_{model}_{engine}{s}.csv").read_bytes()
                        == (pop / f"calls_{model}_whole{s}.csv").read_bytes()
                        for s in ("", "_skipped"))
