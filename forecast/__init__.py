@@ -4,7 +4,7 @@ from .evaluation import WalkForwardResults, walk_forward
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
 from .persistence import load_model, save_model
 from .regressors import ARXRegressor, KNNRegressor
-from .rollout import History, RolloutResult, history_from_panel, history_status, rollout
+from .rollout import History, RolloutResults, history_from_panel, history_status, rollout
 from .scale import StateScale
 from .windows import WindowLayout, Windows, sliding_windows, split_arms
 
@@ -16,7 +16,7 @@ __all__ = [
     "KNNForecaster",
     "KNNRegressor",
     "NextStateForecaster",
-    "RolloutResult",
+    "RolloutResults",
     "StateScale",
     "WalkForwardResults",
     "WindowLayout",

@@ -16,7 +16,7 @@ from .forecasters import GBMForecaster, NextStateForecaster
 from .regressors import ARXRegressor
 from .windows import check_unit_states, feature_matrix, require_actions
 
-__all__ = ["History", "RolloutResult", "history_from_panel", "history_status", "rollout"]
+__all__ = ["History", "RolloutResults", "history_from_panel", "history_status", "rollout"]
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History
 
 
 @dataclass(frozen=True)
-class RolloutResult:
+class RolloutResults:
     """Forecast paths of every arm under its action plan.
 
     Attributes
@@ -211,7 +211,7 @@ def rollout(
     stop_below: float | None = None,
     *,
     keep_paths: bool = True,
-) -> RolloutResult:
+) -> RolloutResults:
     """Iterated multi-step forecasts for all arms at once under per-arm action plans.
 
     Each step makes one ``predict`` call on an (n_active_arms, n_columns) matrix, feeds the
@@ -237,7 +237,7 @@ def rollout(
 
     Returns
     -------
-    RolloutResult
+    RolloutResults
 
     Raises
     ------
@@ -288,7 +288,7 @@ def rollout(
             stopped[active[below]] = j + 1
             keep = ~below
             active, S, A, step = active[keep], S[keep], A[keep], step[keep]
-    return RolloutResult(paths, stopped, np.asarray(hist.arms))
+    return RolloutResults(paths, stopped, np.asarray(hist.arms))
 
 
 def _compiled(forecaster: NextStateForecaster) -> tuple[Any, ...] | None:
@@ -322,7 +322,7 @@ def _compiled(forecaster: NextStateForecaster) -> tuple[Any, ...] | None:
 
 def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], hist: History,
                       plan: np.ndarray, stop_below: float | None,
-                      keep_paths: bool) -> RolloutResult:
+                      keep_paths: bool) -> RolloutResults:
     """:func:`rollout` in one compiled pass over the arms (the same bits as the loop)."""
     layout = forecaster.layout_
     n, horizon = plan.shape
@@ -336,4 +336,4 @@ def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], h
                  np.asarray(hist.step, dtype=float), layout.action_history, layout.step_index,
                  forecaster.target == "change", bool(forecaster.clip),
                  np.nan if stop_below is None else float(stop_below), paths, stopped, *model)
-    return RolloutResult(paths, stopped, np.asarray(hist.arms))
+    return RolloutResults(paths, stopped, np.asarray(hist.arms))

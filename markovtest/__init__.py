@@ -13,8 +13,8 @@ from .counts import TransitionCounts, transition_counts
 from .discretize import discretize
 from .exceptions import SparseTableWarning
 from .heldout import heldout_loglik
-from .homogeneity import HomogeneityResult, homogeneity_test
-from .order import MarkovTestResult, OrderSelectionResults, markov_test, select_order
+from .homogeneity import HomogeneityResults, homogeneity_test
+from .order import MarkovTestResults, OrderSelectionResults, markov_test, select_order
 from .panel import Panel, as_panel
 
 try:
@@ -24,9 +24,9 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 
 __all__ = [
     "ARXOrderResults",
-    "HomogeneityResult",
+    "HomogeneityResults",
     "MarkovChainResults",
-    "MarkovTestResult",
+    "MarkovTestResults",
     "OrderSelectionResults",
     "SparseTableWarning",
     "Panel",

@@ -17,13 +17,13 @@ from .exceptions import SparseTableWarning
 from .order import COCHRAN_MIN, COCHRAN_SHARE
 from .panel import _show, as_panel
 
-__all__ = ["HomogeneityResult", "homogeneity_test"]
+__all__ = ["HomogeneityResults", "homogeneity_test"]
 
 _METHODS = ("g2", "pearson", "permutation", "bootstrap")
 
 
 @dataclass(frozen=True)
-class HomogeneityResult:
+class HomogeneityResults:
     """Result of a test that several groups of arms share one order-h chain.
 
     Attributes
@@ -166,7 +166,7 @@ def homogeneity_test(
     n_boot: int = 999,
     statistic: str = "g2",
     random_state: Any = None,
-) -> HomogeneityResult:
+) -> HomogeneityResults:
     """Test that groups of arms follow one order-h Markov chain (Anderson & Goodman 1957).
 
     For every order-h context ``c`` (with the action, as ``action_context`` says) the
@@ -217,7 +217,7 @@ def homogeneity_test(
 
     Returns
     -------
-    HomogeneityResult
+    HomogeneityResults
 
     Raises
     ------
@@ -305,7 +305,7 @@ def homogeneity_test(
                 f"expected counts are below 5 (smallest {e_min:.2g}), failing Cochran's rule, "
                 f"so the asymptotic p-value of {method!r} is unreliable; use "
                 f"method={alternative}", SparseTableWarning, stacklevel=2)
-        return HomogeneityResult(value, df, pval, method, order, len(cells), n_groups,
+        return HomogeneityResults(value, df, pval, method, order, len(cells), n_groups,
                                  parameters, method, 0, small, e_min)
     if isinstance(n_boot, bool) or not isinstance(n_boot, (int, np.integer)) or n_boot < 1:
         raise ValueError(f"n_boot must be a positive integer; got {n_boot!r}")
@@ -331,5 +331,5 @@ def homogeneity_test(
             boot[b] = _statistics(group, buf[:n], enc.k)[pick]
     # a relative tolerance keeps replicates equal to the observed value counted as >=
     pval = (1 + int(np.sum(boot >= t_obs * (1 - 1e-10)))) / (n_boot + 1)
-    return HomogeneityResult(t_obs, df, pval, method, order, len(cells), n_groups, parameters,
+    return HomogeneityResults(t_obs, df, pval, method, order, len(cells), n_groups, parameters,
                              statistic, int(n_boot), small, e_min, boot)

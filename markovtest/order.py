@@ -26,7 +26,7 @@ from .counts import (
 from .exceptions import SparseTableWarning
 from .heldout import check_alpha, cv_loglik
 
-__all__ = ["MarkovTestResult", "OrderSelectionResults", "markov_test", "select_order"]
+__all__ = ["MarkovTestResults", "OrderSelectionResults", "markov_test", "select_order"]
 
 
 METHODS = ("auto", "g2", "pearson", "conditional", "bootstrap")
@@ -238,7 +238,7 @@ def sparse_message(orders: list[str], method: str) -> str:
 
 
 @dataclass(frozen=True)
-class MarkovTestResult:
+class MarkovTestResults:
     """Result of a test of Markov order h against order h+1.
 
     Attributes
@@ -327,7 +327,7 @@ def markov_test(
     n_boot: int = 999,
     statistic: BootstrapStatistic = "g2",
     random_state: Any = None,
-) -> MarkovTestResult:
+) -> MarkovTestResults:
     """Test a Markov chain of order h against order h+1 (Anderson & Goodman 1957).
 
     Both orders are fitted on the same targets: every (h+2)-window of every trajectory
@@ -379,7 +379,7 @@ def markov_test(
 
     Returns
     -------
-    MarkovTestResult
+    MarkovTestResults
 
     Raises
     ------
@@ -444,7 +444,7 @@ def markov_test(
                       SparseTableWarning, stacklevel=2)
     out = run_test(enc, high, start, st, order, method, statistic, parameters, n_boot,
                    mc_generator(random_state))
-    return MarkovTestResult(out.statistic, st.df, out.pvalue, out.method, order, st.nobs,
+    return MarkovTestResults(out.statistic, st.df, out.pvalue, out.method, order, st.nobs,
                             parameters, 0 if out.boot is None else n_boot,
                             st.small_expected, st.min_expected, st.sparse, out.boot)
 

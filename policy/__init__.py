@@ -25,7 +25,7 @@ from .synthetic import (
     simulate_agents,
 )
 from .tari import TARIIndex, select_top, tari_index
-from .whittle import WhittleResult, whittle_index
+from .whittle import WhittleResults, whittle_index
 
 __all__ = [
     "AGENT_TYPES",
@@ -47,7 +47,7 @@ __all__ = [
     "TARIOraclePolicy",
     "TARIPolicy",
     "WhittlePolicy",
-    "WhittleResult",
+    "WhittleResults",
     "evaluate",
     "feature_columns",
     "fit_deployment",

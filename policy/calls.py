@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from sklearn.utils.validation import check_is_fitted
 
 from forecast import NextStateForecaster
 from forecast.rollout import History, _window_rows
@@ -182,8 +183,7 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
     2    2  fewer than 3 consecutive observed states endin...
     3    3  fewer than 3 consecutive observed states endin...
     """
-    if not hasattr(model, "layout_"):
-        raise ValueError("the forecaster is not fitted; call fit first")
+    check_is_fitted(model, "layout_")
     states, actions, last, reason, arms = _window_rows(model, panel)
     reason = reason.copy()
     if max_age is not None:

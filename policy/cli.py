@@ -240,7 +240,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
     names = [s.strip() for s in args.policies.split(",") if s.strip()]
     res = simulate(names, n_arms=args.arms, budget=args.budget, horizon=args.horizon,
-                   runs=args.runs, seed=args.seed, n_train=args.train,
+                   runs=args.runs, random_state=args.seed, n_train=args.train,
                    progress=not args.no_progress, **_configs(args))
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -285,17 +285,17 @@ def _reproduce(args: argparse.Namespace) -> int:
             from .engine import dask_client
 
             extra["client"] = stack.enter_context(dask_client(args.scheduler))
-        res, grid = reproduction(runs=args.runs, seed=args.seed, grid=not args.no_grid,
+        res, grid = reproduction(runs=args.runs, random_state=args.seed, grid=not args.no_grid,
                                  progress=not args.no_progress, n_jobs=n_jobs, **extra)
         out = Path(args.output_dir)
         text = write_report(res, out)
         if grid:
             text += "\n" + write_grid(grid, out)
         if args.sensitivity:
-            tab = sensitivity(runs=args.sensitivity_runs or args.runs, seed=args.seed,
+            tab = sensitivity(runs=args.sensitivity_runs or args.runs, random_state=args.seed,
                               progress=not args.no_progress, n_jobs=n_jobs, **extra)
             text += "\n" + write_sensitivity(tab, out)
-        (out / "report.md").write_text(text)
+        write_file(out / "report.md", lambda tmp: tmp.write_text(text))
     _say(text)
     where = "on Dask" if args.engine == "dask" else f"with {args.n_jobs} process(es)"
     _say(f"{time.perf_counter() - t0:.0f} s {where}")

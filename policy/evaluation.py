@@ -449,7 +449,7 @@ def evaluate(
     test_fraction: float = 0.2,
     start: int | None = None,
     runs: int = 10,
-    seed: int = 0,
+    random_state: int = 0,
     gaps: Gaps = "exclude",
     critical: CriticalRule | None = None,
     scale: StateScale | None = None,
@@ -489,7 +489,10 @@ def evaluate(
     test_fraction : float, default=0.2
     start : int, optional
         Recorded steps given as input (default ``history``).
-    runs, seed : int
+    runs : int
+        Independent replays.
+    random_state : int, default=0
+        Seed of the split, the forecasters and the replays.
     gaps : {"exclude", "model"}, default="exclude"
         Test arms with a gap in their record are left out (listed in ``excluded``), or
         their gaps are filled by the counterfactual model.
@@ -538,8 +541,9 @@ def evaluate(
     start = history if start is None else start
     feats = (features,) if isinstance(features, str) else tuple(features)
     built = [make_policy(n, model, history=history, features=feats, threshold=threshold,
-                         horizon=horizon, seed=seed) for n in names]
-    train, test = split_arms(panel, (1 - test_fraction, test_fraction), random_state=seed)
+                         horizon=horizon, random_state=random_state) for n in names]
+    train, test = split_arms(panel, (1 - test_fraction, test_fraction),
+                             random_state=random_state)
     if start < history:
         raise ValueError(f"start ({start}) must be at least the history ({history})")
     usable = check_replayable(test, start, gaps)
@@ -552,7 +556,7 @@ def evaluate(
                          "(use gaps='model' to fill gaps with the counterfactual model)")
     test = test.subset(usable)
     k = resolve_budget(budget, test.n_arms)
-    counterfactual = make_forecaster(model, history, feats, seed).fit(panel)
+    counterfactual = make_forecaster(model, history, feats, random_state).fit(panel)
     for pol in built:
         pol.fit(train)
     traces: dict[str, list[ReplayTrace]] = {pol.name: [] for pol in built}
@@ -563,7 +567,7 @@ def evaluate(
 
         iterator = tqdm(jobs, desc=f"replays ({runs} runs x {len(built)} policies)",
                         unit="replay")
-    args = (test, counterfactual, k, start, method, gaps, seed)
+    args = (test, counterfactual, k, start, method, gaps, random_state)
     if n_jobs == 1:
         done = [_replay_run(pol, r, *args) for r, pol in iterator]
     else:
@@ -574,8 +578,8 @@ def evaluate(
     for (_, pol), trace in zip(jobs, done, strict=True):
         traces[pol.name].append(trace)
     rule = critical or CriticalRule()
-    settings = {"method": method, "budget": k, "runs": runs, "seed": seed, "model": model,
-                "history": history, "threshold": threshold, "train_arms": train.n_arms,
-                "test_arms": test.n_arms, "gaps": gaps}
+    settings = {"method": method, "budget": k, "runs": runs, "seed": random_state,
+                "model": model, "history": history, "threshold": threshold,
+                "train_arms": train.n_arms, "test_arms": test.n_arms, "gaps": gaps}
     return EvaluationResults(traces, threshold, scale or StateScale(), rule.mask(test, threshold),
                              test.arms, test.times, settings, excluded)

@@ -482,7 +482,7 @@ POLICY_NAMES = ("tari", "tari-oracle", "whittle", "myopic", "round-robin", "rand
 def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
                 features: tuple[str, ...] = (), threshold: float = 0.25, horizon: int = 52,
                 bins: int | None = None, whittle_history: int = 1, cooldown: int = 0,
-                seed: int = 0) -> Policy:
+                random_state: int = 0) -> Policy:
     """A policy by name: the one factory of the command line, the evaluation and the
     reproduction.
 
@@ -492,7 +492,7 @@ def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
         One of ``policy.policies.POLICY_NAMES`` (case-insensitive).
     forecaster : {"arx", "gbm", "knn"} or NextStateForecaster, default="knn"
         TARI's and myopic's forecaster: a model name (built with ``history``, ``features``
-        and ``seed``) or an unfitted forecaster (cloned, so policies never share one).
+        and ``random_state``) or an unfitted forecaster (cloned, so policies never share one).
     history : int, default=7
         The forecaster's history (when given by name).
     features : tuple of str, default=()
@@ -502,7 +502,7 @@ def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
     bins, whittle_history : int
         The Whittle baseline's state space (binary at ``threshold`` when ``bins`` is None).
     cooldown : int, default=0
-    seed : int, default=0
+    random_state : int, default=0
         Seed of the gbm model and of the Whittle k-means.
 
     Returns
@@ -533,7 +533,7 @@ def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
         if isinstance(forecaster, str):
             from .deployment import make_forecaster
 
-            return make_forecaster(forecaster, history, feats, seed)
+            return make_forecaster(forecaster, history, feats, random_state)
         return clone(forecaster)
 
     if key == "tari":
@@ -544,7 +544,7 @@ def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
         return MyopicPolicy(model(), cooldown=cooldown)
     if key == "whittle":
         return WhittlePolicy(threshold=threshold, bins=bins, history=whittle_history,
-                             features=feats, cooldown=cooldown, random_state=seed)
+                             features=feats, cooldown=cooldown, random_state=random_state)
     simple = {"round-robin": RoundRobinPolicy, "random": RandomPolicy,
               "control": ControlPolicy}
     if key not in simple:

@@ -9,6 +9,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from markovtest._files import write_file
+
 from .evaluation import markdown_table
 from .policies import MyopicPolicy, Policy, make_policy
 from .simulation import SimulationResults, simulate, simulate_grid, synthetic_forecaster
@@ -92,7 +94,7 @@ def policies(features: tuple[str, ...] = FEATURES, horizon: int = 52,
     return out
 
 
-def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9,
+def main_comparison(runs: int = 10, random_state: int = 0, n_arms: int = 90, budget: int = 9,
                     progress: bool = False, n_jobs: int = 1, forecaster: Any = "gbm",
                     **kwargs: Any) -> SimulationResults:
     """The N = 90, k = 9 experiment with every baseline and Whittle variant in one run.
@@ -104,12 +106,12 @@ def main_comparison(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int
     >>> sorted(res.engagement)[:3]
     ['TARI', 'TARI-oracle', 'Whittle']
     """
-    main, _ = reproduction(runs, seed, progress=progress, n_jobs=n_jobs, grid=False,
+    main, _ = reproduction(runs, random_state, progress=progress, n_jobs=n_jobs, grid=False,
                            main_cell=(n_arms, budget), forecaster=forecaster, **kwargs)
     return main
 
 
-def reproduction(runs: int = 10, seed: int = 0, progress: bool = False, n_jobs: int = 1,
+def reproduction(runs: int = 10, random_state: int = 0, progress: bool = False, n_jobs: int = 1,
                  grid: bool = True, main_cell: tuple[int, int] = (90, 9),
                  forecaster: Any = "gbm", **kwargs: Any
                  ) -> tuple[SimulationResults, dict[str, pd.DataFrame]]:
@@ -118,7 +120,7 @@ def reproduction(runs: int = 10, seed: int = 0, progress: bool = False, n_jobs: 
     One simulation fits every policy once per run and runs each cell on it: the main cell
     with every policy, the grid's other cells with TARI and the binary Whittle policy.
     Each cell's numbers are those a separate :func:`policy.simulate` call with the same
-    seed gives.
+    ``random_state`` gives.
 
     Returns
     -------
@@ -141,19 +143,19 @@ def reproduction(runs: int = 10, seed: int = 0, progress: bool = False, n_jobs: 
         cells += [(n, k, ("TARI", "Whittle")) for n, k in dict.fromkeys(GRID["arms"]
                                                                         + GRID["budget"])
                   if (n, k) != main_cell]
-    out = simulate_grid(pols, cells, runs=runs, seed=seed, progress=progress, n_jobs=n_jobs,
-                        **kwargs)
+    out = simulate_grid(pols, cells, runs=runs, random_state=random_state, progress=progress,
+                        n_jobs=n_jobs, **kwargs)
     name = forecaster if isinstance(forecaster, str) else repr(forecaster)
     for res in out.values():
         res.settings["forecaster"] = name
     main = out[main_cell]
     tables: dict[str, pd.DataFrame] = {}
     if grid:
-        tables = grid_comparison(runs, seed, cells=out)
+        tables = grid_comparison(runs, random_state, cells=out)
     return main, tables
 
 
-def grid_comparison(runs: int = 10, seed: int = 0, progress: bool = False, n_jobs: int = 1,
+def grid_comparison(runs: int = 10, random_state: int = 0, progress: bool = False, n_jobs: int = 1,
                     main: SimulationResults | None = None,
                     cells: dict[tuple[int, int], SimulationResults] | None = None,
                     **kwargs: Any) -> dict[str, pd.DataFrame]:
@@ -176,7 +178,8 @@ def grid_comparison(runs: int = 10, seed: int = 0, progress: bool = False, n_job
     if missing:
         pols = {name: p for name, p in policies(oracle=False).items()
                 if name in ("TARI", "Whittle")}
-        have.update(simulate_grid(pols, missing, runs=runs, seed=seed, progress=progress,
+        have.update(simulate_grid(pols, missing, runs=runs, random_state=random_state,
+                                  progress=progress,
                                   n_jobs=n_jobs, **kwargs))
     out = {}
     for name, grid in GRID.items():
@@ -204,7 +207,7 @@ SENSITIVITY: dict[str, dict[str, Any]] = {
 SENSITIVITY_POLICIES = ("TARI", "Whittle", "myopic", "round-robin", "random", "control")
 
 
-def sensitivity(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9,
+def sensitivity(runs: int = 10, random_state: int = 0, n_arms: int = 90, budget: int = 9,
                 progress: bool = False, n_jobs: int = 1, readings: dict[str, dict[str, Any]]
                 | None = None, **kwargs: Any) -> pd.DataFrame:
     """The main table under each reading of ``SENSITIVITY`` toggled one at a time.
@@ -234,8 +237,9 @@ def sensitivity(runs: int = 10, seed: int = 0, n_arms: int = 90, budget: int = 9
             feats = feature_columns(change.get("train_config"))
             pols = policies(feats, forecaster=forecaster, oracle=False)
             pols = {k: pols[k] for k in SENSITIVITY_POLICIES}
-            res = simulate(pols, n_arms=n_arms, budget=budget, runs=runs, seed=seed,
-                           progress=progress, n_jobs=n_jobs, **kwargs, **change)
+            res = simulate(pols, n_arms=n_arms, budget=budget, runs=runs,
+                           random_state=random_state, progress=progress, n_jobs=n_jobs,
+                           **kwargs, **change)
             if not change and forecaster == "gbm":
                 base = res
         imp = res.improvement("TARI", how=how)
@@ -336,7 +340,8 @@ def effect_error(forecaster: Any, agents: Any, panel: Any, t: int = 20,
     return float(np.mean(np.abs((f_once - f_never)[keep] - true_gap)))
 
 
-def forecaster_table(models: dict[str, Any] | None = None, runs: int = 3, seed: int = 0,
+def forecaster_table(models: dict[str, Any] | None = None, runs: int = 3,
+                     random_state: int = 0,
                      n_jobs: int = 1, simulate_calls: bool = True) -> pd.DataFrame:
     """Accuracy and decision quality of each forecaster on the paper's protocol.
 
@@ -370,7 +375,8 @@ def forecaster_table(models: dict[str, Any] | None = None, runs: int = 3, seed: 
                "test MAE@1": r_test.mae_1, "test MAE@end": r_test.mae_end,
                "effect error": effect_error(f, data["test_agents"], data["test"])}
         if simulate_calls:
-            res = simulate({"TARI": make_policy("tari", f)}, runs=runs, seed=seed,
+            res = simulate({"TARI": make_policy("tari", f)}, runs=runs,
+                           random_state=random_state,
                            n_jobs=n_jobs)
             row["TARI engagement (%)"] = float(res.curves()["TARI"].mean())
             row["TARI calls on random (%)"] = float(
@@ -449,7 +455,7 @@ def write_grid(tables: dict[str, pd.DataFrame], out: Path) -> str:
     out.mkdir(parents=True, exist_ok=True)
     lines = ["## TARI against the binary Whittle baseline, varying N and k (%)", ""]
     for name, table in tables.items():
-        table.round(1).to_csv(out / f"grid_{name}.csv")
+        write_file(out / f"grid_{name}.csv", table.round(1).to_csv)
         lines += [f"### {name}", "", markdown_table(table), ""]
     return "\n".join(lines)
 
@@ -468,7 +474,7 @@ def write_sensitivity(table: pd.DataFrame, out: Path) -> str:
     | defaults | 40.0 |
     """
     out.mkdir(parents=True, exist_ok=True)
-    table.to_csv(out / "sensitivity.csv")
+    write_file(out / "sensitivity.csv", table.to_csv)
     return "\n".join(["## Sensitivity: the main table under each reading, one at a time", "",
                       markdown_table(table)])
 
@@ -481,24 +487,29 @@ def write_report(res: SimulationResults, out: Path) -> str:
     See ``load_results``.
     """
     out.mkdir(parents=True, exist_ok=True)
-    np.savez(str(out / "engagement_runs.npz"), **res.engagement)  # type: ignore[arg-type]
+    write_file(out / "engagement_runs.npz",
+               lambda tmp: np.savez(str(tmp), **res.engagement))  # type: ignore[arg-type]
     if res.calls:
         arrays = {**{f"calls/{k}": v for k, v in res.calls.items()},
                   **{f"random/{k}": v for k, v in res.random_calls.items()}}
-        np.savez(str(out / "calls_runs.npz"), **arrays)  # type: ignore[arg-type]
-    (out / "settings.json").write_text(json.dumps(res.settings, indent=2) + "\n")
+        write_file(out / "calls_runs.npz",
+                   lambda tmp: np.savez(str(tmp), **arrays))  # type: ignore[arg-type]
+    settings = json.dumps(res.settings, indent=2) + "\n"
+    write_file(out / "settings.json", lambda tmp: tmp.write_text(settings))
     imp = res.improvement("TARI")
     curves = res.curves()
-    curves.to_csv(out / "engagement.csv")
-    imp.round(1).to_csv(out / "improvement.csv")
-    curves.mean().round(1).to_frame("mean engagement (%)").to_csv(out / "mean_engagement.csv")
+    write_file(out / "engagement.csv", curves.to_csv)
+    write_file(out / "improvement.csv", imp.round(1).to_csv)
+    write_file(out / "mean_engagement.csv",
+               curves.mean().round(1).to_frame("mean engagement (%)").to_csv)
     calls = res.calls_on_random().round(1)
-    calls.to_csv(out / "calls_on_random.csv")
+    write_file(out / "calls_on_random.csv", calls.to_csv)
     side = pd.concat([imp.reindex(t.index).join(t.add_prefix("paper "))
                       for t in PAPER.values()])
-    side[~side.index.duplicated()].round(1).to_csv(out / "paper_comparison.csv")
+    write_file(out / "paper_comparison.csv", side[~side.index.duplicated()].round(1).to_csv)
     ax = res.plot()
-    ax.figure.savefig(out / "engagement.png", dpi=110)
+    write_file(out / "engagement.png",
+               lambda tmp: ax.figure.savefig(tmp, dpi=110, format="png"))
     s = res.settings
     lines = [
         "# Synthetic experiments",
@@ -531,5 +542,5 @@ def write_report(res: SimulationResults, out: Path) -> str:
     lines += ["All comparisons:", "", markdown_table(imp), "", PAPER_NOTE, "",
               "![engagement](engagement.png)", ""]
     text = "\n".join(lines)
-    (out / "report.md").write_text(text)
+    write_file(out / "report.md", lambda tmp: tmp.write_text(text))
     return text

@@ -341,7 +341,7 @@ def simulate(
     budget: int = 9,
     horizon: int = 52,
     runs: int = 10,
-    seed: int = 0,
+    random_state: int = 0,
     n_train: int = 1000,
     pad: int = 7,
     threshold: float = 0.25,
@@ -369,8 +369,10 @@ def simulate(
         Names (``tari``, ``tari-oracle``, ``whittle``, ``myopic``, ``round-robin``,
         ``random``, ``control``; built by :func:`policy.make_policy` with the agents'
         feature columns) or ready policies (refitted every run).
-    n_arms, budget, horizon, runs, seed : int
-        Population, actions per step, steps, independent runs, seed.
+    n_arms, budget, horizon, runs : int
+        Population, actions per step, steps, independent runs.
+    random_state : int, default=0
+        Seed of every run's populations, histories and policies.
     n_train : int, default=1000
         Agents in the training population.
     pad : int, default=7
@@ -436,7 +438,7 @@ def simulate(
             named[pol.name] = pol
     cell = (int(n_arms), int(budget), None)
     label = "given policies" if isinstance(policies, dict) else forecaster
-    return _simulate_cells(named, [cell], runs, seed, n_train, train_config, test_config,
+    return _simulate_cells(named, [cell], runs, random_state, n_train, train_config, test_config,
                            warmup, pad, horizon, threshold, progress, n_jobs, client,
                            label)[(cell[0], cell[1])]
 
@@ -480,7 +482,8 @@ def _simulate_cells(named: dict[str, Policy], cells: Sequence[Cell], runs: int, 
 
 
 def simulate_grid(policies: dict[str, Policy], cells: Sequence[Cell], runs: int = 10,
-                  seed: int = 0, n_train: int = 1000, pad: int = 7, threshold: float = 0.25,
+                  random_state: int = 0, n_train: int = 1000, pad: int = 7,
+                  threshold: float = 0.25,
                   horizon: int = 52, train_config: SyntheticConfig | None = None,
                   test_config: SyntheticConfig | None = None, warmup: Warmup = "passive",
                   progress: bool = False, n_jobs: int = 1, client: Any = None
@@ -489,7 +492,7 @@ def simulate_grid(policies: dict[str, Policy], cells: Sequence[Cell], runs: int 
 
     Each cell ``(n_arms, budget, names)`` runs the policies ``names`` (all when None);
     every cell's results equal those of a separate :func:`~policy.simulate` call with the same
-    seed, which would refit the same policies on the same training population.
+    ``random_state``, which would refit the same policies on the same training population.
 
     Examples
     --------
@@ -505,6 +508,6 @@ def simulate_grid(policies: dict[str, Policy], cells: Sequence[Cell], runs: int 
         check_budget(budget, n_arms)
     train_config = train_config or SyntheticConfig()
     test_config = test_config or SyntheticConfig.test()
-    return _simulate_cells(dict(policies), cells, runs, seed, n_train, train_config,
+    return _simulate_cells(dict(policies), cells, runs, random_state, n_train, train_config,
                            test_config, warmup, pad, horizon, threshold, progress, n_jobs,
                            client, "given policies")

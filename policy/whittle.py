@@ -11,7 +11,7 @@ import numpy as np
 from . import _whittle_kernels as kern
 from .exceptions import NonIndexableWarning
 
-__all__ = ["WhittleResult", "whittle_index"]
+__all__ = ["WhittleResults", "whittle_index"]
 
 # A batch runs on numba's threads only when its work, n_arms * (n**3 + 2000) (the sweep is
 # O(n^3) per arm; 2000 stands for the per-arm overhead), reaches this: about 50 ms of
@@ -29,7 +29,7 @@ def _use_threads(n_arms: int, n_states: int) -> bool:
 
 
 @dataclass(frozen=True)
-class WhittleResult:
+class WhittleResults:
     """Whittle indices of every state of every arm.
 
     Attributes
@@ -94,7 +94,7 @@ def whittle_index(
     discount: float = 0.95,
     method: Literal["exact", "bisection"] = "exact",
     tol: float = 1e-10,
-) -> WhittleResult:
+) -> WhittleResults:
     """Whittle indices of discounted restless arms with a reward on the current state.
 
     For subsidy m, ``Q_m(s, 0) = R(s) + m + discount P0[s] . V`` and
@@ -120,7 +120,7 @@ def whittle_index(
 
     Returns
     -------
-    WhittleResult
+    WhittleResults
 
     Raises
     ------
@@ -157,9 +157,9 @@ def whittle_index(
     if not ok.all():
         warnings.warn(
             f"{int((~ok).sum())} of {ok.size} arm(s) are not indexable; their indices do not "
-            "define a Whittle policy (see WhittleResult.indexable)",
+            "define a Whittle policy (see WhittleResults.indexable)",
             NonIndexableWarning, stacklevel=2,
         )
     if single:
-        return WhittleResult(out[0], bool(ok[0]), method, float(discount))
-    return WhittleResult(out, ok, method, float(discount))
+        return WhittleResults(out[0], bool(ok[0]), method, float(discount))
+    return WhittleResults(out, ok, method, float(discount))

@@ -27,7 +27,7 @@ from policy.evaluation import markdown_table  # noqa: E402
 N, T, START, SEED, RUNS, RATE = 2000, 31, 8, 0, 3, 0.02
 POLICIES = ["tari", "whittle", "round-robin", "random", "control"]
 SETUP = dict(budget=0.02, model="knn", history=START, features=FEATURES,
-             test_fraction=0.2, runs=RUNS, seed=SEED, horizon=26)
+             test_fraction=0.2, runs=RUNS, random_state=SEED, horizon=26)
 
 
 def truth(agents, record_actions, test_rows, pol, k, rng, env_seed):
@@ -62,7 +62,7 @@ def main(out: Path) -> None:
     rows, curves = [], {}
     for name in POLICIES:
         pol = make_policy(name, "knn", history=START, features=FEATURES, threshold=0.25,
-                          horizon=26, seed=SEED).fit(train)
+                          horizon=26, random_state=SEED).fit(train)
         runs = [truth(agents, record_actions, test_rows, copy.deepcopy(pol),  # fresh each run
                       k, np.random.default_rng(np.random.SeedSequence([SEED, r])), env_seed)
                 for r in range(RUNS)]

@@ -58,7 +58,7 @@ def main(out: Path) -> None:
     plt.close(fig)
 
     res = simulate(["tari", "whittle", "myopic", "round-robin", "random", "control"],
-                   n_arms=90, budget=9, horizon=30, runs=3, n_train=600, seed=0)
+                   n_arms=90, budget=9, horizon=30, runs=3, n_train=600, random_state=0)
     text = ["N = 90, k = 9, 30 steps, 3 runs, seed 0, training population 600 agents, "
             "7 passive steps before the first decision, GBM forecaster",
             "", res.curves().mean().round(1).to_frame("mean engagement (%)").to_string(), "",

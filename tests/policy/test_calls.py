@@ -112,3 +112,10 @@ def test_unit_states_are_required(model):
     p = Panel([[5.0, 6.0, 7.0]], actions=[[0, 0, 0]])
     with pytest.raises(ValueError, match=r"\[0, 1\]"):
         score_arms(model, p)
+
+
+def test_score_arms_refuses_an_unfitted_forecaster(now):
+    from sklearn.exceptions import NotFittedError
+
+    with pytest.raises(NotFittedError, match="not fitted"):
+        score_arms(ARXForecaster(history=3), now, horizon=10)

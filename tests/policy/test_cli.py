@@ -61,6 +61,10 @@ def test_reproduce_report_roundtrip(tmp_path):
         res = main_comparison(runs=2, n_arms=12, budget=2, horizon=4, n_train=120)
     text = write_report(res, tmp_path)
     assert "| Whittle h=5 |" in text and "paper mean" in text
+    assert sorted(p.name for p in tmp_path.iterdir()) == [   # no temporary file left behind
+        "calls_on_random.csv", "calls_runs.npz", "engagement.csv", "engagement.png",
+        "engagement_runs.npz", "improvement.csv", "mean_engagement.csv",
+        "paper_comparison.csv", "report.md", "settings.json"]
     back = load_results(tmp_path)
     assert back.settings == res.settings
     for k, v in res.engagement.items():

@@ -89,7 +89,7 @@ def test_unreachable_scheduler(data, tmp_path, capsys):
 def test_simulation_runs_on_dask_equal_one_process(cluster):
     _, client = cluster
     kw = dict(policies=["tari", "random", "control"], n_arms=12, budget=2, horizon=4,
-              runs=3, n_train=100, seed=3)
+              runs=3, n_train=100, random_state=3)
     one = simulate(**kw, n_jobs=1)
     far = simulate(**kw, client=client)
     for name in one.engagement:

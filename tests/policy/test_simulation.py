@@ -196,7 +196,7 @@ def test_grid_cells_equal_separate_simulations():
         return {"TARI": tari, "myopic": MyopicPolicy(tari.forecaster),
                 "random": make_policy("random")}
 
-    kw = {"runs": 2, "seed": 5, "n_train": 60, "horizon": 6}
+    kw = {"runs": 2, "random_state": 5, "n_train": 60, "horizon": 6}
     grid = simulate_grid(pols(), [(15, 2, None), (30, 4, ("TARI",))], **kw)
     for (n, k) in [(15, 2), (30, 4)]:
         alone = simulate(pols(), n_arms=n, budget=k, **kw)

@@ -117,7 +117,7 @@ def test_whittle_policy_model(bins, history, training):
 
 
 def test_compare_policies_is_reproducible():
-    kw = {"n_arms": 12, "budget": 2, "horizon": 6, "runs": 2, "n_train": 120, "seed": 3}
+    kw = {"n_arms": 12, "budget": 2, "horizon": 6, "runs": 2, "n_train": 120, "random_state": 3}
     a = simulate(["tari", "round-robin", "control"], **kw)
     b = simulate(["tari", "round-robin", "control"], **kw)
     for name in a.engagement:
