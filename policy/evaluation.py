@@ -18,7 +18,7 @@ from markovtest._files import atomic_write
 
 from .calls import resolve_budget
 from .deployment import MODELS, make_forecaster
-from .policies import Policy, make_policy
+from .policies import Policy, check_seed, make_policy
 from .replay import Gaps, ReplayTrace, check_replayable, replay
 
 __all__ = ["CriticalRule", "EvaluationResults", "METRICS", "METRIC_UNITS", "evaluate",
@@ -538,6 +538,7 @@ def evaluate(
         raise ValueError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
     if not 0 < test_fraction < 1:
         raise ValueError(f"test_fraction must be in (0, 1); got {test_fraction!r}")
+    random_state = check_seed(random_state)
     start = history if start is None else start
     feats = (features,) if isinstance(features, str) else tuple(features)
     built = [make_policy(n, model, history=history, features=feats, threshold=threshold,

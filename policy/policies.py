@@ -479,6 +479,21 @@ class TARIOraclePolicy(Policy):
 POLICY_NAMES = ("tari", "tari-oracle", "whittle", "myopic", "round-robin", "random", "control")
 
 
+def check_seed(value: Any, name: str = "random_state") -> int:
+    """An integer seed, or a clear error (runs derive one stream each from it).
+
+    Examples
+    --------
+    >>> from policy.policies import check_seed
+    >>> check_seed(3)
+    3
+    """
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+        raise TypeError(f"{name} must be a non-negative integer seed (each run draws its own "
+                        f"stream from it); got {type(value).__name__} {value!r}")
+    return int(value)
+
+
 def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
                 features: tuple[str, ...] = (), threshold: float = 0.25, horizon: int = 52,
                 bins: int | None = None, whittle_history: int = 1, cooldown: int = 0,

@@ -14,7 +14,7 @@ from scipy import stats
 from forecast import NextStateForecaster
 from markovtest import Panel
 
-from .policies import Policy, make_policy
+from .policies import Policy, check_seed, make_policy
 from .synthetic import SyntheticConfig, feature_columns, make_agents, simulate_agents
 from .tari import check_budget
 
@@ -448,6 +448,7 @@ def _simulate_cells(named: dict[str, Policy], cells: Sequence[Cell], runs: int, 
                     test_config: SyntheticConfig, warmup: str, pad: int, horizon: int,
                     threshold: float, progress: bool, n_jobs: int, client: Any,
                     forecaster: Any) -> dict[tuple[int, int], SimulationResults]:
+    seed = check_seed(seed)
     iterator: Any = range(runs)
     if progress:
         from tqdm import tqdm

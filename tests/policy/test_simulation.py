@@ -205,3 +205,15 @@ def test_grid_cells_equal_separate_simulations():
             np.testing.assert_array_equal(grid[(n, k)].random_calls[name],
                                           alone.random_calls[name])
     assert list(grid[(30, 4)].engagement) == ["TARI"]
+
+
+@pytest.mark.parametrize("bad", [np.random.default_rng(0), -1, 2.5, True, "0"])
+def test_random_state_must_be_an_integer_seed(bad):
+    from policy import evaluate, make_agents, simulate_agents
+
+    with pytest.raises(TypeError, match="random_state must be a non-negative integer seed"):
+        simulate(["random", "control"], n_arms=10, budget=1, horizon=3, runs=1, n_train=20,
+                 random_state=bad, progress=False)
+    rec = simulate_agents(make_agents(20, random_state=0), n_steps=12, random_state=0)
+    with pytest.raises(TypeError, match="random_state must be a non-negative integer seed"):
+        evaluate(rec, budget=1, history=4, runs=1, policies=["tari", "random"], random_state=bad)
