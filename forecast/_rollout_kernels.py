@@ -18,6 +18,8 @@ import numpy as np
 
 from markovtest._numba import njit
 
+from ._tree_kernels import tree_row
+
 # the one place that sets the kernels' options (no fastmath: the sums must be numpy's)
 jit = njit(cache=True, nogil=True)
 
@@ -63,25 +65,6 @@ def _linear_row(x, width, coef, intercept, inter_cols, action_col, prod):  # pra
     for k in range(width + ni):
         prod[k] = x[k] * coef[k]
     return pairwise_sum(prod, width + ni) + intercept
-
-
-@jit
-def _trees_row(x, baseline, roots, feature, threshold, left, right, leaf, value,
-               missing_left):  # pragma: no cover - jitted
-    """HistGradientBoostingRegressor.predict of one row: baseline, then each tree's leaf."""
-    raw = 0.0 + baseline
-    for t in range(roots.shape[0]):
-        node = roots[t]
-        while not leaf[node]:
-            v = x[feature[node]]
-            if np.isnan(v):
-                node = left[node] if missing_left[node] else right[node]
-            elif v <= threshold[node]:
-                node = left[node]
-            else:
-                node = right[node]
-        raw += value[node]
-    return raw
 
 
 @jit
@@ -135,8 +118,8 @@ def rollout_rows(states, actions, plan, features, step, action_history, step_ind
             if kind == 0:
                 pred = _linear_row(x, width, coef, intercept, inter_cols, action_col, prod)
             else:
-                pred = _trees_row(x, intercept, roots, feature, threshold, left, right, leaf,
-                                  value, missing_left)
+                pred = tree_row(x, feature, threshold, left, right, leaf, missing_left,
+                                value, roots, intercept)
             if change:
                 pred = pred + x[0]
             if clip:

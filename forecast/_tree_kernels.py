@@ -21,25 +21,32 @@ jit = njit(cache=True, nogil=True)
 
 
 @jit
-def predict_trees(X, feature, threshold, left, right, is_leaf, missing_left, value, roots,
-                  baseline, out):  # pragma: no cover - jitted
-    """Sum of the leaf values of every tree (rooted at ``roots``) plus ``baseline``.
+def tree_row(x, feature, threshold, left, right, is_leaf, missing_left, value, roots,
+             baseline):  # pragma: no cover - jitted
+    """One row's prediction: ``baseline``, then each tree's leaf value, in tree order.
 
     Node arrays are the trees' nodes concatenated (child indices global); a row goes
     left when its value is NaN and ``missing_left``, or when it is ``<= threshold``.
-    Writes into ``out`` (n_rows,).
     """
-    n = X.shape[0]
-    for i in range(n):
-        out[i] = baseline
+    raw = 0.0 + baseline
     for t in range(roots.shape[0]):
-        for i in range(n):
-            node = roots[t]
-            while not is_leaf[node]:
-                x = X[i, feature[node]]
-                if np.isnan(x):
-                    go_left = missing_left[node]
-                else:
-                    go_left = x <= threshold[node]
-                node = left[node] if go_left else right[node]
-            out[i] += value[node]
+        node = roots[t]
+        while not is_leaf[node]:
+            v = x[feature[node]]
+            if np.isnan(v):
+                node = left[node] if missing_left[node] else right[node]
+            elif v <= threshold[node]:
+                node = left[node]
+            else:
+                node = right[node]
+        raw += value[node]
+    return raw
+
+
+@jit
+def predict_trees(X, feature, threshold, left, right, is_leaf, missing_left, value, roots,
+                  baseline, out):  # pragma: no cover - jitted
+    """:func:`tree_row` of every row of ``X``, written into ``out`` (n_rows,)."""
+    for i in range(X.shape[0]):
+        out[i] = tree_row(X[i], feature, threshold, left, right, is_leaf, missing_left,
+                          value, roots, baseline)
