@@ -6,4 +6,20 @@ class DiscretizationWarning(UserWarning):
 
 
 class SparseTableWarning(UserWarning):
-    """An asymptotic chi-square test on tables that fail Cochran's rule (p-values unreliable)."""
+    """An asymptotic chi-square test on tables that fail Cochran's rule (p-values unreliable).
+
+    Raised by the ``"g2"``, ``"pearson"`` and ``"bootstrap"`` methods of
+    :func:`markovtest.markov_test` (and by :func:`markovtest.homogeneity_test`'s asymptotic
+    methods) when more than 20 % of the expected counts are below 5 or one is below 1; the
+    message names the Monte-Carlo method to use instead.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> from markovtest import SparseTableWarning, markov_test
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     _ = markov_test([[0, 1, 1, 0, 1, 0, 0, 1]], order=1, method="g2")
+    >>> any(issubclass(w.category, SparseTableWarning) for w in caught)
+    True
+    """
