@@ -109,12 +109,13 @@ def _pvalue(states, acts, h, method, n_boot, seed):
     return res.pvalue, any("sparse" in str(w.message).lower() for w in caught)
 
 
-def run_tests(states, acts, p, methods, n_boot, seed, high_null=None):
+def run_tests(states, acts, p, methods, n_boot, seed, high_null=None, power=True):
     """p-values (and sparse-table warnings) of p vs p+1 (size) and p-1 vs p (power), or
     with ``high_null`` only of that (true) null against the next order (kind "size high")."""
     out = []
     plan = (("size", p), ("power", p - 1)) if high_null is None else (
         ("size high", high_null),)
+    plan = plan if power else plan[:1]
     for kind, h in plan:
         for m in methods:
             if kind == "power" and m.startswith("bootstrap"):
@@ -124,6 +125,23 @@ def run_tests(states, acts, p, methods, n_boot, seed, high_null=None):
                 out.append({"kind": kind, "h": h, "method": m.replace(":", " "),
                             "pvalue": got[0], "warned": got[1]})
     return out
+
+
+#: Candidate levels of the test criterion, evaluated on the same p-values (``p_vs_max``):
+#: a fixed level, Bonferroni over the max_order tests, and Good's (1982) standardisation
+#: to 100 targets, ``level * sqrt(100 / n)`` (a level that shrinks with n: consistent).
+LEVEL_RULES = {
+    "0.05": lambda n, m: 0.05, "0.01": lambda n, m: 0.01,
+    "bonferroni": lambda n, m: 0.05 / m,
+    "sqrt_n": lambda n, m: min(0.05, 0.05 * np.sqrt(100 / n)),
+}
+
+
+def smallest_kept(table: pd.DataFrame, level: float) -> int:
+    """The smallest h whose test against max_order is not rejected at ``level``."""
+    top = int(table.index.max())
+    return min((h for h in range(top) if not table.loc[h, "p_vs_max"] <= level),
+               default=top)
 
 
 def run_selection(states, acts, max_order, n_boot, seed, cv=5):
@@ -141,6 +159,8 @@ def run_selection(states, acts, max_order, n_boot, seed, cv=5):
         while fwd < max_order and res.table.loc[fwd + 1, "pvalue"] <= LEVEL:
             fwd += 1
         sel["test forward"] = fwd
+        for name, rule in LEVEL_RULES.items():
+            sel[f"test {name}"] = smallest_kept(res.table, rule(res.nobs, max_order))
     return sel
 
 
@@ -159,7 +179,12 @@ def study(args: argparse.Namespace) -> None:
               f"--max-order {args.max_order} --designs {' '.join(args.designs)} --k "
               f"{' '.join(map(str, args.k))} --orders {' '.join(map(str, args.orders))} "
               f"--actions {args.actions} --boot-k {' '.join(map(str, args.boot_k))}"
-              f"{'' if args.high_null is None else f' --high-null {args.high_null}'}; "
+              f"{'' if args.high_null is None else f' --high-null {args.high_null}'}"
+              f"{'' if args.seed_base is None else f' --seed-base {args.seed_base}'}"
+              f"{'' if args.methods is None else ' --methods ' + ' '.join(args.methods)}"
+              f"{' --no-power' if args.no_power else ''}"
+              f"{' --no-selection' if args.no_selection else ''}"
+              f"{' --no-tests' if args.no_tests else ''}; "
               f"reject when p <= 0.05; binomial 95 % band "
               f"around 5 % for {args.reps} panels: [{lo_b / args.reps:.3f}, "
               f"{hi_b / args.reps:.3f}]\n")
@@ -171,20 +196,25 @@ def study(args: argparse.Namespace) -> None:
     t0 = time.perf_counter()
     for ci, (k, p, design, act) in enumerate(cells):
         n_arms, lo, hi = DESIGNS[design]
-        seeds = np.random.SeedSequence([k, p, list(DESIGNS).index(design), int(act)]).spawn(
-            args.reps)
+        entropy = [k, p, list(DESIGNS).index(design), int(act)]
+        # --seed-base: fresh panels (a re-run of a cell on seeds the first study never used)
+        seeds = np.random.SeedSequence(
+            entropy if args.seed_base is None else [args.seed_base, *entropy]).spawn(args.reps)
         tests, sel = [], []
         for ss in seeds:
             rng = np.random.default_rng(ss)
             probs = random_chain(k, p, rng)
             states, acts = simulate_panel(probs, k, p, n_arms, (lo, hi), act, rng)
             seed = int(rng.integers(2**31))
-            use = [m for m in methods if k in args.boot_k or not m.startswith("bootstrap")]
-            tests += run_tests(states, acts, p, use, args.n_boot, seed, args.high_null)
-            if args.high_null is None:
+            use = [m for m in methods if (k in args.boot_k or not m.startswith("bootstrap"))
+                   and (args.methods is None or m in args.methods)]
+            if not args.no_tests:
+                tests += run_tests(states, acts, p, use, args.n_boot, seed, args.high_null,
+                                   not args.no_power)
+            if args.high_null is None and not args.no_selection:
                 sel.append(run_selection(states, acts, args.max_order, args.n_boot_select,
                                          seed))
-        t = pd.DataFrame(tests)
+        t = pd.DataFrame(tests, columns=["kind", "h", "method", "pvalue", "warned"])
         for (kind, m), g in t.groupby(["kind", "method"], sort=False):
             rej = g["pvalue"] <= LEVEL
             quiet = ~g["warned"]
@@ -443,6 +473,14 @@ def main() -> None:
     p.add_argument("--high-null", type=int, metavar="H",
                    help="instead: size of the test of order H against H+1 (true order < H), "
                         "the sparse end of select_order's range; no selection")
+    p.add_argument("--seed-base", type=int, metavar="S",
+                   help="fresh panels: prepend S to every cell's seed entropy")
+    p.add_argument("--methods", nargs="+", metavar="M",
+                   help="run only these methods (g2 pearson bootstrap 'bootstrap:before' "
+                        "conditional auto)")
+    p.add_argument("--no-power", action="store_true", help="size only")
+    p.add_argument("--no-selection", action="store_true", help="tests only")
+    p.add_argument("--no-tests", action="store_true", help="selection only")
     p.add_argument("--issue-check", action="store_true")
     p.add_argument("--tables", action="store_true",
                    help="write the docs' tables from the results of --label")

@@ -8,6 +8,8 @@ ActionContext = Literal["auto", "none", "current", "history"]
 Parameters = Literal["full", "observed", "nonzero"]
 #: Test statistic of :func:`markovtest.markov_test`.
 TestMethod = Literal["auto", "g2", "pearson", "conditional", "bootstrap"]
+#: How select_order's test criterion sets its level from ``level`` and the sample size.
+LevelRule = Literal["fixed", "sqrt_n"]
 #: Statistic simulated by the bootstrap.
 BootstrapStatistic = Literal["g2", "pearson"]
 #: How the state column is interpreted by :meth:`markovtest.Panel.from_frame`.

@@ -19,7 +19,7 @@ from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
 from .homogeneity import homogeneity_test
-from .order import METHODS, OrderSelectionResults, format_table, select_order
+from .order import LEVEL_RULES, METHODS, OrderSelectionResults, format_table, select_order
 from .panel import ADVICE, Panel
 
 __all__ = ["OneLineParser", "at_least", "build_parser", "command_message", "main"]
@@ -43,6 +43,7 @@ MARKOVTEST_NAMES = (
     (r"\bn_boot=(\d+) \(markovtest --n-boot\) is too small for level=",
      r"--n-boot \1 is too small for --level "),
     (r"use n_boot >= ", "use --n-boot >= "),
+    (r"\blevel_rule='(\w+)'", r"--level-rule \1"),
     (r"feature column ('[^']*') varies within an arm; features must be static per arm",
      r"--groups column \1 varies within an arm; each arm must belong to one group"),
 )
@@ -217,7 +218,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "(g2 where Cochran's rule holds, conditional otherwise; default)")
     m.add_argument("--level", type=float, default=0.05, metavar="A",
                    help="level of the test criterion: the smallest order not rejected against "
-                        "H at level A (default 0.05)")
+                        "H at level A (default 0.05), scaled by --level-rule")
+    m.add_argument("--level-rule", choices=list(LEVEL_RULES), default="sqrt_n",
+                   help="sqrt_n (default): test at A x sqrt(100 / n) with n targets (A up to "
+                        "100 targets; Good 1982), so that the criterion is consistent; "
+                        "fixed: test at A whatever n")
     m.add_argument("--n-boot", type=at_least(int, 1), default=999, metavar="B",
                    help="Monte-Carlo replicates of conditional and bootstrap (default 999)")
     m.add_argument("--seed", type=int, default=0,
@@ -318,6 +323,8 @@ def _render(res: OrderSelectionResults, fmt: str,
         "n_arms": res.counts.n_arms, "states": [str(s) for s in res.counts.labels],
         "action_context": res.counts.action_context, "selected": res.selected,
         "method": res.method, "n_boot": res.n_boot, "tests": res.test_description(),
+        "level": res.level, "level_rule": res.level_rule, "test_level": res.test_level,
+        "criterion": res.criterion_description(),
         "warnings": res.warnings, "table": table,
     }
     if hom is not None:
@@ -348,7 +355,7 @@ def run(args: argparse.Namespace) -> int:
                            action_context=args.action_context, parameters=args.parameters,
                            start=args.start, cv=args.cv, alpha=args.alpha,
                            level=args.level, method=args.method, n_boot=args.n_boot,
-                           random_state=args.seed)
+                           random_state=args.seed, level_rule=args.level_rule)
     hom = _homogeneity(panel, res, args) if args.groups else None
     text = _render(res, args.format, hom)
     if args.plot:

@@ -11,7 +11,7 @@ import pandas as pd
 from scipy import special, stats
 
 from . import _count_kernels as kern
-from ._typing import ActionContext, BootstrapStatistic, Parameters, TestMethod
+from ._typing import ActionContext, BootstrapStatistic, LevelRule, Parameters, TestMethod
 from .chain import check_parameters
 from .counts import (
     _MODES,
@@ -37,6 +37,11 @@ WARNED = ("g2", "pearson", "bootstrap")
 COCHRAN_SHARE = 0.2
 #: ... and none below 1.
 COCHRAN_MIN = 1.0
+#: Rules for the level of select_order's test criterion (see :func:`criterion_level`).
+LEVEL_RULES = ("fixed", "sqrt_n")
+#: Good's (1982) reference sample: with ``level_rule="sqrt_n"`` the criterion tests at
+#: ``level`` when there are this many targets and at ``level * sqrt(GOOD_N / n)`` above.
+GOOD_N = 100
 #: Pseudo-count of the null chain simulated by the parametric bootstrap: each order-j row
 #: is shrunk toward its order-(j-1) row with this weight (hierarchical Dirichlet prior).
 BOOT_PRIOR = 10.0
@@ -316,6 +321,34 @@ def mc_generator(random_state: Any) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(random_state).spawn(1)[0])
 
 
+def criterion_level(level: float, level_rule: str, n: int) -> float:
+    """The level at which ``select_order``'s test criterion rejects, for ``n`` targets.
+
+    ``"fixed"``: ``level``. ``"sqrt_n"``: ``level * min(1, sqrt(100 / n))``, Good's (1982)
+    standardisation of a tail area to a sample of 100: a level that shrinks with the
+    sample size, as consistent order selection by sequential tests requires (Poetscher
+    1983: the level must go to 0, and more slowly than exponentially in n).
+
+    Examples
+    --------
+    >>> from markovtest.order import criterion_level
+    >>> criterion_level(0.05, "fixed", 10_000), criterion_level(0.05, "sqrt_n", 10_000)
+    (0.05, 0.005)
+    >>> criterion_level(0.05, "sqrt_n", 50)    # never above level
+    0.05
+    """
+    if level_rule == "fixed":
+        return level
+    return level * min(1.0, float(np.sqrt(GOOD_N / n)))
+
+
+def _check_level_rule(level_rule: Any) -> LevelRule:
+    if level_rule not in LEVEL_RULES:
+        raise ValueError(f"level_rule must be one of {', '.join(map(repr, LEVEL_RULES))}; "
+                         f"got {level_rule!r}")
+    return cast(LevelRule, level_rule)
+
+
 def markov_test(
     data: Any,
     order: int = 1,
@@ -548,8 +581,14 @@ class OrderSelectionResults:
         ``cv_rel_nll_improvement``.
     selected : dict
         Order chosen by ``"aic"``, ``"bic"``, ``"test"`` (the smallest h whose test
-        against ``max_order`` is not rejected at ``level``; ``max_order`` if every one
-        is) and ``"cv"`` (largest held-out log-likelihood) when cross-validation was run.
+        against ``max_order`` is not rejected at ``test_level``; ``max_order`` if every
+        one is) and ``"cv"`` (largest held-out log-likelihood) when cross-validation was
+        run.
+    level, level_rule : float, str
+        The arguments of :func:`select_order`.
+    test_level : float
+        The level of the test criterion: :func:`criterion_level` of ``level``,
+        ``level_rule`` and ``nobs``.
     method : str
         Test method asked for (``"auto"`` by default).
     n_boot : int
@@ -577,7 +616,8 @@ class OrderSelectionResults:
     def __init__(self, table: pd.DataFrame, selected: dict[str, int], counts: TransitionCounts,
                  start: int, parameters: str, cv: int | None, level: float,
                  method: str = "auto", n_boot: int = 0,
-                 warnings: list[str] | None = None) -> None:
+                 warnings: list[str] | None = None, level_rule: str = "fixed",
+                 test_level: float | None = None) -> None:
         self.table = table
         self.selected = selected
         self.counts = counts
@@ -586,6 +626,8 @@ class OrderSelectionResults:
         self.parameters = parameters
         self.cv = cv
         self.level = level
+        self.level_rule = level_rule
+        self.test_level = level if test_level is None else test_level
         self.method = method
         self.n_boot = n_boot
         self.warnings = list(warnings or [])
@@ -620,6 +662,7 @@ class OrderSelectionResults:
         if self.cv:
             head.append(f"held-out: {self.cv}-fold by arm, additive smoothing with back-off")
         head.append(self.test_description())
+        head.append(self.criterion_description())
         head += [f"warning: {w}" for w in self.warnings]
         sel = ", ".join(f"{k} {v}" for k, v in self.selected.items())
         return "\n".join([*head, format_table(t), f"selected order: {sel}"])
@@ -644,6 +687,27 @@ class OrderSelectionResults:
                 plural = "s" if len(orders) > 1 else ""
                 parts.append(f"{name} at order{plural} {', '.join(orders)}")
         return f"tests (method {self.method}): " + "; ".join(parts or ["none"])
+
+    def criterion_description(self) -> str:
+        """One line: the rule and the level of ``selected["test"]``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from markovtest import select_order
+        >>> x = np.random.default_rng(0).integers(0, 2, size=2502)
+        >>> select_order(x, max_order=2).criterion_description()
+        'test criterion: smallest h not rejected vs H=2 at level 0.01 = 0.05 x sqrt(100/2500) (sqrt_n)'
+        >>> select_order(x, max_order=2, level_rule="fixed").criterion_description()
+        'test criterion: smallest h not rejected vs H=2 at level 0.05 (level_rule fixed)'
+        """
+        head = (f"test criterion: smallest h not rejected vs H={self.counts.order} at level "
+                f"{self.test_level:.3g}")
+        if self.level_rule == "fixed":
+            return f"{head} (level_rule fixed)"
+        if self.nobs <= GOOD_N:
+            return f"{head} (level_rule sqrt_n: n <= {GOOD_N})"
+        return f"{head} = {self.level:g} x sqrt(100/{self.nobs}) (sqrt_n)"
 
     def plot(self, ax: Any = None) -> Any:
         """Relative NLL improvement over order 1, in-sample and held-out (paper Figure 3).
@@ -710,6 +774,7 @@ def select_order(
     method: TestMethod = "auto",
     n_boot: int = 999,
     random_state: Any = None,
+    level_rule: LevelRule = "sqrt_n",
 ) -> OrderSelectionResults:
     """Score Markov chains of orders 0..max_order on a common sample and select one.
 
@@ -732,11 +797,17 @@ def select_order(
     **The test criterion.** ``selected["test"]`` is the smallest h whose test against
     ``max_order`` (Anderson & Goodman 1957, section 3.4: order h against order H on the
     tables of the order-h contexts, with ``G² = 2 (llf(H) - llf(h))``) is not rejected.
-    The hypotheses "order <= h" are nested, so this step-up sequence needs no
-    multiplicity correction: it selects an order above the true one p only when the test
-    of the true null p against H rejects, with probability at most ``level``. Testing
-    against ``max_order`` rather than h+1 keeps a dependence that skips a lag (s[t] on
-    s[t-2] only) from stopping the search early. Its power is that of a test with many df.
+    The hypotheses "order <= h" are nested, so this fixed sequence needs no multiplicity
+    correction: it selects an order above the true one p only when the test of the true
+    null p against H rejects, with probability at most its level. Testing against
+    ``max_order`` rather than h+1 keeps a dependence that skips a lag (s[t] on s[t-2]
+    only) from stopping the search early. At a fixed level the criterion overshoots on a
+    share ``level`` of data sets however large they are; by default
+    (``level_rule="sqrt_n"``) the level shrinks with the number of targets n, to
+    ``level * sqrt(100 / n)`` (Good 1982; 0.0071 at n = 5,000), which makes the
+    criterion consistent (Poetscher 1983) while its critical values grow far more
+    slowly than BIC's ``df log n``, so it keeps its power on sparse panels with many
+    contexts. :func:`criterion_level` gives the level, ``summary()`` prints it.
 
     Parameters
     ----------
@@ -758,7 +829,9 @@ def select_order(
     alpha : float, default=0.5
         Additive smoothing of the held-out predictions.
     level : float, default=0.05
-        Significance level of the test criterion (rejected when ``p <= level``).
+        Significance level of the test criterion: with ``level_rule="fixed"`` order h is
+        rejected against ``max_order`` when ``p_vs_max <= level``; with ``"sqrt_n"`` when
+        ``p_vs_max <= level * min(1, sqrt(100 / n))`` (``level`` at 100 targets).
     method : {"auto", "g2", "pearson", "conditional", "bootstrap"}, default="auto"
         Method of the ``pvalue`` and ``p_vs_max`` columns (see
         :func:`markov_test`): ``"auto"`` is the asymptotic G² where the tables meet
@@ -768,6 +841,12 @@ def select_order(
         Monte-Carlo replicates per test of the conditional and bootstrap methods.
     random_state : int or numpy.random.Generator, optional
         Seed of the fold assignment and of the Monte-Carlo tests (separate streams).
+    level_rule : {"sqrt_n", "fixed"}, default="sqrt_n"
+        How the test criterion's level follows from ``level`` and the number of targets
+        (see :func:`criterion_level`). On the simulated panels of the user guide's page
+        "How far can you trust the tests?", ``"sqrt_n"`` finds the true order as often as
+        BIC where BIC is right and keeps the test's power where BIC's penalty is too
+        heavy; ``"fixed"`` overshoots on about ``level`` of the data sets.
 
     Returns
     -------
@@ -819,12 +898,21 @@ def select_order(
     alpha = check_alpha(alpha)
     method = _check_method(method)
     n_boot = _check_n_boot(n_boot)
-    if method in ("auto", "conditional", "bootstrap") and 1 / (n_boot + 1) > level:
-        raise ValueError(
-            f"n_boot={n_boot} (markovtest --n-boot) is too small for level={level}: the "
-            f"smallest Monte-Carlo p-value is 1/(n_boot + 1) = {1 / (n_boot + 1):.3g}, so no "
-            f"test could reject; use n_boot >= {int(np.ceil(1 / level)) - 1}"
-        )
+    level_rule = _check_level_rule(level_rule)
+
+    def check_n_boot(test_level: float, n: int, methods: tuple[str, ...]) -> None:
+        if method in methods and 1 / (n_boot + 1) > test_level:
+            scaled = "" if test_level == level else (
+                f" (level_rule='sqrt_n' tests at {test_level:.3g} on {n} targets)")
+            raise ValueError(
+                f"n_boot={n_boot} (markovtest --n-boot) is too small for level={level}"
+                f"{scaled}: the smallest Monte-Carlo p-value is 1/(n_boot + 1) = "
+                f"{1 / (n_boot + 1):.3g}, so no test could reject; use n_boot >= "
+                f"{int(np.ceil(1 / test_level)) - 1}"
+            )
+
+    # before reading the data (the level can only shrink), then at the level for n targets
+    check_n_boot(level, 0, ("auto", "conditional", "bootstrap"))
     enc = encode(data, actions, action_context)
     top = count(enc, max_order, start)
     if top.n_targets == 0:
@@ -832,6 +920,8 @@ def select_order(
             f"no targets: no trajectory has {max_order + 1} consecutive observed states at or "
             f"after index {start}; lower max_order or start"
         )
+    test_level = criterion_level(level, level_rule, top.n_targets)
+    check_n_boot(test_level, top.n_targets, ("conditional", "bootstrap"))
     rng = mc_generator(random_state)
     rows, sparse = [], []
 
@@ -856,10 +946,16 @@ def select_order(
                        p_x2=chi2_sf(st.x2, st.df), small_expected=st.small_expected,
                        method=out.method, pvalue=out.pvalue)
         rows.append(row)
+    criterion_methods: set[str] = set()
     for h in range(max_order - 1):  # h = max_order - 1 against max_order is the last row's
-        rows[h]["p_vs_max"] = test(top, h)[1].pvalue
+        out = test(top, h)[1]
+        rows[h]["p_vs_max"] = out.pvalue
+        criterion_methods.add(out.method)
     if max_order >= 1:
         rows[max_order - 1]["p_vs_max"] = rows[max_order]["pvalue"]
+        criterion_methods.add(rows[max_order]["method"])
+    if criterion_methods & {"conditional", "bootstrap"}:  # "auto" chose a Monte-Carlo test
+        check_n_boot(test_level, top.n_targets, ("auto",))
     table = pd.DataFrame(rows, index=pd.RangeIndex(max_order + 1, name="order"))
     table["df"] = table["df"].astype("Int64") if "df" in table else pd.NA
     for col in ("g2", "x2", "p_g2", "p_x2", "small_expected", "pvalue", "p_vs_max"):
@@ -874,8 +970,8 @@ def select_order(
         table["rel_nll_improvement"] = (table["llf"] - base) / -base if base else np.nan
     selected = {"aic": int(table["aic"].idxmin()), "bic": int(table["bic"].idxmin())}
     # the smallest order whose test against max_order is not rejected (Anderson & Goodman's
-    # test of order h against order H): P(selected > true order) <= level
-    kept = [h for h in range(max_order) if not table.loc[h, "p_vs_max"] <= level]
+    # test of order h against order H): P(selected > true order) <= test_level
+    kept = [h for h in range(max_order) if not table.loc[h, "p_vs_max"] <= test_level]
     selected["test"] = min(kept, default=max_order)
     notes = [sparse_message(sorted(set(sparse)), method)] if sparse else []
     if sparse:
@@ -888,4 +984,4 @@ def select_order(
             table["cv_rel_nll_improvement"] = (cv_llf - cv_llf[1]) / -cv_llf[1]
         selected["cv"] = int(np.argmax(cv_llf))
     return OrderSelectionResults(table, selected, top, start, parameters, cv, level, method,
-                                 n_boot, notes)
+                                 n_boot, notes, level_rule, test_level)

@@ -242,5 +242,6 @@ def test_method_seed_and_sparse_warning(tmp_path, capsys):
     again = json.loads(run(base + ["--format", "json", "--n-boot", "99", "--seed", "4"],
                            capsys)[1])
     assert again["table"] == doc["table"]            # the seed fixes the Monte-Carlo draws
-    code, out, _ = run(base + ["--method", "bootstrap", "--n-boot", "19"], capsys)
+    code, out, _ = run(base + ["--method", "bootstrap", "--n-boot", "19", "--level-rule",
+                               "fixed"], capsys)
     assert code == 0 and "parametric bootstrap (B=19)" in out and "warning: sparse" in out
