@@ -697,7 +697,7 @@ class OrderSelectionResults:
         >>> from markovtest import select_order
         >>> x = np.random.default_rng(0).integers(0, 2, size=2502)
         >>> select_order(x, max_order=2).criterion_description()
-        'test criterion: smallest h not rejected vs H=2 at level 0.01 = 0.05 x sqrt(100/2500) (sqrt_n)'
+        'test criterion: smallest h not rejected vs H=2 at level 0.01 = 0.05 x sqrt(100/2500)'
         >>> select_order(x, max_order=2, level_rule="fixed").criterion_description()
         'test criterion: smallest h not rejected vs H=2 at level 0.05 (level_rule fixed)'
         """
@@ -707,7 +707,7 @@ class OrderSelectionResults:
             return f"{head} (level_rule fixed)"
         if self.nobs <= GOOD_N:
             return f"{head} (level_rule sqrt_n: n <= {GOOD_N})"
-        return f"{head} = {self.level:g} x sqrt(100/{self.nobs}) (sqrt_n)"
+        return f"{head} = {self.level:g} x sqrt(100/{self.nobs})"
 
     def plot(self, ax: Any = None) -> Any:
         """Relative NLL improvement over order 1, in-sample and held-out (paper Figure 3).
