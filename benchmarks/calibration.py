@@ -137,9 +137,15 @@ LEVEL_RULES = {
 }
 
 
-def smallest_kept(table: pd.DataFrame, level: float) -> int:
-    """The smallest h whose test against max_order is not rejected at ``level``."""
+def smallest_kept(table: pd.DataFrame, level: float, with_next: bool = False) -> int:
+    """The smallest h whose test against max_order is not rejected at ``level``; with
+    ``with_next``, the smallest h for which neither the test against max_order nor the
+    test against h+1 rejects at ``level / 2`` (Bonferroni over the two tests of "order
+    <= h")."""
     top = int(table.index.max())
+    if with_next:
+        p = np.minimum(table["p_vs_max"].to_numpy()[:-1], table["pvalue"].to_numpy()[1:])
+        return min((h for h in range(top) if not p[h] <= level / 2), default=top)
     return min((h for h in range(top) if not table.loc[h, "p_vs_max"] <= level),
                default=top)
 
@@ -161,6 +167,9 @@ def run_selection(states, acts, max_order, n_boot, seed, cv=5):
         sel["test forward"] = fwd
         for name, rule in LEVEL_RULES.items():
             sel[f"test {name}"] = smallest_kept(res.table, rule(res.nobs, max_order))
+        for name in ("0.05", "sqrt_n"):
+            sel[f"test {name}+next"] = smallest_kept(
+                res.table, LEVEL_RULES[name](res.nobs, max_order), with_next=True)
     return sel
 
 

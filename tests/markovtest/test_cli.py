@@ -245,3 +245,21 @@ def test_method_seed_and_sparse_warning(tmp_path, capsys):
     code, out, _ = run(base + ["--method", "bootstrap", "--n-boot", "19", "--level-rule",
                                "fixed"], capsys)
     assert code == 0 and "parametric bootstrap (B=19)" in out and "warning: sparse" in out
+
+
+def test_level_rule_flag_json_and_message(tmp_path, capsys):
+    x = np.random.default_rng(27).integers(0, 2, size=2502)
+    path = tmp_path / "long.csv"
+    pd.DataFrame({"id": 1, "t": range(x.size), "s": x}).to_csv(path, index=False)
+    base = [str(path), "--arm", "id", "--time", "t", "--state", "s", "--max-order", "2"]
+    code, out, err = run(base + ["--format", "json"], capsys)
+    doc = json.loads(out)
+    assert code == 0 and doc["level"] == 0.05 and doc["level_rule"] == "sqrt_n"
+    assert doc["test_level"] == pytest.approx(0.01) and doc["selected"]["test"] == 0
+    assert doc["criterion"].endswith("at level 0.01 = 0.05 x sqrt(100/2500)")
+    code, out, err = run(base + ["--format", "json", "--level-rule", "fixed"], capsys)
+    assert json.loads(out)["selected"]["test"] == 2
+    code, out, err = run(base + ["--method", "conditional", "--n-boot", "49"], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert ("--n-boot 49 is too small for --level 0.05 (--level-rule sqrt_n tests at 0.01 on "
+            "2500 targets)") in err and "use --n-boot >= 99" in err

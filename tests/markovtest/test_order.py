@@ -317,3 +317,35 @@ def test_results_types():
     sel = select_order([0, 1, 1, 0, 0, 1, 0, 1], max_order=2)
     assert isinstance(sel.table, pd.DataFrame)
     assert "OrderSelectionResults" in repr(sel)
+
+
+def test_level_rule_sets_the_criterion_level():
+    # independent symbols: orders 0 and 1 are rejected against 2 at 0.05 but not at the
+    # sqrt_n level 0.05 * sqrt(100 / 2500) = 0.01
+    x = np.random.default_rng(27).integers(0, 2, size=2502)
+    fixed = select_order(x, max_order=2, level_rule="fixed")
+    shrunk = select_order(x, max_order=2)
+    p = fixed.table["p_vs_max"]
+    assert 0.01 < p[0] <= 0.05 and 0.01 < p[1] <= 0.05
+    assert (fixed.test_level, fixed.selected["test"]) == (0.05, 2)
+    assert shrunk.level_rule == "sqrt_n" and shrunk.nobs == 2500
+    assert shrunk.test_level == pytest.approx(0.05 * math.sqrt(100 / 2500))
+    assert shrunk.selected["test"] == 0
+    assert shrunk.table.equals(fixed.table)   # the rule changes the level, not the tests
+    assert "at level 0.01 = 0.05 x sqrt(100/2500)" in shrunk.summary()
+    # at most 100 targets the level is the given one
+    assert select_order(x[:102], max_order=2).test_level == 0.05
+    with pytest.raises(ValueError, match="level_rule must be one of 'fixed', 'sqrt_n'"):
+        select_order(x, max_order=2, level_rule="bic")
+
+
+def test_n_boot_must_resolve_the_scaled_level():
+    x = np.random.default_rng(27).integers(0, 2, size=2502)
+    with pytest.raises(ValueError, match=r"n_boot=49 \(markovtest --n-boot\) is too small for "
+                       r"level=0.05 \(level_rule='sqrt_n' tests at 0.01 on 2500 targets\).*"
+                       r"n_boot >= 99"):
+        select_order(x, max_order=2, method="conditional", n_boot=49, random_state=0)
+    # auto on dense tables runs no Monte-Carlo test: B does not matter
+    assert select_order(x, max_order=2, n_boot=49).table["method"].tolist()[1:] == ["g2"] * 2
+    assert select_order(x, max_order=2, method="conditional", n_boot=49, random_state=0,
+                        level_rule="fixed").n_boot == 49
