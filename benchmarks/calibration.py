@@ -404,8 +404,13 @@ def tables(label: str) -> None:
            "size_high_before": high_before, "size_high_after": high_after}
     for crit_set, name in (({"aic": "AIC", "bic": "BIC", "test before": "test", "cv": "CV"},
                             "selection_before"),
-                           ({"aic": "AIC", "bic": "BIC", "test": "test",
-                             "test forward": "forward", "cv": "CV"}, "selection_after")):
+                           ({"aic": "AIC", "bic": "BIC", "test": "test (default)",
+                             "test 0.05": "test at 0.05", "test forward": "forward",
+                             "cv": "CV"}, "selection_after"),
+                           ({"bic": "BIC", "test 0.05": "0.05", "test 0.01": "0.01",
+                             "test bonferroni": "0.05 / 4", "test sqrt_n": "sqrt_n",
+                             "test 0.05+next": "0.05, +next", "test sqrt_n+next":
+                             "sqrt_n, +next"}, "selection_rules")):
         rows = []
         for key, g in sel.groupby(keys, sort=False):
             row = {names[c]: v for c, v in zip(keys, key, strict=True)}
@@ -437,17 +442,41 @@ def tables(label: str) -> None:
                 ("today's rule picks 5", "test before picks 5"),
                 ("test, forward", "test forward"), ("test, new rule", "test"))},
         })
+    reruns = sorted(RESULTS.glob("calibration_tests_rerun_*.csv"))
+    if reruns:
+        out["rerun"] = rerun_table(t, pd.concat([pd.read_csv(f, comment="#") for f in reruns]))
     for name, df in out.items():
         path = RESULTS / f"calibration_table_{name}.csv"
         df.to_csv(path, index=False)
         print(f"wrote {path}")
 
 
+def rerun_table(first: pd.DataFrame, again: pd.DataFrame) -> pd.DataFrame:
+    """Rejection rates (%) of the cells re-run on fresh panels, beside the first study's."""
+    keys = ["design", "actions", "k", "true_order", "test", "h"]
+    rows = []
+    for key, g in again.groupby(keys, sort=False):
+        f = first.set_index(keys + ["method"])
+        row = {"panel": key[0], "actions": "yes" if key[1] else "no", "k": key[2],
+               "order": key[3], "test": f"{key[5]} vs {key[5] + 1}"}
+        for m in ("auto", "conditional"):
+            r = f.loc[(*key, m)] if (*key, m) in f.index else None
+            row[f"{m}, first"] = "-" if r is None else _pct(r["reject"], int(r["n_panels"]))
+        by = g.set_index("method")
+        for m, col in (("auto", "auto"), ("conditional", "conditional"), ("g2", "G2"),
+                       ("pearson", "X2")):
+            row[f"{col}, re-run"] = _pct(by.loc[m, "reject"], int(by.loc[m, "n_panels"]))
+        row["panels (re-run)"] = int(by["n_panels"].iloc[0])
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def merge(label: str, parts: list[str]) -> None:
     """Concatenate partial runs (e.g. one per design, run in parallel) into one label."""
     for name in ("tests", "selection"):
         paths = [RESULTS / f"calibration_{name}_{part}.csv" for part in parts]
-        headers = [p.open(encoding="utf-8").readline() for p in paths]
+        headers = [line for p in paths for line in p.read_text(encoding="utf-8").splitlines(True)
+                   if line.startswith("#")]
         parts_df = []
         for path in paths:
             try:
@@ -455,12 +484,17 @@ def merge(label: str, parts: list[str]) -> None:
             except pd.errors.EmptyDataError:  # --high-null runs select nothing
                 pass
         df = pd.concat(parts_df, ignore_index=True)
+        # a cell and method run again in a later part replaces the earlier rows
+        key = ["design", "actions", "k", "true_order"] + (
+            ["test", "h", "method"] if name == "tests" else ["criterion"])
+        df = df.drop_duplicates(key, keep="last")
         out = RESULTS / f"calibration_{name}_{label}.csv"
         with open(out, "w", encoding="utf-8") as fh:
             fh.writelines(headers)
             df.to_csv(fh, index=False, float_format="%.4g")
         for p in paths:
-            p.unlink()
+            if p != out:
+                p.unlink()
         print(f"wrote {out}")
 
 
