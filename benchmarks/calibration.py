@@ -475,19 +475,23 @@ def merge(label: str, parts: list[str]) -> None:
     """Concatenate partial runs (e.g. one per design, run in parallel) into one label."""
     for name in ("tests", "selection"):
         paths = [RESULTS / f"calibration_{name}_{part}.csv" for part in parts]
+        paths = [p for p in paths if p.exists()]   # a selection-only run keeps no tests file
         headers = [line for p in paths for line in p.read_text(encoding="utf-8").splitlines(True)
                    if line.startswith("#")]
-        parts_df = []
+        cell = ["design", "actions", "k", "true_order"]
+        # a later part replaces the earlier rows of a (cell, test, method) in the tests, of
+        # a whole cell in the selection (every criterion is computed in one run)
+        key = cell + ["test", "h", "method"] if name == "tests" else cell
+        df = pd.DataFrame()
         for path in paths:
             try:
-                parts_df.append(pd.read_csv(path, comment="#"))
+                part = pd.read_csv(path, comment="#")
             except pd.errors.EmptyDataError:  # --high-null runs select nothing
-                pass
-        df = pd.concat(parts_df, ignore_index=True)
-        # a cell and method run again in a later part replaces the earlier rows
-        key = ["design", "actions", "k", "true_order"] + (
-            ["test", "h", "method"] if name == "tests" else ["criterion"])
-        df = df.drop_duplicates(key, keep="last")
+                continue
+            if len(df):
+                seen = df.set_index(key).index.isin(part.set_index(key).index)
+                df = df[~seen]
+            df = pd.concat([df, part], ignore_index=True)
         out = RESULTS / f"calibration_{name}_{label}.csv"
         with open(out, "w", encoding="utf-8") as fh:
             fh.writelines(headers)
