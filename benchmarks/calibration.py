@@ -440,7 +440,7 @@ def tables(label: str) -> None:
             **{col: (100 * c[key]).round(0) for col, key in (
                 ("AIC", "aic"), ("BIC", "bic"), ("test, today's rule", "test before"),
                 ("today's rule picks 5", "test before picks 5"),
-                ("test, forward", "test forward"), ("test, new rule", "test"))},
+                ("test, forward", "test forward"), ("test at 0.05 (first round)", "test"))},
         })
     reruns = sorted(RESULTS.glob("calibration_tests_rerun_*.csv"))
     if reruns:
