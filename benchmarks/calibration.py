@@ -404,7 +404,7 @@ def tables(label: str) -> None:
            "size_high_before": high_before, "size_high_after": high_after}
     for crit_set, name in (({"aic": "AIC", "bic": "BIC", "test before": "test", "cv": "CV"},
                             "selection_before"),
-                           ({"aic": "AIC", "bic": "BIC", "test": "test (default)",
+                           ({"aic": "AIC", "bic": "BIC", "test sqrt_n": "test (default)",
                              "test 0.05": "test at 0.05", "test forward": "forward",
                              "cv": "CV"}, "selection_after"),
                            ({"bic": "BIC", "test 0.05": "0.05", "test 0.01": "0.01",
