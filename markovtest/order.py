@@ -838,7 +838,9 @@ def select_order(
         Cochran's rule and the Monte-Carlo conditional test elsewhere. ``"g2"``,
         ``"pearson"`` and ``"bootstrap"`` warn on sparse tables.
     n_boot : int, default=999
-        Monte-Carlo replicates per test of the conditional and bootstrap methods.
+        Monte-Carlo replicates per test of the conditional and bootstrap methods. When a
+        Monte-Carlo test enters the test criterion, ``1 / (n_boot + 1)`` must not exceed
+        its level (999 resolves ``level_rule="sqrt_n"`` up to 250,000 targets).
     random_state : int or numpy.random.Generator, optional
         Seed of the fold assignment and of the Monte-Carlo tests (separate streams).
     level_rule : {"sqrt_n", "fixed"}, default="sqrt_n"
@@ -855,7 +857,8 @@ def select_order(
     Raises
     ------
     ValueError
-        If no trajectory is longer than ``start``, or an argument is invalid.
+        If no trajectory is longer than ``start``, an argument is invalid, or ``n_boot``
+        is too small for the level of a Monte-Carlo test in the criterion.
 
     Warns
     -----
