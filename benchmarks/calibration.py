@@ -355,9 +355,16 @@ def _pct(rate: float, n: int, check: bool = True) -> str:
 
 def tables(label: str) -> None:
     """The docs' tables (plain CSV, read by the page's csv-table directives)."""
-    t = pd.read_csv(RESULTS / f"calibration_tests_{label}.csv", comment="#")
-    sel = pd.read_csv(RESULTS / f"calibration_selection_{label}.csv", comment="#")
     keys = ["design", "actions", "k", "true_order"]
+
+    def cells_in_order(df: pd.DataFrame) -> pd.DataFrame:  # sparse panels first
+        rank = df["design"].map({"sparse": 0, "dense": 1})
+        return df.assign(_rank=rank).sort_values(["_rank", *keys[1:]], kind="stable").drop(
+            columns="_rank")
+
+    t = cells_in_order(pd.read_csv(RESULTS / f"calibration_tests_{label}.csv", comment="#"))
+    sel = cells_in_order(pd.read_csv(RESULTS / f"calibration_selection_{label}.csv",
+                                     comment="#"))
     names = {"design": "panel", "actions": "actions", "k": "k", "true_order": "order"}
 
     def wide(df, kind, cols, unwarned=()):
@@ -417,7 +424,7 @@ def tables(label: str) -> None:
             row["actions"] = "yes" if row["actions"] else "no"
             by = g.set_index("criterion")
             for c, col in crit_set.items():
-                row[col] = f"{100 * by.loc[c, 'correct']:.0f}" if c in by.index else "-"
+                row[col] = f"{100 * by.loc[c, 'correct']:.1f}" if c in by.index else "-"
             rows.append(row)
         out[name] = pd.DataFrame(rows)
     if (RESULTS / "calibration_causes.csv").exists():
