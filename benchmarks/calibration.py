@@ -409,6 +409,18 @@ def tables(label: str) -> None:
                       unwarned=[("% warned (G2)", "g2")])
     out = {"size_before": before, "size_after": after, "power": power,
            "size_high_before": high_before, "size_high_after": high_after}
+    big = [RESULTS / f"calibration_tests_t1000{part}.csv" for part in ("", "_high")]
+    if all(p.exists() for p in big):  # every cell again on 1,000 panels (the first 200 shared)
+        t1 = cells_in_order(pd.concat([pd.read_csv(p, comment="#") for p in big]))
+        cols = {"auto (default)": ("auto", False), "conditional": ("conditional", False),
+                "G2 unwarned": ("g2", True), "X2 unwarned": ("pearson", True),
+                "G2 all": ("g2", False), "X2 all": ("pearson", False)}
+        out["size_1000"] = wide(t1, "size", cols, unwarned=[("% warned (G2)", "g2")])
+        out["size_high_1000"] = wide(t1, "size high", cols,
+                                     unwarned=[("% warned (G2)", "g2")])
+        out["power_1000"] = wide(t1, "power", {"auto (default)": ("auto", False),
+                                              "conditional": ("conditional", False),
+                                              "G2": ("g2", False), "X2": ("pearson", False)})
     for crit_set, name in (({"aic": "AIC", "bic": "BIC", "test before": "test", "cv": "CV"},
                             "selection_before"),
                            ({"aic": "AIC", "bic": "BIC", "test sqrt_n": "test (default)",
