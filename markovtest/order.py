@@ -37,7 +37,7 @@ WARNED = ("g2", "pearson", "bootstrap")
 COCHRAN_SHARE = 0.2
 #: ... and none below 1.
 COCHRAN_MIN = 1.0
-#: Rules for the level of select_order's test criterion (see :func:`criterion_level`).
+#: Rules for the level of select_order's test criterion (see ``markovtest.order.criterion_level``).
 LEVEL_RULES = ("fixed", "sqrt_n")
 #: Good's (1982) reference sample: with ``level_rule="sqrt_n"`` the criterion tests at
 #: ``level`` when there are this many targets and at ``level * sqrt(GOOD_N / n)`` above.
@@ -587,7 +587,7 @@ class OrderSelectionResults:
     level, level_rule : float, str
         The arguments of :func:`select_order`.
     test_level : float
-        The level of the test criterion: :func:`criterion_level` of ``level``,
+        The level of the test criterion: ``markovtest.order.criterion_level`` of ``level``,
         ``level_rule`` and ``nobs``.
     method : str
         Test method asked for (``"auto"`` by default).
@@ -807,7 +807,7 @@ def select_order(
     ``level * sqrt(100 / n)`` (Good 1982; 0.0071 at n = 5,000), which makes the
     criterion consistent (Poetscher 1983) while its critical values grow far more
     slowly than BIC's ``df log n``, so it keeps its power on sparse panels with many
-    contexts. :func:`criterion_level` gives the level, ``summary()`` prints it.
+    contexts. ``markovtest.order.criterion_level`` gives the level, ``summary()`` prints it.
 
     Parameters
     ----------
@@ -845,7 +845,7 @@ def select_order(
         Seed of the fold assignment and of the Monte-Carlo tests (separate streams).
     level_rule : {"sqrt_n", "fixed"}, default="sqrt_n"
         How the test criterion's level follows from ``level`` and the number of targets
-        (see :func:`criterion_level`). On the simulated panels of the user guide's page
+        (see ``markovtest.order.criterion_level``). On the simulated panels of the user guide's page
         "How far can you trust the tests?", ``"sqrt_n"`` finds the true order as often as
         BIC where BIC is right and keeps the test's power where BIC's penalty is too
         heavy; ``"fixed"`` overshoots on about ``level`` of the data sets.
