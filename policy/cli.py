@@ -246,22 +246,28 @@ def _simulate(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     with_tari = "TARI" in res.engagement and len(res.engagement) > 1
     imp = res.improvement(how=args.metric).round(1) if with_tari else None
-    names = ["engagement.csv", "engagement.png"] + (["improvement.csv"] if with_tari else [])
+    diff = res.difference().round(1) if with_tari else None
+    names = ["engagement.csv", "engagement.png"] + (["improvement.csv", "difference.csv"]
+                                                    if with_tari else [])
     with atomic_write(*(out / n for n in names)) as tmps:
         res.curves().to_csv(tmps[0])
         res.plot().figure.savefig(tmps[1], dpi=110, format="png")
-        if imp is not None:
+        if imp is not None and diff is not None:
             imp.to_csv(tmps[2])
+            diff.to_csv(tmps[3])
     _say(f"mean engagement (% of non-random arms), N={args.arms}, k={args.budget}, "
          f"{args.runs} runs, seed {args.seed}, warm-up {args.warmup}, feature "
          f"{args.feature}, forecaster {args.forecaster}:")
     _say(res.curves().mean().round(1).to_string())
     _say("\nactions per run, and on random agents:")
     _say(res.calls_on_random().round(1).to_string())
-    if imp is not None:
+    if imp is not None and diff is not None:
         _say(f"\nrelative improvement of TARI (%, metric {args.metric!r}, 95 % t interval "
-             "over runs):")
+             "over runs; 'steps' used, NaN interval where undefined):")
         _say(imp.to_string())
+        _say("\nabsolute difference of TARI (percentage points of engaged arms, mean over "
+             "steps, paired 95 % t interval over runs):")
+        _say(diff.to_string())
     _say("\n" + _written(out, names))
     return 0
 

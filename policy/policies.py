@@ -119,6 +119,10 @@ class TARIPolicy(_ForecastingPolicy):
         An arm called within the last ``cooldown`` steps is not called again (real
         programmes call a person at most once in a while).
     refit : bool, default=True
+    compare : {"ratio", "difference"}, default="ratio"
+        How u and v make the index: ``u / v``, the paper's Equation 2, or ``u - v``, the
+        steps of engagement a call is forecast to add (not the paper's; a diagnostic of
+        the reproduction page).
 
     Examples
     --------
@@ -135,16 +139,34 @@ class TARIPolicy(_ForecastingPolicy):
     name = "TARI"
 
     def __init__(self, forecaster: NextStateForecaster, threshold: float = 0.25,
-                 horizon: int = 52, cooldown: int = 0, refit: bool = True) -> None:
+                 horizon: int = 52, cooldown: int = 0, refit: bool = True,
+                 compare: str = "ratio") -> None:
         super().__init__(forecaster, cooldown, refit)
         self.threshold = threshold
         self.horizon = horizon
+        self.compare = _check_compare(compare)
 
     def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
         """The ``budget`` arms with the largest TARI index."""
         check_budget(budget, panel.n_arms)
         idx = tari_index(self.forecaster, panel, self.threshold, self.horizon)
-        return select_top(idx.index, budget, rng, _cooldown_eligible(panel, self.cooldown))
+        return select_top(_score(idx, self.compare), budget, rng,
+                          _cooldown_eligible(panel, self.cooldown))
+
+
+#: How TARI's u and v make the index: the paper's ratio, or the forecast steps gained.
+TARI_COMPARE = ("ratio", "difference")
+
+
+def _check_compare(compare: str) -> str:
+    if compare not in TARI_COMPARE:
+        raise ValueError(f"compare must be 'ratio' or 'difference'; got {compare!r}")
+    return compare
+
+
+def _score(idx: Any, compare: str) -> np.ndarray:
+    """``u / v`` (the paper's index) or ``u - v``."""
+    return idx.index if compare == "ratio" else (idx.u - idx.v).astype(float)
 
 
 class MyopicPolicy(_ForecastingPolicy):
@@ -413,6 +435,8 @@ class TARIOraclePolicy(Policy):
     ----------
     threshold : float, default=0.25
     horizon : int, default=52
+    compare : {"ratio", "difference"}, default="ratio"
+        As for :class:`TARIPolicy`.
 
     Examples
     --------
@@ -430,9 +454,11 @@ class TARIOraclePolicy(Policy):
     name = "TARI-oracle"
     uses_simulator = True
 
-    def __init__(self, threshold: float = 0.25, horizon: int = 52) -> None:
+    def __init__(self, threshold: float = 0.25, horizon: int = 52,
+                 compare: str = "ratio") -> None:
         self.threshold = threshold
         self.horizon = horizon
+        self.compare = _check_compare(compare)
 
     def bind(self, agents: Any, habit_left: np.ndarray) -> None:
         """Give the policy the true agents and their hidden habit counters for this step."""
@@ -472,7 +498,7 @@ class TARIOraclePolicy(Policy):
     def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
         """The ``budget`` arms with the largest true TARI index."""
         check_budget(budget, panel.n_arms)
-        return select_top(self.index(panel.states[:, -1]).index, budget, rng)
+        return select_top(_score(self.index(panel.states[:, -1]), self.compare), budget, rng)
 
 
 #: Names :func:`make_policy` knows.

@@ -54,6 +54,15 @@ PAPER_NOTE = (
 )
 
 
+RELATIVE_NOTE = (
+    "steps: the steps where the other policy's run-averaged engagement is positive, over "
+    "which the relative difference is averaged. No interval (NaN) where leaving one run "
+    "out would leave the other policy engaging nobody at one of those steps: the relative "
+    "difference is then undefined in that sample, and the absolute difference below is "
+    "the comparison with an interval."
+)
+
+
 def policies(features: tuple[str, ...] = FEATURES, horizon: int = 52,
              forecaster: Any = "gbm", oracle: bool = True) -> dict[str, Policy]:
     """TARI, the baselines and the Whittle variants of the appendix, by display name.
@@ -183,10 +192,14 @@ def grid_comparison(runs: int = 10, random_state: int = 0, progress: bool = Fals
                                   n_jobs=n_jobs, **kwargs))
     out = {}
     for name, grid in GRID.items():
+        index = pd.Index([f"N={n}, k={k}" for n, k in grid], name="setting")
         ours = pd.DataFrame([have[c].improvement("TARI").loc["Whittle"] for c in grid],
-                            index=pd.Index([f"N={n}, k={k}" for n, k in grid], name="setting"))
+                            index=index)
         ours["steps"] = ours["steps"].astype(int)
-        out[name] = ours.join(PAPER_GRID[name].add_prefix("paper "))
+        points = pd.DataFrame([have[c].difference("TARI").loc["Whittle"] for c in grid],
+                              index=index)[["mean", "ci_low", "ci_high"]]
+        points.columns = ["points", "points low", "points high"]
+        out[name] = ours.join(points).join(PAPER_GRID[name].add_prefix("paper "))
     return out
 
 
@@ -245,9 +258,8 @@ def sensitivity(runs: int = 10, random_state: int = 0, n_arms: int = 90, budget:
         imp = res.improvement("TARI", how=how)
         row: dict[str, Any] = {}
         for other in SENSITIVITY_POLICIES[1:]:
-            r = imp.loc[other]
-            row[f"TARI vs {other}"] = (f"{r['mean']:+.1f} [{r['ci_low']:+.1f}, "
-                                       f"{r['ci_high']:+.1f}]")
+            row[f"TARI vs {other}"] = _with_interval(imp.loc[other])
+        row["TARI vs control (points)"] = _with_interval(res.difference("TARI").loc["control"])
         means = res.curves().mean()
         for name in SENSITIVITY_POLICIES:
             row[f"{name} (%)"] = round(float(means[name]), 1)
@@ -257,6 +269,13 @@ def sensitivity(runs: int = 10, random_state: int = 0, n_arms: int = 90, budget:
     out = pd.DataFrame.from_dict(rows, orient="index")
     out.index.name = "reading"
     return out
+
+
+def _with_interval(r: pd.Series) -> str:
+    """``+12.3 [+10.0, +14.6]``, or ``+12.3 [no interval]`` when the interval is undefined."""
+    if np.isfinite(r["ci_low"]) and np.isfinite(r["ci_high"]):
+        return f"{r['mean']:+.1f} [{r['ci_low']:+.1f}, {r['ci_high']:+.1f}]"
+    return f"{r['mean']:+.1f} [no interval]"
 
 
 #: The paper's synthetic forecast protocol: agents with the training noise split 80/20 into
@@ -497,9 +516,11 @@ def write_report(res: SimulationResults, out: Path) -> str:
     settings = json.dumps(res.settings, indent=2) + "\n"
     write_file(out / "settings.json", lambda tmp: tmp.write_text(settings))
     imp = res.improvement("TARI")
+    diff = res.difference("TARI")
     curves = res.curves()
     write_file(out / "engagement.csv", curves.to_csv)
     write_file(out / "improvement.csv", imp.round(1).to_csv)
+    write_file(out / "difference.csv", diff.round(1).to_csv)
     write_file(out / "mean_engagement.csv",
                curves.mean().round(1).to_frame("mean engagement (%)").to_csv)
     calls = res.calls_on_random().round(1)
@@ -540,6 +561,12 @@ def write_report(res: SimulationResults, out: Path) -> str:
         table = rows.join(paper.add_prefix("paper "), how="left")
         lines += [f"### {name}", "", markdown_table(table), ""]
     lines += ["All comparisons:", "", markdown_table(imp), "", PAPER_NOTE, "",
+              RELATIVE_NOTE, "",
+              "## Absolute difference of TARI (percentage points of engaged arms)", "",
+              "Mean over steps of the difference of the run-averaged curves, with a paired "
+              "95 % t interval over runs of the per-run time-averaged differences; max over "
+              "steps (SimulationResults.difference). Defined for every baseline.", "",
+              markdown_table(diff), "",
               "![engagement](engagement.png)", ""]
     text = "\n".join(lines)
     write_file(out / "report.md", lambda tmp: tmp.write_text(text))

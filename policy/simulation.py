@@ -41,11 +41,21 @@ def _mean(x: np.ndarray) -> float:
     return float(np.mean(x)) if np.size(x) else np.nan
 
 
-def _rel_curve(ref: np.ndarray, other: np.ndarray) -> np.ndarray:
-    """Relative difference of the run-averaged curves at the steps where ``other`` > 0."""
-    c_ref, c = ref.mean(axis=0), other.mean(axis=0)
-    pos = c > 0
-    return (c_ref[pos] - c[pos]) / c[pos]
+def _rel_curve(ref: np.ndarray, other: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """Relative difference of the run-averaged curves at ``steps`` (inf/NaN where other is 0)."""
+    c_ref, c = ref.mean(axis=0)[steps], other.mean(axis=0)[steps]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (c_ref - c) / c
+
+
+def _runs_interval(per_run: np.ndarray, level: float) -> tuple[float, float, float]:
+    """Mean of per-run values and its t interval over runs (NaN if a run's value is undefined)."""
+    n = len(per_run)
+    if n == 0 or not np.isfinite(per_run).all():
+        return (float(np.mean(per_run)) if n else np.nan), np.nan, np.nan
+    est = float(np.mean(per_run))
+    se = float(np.std(per_run, ddof=1) / np.sqrt(n)) if n > 1 else np.nan
+    return (est, *_t_interval(est, se, n, level))
 
 
 @dataclass
@@ -93,15 +103,22 @@ class SimulationResults:
         how : {"steps", "run-steps", "runs"}, default="steps"
             ``"steps"`` (the paper's "on average (across timesteps and independent runs)"):
             the relative difference of the run-averaged engagement curves at every step
-            where the other policy's engagement is positive; ``mean`` is its mean over
-            those steps, ``max`` its largest value ("up to"), and the interval a
-            jackknife over runs (leave one run out, standard error
-            ``sqrt((n-1)/n Σ (θ_(i) - θ_(.))²)``, Student t with n - 1 df).
+            where the other policy's run-averaged engagement is positive (``steps``
+            counts them: fewer than the horizon means the mean covers those steps only);
+            ``mean`` is its mean over those steps, ``max`` its largest value ("up to"),
+            and the interval a jackknife over runs with the steps held fixed (leave one
+            run out, standard error ``sqrt((n-1)/n Σ (θ_(i) - θ_(.))²)``, Student t with
+            n - 1 df). When leaving some run out leaves the other policy engaging nobody
+            at one of those steps, the statistic is undefined for that sample and no
+            interval is given (NaN): the relative difference is then driven by a handful
+            of engaged arms (control, once every arm has dropped), and
+            :meth:`difference` is the comparison with an interval.
             ``"run-steps"``: the relative difference per (run, step) where the other is
             positive, averaged over all such cells; ``max`` the largest cell; interval a
             t interval over the runs' own means. ``"runs"``: per run, the relative
             difference of the time-averaged engagement, its mean over runs with a t
-            interval; ``max`` as for ``"steps"``.
+            interval (NaN when the other policy engages nobody in some run); ``max`` as
+            for ``"steps"``.
         level : float, default=0.95
             Coverage of the interval (``scipy.stats.t`` quantiles).
 
@@ -132,26 +149,27 @@ class SimulationResults:
         """
         if how not in IMPROVEMENT_METRICS:
             raise ValueError(f"how must be one of {', '.join(IMPROVEMENT_METRICS)}; got {how!r}")
-        if reference not in self.engagement:
-            raise ValueError(f"unknown reference policy {reference!r}; the results hold "
-                             f"{', '.join(self.engagement)}")
-        if not 0 < level < 1:
-            raise ValueError(f"level must be in (0, 1); got {level!r}")
+        self._check(reference, level)
         ref = self.engagement[reference]
         n = len(ref)
         rows = []
         for name, eng in self.engagement.items():
             if name == reference:
                 continue
-            rel = _rel_curve(ref, eng)
+            used = eng.mean(axis=0) > 0
+            rel = _rel_curve(ref, eng, used)
             top = rel.max() if rel.size else np.nan
             if how == "steps":
                 est = _mean(rel)
-                loo = np.array([_mean(_rel_curve(np.delete(ref, i, 0), np.delete(eng, i, 0)))
-                                if n > 1 else np.nan for i in range(n)])
-                se = np.sqrt((n - 1) / n * np.sum((loo - loo.mean()) ** 2)) if n > 1 \
-                    else np.nan
-                used = int(rel.size)
+                # jackknife with the steps held fixed: undefined (no interval) when leaving
+                # a run out leaves the other policy engaging nobody at one of those steps
+                loo = np.array([_mean(_rel_curve(np.delete(ref, i, 0), np.delete(eng, i, 0),
+                                                 used)) for i in range(n)]) if n > 1 \
+                    else np.array([np.nan])
+                se = np.sqrt((n - 1) / n * np.sum((loo - loo.mean()) ** 2)) \
+                    if n > 1 and np.isfinite(loo).all() else np.nan
+                lo, hi = _t_interval(est, se, n, level)
+                steps = int(rel.size)
             elif how == "run-steps":
                 pos = eng > 0
                 cells = np.where(pos, (ref - eng) / np.where(pos, eng, 1.0), np.nan)
@@ -159,19 +177,86 @@ class SimulationResults:
                 top = float(np.nanmax(cells)) if pos.any() else np.nan
                 per_run = np.array([np.mean(c[~np.isnan(c)]) for c in cells
                                     if (~np.isnan(c)).any()])
-                n = len(per_run)
-                se = per_run.std(ddof=1) / np.sqrt(n) if n > 1 else np.nan
-                used = int(pos.sum())
+                k = len(per_run)
+                se = per_run.std(ddof=1) / np.sqrt(k) if k > 1 else np.nan
+                lo, hi = _t_interval(est, se, k, level)
+                steps = int(pos.sum())
             else:
-                per_run = (ref.mean(axis=1) - eng.mean(axis=1)) / eng.mean(axis=1)
-                est = per_run.mean()
-                se = per_run.std(ddof=1) / np.sqrt(n) if n > 1 else np.nan
-                used = int(ref.shape[1])
-            lo, hi = _t_interval(est, se, n, level)
+                base = eng.mean(axis=1)
+                per_run = (ref.mean(axis=1) - base) / np.where(base > 0, base, np.nan)
+                est, lo, hi = _runs_interval(per_run, level)
+                steps = int(ref.shape[1])
             rows.append({"vs": name, "mean": 100 * est, "ci_low": 100 * lo,
-                         "ci_high": 100 * hi, "max": 100 * top, "steps": used})
-            n = len(ref)
+                         "ci_high": 100 * hi, "max": 100 * top, "steps": steps})
         return pd.DataFrame(rows).set_index("vs")
+
+    def difference(self, reference: str = "TARI", level: float = 0.95) -> pd.DataFrame:
+        """Absolute difference in engaged share of ``reference`` over every other policy (points).
+
+        The difference of the run-averaged engagement curves, in percentage points of the
+        non-random arms, averaged over every step (``mean``; it equals the mean over runs
+        of each run's time-averaged difference) and its largest value over the steps
+        (``max``). The interval is a Student t interval over runs of the per-run
+        time-averaged differences (n - 1 df): runs are independent, and within a run
+        every policy schedules the same agents with the same random draws, so this is a
+        paired comparison. Unlike the relative difference it is defined for every
+        baseline, control included.
+
+        Parameters
+        ----------
+        reference : str, default="TARI"
+        level : float, default=0.95
+            Coverage of the interval.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per other policy: ``mean``, ``ci_low``, ``ci_high``, ``max``
+            (percentage points) and ``steps`` (all of them).
+
+        Raises
+        ------
+        ValueError
+            If ``reference`` is unknown, or ``level`` is not in (0, 1).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import SimulationResults
+        >>> res = SimulationResults({"TARI": np.array([[0.5, 0.4], [0.3, 0.5]]),
+        ...                          "control": np.array([[0.2, 0.2], [0.2, 0.0]])},
+        ...                         {"horizon": 2})
+        >>> res.difference().round(1)
+                 mean  ci_low  ci_high   max  steps
+        vs
+        control  27.5    -4.3     59.3  35.0      2
+
+        The relative difference has no interval here: leaving the first run out leaves
+        control engaging nobody at step 2.
+
+        >>> res.improvement().round(1)
+                  mean  ci_low  ci_high    max  steps
+        vs
+        control  225.0     NaN      NaN  350.0      2
+        """
+        self._check(reference, level)
+        ref = self.engagement[reference]
+        rows = []
+        for name, eng in self.engagement.items():
+            if name == reference:
+                continue
+            est, lo, hi = _runs_interval((ref - eng).mean(axis=1), level)
+            top = float(np.max(ref.mean(axis=0) - eng.mean(axis=0)))
+            rows.append({"vs": name, "mean": 100 * est, "ci_low": 100 * lo,
+                         "ci_high": 100 * hi, "max": 100 * top, "steps": int(ref.shape[1])})
+        return pd.DataFrame(rows).set_index("vs")
+
+    def _check(self, reference: str, level: float) -> None:
+        if reference not in self.engagement:
+            raise ValueError(f"unknown reference policy {reference!r}; the results hold "
+                             f"{', '.join(self.engagement)}")
+        if not 0 < level < 1:
+            raise ValueError(f"level must be in (0, 1); got {level!r}")
 
     def calls_on_random(self) -> pd.DataFrame:
         """Actions per run spent on random agents, per policy (mean over runs).

@@ -15,6 +15,10 @@ def test_simulate_writes_outputs(tmp_path, capsys):
     assert list(curves.columns) == ["TARI", "random", "control"] and len(curves) == 5
     assert (tmp_path / "engagement.png").stat().st_size > 1000
     assert pd.read_csv(tmp_path / "improvement.csv")["vs"].tolist() == ["random", "control"]
+    diff = pd.read_csv(tmp_path / "difference.csv", index_col="vs")
+    assert diff.index.tolist() == ["random", "control"] and "absolute difference" in out
+    assert diff.loc["control", "mean"] == pytest.approx(
+        (curves["TARI"] - curves["control"]).mean(), abs=0.06)
 
 
 def test_simulate_readings_and_oracle(tmp_path, capsys):
@@ -61,8 +65,10 @@ def test_reproduce_report_roundtrip(tmp_path):
         res = main_comparison(runs=2, n_arms=12, budget=2, horizon=4, n_train=120)
     text = write_report(res, tmp_path)
     assert "| Whittle h=5 |" in text and "paper mean" in text
+    assert "Absolute difference of TARI" in text
     assert sorted(p.name for p in tmp_path.iterdir()) == [   # no temporary file left behind
-        "calls_on_random.csv", "calls_runs.npz", "engagement.csv", "engagement.png",
+        "calls_on_random.csv", "calls_runs.npz", "difference.csv", "engagement.csv",
+        "engagement.png",
         "engagement_runs.npz", "improvement.csv", "mean_engagement.csv",
         "paper_comparison.csv", "report.md", "settings.json"]
     back = load_results(tmp_path)

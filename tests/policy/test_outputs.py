@@ -54,7 +54,7 @@ def test_every_command_writes_0666_less_the_umask(history, tmp_path, capsys, uma
                  "--output-dir", str(tmp_path / "sim")]) == 0
     capsys.readouterr()
     files = sorted(p for p in tmp_path.rglob("*") if p.is_file())
-    assert len(files) == 2 + 1 + 2 + 8 + 3, files
+    assert len(files) == 2 + 1 + 2 + 8 + 4, files
     assert {p.name: oct(mode(p)) for p in files} == {p.name: oct(want) for p in files}
     assert not [p for p in files if p.name.startswith(".")]      # no temporary file left
 
@@ -99,9 +99,9 @@ def test_simulate_lists_every_file_it_writes(tmp_path, capsys):
     out, _ = capsys.readouterr()
     line = out.strip().splitlines()[-1]
     assert line == f"written: {tmp_path / 'sim'}/ (engagement.csv, engagement.png, " \
-                   "improvement.csv)"
+                   "improvement.csv, difference.csv)"
     assert sorted(p.name for p in (tmp_path / "sim").iterdir()) == [
-        "engagement.csv", "engagement.png", "improvement.csv"]
+        "difference.csv", "engagement.csv", "engagement.png", "improvement.csv"]
 
 
 def test_atomic_write_leaves_nothing_on_failure(tmp_path):

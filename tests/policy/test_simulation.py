@@ -116,6 +116,73 @@ def test_improvement_run_steps_cells():
         res.improvement("TAR")
 
 
+def _control_like(rng, runs=6, steps=10):
+    """A baseline that engages nobody after step 4 and, at step 4, in one run only."""
+    ref = rng.uniform(0.3, 0.6, (runs, steps))
+    other = np.zeros((runs, steps))
+    other[:, :3] = rng.uniform(0.05, 0.3, (runs, 3))
+    other[2, 3] = 1 / 60                                # one arm engaged, in one run
+    return SimulationResults({"TARI": ref, "control": other}, {"horizon": steps}), ref, other
+
+
+def test_difference_is_the_paired_t_interval_over_runs():
+    res, ref, other = _control_like(np.random.default_rng(3))
+    runs, steps = ref.shape
+    # brute force: per run, the mean over steps of the difference, by loops
+    per_run = [sum(ref[r, t] - other[r, t] for t in range(steps)) / steps for r in range(runs)]
+    lo, hi = stats.t.interval(0.95, runs - 1, loc=np.mean(per_run), scale=stats.sem(per_run))
+    curve = [np.mean(ref[:, t]) - np.mean(other[:, t]) for t in range(steps)]
+    row = res.difference().loc["control"]
+    assert row["mean"] == pytest.approx(100 * np.mean(curve))     # = the mean of per_run
+    assert row["mean"] == pytest.approx(100 * np.mean(per_run))
+    assert (row["ci_low"], row["ci_high"]) == pytest.approx((100 * lo, 100 * hi))
+    assert row["max"] == pytest.approx(100 * max(curve))
+    assert row["steps"] == steps and row["ci_low"] > 0
+    lo90 = res.difference(level=0.9).loc["control", "ci_low"]
+    assert row["ci_low"] < lo90 < row["mean"]
+    with pytest.raises(ValueError, match="unknown reference policy 'TAR'"):
+        res.difference("TAR")
+    with pytest.raises(ValueError, match="level must be in"):
+        res.difference(level=95)
+
+
+def test_relative_steps_has_no_interval_when_a_left_out_run_empties_a_step():
+    res, ref, other = _control_like(np.random.default_rng(4))
+    row = res.improvement().loc["control"]
+    # the steps where control's run-averaged curve is positive: 1 to 4 (step 4: one run)
+    assert row["steps"] == 4
+    want = [(ref[:, t].mean() - other[:, t].mean()) / other[:, t].mean() for t in range(4)]
+    assert row["mean"] == pytest.approx(100 * np.mean(want))
+    assert row["max"] == pytest.approx(100 * np.max(want))
+    assert np.isnan(row["ci_low"]) and np.isnan(row["ci_high"])
+    # without that run's lone arm the steps are 1 to 3 in every leave-one-out sample, and
+    # the jackknife holds them fixed: the interval is the brute-force one
+    other[2, 3] = 0.0
+    res = SimulationResults({"TARI": ref, "control": other}, {"horizon": ref.shape[1]})
+    row = res.improvement().loc["control"]
+    n = len(ref)
+
+    def stat(r, o):
+        return np.mean([(r[:, t].mean() - o[:, t].mean()) / o[:, t].mean() for t in range(3)])
+
+    loo = np.array([stat(np.delete(ref, i, 0), np.delete(other, i, 0)) for i in range(n)])
+    se = np.sqrt((n - 1) / n * ((loo - loo.mean()) ** 2).sum())
+    q = stats.t.ppf(0.975, n - 1)
+    est = stat(ref, other)
+    assert row["steps"] == 3
+    assert (row["ci_low"], row["ci_high"]) == pytest.approx((100 * (est - q * se),
+                                                             100 * (est + q * se)))
+
+
+def test_relative_runs_is_undefined_when_a_run_engages_nobody():
+    res, ref, other = _control_like(np.random.default_rng(5))
+    other[1] = 0.0
+    res = SimulationResults({"TARI": ref, "control": other}, {"horizon": ref.shape[1]})
+    row = res.improvement(how="runs").loc["control"]
+    assert np.isnan(row["mean"]) and np.isnan(row["ci_low"])
+    assert np.isfinite(res.difference().loc["control", "ci_low"])
+
+
 def test_calls_on_random_agents_are_counted():
     kw = {"n_arms": 30, "budget": 3, "horizon": 12, "runs": 2, "n_train": 60}
     res = simulate(["random", "control", "round-robin"], **kw)
@@ -217,3 +284,22 @@ def test_random_state_must_be_an_integer_seed(bad):
     rec = simulate_agents(make_agents(20, random_state=0), n_steps=12, random_state=0)
     with pytest.raises(TypeError, match="random_state must be a non-negative integer seed"):
         evaluate(rec, budget=1, history=4, runs=1, policies=["tari", "random"], random_state=bad)
+
+
+def test_tari_compare_ratio_or_difference():
+    from markovtest import as_panel
+    from policy import TARIPolicy
+
+    agents = make_agents(30, config=SyntheticConfig.test(), random_state=6)
+    states = np.random.default_rng(1).uniform(0.0, 1.0, 30)
+    panel = as_panel(states[:, None])
+    for compare in ("ratio", "difference"):
+        pol = TARIOraclePolicy(horizon=20, compare=compare)
+        pol.bind(agents, np.zeros(30, dtype=int))
+        idx = pol.index(states)
+        score = idx.u / idx.v if compare == "ratio" else idx.u - idx.v
+        chosen = pol.choose(panel, 5, np.random.default_rng(0))
+        # the chosen arms hold the five largest scores (ties broken at random)
+        np.testing.assert_allclose(np.sort(score[chosen]), np.sort(score)[-5:])
+    with pytest.raises(ValueError, match="compare must be 'ratio' or 'difference'; got 'sum'"):
+        TARIPolicy(ARXForecaster(), compare="sum")
