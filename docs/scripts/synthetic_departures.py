@@ -33,8 +33,10 @@ class Tally(Policy):
     """Runs another policy and records whom it calls: type and state band at the call."""
 
     def __init__(self, inner: Policy, log: list[tuple[str, int, str, float]],
-                 label: str) -> None:
+                 label: str, levels: list[tuple[str, int, float, float]] | None = None
+                 ) -> None:
         self.inner, self.log, self.label = inner, log, label
+        self.levels = levels
         self.forecaster = getattr(inner, "forecaster", None)
         self.uses_simulator = getattr(inner, "uses_simulator", False)
 
@@ -48,6 +50,10 @@ class Tally(Policy):
     def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
         out = self.inner.choose(panel, budget, rng)
         types = panel.features["type"].to_numpy()
+        if self.levels is not None:   # engaged share of each type when deciding
+            now = panel.states[:, -1] >= 0.25
+            self.levels.append((self.label, budget, float(now[types == "habit"].mean()),
+                                float(now[types == "motivation"].mean())))
         for i in np.asarray(out):
             self.log.append((self.label, budget, str(types[i]), float(panel.states[i, -1])))
         return out
@@ -114,6 +120,52 @@ def main(out: Path, runs: int = 10, cells: list[Any] | None = None) -> None:
     pd.set_option("display.width", 200)
     print(table.to_string(index=False))
     print(share.to_string())
+
+
+def budget_sweep(out: Path, runs: int = 10, budgets: tuple[int, ...] = (3, 5, 9, 18),
+                 n_arms: int = 90) -> None:
+    """Algorithm 1 on the true simulator against the Whittle baselines as the budget grows.
+
+    No forecaster: TARI-oracle (ratio and u - v), the binary and 9-bin Whittle policies,
+    and the engaged share of each agent type, per budget (same seeds as the reproduction).
+    Writes ``budget_sweep.csv``.
+    """
+    named: dict[str, Policy] = {
+        "TARI-oracle": TARIOraclePolicy(),
+        "TARI-oracle u-v": TARIOraclePolicy(compare="difference"),
+        "Whittle": WhittlePolicy(features=FEATURES),
+        "Whittle 9 bins": WhittlePolicy(bins=9, features=FEATURES),
+    }
+    log: list[tuple[str, int, str, float]] = []
+    levels: list[tuple[str, int, float, float]] = []
+    tallied: dict[str, Policy] = {k: Tally(p, log, k, levels) for k, p in named.items()}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NonIndexableWarning)
+        res = simulate_grid(tallied, [(n_arms, k, None) for k in budgets], runs=runs,
+                            random_state=0)
+    lv = pd.DataFrame(levels, columns=["policy", "budget", "habit", "motivation"])
+    calls = pd.DataFrame(log, columns=["policy", "budget", "type", "state"])
+    rows = []
+    for (_, k), r in res.items():
+        pp = r.difference("Whittle 9 bins")
+        means = r.curves().mean()
+        for name in r.engagement:
+            sel = (lv["policy"] == name) & (lv["budget"] == k)
+            c = calls[(calls["policy"] == name) & (calls["budget"] == k)]
+            rows.append({
+                "k": k, "policy": name, "mean engagement (%)": means[name],
+                "Whittle 9 bins ahead (points)": np.nan if name == "Whittle 9 bins"
+                else pp.loc[name, "mean"],
+                "low": np.nan if name == "Whittle 9 bins" else pp.loc[name, "ci_low"],
+                "high": np.nan if name == "Whittle 9 bins" else pp.loc[name, "ci_high"],
+                "habit engaged (%)": 100 * lv.loc[sel, "habit"].mean(),
+                "motivation engaged (%)": 100 * lv.loc[sel, "motivation"].mean(),
+                "calls on habit (%)": 100 * np.mean(c["type"] == "habit")})
+    table = pd.DataFrame(rows).round(1)
+    out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out / "budget_sweep.csv", index=False)
+    pd.set_option("display.width", 200)
+    print(table.to_string(index=False))
 
 
 if __name__ == "__main__":
