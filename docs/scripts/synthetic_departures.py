@@ -127,7 +127,8 @@ def budget_sweep(out: Path, runs: int = 10, budgets: tuple[int, ...] = (3, 5, 9,
     """Algorithm 1 on the true simulator against the Whittle baselines as the budget grows.
 
     No forecaster: TARI-oracle (ratio and u - v), the binary and 9-bin Whittle policies,
-    and the engaged share of each agent type, per budget (same seeds as the reproduction).
+    and the engaged share of each agent type at the decisions, per budget (same seeds as
+    the reproduction); TARI-oracle's lead over each, relative and absolute.
     Writes ``budget_sweep.csv``.
     """
     named: dict[str, Policy] = {
@@ -147,20 +148,23 @@ def budget_sweep(out: Path, runs: int = 10, budgets: tuple[int, ...] = (3, 5, 9,
     calls = pd.DataFrame(log, columns=["policy", "budget", "type", "state"])
     rows = []
     for (_, k), r in res.items():
-        pp = r.difference("Whittle 9 bins")
+        rel, pp = r.improvement("TARI-oracle"), r.difference("TARI-oracle")
         means = r.curves().mean()
         for name in r.engagement:
             sel = (lv["policy"] == name) & (lv["budget"] == k)
             c = calls[(calls["policy"] == name) & (calls["budget"] == k)]
-            rows.append({
-                "k": k, "policy": name, "mean engagement (%)": means[name],
-                "Whittle 9 bins ahead (points)": np.nan if name == "Whittle 9 bins"
-                else pp.loc[name, "mean"],
-                "low": np.nan if name == "Whittle 9 bins" else pp.loc[name, "ci_low"],
-                "high": np.nan if name == "Whittle 9 bins" else pp.loc[name, "ci_high"],
-                "habit engaged (%)": 100 * lv.loc[sel, "habit"].mean(),
-                "motivation engaged (%)": 100 * lv.loc[sel, "motivation"].mean(),
-                "calls on habit (%)": 100 * np.mean(c["type"] == "habit")})
+            row = {"k": k, "policy": name, "mean engagement (%)": means[name]}
+            if name != "TARI-oracle":
+                row.update({"TARI-oracle vs (%)": rel.loc[name, "mean"],
+                            "rel low": rel.loc[name, "ci_low"],
+                            "rel high": rel.loc[name, "ci_high"],
+                            "TARI-oracle vs (points)": pp.loc[name, "mean"],
+                            "pp low": pp.loc[name, "ci_low"],
+                            "pp high": pp.loc[name, "ci_high"]})
+            row.update({"habit engaged (%)": 100 * lv.loc[sel, "habit"].mean(),
+                        "motivation engaged (%)": 100 * lv.loc[sel, "motivation"].mean(),
+                        "calls on habit (%)": 100 * np.mean(c["type"] == "habit")})
+            rows.append(row)
     table = pd.DataFrame(rows).round(1)
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "budget_sweep.csv", index=False)
@@ -169,4 +173,6 @@ def budget_sweep(out: Path, runs: int = 10, budgets: tuple[int, ...] = (3, 5, 9,
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]), int(sys.argv[2]) if len(sys.argv) > 2 else 10)
+    folder, n_runs = Path(sys.argv[1]), int(sys.argv[2]) if len(sys.argv) > 2 else 10
+    main(folder, n_runs)
+    budget_sweep(folder, n_runs)
