@@ -121,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "(default: tari, whittle, round-robin, random, control)")
     _reading_args(sim)
     sim.add_argument("--output-dir", default="tari-simulation", metavar="DIR",
-                     help="where engagement.csv/png and improvement.csv go")
+                     help="where engagement.csv/png, improvement.csv and difference.csv go")
     sim.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep = sub.add_parser("reproduce", help="the paper's synthetic experiment as a report",
                          description="N = 90, k = 9: TARI against Whittle (2, 5, 9 bins; "

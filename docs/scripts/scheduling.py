@@ -64,6 +64,9 @@ def main(out: Path) -> None:
             "", res.curves().mean().round(1).to_frame("mean engagement (%)").to_string(), "",
             "relative improvement of TARI (%, mean over steps, jackknife 95 % interval):",
             res.improvement().round(1).to_string(), "",
+            "absolute difference of TARI (percentage points, mean over steps, paired 95 % "
+            "t interval over runs):",
+            res.difference().round(1).to_string(), "",
             "actions per run, and on random agents:",
             res.calls_on_random().round(1).to_string()]
     (out / "policy_comparison.txt").write_text("\n".join(text) + "\n")
