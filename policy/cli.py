@@ -106,8 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     sim = sub.add_parser("simulate", help="compare policies on synthetic agents",
                          description="Simulate scheduling policies on the paper's synthetic "
-                         "agents (test noise) and report engagement and TARI's relative "
-                         "improvement with 95 % intervals over runs.")
+                         "agents (test noise) and report engagement and TARI's lead, relative "
+                         "(%) and absolute (points), with 95 % intervals over runs.")
     sim.add_argument("--arms", type=_positive, default=90, help="N arms (default 90)")
     sim.add_argument("--budget", type=int, default=9, help="k actions a step (default 9)")
     sim.add_argument("--horizon", type=_positive, default=52, help="steps (default 52)")
