@@ -18,7 +18,10 @@ the Whittle policies' choices, 3 % imports, 2 % the report and its figure.)
   %, +43.2 to +51.5; +16.3 points; paper +102.5 %), random 26.5 % (+97.0 %, +88.0 to
   +106.0; +25.6 points; paper +128.6 %). The myopic policy, not in the paper, is close
   (49.8 %, TARI +4.7 %, +2.4 to +7.1; +2.4 points, +1.2 to +3.5). The order of the paper
-  holds: TARI, then the binary Whittle policy, then round-robin, then random.
+  holds: TARI, then the binary Whittle policy, then round-robin, then random. The binary
+  Whittle policy is itself ahead of round-robin (+25.0 %, +21.3 to +28.6; +8.2 points,
+  +7.3 to +9.1) and random (+66.3 %, +58.5 to +74.1; +17.4 points, +16.3 to +18.6):
+  ``load_results(folder).improvement("Whittle")`` and ``.difference("Whittle")``.
 * **Against control the relative difference has no interval; the absolute one does.**
   Control engages 24 % of the arms at the first step, nobody after the sixth but one arm
   in one run at the seventh. The relative difference exists at 7 steps and is huge there
