@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
+import subprocess
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -30,3 +34,21 @@ def report(table: pd.DataFrame, name: str) -> None:
     out = Path(__file__).parent / "results"
     out.mkdir(exist_ok=True)
     table.to_csv(out / f"{name}.csv", index=False)
+
+
+@contextlib.contextmanager
+def neighbour(mode: str) -> Iterator[None]:
+    """In ``busy`` mode, a pure-Python busy loop pinned to the last core while inside."""
+    if mode == "idle":
+        yield
+        return
+    cpu = str((os.cpu_count() or 2) - 1)
+    cmd = [sys.executable, "-c", "while True: pass"]
+    if shutil.which("taskset"):
+        cmd = ["taskset", "-c", cpu, *cmd]
+    proc = subprocess.Popen(cmd)
+    try:
+        yield
+    finally:
+        proc.kill()
+        proc.wait()

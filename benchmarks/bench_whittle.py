@@ -21,36 +21,13 @@ needs ``discount=`` (its default is the average-reward criterion): both are hand
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
-import shutil
-import subprocess
-import sys
-from collections.abc import Iterator
 
 import numpy as np
 import pandas as pd
-from _timing import best_of, report
+from _timing import best_of, neighbour, report
 
 from policy import whittle_index
-
-
-@contextlib.contextmanager
-def neighbour(mode: str) -> Iterator[None]:
-    """In ``busy`` mode, a pure-Python busy loop pinned to the last core while inside."""
-    if mode == "idle":
-        yield
-        return
-    cpu = str((os.cpu_count() or 2) - 1)
-    cmd = [sys.executable, "-c", "while True: pass"]
-    if shutil.which("taskset"):
-        cmd = ["taskset", "-c", cpu, *cmd]
-    proc = subprocess.Popen(cmd)
-    try:
-        yield
-    finally:
-        proc.kill()
-        proc.wait()
 
 
 def main() -> None:

@@ -11,6 +11,7 @@ from sklearn.linear_model import LinearRegression
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted
+from threadpoolctl import threadpool_limits
 
 from markovtest import Panel
 
@@ -92,6 +93,9 @@ class NextStateForecaster(BaseEstimator):
     def _make_regressor(self, layout: WindowLayout) -> Any:
         return clone(self.regressor) if self.regressor is not None else LinearRegression()
 
+    def _fit_regressor(self, regressor: Any, Xm: np.ndarray, target: np.ndarray) -> Any:
+        return regressor.fit(Xm, target)
+
     def _layout(self) -> WindowLayout:
         if self.target not in ("level", "change"):
             raise ValueError(f"target must be 'level' or 'change'; got {self.target!r}")
@@ -137,7 +141,7 @@ class NextStateForecaster(BaseEstimator):
         if self.target == "change":
             target = target - Xm[:, 0]
         self.layout_ = layout
-        self.regressor_ = self._make_regressor(layout).fit(Xm, target)
+        self.regressor_ = self._fit_regressor(self._make_regressor(layout), Xm, target)
         self.n_train_ = len(Xm)
         return self
 
@@ -248,6 +252,13 @@ class GBMForecaster(NextStateForecaster):
     max_leaf_nodes : int, default=31
     random_state : int, default=0
     clip : bool, default=True
+    n_threads : int or None, default=1
+        OpenMP threads scikit-learn may use while fitting (None: as many as it finds).
+        The fitter enters an OpenMP region at every tree node, so threads help only on a
+        machine with idle cores and hurt badly on a shared one: fitting the synthetic
+        experiment's model on 400 agents took 3.8 s on one thread and 178 s on two while
+        other work ran on the machine (``benchmarks/bench_gbm_fit.py``). Prediction is a
+        serial compiled loop either way.
 
     Examples
     --------
@@ -261,12 +272,24 @@ class GBMForecaster(NextStateForecaster):
     def __init__(self, history: int = 7, action_history: bool = True,
                  features: tuple[str, ...] = (), step_index: bool = False,
                  target: Target = "change", max_iter: int = 300, learning_rate: float = 0.1,
-                 max_leaf_nodes: int = 31, random_state: int = 0, clip: bool = True) -> None:
+                 max_leaf_nodes: int = 31, random_state: int = 0, clip: bool = True,
+                 n_threads: int | None = 1) -> None:
         self._set_window(history, action_history, features, step_index, target, clip)
         self.max_iter = max_iter
         self.learning_rate = learning_rate
         self.max_leaf_nodes = max_leaf_nodes
         self.random_state = random_state
+        self.n_threads = n_threads
+
+    def _fit_regressor(self, regressor: Any, Xm: np.ndarray, target: np.ndarray) -> Any:
+        n = self.n_threads
+        if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer))
+                              or n < 1):
+            raise ValueError(f"n_threads must be a positive integer or None; got {n!r}")
+        if n is None:
+            return regressor.fit(Xm, target)
+        with threadpool_limits(limits=int(n), user_api="openmp"):
+            return regressor.fit(Xm, target)
 
     def _regress(self, Xm: np.ndarray) -> np.ndarray:
         # the trees walked in one serial compiled loop: scikit-learn's own predict makes a

@@ -86,3 +86,17 @@ def test_init_sets_only_its_parameters(cls):
     check_no_attributes_set_in_init(cls.__name__, est)
     assert set(vars(est)) == set(est.get_params())     # not even a parent's parameter
     assert set(vars(clone(est))) == set(est.get_params())
+
+
+def test_gbm_threads_change_speed_not_the_model(synthetic_train):
+    # scikit-learn's fitter parallelises within a node (over features), so the trees and
+    # the predictions are the same with one OpenMP thread as with every thread
+    one = GBMForecaster(history=2, max_iter=15, n_threads=1).fit(synthetic_train)
+    every = GBMForecaster(history=2, max_iter=15, n_threads=None).fit(synthetic_train)
+    two = GBMForecaster(history=2, max_iter=15, n_threads=2).fit(synthetic_train)
+    X = sliding_windows(synthetic_train, one.layout_).X
+    assert np.array_equal(one.predict_next(X), every.predict_next(X))
+    assert np.array_equal(one.predict_next(X), two.predict_next(X))
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="n_threads must be a positive integer or None"):
+            GBMForecaster(history=2, max_iter=2, n_threads=bad).fit(synthetic_train)
