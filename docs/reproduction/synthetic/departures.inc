@@ -25,11 +25,13 @@ that gap, so it is not the forecaster's. The budget sweep shows where it comes f
   multiplies the state by 1.2 to 1.3); after the seven passive warm-up steps at the test
   drop rates most are far below, so a single call rarely forms a habit and a run of
   calls does. TARI's index is by construction the value of one call followed by none
-  ("act once on an arm (and never act again)", the text's design for scarce budgets), so
+  ("if you act once on a arm (and never act again)", the text's design for scarce
+  budgets), so
   it gives such an arm u / v near 1. The Whittle index is a dynamic programme over the
   binned states and values the calls that follow. Once the motivation-based agents are
   served, the 9-bin policy spends the spare calls building habits, and Algorithm 1
-  cannot see that value.
+  cannot see that value. This is our reading of the shares above; we did not trace
+  individual sequences of calls.
 * Readings measured at k = 9: ``u - v`` instead of ``u / v`` is worse for TARI (49.1 %
   engaged against 52.1 %) and for Algorithm 1 on the true simulator (49.4 % against
   53.1 %); a discount of 0.99 instead of 0.95 (the text gives none) lowers the 9-bin
