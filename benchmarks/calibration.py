@@ -474,18 +474,23 @@ def rerun_table(first: pd.DataFrame, again: pd.DataFrame) -> pd.DataFrame:
     """Rejection rates (%) of the cells re-run on fresh panels, beside the first study's."""
     keys = ["design", "actions", "k", "true_order", "test", "h"]
     rows = []
+    again = again.assign(rejections=again["reject"] * again["n_panels"])
+    again = again.groupby(keys + ["method"], sort=False, as_index=False)[
+        ["rejections", "n_panels"]].sum()   # a cell re-run twice: the runs pooled
+    again["reject"] = again["rejections"] / again["n_panels"]
     for key, g in again.groupby(keys, sort=False):
         f = first.set_index(keys + ["method"])
         row = {"panel": key[0], "actions": "yes" if key[1] else "no", "k": key[2],
                "order": key[3], "test": f"{key[5]} vs {key[5] + 1}"}
         for m in ("auto", "conditional"):
             r = f.loc[(*key, m)] if (*key, m) in f.index else None
-            row[f"{m}, first"] = "-" if r is None else _pct(r["reject"], int(r["n_panels"]))
+            row[f"{m}, 200 panels"] = "-" if r is None else _pct(r["reject"],
+                                                                  int(r["n_panels"]))
         by = g.set_index("method")
         for m, col in (("auto", "auto"), ("conditional", "conditional"), ("g2", "G2"),
                        ("pearson", "X2")):
             row[f"{col}, re-run"] = _pct(by.loc[m, "reject"], int(by.loc[m, "n_panels"]))
-        row["panels (re-run)"] = int(by["n_panels"].iloc[0])
+        row["fresh panels"] = int(by["n_panels"].iloc[0])
         rows.append(row)
     return pd.DataFrame(rows)
 
