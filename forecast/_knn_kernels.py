@@ -5,8 +5,13 @@ the smallest ``(squared distance, training index)`` pairs, in that order (equal 
 the lower training index first). The squared distance is ``sum_j (q_j - x_j)**2`` summed
 over the columns in order, as scikit-learn's k-d tree computes it; the tree only prunes
 (a node is skipped when its bounding box is farther than the current k-th pair), so the
-answer is the brute-force one bit for bit. Kernels take contiguous arrays and scalars, do no
-validation and draw no random numbers; the twin is ``tests/forecast/test_knn.py::brute_knn``.
+answer is the brute-force one bit for bit. The tree may be built in coordinates that only
+bound the distance from below (a block of correlated columns folded into its leading
+principal component and the length of the rest, :func:`tree_coords`): then every row that
+is not skipped by a bound, with a margin far above the coordinates' rounding, gets its
+distance computed exactly as above, and the answer is the same. Kernels take contiguous
+arrays and scalars, do no validation and draw no random numbers; the twin is
+``tests/forecast/test_knn.py::brute_knn``.
 """
 
 from __future__ import annotations
@@ -214,64 +219,186 @@ def _offer(r, i, hd, hi_, k):  # pragma: no cover - jitted
 
 
 @jit
-def _query_one(q, XT, idx, start, end, left, right, lo, hi, k, stack, bound,
-               hd, hi_):  # pragma: no cover - jitted
-    """The k smallest (squared distance, index) pairs of one query, sorted, into hd and hi_."""
+def coords(x, cols, rest, mean, axes, out):  # pragma: no cover - jitted
+    """The tree coordinates of a row: see :func:`tree_coords`; ``cols`` empty: x itself."""
+    m = cols.shape[0]
+    if m == 0:
+        for j in range(x.shape[0]):
+            out[j] = x[j]
+        return
+    lead = 0.0
+    rest2 = 0.0
+    for a in range(m):
+        z = 0.0
+        for j in range(m):
+            z += (x[cols[j]] - mean[j]) * axes[a, j]
+        if a == 0:
+            lead = z
+        else:
+            rest2 += z * z
+    out[0] = lead
+    out[1] = np.sqrt(rest2)
+    for j in range(rest.shape[0]):
+        out[2 + j] = x[rest[j]]
+
+
+@jit
+def tree_coords(X, cols, rest, mean, axes):  # pragma: no cover - jitted
+    """Rows in the tree's coordinates: (z_0, |z_1..|, the other columns in order).
+
+    ``z = axes @ (x[cols] - mean)`` are the coordinates of the correlated columns on their
+    principal axes (``axes`` orthonormal, leading axis first): ``z_0`` and the length of
+    the rest. A rotation keeps distances and ``|a - b| >= ||a| - |b||``, so the squared
+    distance of two rows in these coordinates is at most theirs in the original ones (up to
+    rounding, which the search's margin covers).
+    """
+    n = X.shape[0]
+    width = 2 + rest.shape[0] if cols.shape[0] > 0 else X.shape[1]
+    out = np.empty((n, width))
+    for i in range(n):
+        coords(X[i], cols, rest, mean, axes, out[i])
+    return out
+
+
+@jit
+def _rdist(q, XR, p):  # pragma: no cover - jitted
+    """Squared distance from q to training row p, summed over the columns in order."""
+    r = 0.0
+    for j in range(q.shape[0]):
+        g = q[j] - XR[p, j]
+        r += g * g
+    return r
+
+
+@jit
+def _exact(q, XR, idx, cand, n_cand, hd, hi_, k):  # pragma: no cover - jitted
+    """Offer the training rows cand[:n_cand] with their exact squared distances.
+
+    Four rows at a time (four independent sums, each over the columns in order: the same
+    bits as one row at a time, with the additions' latency hidden).
+    """
     d = q.shape[0]
+    c = 0
+    while c + 4 <= n_cand:
+        p0 = cand[c]
+        p1 = cand[c + 1]
+        p2 = cand[c + 2]
+        p3 = cand[c + 3]
+        r0 = 0.0
+        r1 = 0.0
+        r2 = 0.0
+        r3 = 0.0
+        for j in range(d):
+            qj = q[j]
+            g0 = qj - XR[p0, j]
+            g1 = qj - XR[p1, j]
+            g2 = qj - XR[p2, j]
+            g3 = qj - XR[p3, j]
+            r0 += g0 * g0
+            r1 += g1 * g1
+            r2 += g2 * g2
+            r3 += g3 * g3
+        _offer(r0, idx[p0], hd, hi_, k)
+        _offer(r1, idx[p1], hd, hi_, k)
+        _offer(r2, idx[p2], hd, hi_, k)
+        _offer(r3, idx[p3], hd, hi_, k)
+        c += 4
+    while c < n_cand:
+        _offer(_rdist(q, XR, cand[c]), idx[cand[c]], hd, hi_, k)
+        c += 1
+
+
+@jit
+def _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, eps, stack,
+               bound, cand, hd, hi_):  # pragma: no cover - jitted
+    """The k smallest (squared distance, index) pairs of one query, sorted, into hd and hi_.
+
+    ``qc`` and ``CT`` are the query and the training rows (one column each) in the tree's
+    coordinates; ``XR`` the training rows. Without ``bounded`` these are the original
+    coordinates, the bounds are exact and a node is skipped when its box is farther than
+    the k-th pair. With ``bounded`` the coordinates give lower bounds (see
+    :func:`tree_coords`): a node or row is skipped when its bound exceeds the k-th squared
+    distance by more than a relative 1e-9 plus ``eps``, and the rows of a leaf that are
+    not skipped get their exact distances (``cand``: room for the largest leaf).
+    """
+    dc = qc.shape[0]
+    grow = 1.0 + 1e-9 if bounded else 1.0
     for m in range(k):      # heap of k "infinitely far" pairs: every real point beats them
         hd[m] = np.inf
         hi_[m] = np.iinfo(np.int64).max
     stack[0] = 0
-    bound[0] = _box_rdist(q, lo, hi, 0)
+    bound[0] = _box_rdist(qc, lo, hi, 0)
     top = 1
     while top > 0:
         top -= 1
         node = stack[top]
-        if bound[top] > hd[0]:
+        if bound[top] > hd[0] * grow + eps:
             continue
         if left[node] < 0:
             p = start[node]
             e = end[node]
+            n_cand = 0
+            limit = hd[0] * grow + eps
             while p + 4 <= e:   # four rows at a time: four independent sums, each in order
                 r0 = 0.0
                 r1 = 0.0
                 r2 = 0.0
                 r3 = 0.0
-                for j in range(d):
-                    qj = q[j]
-                    g0 = qj - XT[j, p]
-                    g1 = qj - XT[j, p + 1]
-                    g2 = qj - XT[j, p + 2]
-                    g3 = qj - XT[j, p + 3]
+                for j in range(dc):
+                    qj = qc[j]
+                    g0 = qj - CT[j, p]
+                    g1 = qj - CT[j, p + 1]
+                    g2 = qj - CT[j, p + 2]
+                    g3 = qj - CT[j, p + 3]
                     r0 += g0 * g0
                     r1 += g1 * g1
                     r2 += g2 * g2
                     r3 += g3 * g3
-                _offer(r0, idx[p], hd, hi_, k)
-                _offer(r1, idx[p + 1], hd, hi_, k)
-                _offer(r2, idx[p + 2], hd, hi_, k)
-                _offer(r3, idx[p + 3], hd, hi_, k)
+                if bounded:
+                    if r0 <= limit:
+                        cand[n_cand] = p
+                        n_cand += 1
+                    if r1 <= limit:
+                        cand[n_cand] = p + 1
+                        n_cand += 1
+                    if r2 <= limit:
+                        cand[n_cand] = p + 2
+                        n_cand += 1
+                    if r3 <= limit:
+                        cand[n_cand] = p + 3
+                        n_cand += 1
+                else:
+                    _offer(r0, idx[p], hd, hi_, k)
+                    _offer(r1, idx[p + 1], hd, hi_, k)
+                    _offer(r2, idx[p + 2], hd, hi_, k)
+                    _offer(r3, idx[p + 3], hd, hi_, k)
                 p += 4
             while p < e:
                 r = 0.0
-                for j in range(d):
-                    g = q[j] - XT[j, p]
+                for j in range(dc):
+                    g = qc[j] - CT[j, p]
                     r += g * g
-                _offer(r, idx[p], hd, hi_, k)
+                if not bounded:
+                    _offer(r, idx[p], hd, hi_, k)
+                elif r <= limit:
+                    cand[n_cand] = p
+                    n_cand += 1
                 p += 1
+            _exact(q, XR, idx, cand, n_cand, hd, hi_, k)
             continue
         a = left[node]
         b = right[node]
-        ra = _box_rdist(q, lo, hi, a)
-        rb = _box_rdist(q, lo, hi, b)
+        ra = _box_rdist(qc, lo, hi, a)
+        rb = _box_rdist(qc, lo, hi, b)
         if ra > rb:         # push the farther child first so the nearer one is searched first
             a, b = b, a
             ra, rb = rb, ra
-        if rb <= hd[0]:
+        limit = hd[0] * grow + eps
+        if rb <= limit:
             stack[top] = b
             bound[top] = rb
             top += 1
-        if ra <= hd[0]:
+        if ra <= limit:
             stack[top] = a
             bound[top] = ra
             top += 1
@@ -288,25 +415,47 @@ def _query_one(q, XT, idx, start, end, left, right, lo, hi, k, stack, bound,
 
 
 @jit
-def query_serial(Q, XT, idx, start, end, left, right, lo, hi, depth, k, out_d,
-                 out_i):  # pragma: no cover - jitted
-    """_query_one for every row of Q, one after the other."""
+def _query_rows(Q, lo_row, hi_row, XR, CT, idx, start, end, left, right, lo, hi, depth, k,
+                cols, rest, mean, axes, scale, out_d, out_i):  # pragma: no cover - jitted
+    """_query_one for rows lo_row..hi_row-1 of Q (the tree's coordinates computed here)."""
     stack = np.empty(depth + 2, dtype=np.int64)
     bound = np.empty(depth + 2)
-    for i in range(Q.shape[0]):
-        _query_one(Q[i], XT, idx, start, end, left, right, lo, hi, k, stack, bound,
-                   out_d[i], out_i[i])
+    cand = np.empty(max(1, np.max(end - start)), dtype=np.int64)
+    bounded = cols.shape[0] > 0
+    qc = np.empty(CT.shape[0])
+    for i in range(lo_row, hi_row):
+        q = Q[i]
+        coords(q, cols, rest, mean, axes, qc)
+        eps = 0.0
+        if bounded:     # the coordinates' rounding, many times over (it is below 1e-13 x)
+            q2 = 0.0
+            for j in range(q.shape[0]):
+                q2 += q[j] * q[j]
+            eps = 1e-9 * (q2 + scale)
+        _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, eps,
+                   stack, bound, cand, out_d[i], out_i[i])
+
+
+@jit
+def query_serial(Q, XR, CT, idx, start, end, left, right, lo, hi, depth, k, cols, rest, mean,
+                 axes, scale, out_d, out_i):  # pragma: no cover - jitted
+    """_query_one for every row of Q, one after the other.
+
+    ``XR`` holds the training rows and ``CT`` their tree coordinates (one column each), in
+    tree order; ``cols`` (the correlated columns; empty for a plain k-d tree), ``rest``,
+    ``mean`` and ``axes`` define those coordinates (:func:`tree_coords`), ``scale`` is the
+    largest squared length of a training row plus that of ``mean``.
+    """
+    _query_rows(Q, 0, Q.shape[0], XR, CT, idx, start, end, left, right, lo, hi, depth, k,
+                cols, rest, mean, axes, scale, out_d, out_i)
 
 
 @pjit
-def query_parallel(Q, XT, idx, start, end, left, right, lo, hi, depth, k, out_d,
-                   out_i, chunk):  # pragma: no cover - jitted
+def query_parallel(Q, XR, CT, idx, start, end, left, right, lo, hi, depth, k, cols, rest,
+                   mean, axes, scale, out_d, out_i, chunk):  # pragma: no cover - jitted
     """query_serial over chunks of ``chunk`` rows of Q in parallel (queries are independent)."""
     n = Q.shape[0]
     n_chunks = (n + chunk - 1) // chunk
     for c in prange(n_chunks):
-        stack = np.empty(depth + 2, dtype=np.int64)
-        bound = np.empty(depth + 2)
-        for i in range(c * chunk, min(n, (c + 1) * chunk)):
-            _query_one(Q[i], XT, idx, start, end, left, right, lo, hi, k, stack, bound,
-                       out_d[i], out_i[i])
+        _query_rows(Q, c * chunk, min(n, (c + 1) * chunk), XR, CT, idx, start, end, left,
+                    right, lo, hi, depth, k, cols, rest, mean, axes, scale, out_d, out_i)

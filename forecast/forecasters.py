@@ -288,7 +288,8 @@ class KNNForecaster(NextStateForecaster):
     The regressor is ``make_pipeline(StandardScaler(), KNNRegressor(...))``: the same
     neighbours and predictions as scikit-learn's ``KNeighborsRegressor`` on the scaled
     windows, found by a numba k-d tree (see :class:`~forecast.KNNRegressor`, which also
-    says how equally distant windows are chosen).
+    says how equally distant windows are chosen) that folds the state lags, which move
+    together, into their level and the length of the rest (``correlated_columns``).
 
     Parameters
     ----------
@@ -319,5 +320,8 @@ class KNNForecaster(NextStateForecaster):
         self.weights = weights
 
     def _make_regressor(self, layout: WindowLayout) -> Any:
-        return make_pipeline(StandardScaler(),
-                             KNNRegressor(n_neighbors=self.n_neighbors, weights=self.weights))
+        # the state lags are strongly correlated: the tree indexes them by their level and
+        # the length of the rest, which prunes far better (speed only, never the result)
+        return make_pipeline(StandardScaler(), KNNRegressor(
+            n_neighbors=self.n_neighbors, weights=self.weights,
+            correlated_columns=tuple(range(layout.history)) if layout.history > 1 else ()))

@@ -345,19 +345,36 @@ def _check_knn(knn: KNNRegressor, n: int) -> None:
             f"{_short(held)} samples for {knn.n_neighbors} neighbours")
     m = int(knn.n_samples_fit_)
     _array(knn, "y_", (m,))
-    _array(knn, "tree_X_", (n, m))
+    _array(knn, "tree_X_", (m, n))
+    # the search reads a query's columns coords_columns_ and coords_rest_ and its tree
+    # coordinates (as many as tree_coords_ has rows) without bounds checks
+    cols = _array(knn, "coords_columns_", (None,), np.int64)
+    rest = _array(knn, "coords_rest_", (None,), np.int64)
+    c = len(cols)
+    width = 2 + len(rest) if c else n
+    _expect(c != 1 and np.array_equal(np.sort(np.concatenate([cols, rest])), np.arange(n))
+            and np.array_equal(cols, np.asarray(knn.correlated_columns, dtype=np.int64)),
+            "its KNNRegressor's tree coordinates do not partition the window's columns as "
+            "its correlated_columns say")
+    _array(knn, "coords_mean_", (c,))
+    _array(knn, "coords_axes_", (c, c))
+    scale = knn.__dict__.get("coords_scale_")
+    _expect(isinstance(scale, float) and math.isfinite(scale) and scale >= 0,
+            f"its KNNRegressor.coords_scale_ is {_short(scale)}")
+    _array(knn, "tree_coords_", (width, m))
     idx = _array(knn, "tree_index_", (m,), np.int64)
     nodes = _array(knn, "tree_nodes_", (None, 4), np.int64)
     k = len(nodes)
-    _array(knn, "tree_lo_", (k, n), finite=False)
-    _array(knn, "tree_hi_", (k, n), finite=False)
+    _array(knn, "tree_lo_", (k, width), finite=False)
+    _array(knn, "tree_hi_", (k, width), finite=False)
     start, end, left, right = nodes.T
     inner = np.flatnonzero(left >= 0)
     children = np.concatenate([left[inner], right[inner]])
-    # the numba search reads tree_X_[:, start:end] at a leaf, visits left and right of an
-    # inner node and keeps a stack of tree_depth_ + 2 nodes, all without bounds checks:
-    # children come after their parent (every path ends), each node but the root has one
-    # parent, leaves stay inside the data, and the depth is the tree's
+    # the numba search reads tree_coords_[:, start:end] and those rows of tree_X_ at a
+    # leaf, visits left and right of an inner node and keeps a stack of tree_depth_ + 2
+    # nodes, all without bounds checks: children come after their parent (every path
+    # ends), each node but the root has one parent, leaves stay inside the data, and the
+    # depth is the tree's
     _expect(k >= 1 and np.array_equal(np.sort(idx), np.arange(m))
             and ((left >= 0) == (right >= 0)).all()
             and (left[inner] > inner).all() and (right[inner] > inner).all()

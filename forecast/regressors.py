@@ -131,6 +131,15 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
     0/1 action column is cut between its values early), searched depth first; a batch of
     many queries runs on numba's threads.
 
+    **Correlated columns.** Columns that move together (the lags of one series) make a k-d
+    tree's boxes loose. With ``correlated_columns`` the tree is built in other coordinates:
+    those columns' leading principal component, the length of their other components, and
+    the remaining columns as they are. Distances there are never larger than the true ones
+    (a rotation keeps lengths; the difference of two lengths is at most the length of the
+    difference), so they prune nodes and rows, with a margin far above their rounding, and
+    every row not pruned gets its exact distance: the neighbours are the same, only found
+    faster (``benchmarks/bench_tari.py``).
+
     **Ties.** When several training rows are equally far from a query, the rows with the
     lower training index are the neighbours: the answer is the k smallest ``(distance,
     row index)`` pairs, in that order, whatever the tree. scikit-learn has no such rule: its
@@ -152,6 +161,9 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         coincides with training rows gets the mean of their targets (as in scikit-learn).
     leaf_size : int, default=64
         Largest number of rows in a leaf of the tree (speed only, never the result).
+    correlated_columns : tuple of int, default=()
+        None, or at least two columns to fold into the tree's coordinates as above (speed
+        only, never the result).
 
     Attributes
     ----------
@@ -160,14 +172,26 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         Number of training rows.
     y_ : numpy.ndarray, shape (``n_samples_fit_``,)
         Training targets.
-    tree_X_ : numpy.ndarray, shape (``n_features_in_``, ``n_samples_fit_``)
-        Training rows in tree order, one column per row.
+    tree_X_ : numpy.ndarray, shape (``n_samples_fit_``, ``n_features_in_``)
+        Training rows in tree order.
+    tree_coords_ : numpy.ndarray, shape (n_coords, ``n_samples_fit_``)
+        The same rows in the tree's coordinates, one column per row (``tree_X_.T``
+        without correlated columns).
+    coords_columns_, coords_rest_ : numpy.ndarray of int
+        The correlated columns, and the others.
+    coords_mean_ : numpy.ndarray, shape (n_correlated,)
+        Mean of the correlated columns.
+    coords_axes_ : numpy.ndarray, shape (n_correlated, n_correlated)
+        Their principal axes (orthonormal rows), leading axis first.
+    coords_scale_ : float
+        Largest squared length of a training row plus that of ``coords_mean_`` (it sets
+        the search's margin).
     tree_index_ : numpy.ndarray of int
-        Training index of each column of ``tree_X_``.
+        Training index of each row of ``tree_X_``.
     tree_nodes_ : numpy.ndarray of int, shape (n_nodes, 4)
         Start, end, left and right child (-1 at a leaf) of each node.
-    tree_lo_, tree_hi_ : numpy.ndarray, shape (n_nodes, ``n_features_in_``)
-        Bounding box of each node's rows.
+    tree_lo_, tree_hi_ : numpy.ndarray, shape (n_nodes, n_coords)
+        Bounding box of each node's rows in the tree's coordinates.
     tree_depth_ : int
 
     See Also
@@ -188,13 +212,20 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
     >>> one = KNNRegressor(n_neighbors=1).fit(X, [0.0, 10.0, 20.0, 30.0])
     >>> one.predict([[1.5]]).tolist()          # a tie: the lower training index wins
     [10.0]
+    >>> rng = np.random.default_rng(0)
+    >>> lags = np.cumsum(rng.normal(size=(200, 4)), axis=1)      # four correlated columns
+    >>> fast = KNNRegressor(correlated_columns=(0, 1, 2, 3)).fit(lags, lags[:, 0])
+    >>> plain = KNNRegressor().fit(lags, lags[:, 0])
+    >>> bool((fast.kneighbors(lags[:9])[1] == plain.kneighbors(lags[:9])[1]).all())
+    True
     """
 
     def __init__(self, n_neighbors: int = 5, weights: str = "uniform",
-                 leaf_size: int = 64) -> None:
+                 leaf_size: int = 64, correlated_columns: tuple[int, ...] = ()) -> None:
         self.n_neighbors = n_neighbors
         self.weights = weights
         self.leaf_size = leaf_size
+        self.correlated_columns = correlated_columns
 
     def fit(self, X: Any, y: Any) -> KNNRegressor:
         """Store the training rows in a k-d tree.
@@ -212,7 +243,8 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         ------
         ValueError
             If ``n_neighbors`` or ``leaf_size`` is not a positive integer, ``weights`` is
-            unknown, or X and y are not finite numbers of matching length.
+            unknown, ``correlated_columns`` are not distinct columns of X (none, or at least
+            two), or X and y are not finite numbers of matching length.
         """
         _check_positive_int(self.n_neighbors, "n_neighbors")
         _check_positive_int(self.leaf_size, "leaf_size")
@@ -220,9 +252,23 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
             raise ValueError(f"weights must be 'uniform' or 'distance'; got {self.weights!r}")
         X, y = validate_data(self, X, y, y_numeric=True, dtype=np.float64)
         X = np.ascontiguousarray(X)
+        cols = _check_columns(self.correlated_columns, X.shape[1])
+        rest = np.setdiff1d(np.arange(X.shape[1]), cols)
+        mean, axes = np.zeros(len(cols)), np.zeros((len(cols), len(cols)))
+        if len(cols):
+            mean = X[:, cols].mean(axis=0)
+            vec = np.linalg.eigh((X[:, cols] - mean).T @ (X[:, cols] - mean))[1]
+            axes = np.ascontiguousarray(vec[:, ::-1].T)     # leading axis first
+        C = knn_kern.tree_coords(X, cols, rest, mean, axes)
         perm, start, end, left, right, lo, hi, depth = knn_kern.build_tree(
-            X, int(self.leaf_size))
-        self.tree_X_ = np.ascontiguousarray(X[perm].T)
+            C, int(self.leaf_size))
+        self.tree_X_ = np.ascontiguousarray(X[perm])
+        self.tree_coords_ = np.ascontiguousarray(C[perm].T)
+        self.coords_columns_ = cols
+        self.coords_rest_ = rest
+        self.coords_mean_ = mean
+        self.coords_axes_ = axes
+        self.coords_scale_ = float(np.max((X * X).sum(axis=1)) + mean @ mean)
         self.tree_index_ = perm
         self.tree_nodes_ = np.column_stack([start, end, left, right])
         self.tree_lo_ = lo
@@ -265,8 +311,10 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         rdist = np.empty((Q.shape[0], k))
         ind = np.empty((Q.shape[0], k), dtype=np.int64)
         start, end, left, right = (np.ascontiguousarray(c) for c in self.tree_nodes_.T)
-        args = (Q, self.tree_X_, self.tree_index_, start, end, left, right, self.tree_lo_,
-                self.tree_hi_, self.tree_depth_, int(k), rdist, ind)
+        args = (Q, self.tree_X_, self.tree_coords_, self.tree_index_, start, end, left, right,
+                self.tree_lo_, self.tree_hi_, self.tree_depth_, int(k), self.coords_columns_,
+                self.coords_rest_, self.coords_mean_, self.coords_axes_, self.coords_scale_,
+                rdist, ind)
         if Q.shape[0] * self.n_samples_fit_ >= PARALLEL_MIN_WORK and Q.shape[0] > 1:
             knn_kern.query_parallel(*args, 64)
         else:
@@ -296,6 +344,18 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         inf_row = np.any(inf_mask, axis=1)
         w[inf_row] = inf_mask[inf_row]
         return np.sum(y[ind, 0] * w, axis=1) / np.sum(w, axis=1)
+
+
+def _check_columns(cols: Any, width: int) -> np.ndarray:
+    """correlated_columns as sorted int64 indices: none, or at least two distinct columns of X."""
+    items = (cols,) if isinstance(cols, (int, np.integer)) else tuple(cols)
+    if any(isinstance(c, bool) or not isinstance(c, (int, np.integer)) for c in items):
+        raise ValueError(f"correlated_columns must be column indices; got {cols!r}")
+    out = np.unique(np.asarray(items, dtype=np.int64))
+    if len(out) != len(items) or len(out) == 1 or (out < 0).any() or (out >= width).any():
+        raise ValueError(f"correlated_columns must be none or at least two distinct columns of "
+                         f"X (0..{width - 1}); got {cols!r}")
+    return out
 
 
 def _check_positive_int(value: Any, name: str) -> None:

@@ -27,21 +27,29 @@ def brute_knn(X, Q, k):
     return np.take_along_axis(rd, ind, axis=1), ind
 
 
-def tree_query(X, Q, k, leaf_size, parallel):
-    perm, start, end, left, right, lo, hi, depth = kern.build_tree(X, leaf_size)
-    XT = np.ascontiguousarray(X[perm].T)
+def tree_query(X, Q, k, leaf_size, parallel, cols=()):
+    """The kernels' answer, through a tree built as KNNRegressor.fit builds it (in the
+    coordinates of ``cols`` when given), and checks of the tree's invariants."""
+    reg = KNNRegressor(n_neighbors=1, leaf_size=leaf_size, correlated_columns=cols).fit(
+        X, np.zeros(len(X)))
+    start, end, left, right = (np.ascontiguousarray(c) for c in reg.tree_nodes_.T)
     rd = np.empty((len(Q), k))
     ind = np.empty((len(Q), k), dtype=np.int64)
-    args = (Q, XT, perm, start, end, left, right, lo, hi, depth, k, rd, ind)
+    args = (np.ascontiguousarray(Q, dtype=float), reg.tree_X_, reg.tree_coords_,
+            reg.tree_index_, start, end, left, right, reg.tree_lo_, reg.tree_hi_,
+            reg.tree_depth_, k, reg.coords_columns_, reg.coords_rest_, reg.coords_mean_,
+            reg.coords_axes_, reg.coords_scale_, rd, ind)
     if parallel:
         kern.query_parallel(*args, 7)
     else:
         kern.query_serial(*args)
-    # the tree is a partition of the rows, and every box holds its rows
+    # the tree is a partition of the rows, and every box holds its rows' coordinates
+    perm = reg.tree_index_
     assert sorted(perm.tolist()) == list(range(len(X)))
+    np.testing.assert_array_equal(reg.tree_X_, X[perm])
     for node in range(len(start)):
-        rows = X[perm[start[node]:end[node]]]
-        assert (rows >= lo[node]).all() and (rows <= hi[node]).all()
+        rows = reg.tree_coords_[:, start[node]:end[node]].T
+        assert (rows >= reg.tree_lo_[node]).all() and (rows <= reg.tree_hi_[node]).all()
     return rd, ind
 
 
@@ -55,24 +63,59 @@ def tied_data(rng, n, m):
 
 @pytest.mark.parametrize("leaf_size", [1, 3, 16, 500])
 @pytest.mark.parametrize("parallel", [False, True])
-def test_kernels_match_brute_force_with_ties(leaf_size, parallel):
+@pytest.mark.parametrize("cols", [(), (0, 1, 2), (3, 0)])
+def test_kernels_match_brute_force_with_ties(leaf_size, parallel, cols):
+    # cols: a plain k-d tree, or one in bounding coordinates (the grid columns, or a binary
+    # and a grid column folded together)
     rng = np.random.default_rng(leaf_size)
     X, Q = tied_data(rng, 300, 80)
     for k in (1, 7, 300):
-        rd, ind = tree_query(X, Q, k, leaf_size, parallel)
+        rd, ind = tree_query(X, Q, k, leaf_size, parallel, cols)
         ref_d, ref_i = brute_knn(X, Q, k)
         np.testing.assert_array_equal(ind, ref_i)
         np.testing.assert_array_equal(rd, ref_d)
     cont = rng.normal(size=(400, 6))
-    rd, ind = tree_query(cont, cont[:50] + 0.01, 5, leaf_size, parallel)
-    np.testing.assert_array_equal(ind, brute_knn(cont, cont[:50] + 0.01, 5)[1])
+    cont[:, 1:4] += cont[:, [0]] * 3               # correlated columns, as state lags are
+    for c in ((), (0, 1, 2, 3), (1, 5)):
+        rd, ind = tree_query(cont, cont[:50] + 0.01, 5, leaf_size, parallel, c)
+        ref_d, ref_i = brute_knn(cont, cont[:50] + 0.01, 5)
+        np.testing.assert_array_equal(ind, ref_i)
+        np.testing.assert_array_equal(rd, ref_d)
 
 
-def test_all_rows_equal_and_single_row():
+def test_tree_coords_bound_the_distance_from_below():
+    """Numpy twin of kern.tree_coords: rotate the columns onto the axes, keep the first
+    coordinate and the length of the rest; distances there never exceed the true ones."""
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(500, 5))
+    X[:, 1:3] += 2 * X[:, [0]]
+    reg = KNNRegressor(correlated_columns=(0, 1, 2)).fit(X, np.zeros(500))
+    axes, mean = reg.coords_axes_, reg.coords_mean_
+    np.testing.assert_allclose(axes @ axes.T, np.eye(3), atol=1e-12)
+    z = (X[:, :3] - mean) @ axes.T
+    twin = np.column_stack([z[:, 0], np.linalg.norm(z[:, 1:], axis=1), X[:, 3:]])
+    C = reg.tree_coords_.T[np.argsort(reg.tree_index_)]
+    np.testing.assert_allclose(C, twin, rtol=0, atol=1e-12)
+    lead = np.cov(z.T)
+    assert lead[0, 0] == pytest.approx(np.linalg.eigvalsh(np.cov(X[:, :3].T)).max())
+    Q = rng.normal(size=(40, 5)) * 3
+    Qc = np.array([kern.tree_coords(q[None], reg.coords_columns_, reg.coords_rest_, mean,
+                                    axes)[0] for q in Q])
+    lb = ((Qc[:, None, :] - C[None]) ** 2).sum(-1)
+    true = ((Q[:, None, :] - X[None]) ** 2).sum(-1)
+    others = ((Q[:, None, 3:] - X[None, :, 3:]) ** 2).sum(-1)
+    assert (lb <= true * (1 + 1e-12) + 1e-12).all()
+    assert (lb >= others).all() and (lb > others + 1).mean() > 0.5 and (lb < true - 1).any()
+    plain = KNNRegressor().fit(X, np.zeros(500))
+    np.testing.assert_array_equal(plain.tree_coords_, plain.tree_X_.T)
+
+
+@pytest.mark.parametrize("cols", [(), (0, 1)])
+def test_all_rows_equal_and_single_row(cols):
     X = np.ones((50, 3))
-    rd, ind = tree_query(X, np.zeros((2, 3)), 4, 8, False)
+    rd, ind = tree_query(X, np.zeros((2, 3)), 4, 8, False, cols)
     assert ind.tolist() == [[0, 1, 2, 3]] * 2 and (rd == 3.0).all()
-    rd, ind = tree_query(np.zeros((1, 2)), np.ones((1, 2)), 1, 8, False)
+    rd, ind = tree_query(np.zeros((1, 2)), np.ones((1, 2)), 1, 8, False, cols)
     assert ind.tolist() == [[0]] and rd.tolist() == [[2.0]]
 
 
@@ -157,6 +200,9 @@ def test_knn_regressor_bad_input():
         KNNRegressor(n_neighbors=4).fit(X, y).predict(X)
     with pytest.raises(ValueError, match="features"):
         KNNRegressor(n_neighbors=2).fit(X, y).predict(np.zeros((2, 3)))
+    for cols in ((0,), (0, 0), (0, 2), (-1, 0), (0.0, 1), "01"):
+        with pytest.raises(ValueError, match="correlated_columns must be"):
+            KNNRegressor(correlated_columns=cols).fit(X, y)
 
 
 @parametrize_with_checks([KNNRegressor(), KNNRegressor(n_neighbors=1, weights="distance")])

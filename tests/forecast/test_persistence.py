@@ -213,6 +213,10 @@ STRUCTURE = {
     "k-d tree shallower than it is": ("knn", lambda m, s: _set(m, "regressor_.-1.tree_depth_",
                                                                1),
                                       "tree_depth_ is 1, but its tree is"),
+    "tree coordinates reading past the window": (
+        "knn", lambda m, s: _set(m, "regressor_.-1.coords_rest_",
+                                 m.regressor_[-1].coords_rest_ + 10),
+        "tree coordinates do not partition the window's columns"),
     "k-d tree index past the data": (
         "knn", lambda m, s: _set(m, "regressor_.-1.tree_index_",
                                  m.regressor_[-1].tree_index_ + 1),
