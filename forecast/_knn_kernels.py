@@ -310,7 +310,7 @@ def _exact(q, XR, idx, cand, n_cand, hd, hi_, k):  # pragma: no cover - jitted
 
 @jit
 def _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, eps, stack,
-               bound, cand, hd, hi_):  # pragma: no cover - jitted
+               bound, buf, cand, hd, hi_):  # pragma: no cover - jitted
     """The k smallest (squared distance, index) pairs of one query, sorted, into hd and hi_.
 
     ``qc`` and ``CT`` are the query and the training rows (one column each) in the tree's
@@ -319,7 +319,7 @@ def _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, 
     the k-th pair. With ``bounded`` the coordinates give lower bounds (see
     :func:`tree_coords`): a node or row is skipped when its bound exceeds the k-th squared
     distance by more than a relative 1e-9 plus ``eps``, and the rows of a leaf that are
-    not skipped get their exact distances (``cand``: room for the largest leaf).
+    not skipped get their exact distances (``buf`` and ``cand``: room for the largest leaf).
     """
     dc = qc.shape[0]
     grow = 1.0 + 1e-9 if bounded else 1.0
@@ -339,51 +339,21 @@ def _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, 
             e = end[node]
             n_cand = 0
             limit = hd[0] * grow + eps
-            while p + 4 <= e:   # four rows at a time: four independent sums, each in order
-                r0 = 0.0
-                r1 = 0.0
-                r2 = 0.0
-                r3 = 0.0
-                for j in range(dc):
-                    qj = qc[j]
-                    g0 = qj - CT[j, p]
-                    g1 = qj - CT[j, p + 1]
-                    g2 = qj - CT[j, p + 2]
-                    g3 = qj - CT[j, p + 3]
-                    r0 += g0 * g0
-                    r1 += g1 * g1
-                    r2 += g2 * g2
-                    r3 += g3 * g3
-                if bounded:
-                    if r0 <= limit:
-                        cand[n_cand] = p
-                        n_cand += 1
-                    if r1 <= limit:
-                        cand[n_cand] = p + 1
-                        n_cand += 1
-                    if r2 <= limit:
-                        cand[n_cand] = p + 2
-                        n_cand += 1
-                    if r3 <= limit:
-                        cand[n_cand] = p + 3
-                        n_cand += 1
-                else:
-                    _offer(r0, idx[p], hd, hi_, k)
-                    _offer(r1, idx[p + 1], hd, hi_, k)
-                    _offer(r2, idx[p + 2], hd, hi_, k)
-                    _offer(r3, idx[p + 3], hd, hi_, k)
-                p += 4
-            while p < e:
-                r = 0.0
-                for j in range(dc):
-                    g = qc[j] - CT[j, p]
-                    r += g * g
+            n = e - p
+            acc = buf[:n]   # the leaf's rows column by column (a loop numba vectorises);
+            acc[:] = 0.0    # each row's sum still runs over the columns in order
+            for j in range(dc):
+                qj = qc[j]
+                row = CT[j, p:e]
+                for t in range(n):
+                    g = qj - row[t]
+                    acc[t] += g * g
+            for t in range(n):
                 if not bounded:
-                    _offer(r, idx[p], hd, hi_, k)
-                elif r <= limit:
-                    cand[n_cand] = p
+                    _offer(acc[t], idx[p + t], hd, hi_, k)
+                elif acc[t] <= limit:
+                    cand[n_cand] = p + t
                     n_cand += 1
-                p += 1
             _exact(q, XR, idx, cand, n_cand, hd, hi_, k)
             continue
         a = left[node]
@@ -421,6 +391,7 @@ def _query_rows(Q, lo_row, hi_row, XR, CT, idx, start, end, left, right, lo, hi,
     stack = np.empty(depth + 2, dtype=np.int64)
     bound = np.empty(depth + 2)
     cand = np.empty(max(1, np.max(end - start)), dtype=np.int64)
+    buf = np.empty(cand.shape[0])
     bounded = cols.shape[0] > 0
     qc = np.empty(CT.shape[0])
     for i in range(lo_row, hi_row):
@@ -433,7 +404,7 @@ def _query_rows(Q, lo_row, hi_row, XR, CT, idx, start, end, left, right, lo, hi,
                 q2 += q[j] * q[j]
             eps = 1e-9 * (q2 + scale)
         _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, eps,
-                   stack, bound, cand, out_d[i], out_i[i])
+                   stack, bound, buf, cand, out_d[i], out_i[i])
 
 
 @jit
