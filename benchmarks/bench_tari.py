@@ -6,10 +6,11 @@ against the literal loop, the test oracle ``tests/policy/oracles.py::algorithm1`
 at a time, one forecast at a time, the same fitted model). Both must give the same u and v.
 The GBM loop runs on the first ``--gbm-loop-arms`` arms only (its ratio is against the
 batched index of those same arms, which is slower per arm than of all 10,000).
-For kNN also the batched index with scikit-learn's ``KNeighborsRegressor`` (k-d tree) in
-place of ours, on the same scaled windows: the speed before, and the number of arms whose u
-or v differ (only where equally distant neighbours with different targets are picked
-differently; see ``forecast.KNNRegressor``).
+For kNN also the batched index with our k-d tree in plain coordinates (no
+``correlated_columns``: the search before the state lags were folded; the same u and v,
+checked), and with scikit-learn's ``KNeighborsRegressor`` (k-d tree) in place of ours, on
+the same scaled windows: the number of arms whose u or v differ (only where equally distant
+neighbours with different targets are picked differently; see ``forecast.KNNRegressor``).
 The batched times are the best of ``--repeat``; the loops run once.
 
     OMP_NUM_THREADS=1 python benchmarks/bench_tari.py [--arms 10000] [--models arx,gbm,knn]
@@ -30,7 +31,7 @@ from sklearn.neighbors import KNeighborsRegressor
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from forecast import ARXForecaster, GBMForecaster, KNNForecaster
+from forecast import ARXForecaster, GBMForecaster, KNNForecaster, KNNRegressor
 from policy import SyntheticConfig, make_agents, simulate_agents, tari_index
 from policy.synthetic import FEATURES
 
@@ -44,6 +45,14 @@ class SklearnKNN(KNNForecaster):
     def _make_regressor(self, layout):
         return make_pipeline(StandardScaler(), KNeighborsRegressor(
             n_neighbors=self.n_neighbors, weights=self.weights, algorithm="kd_tree"))
+
+
+class PlainTreeKNN(KNNForecaster):
+    """KNNForecaster with its k-d tree in the windows' own coordinates."""
+
+    def _make_regressor(self, layout):
+        return make_pipeline(StandardScaler(), KNNRegressor(
+            n_neighbors=self.n_neighbors, weights=self.weights))
 
 
 MODELS = {"arx": ARXForecaster, "gbm": GBMForecaster, "knn": KNNForecaster}
@@ -75,8 +84,14 @@ def main() -> None:
         row = {"model": name, "arms": args.arms, "batched_s": round(t_batch, 3),
                "loop_arms": m, "literal_loop_s": round(t_loop, 1),
                "batched_same_arms_s": round(t_same, 3), "ratio": round(t_loop / t_same, 1),
-               "same_u_v": True, "sklearn_knn_batched_s": "", "arms_differing_from_sklearn": ""}
+               "same_u_v": True, "plain_tree_knn_batched_s": "", "sklearn_knn_batched_s": "",
+               "arms_differing_from_sklearn": ""}
         if name == "knn":
+            plain_f = PlainTreeKNN(features=FEATURES).fit(train)
+            t_plain, plain = best_of(lambda plain_f=plain_f: tari_index(plain_f, now, 0.25, 52),
+                                     args.repeat)
+            assert np.array_equal(plain.u, res.u) and np.array_equal(plain.v, res.v)
+            row["plain_tree_knn_batched_s"] = round(t_plain, 3)
             ref_f = SklearnKNN(features=FEATURES).fit(train)
             t_ref, ref = best_of(lambda ref_f=ref_f: tari_index(ref_f, now, 0.25, 52), 1)
             row["sklearn_knn_batched_s"] = round(t_ref, 2)
