@@ -1,15 +1,20 @@
 """Numba kernels for the batched rollout of a linear (ARX) or gradient-boosted forecaster.
 
 Kernels take contiguous arrays and scalars and do no validation. Each arm's path is computed
-on its own (arms never interact), row by row through all steps, with the arithmetic of the
-regressor's own ``predict`` to the last bit: the design row in
-:class:`forecast.WindowLayout`'s column order; for :class:`forecast.ARXRegressor` the
-interactions appended and the products summed in numpy's pairwise order
-(``numpy.add.reduce`` over a row of at most 128 terms) plus the intercept; for
-scikit-learn's ``HistGradientBoostingRegressor`` (squared error, numeric features) the
-baseline plus each tree's leaf in tree order, as its predictors add them; then the change
-target and the clip. The plain-numpy twin is :func:`forecast.rollout`'s loop on the
-regressor's ``predict`` (``tests/forecast/test_rollout_kernels.py``).
+on its own (arms never interact) with the arithmetic of the regressor's own ``predict`` to
+the last bit: the design row in :class:`forecast.WindowLayout`'s column order; for
+:class:`forecast.ARXRegressor` the interactions appended and the products summed in numpy's
+pairwise order (``numpy.add.reduce`` over a row of at most 128 terms: eight accumulators,
+then a tree) plus the intercept; for scikit-learn's ``HistGradientBoostingRegressor``
+(squared error, numeric features) the baseline plus each tree's leaf in tree order, as its
+predictors add them; then the change target and the clip.
+
+The arms go through a block of ``BLOCK`` slots that advance together, one step per round:
+the linear model computes all slots' sums at once across SIMD lanes, the trees are walked
+tree by tree over the block (``forecast._tree_kernels``); a slot whose arm stops takes the
+next arm, so the block stays full. The plain-numpy twin is :func:`forecast.rollout`'s loop
+on the regressor's ``predict`` (``tests/forecast/test_rollout_kernels.py``, which also
+compares the trees with scikit-learn's own ``predict``).
 """
 
 from __future__ import annotations
@@ -18,122 +23,216 @@ import numpy as np
 
 from markovtest._numba import njit
 
-from ._tree_kernels import tree_row
+from ._tree_kernels import BLOCK, bin_row, walk_trees
 
 # the one place that sets the kernels' options (no fastmath: the sums must be numpy's)
 jit = njit(cache=True, nogil=True)
 
-#: Longest row the pairwise sum below reproduces (numpy's unrolled block, PW_BLOCKSIZE).
+#: Longest row the pairwise sum reproduces (numpy's unrolled block, PW_BLOCKSIZE).
 MAX_TERMS = 128
 
 
 @jit
-def pairwise_sum(a, n):  # pragma: no cover - jitted
-    """numpy's pairwise sum of ``a[:n]`` for ``n <= 128``: eight accumulators, then a tree."""
+def _finish(raw, s0, change, clip):  # pragma: no cover - jitted
+    """The forecast from the regressor's output: the change target, then the clip."""
+    pred = raw + s0 if change else raw
+    if clip:
+        pred = min(max(pred, 0.0), 1.0)
+    return pred
+
+
+@jit
+def _shape(states, actions, features, action_history, step_index):  # pragma: no cover
+    """State lags, action lags, features, width of the design row, its columns of the current
+    action and of the step index, and the number of slots."""
+    h = states.shape[1]
+    ha = actions.shape[1] if action_history else 0
+    nf = features.shape[1]
+    col_now = h + ha
+    col_t = col_now + 1 + nf
+    width = col_t + (1 if step_index else 0)
+    return h, ha, nf, width, col_now, col_t, min(BLOCK, states.shape[0])
+
+
+@jit
+def _pairwise_columns(X, coef, n, nb, acc, out):  # pragma: no cover - jitted
+    """numpy's pairwise sum of ``X[:n, b] * coef[:n]`` for every column ``b < nb`` at once
+    (the same operations in the same order for each column; the loops over the columns
+    are the inner ones, so they run in SIMD lanes)."""
     if n < 8:
-        res = 0.0
+        for b in range(nb):
+            out[b] = 0.0
         for i in range(n):
-            res += a[i]
-        return res
-    r0, r1, r2, r3 = a[0], a[1], a[2], a[3]
-    r4, r5, r6, r7 = a[4], a[5], a[6], a[7]
+            c = coef[i]
+            for b in range(nb):
+                out[b] += X[i, b] * c
+        return
+    for j in range(8):
+        c = coef[j]
+        for b in range(nb):
+            acc[j, b] = X[j, b] * c
     i = 8
     stop = n - n % 8
     while i < stop:
-        r0 += a[i]
-        r1 += a[i + 1]
-        r2 += a[i + 2]
-        r3 += a[i + 3]
-        r4 += a[i + 4]
-        r5 += a[i + 5]
-        r6 += a[i + 6]
-        r7 += a[i + 7]
+        for j in range(8):
+            c = coef[i + j]
+            for b in range(nb):
+                acc[j, b] += X[i + j, b] * c
         i += 8
-    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    for b in range(nb):
+        out[b] = ((acc[0, b] + acc[1, b]) + (acc[2, b] + acc[3, b])) \
+            + ((acc[4, b] + acc[5, b]) + (acc[6, b] + acc[7, b]))
     while i < n:
-        res += a[i]
+        c = coef[i]
+        for b in range(nb):
+            out[b] += X[i, b] * c
         i += 1
-    return res
 
 
 @jit
-def _linear_row(x, width, coef, intercept, inter_cols, action_col, prod):  # pragma: no cover
-    """ARXRegressor.predict of one design row (interactions appended to ``x`` in place)."""
-    ni = inter_cols.shape[0]
-    for k in range(ni):
-        x[width + k] = x[inter_cols[k]] * x[action_col]
-    for k in range(width + ni):
-        prod[k] = x[k] * coef[k]
-    return pairwise_sum(prod, width + ni) + intercept
+def _start(states, actions, features, step, rows, nb, h, ha, nf, col_now, col_t,
+           step_index):  # pragma: no cover - jitted
+    """The slots: the design matrix (``rows`` terms by ``nb`` slots) holding the first
+    ``nb`` arms, the regressor's outputs, each slot's step and arm."""
+    X = np.empty((rows, nb))
+    out = np.empty(nb)
+    J = np.zeros(nb, dtype=np.int64)
+    R = np.zeros(nb, dtype=np.int64)
+    for b in range(nb):
+        _load_column(states, actions, features, step, b, X, J, R, b, h, ha, nf, col_now,
+                     col_t, step_index)
+    return X, out, J, R
 
 
 @jit
-def rollout_rows(states, actions, plan, features, step, action_history, step_index, change,
-                 clip, stop_below, paths, stopped, kind, coef, intercept, inter_cols,
-                 action_col, roots, feature, threshold, left, right, leaf, value,
-                 missing_left):  # pragma: no cover - jitted
-    """Forecast every arm's path under its plan; fill ``paths`` and ``stopped`` in place.
+def _load_column(states, actions, features, step, i, X, J, R, b, h, ha, nf, col_now, col_t,
+                 step_index):  # pragma: no cover - jitted
+    """Arm ``i``'s window into column ``b`` of the design matrix ``X``."""
+    for k in range(h):
+        X[k, b] = states[i, k]
+    for k in range(ha):
+        X[h + k, b] = actions[i, k]
+    for k in range(nf):
+        X[col_now + 1 + k, b] = features[i, k]
+    if step_index:
+        X[col_t, b] = step[i]
+    J[b] = 0
+    R[b] = i
+
+
+@jit
+def _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change,
+                  clip):  # pragma: no cover - jitted
+    """Every slot's forecast from the regressor's output ``out`` (in place), and its window
+    one step on: the forecast the newest state, the current action the newest action."""
+    for b in range(active):
+        out[b] = _finish(out[b], X[0, b], change, clip)
+    for k in range(h - 1, 0, -1):
+        for b in range(active):
+            X[k, b] = X[k - 1, b]
+    for b in range(active):
+        X[0, b] = out[b]
+    for k in range(ha - 1, 0, -1):
+        for b in range(active):
+            X[h + k, b] = X[h + k - 1, b]
+    if ha > 0:
+        for b in range(active):
+            X[h, b] = X[col_now, b]
+    if step_index:
+        for b in range(active):
+            X[col_t, b] += 1.0
+
+
+@jit
+def _settle(states, actions, features, step, X, out, J, R, active, nxt, horizon, stop_below,
+            paths, stopped, h, ha, nf, col_now, col_t, step_index):  # pragma: no cover
+    """Record each slot's forecast; a slot whose arm stopped or reached the horizon takes the
+    next arm, or the last occupied slot if none is left. Returns (active, next arm)."""
+    n = states.shape[0]
+    early = not np.isnan(stop_below)
+    keep = paths.shape[1] > 0
+    b = 0
+    while b < active:
+        i, j = R[b], J[b]
+        pred = out[b]
+        if keep:
+            paths[i, j] = pred
+        J[b] = j + 1
+        done = j + 1 == horizon
+        if early and pred < stop_below:
+            stopped[i] = j + 1
+            done = True
+        if not done:
+            b += 1
+        elif nxt < n:                   # the next arm takes the slot
+            _load_column(states, actions, features, step, nxt, X, J, R, b, h, ha, nf,
+                         col_now, col_t, step_index)
+            nxt += 1
+            b += 1
+        else:                           # the last occupied slot moves here, still to record
+            active -= 1
+            if b < active:
+                X[:, b] = X[:, active]
+                J[b], R[b], out[b] = J[active], R[active], out[active]
+    return active, nxt
+
+
+@jit
+def rollout_linear(states, actions, plan, features, step, action_history, step_index, change,
+                   clip, stop_below, paths, stopped, coef, intercept, inter_cols,
+                   action_col):  # pragma: no cover - jitted
+    """Forecast every arm's path under its plan with the linear model; fill ``paths`` and
+    ``stopped`` in place.
 
     ``states`` (n, h) and ``actions`` (n, h - 1) most recent first; ``plan`` (n, H);
     ``features`` (n, f); ``step`` (n,); ``stop_below`` NaN for no early stop. ``paths``
     (n, H) must be NaN-filled, or (n, 0) to keep none, and ``stopped`` set to ``H + 1``
-    by the caller. ``kind`` 0: the linear model (``coef`` ... ``action_col``); 1: the
-    trees (``roots`` ... ``missing_left``, node arrays of all trees end to end, ``intercept``
-    the baseline).
+    by the caller. Each slot is a column of the design matrix ``X`` (terms by slots); a
+    round computes every occupied slot's sum at once (:func:`_pairwise_columns`).
     """
-    n, h = states.shape
-    ha = actions.shape[1]
-    horizon = plan.shape[1]
-    nf = features.shape[1]
-    width = h + (ha if action_history else 0) + 1 + nf + (1 if step_index else 0)
-    x = np.empty(width + inter_cols.shape[0])
-    prod = np.empty(width + inter_cols.shape[0])
-    s = np.empty(h)
-    a = np.empty(max(ha, 1))
-    early = not np.isnan(stop_below)
-    keep = paths.shape[1] > 0
-    for i in range(n):
-        for k in range(h):
-            s[k] = states[i, k]
-        for k in range(ha):
-            a[k] = actions[i, k]
-        t = step[i]
-        for j in range(horizon):
-            a_now = plan[i, j]
-            c = 0
-            for k in range(h):
-                x[c] = s[k]
-                c += 1
-            if action_history:
-                for k in range(ha):
-                    x[c] = a[k]
-                    c += 1
-            x[c] = a_now
-            c += 1
-            for k in range(nf):
-                x[c] = features[i, k]
-                c += 1
-            if step_index:
-                x[c] = t
-            if kind == 0:
-                pred = _linear_row(x, width, coef, intercept, inter_cols, action_col, prod)
-            else:
-                pred = tree_row(x, feature, threshold, left, right, leaf, missing_left,
-                                value, roots, intercept)
-            if change:
-                pred = pred + x[0]
-            if clip:
-                pred = min(max(pred, 0.0), 1.0)
-            if keep:
-                paths[i, j] = pred
-            for k in range(h - 1, 0, -1):
-                s[k] = s[k - 1]
-            s[0] = pred
-            for k in range(ha - 1, 0, -1):
-                a[k] = a[k - 1]
-            if ha > 0:
-                a[0] = a_now
-            t += 1.0
-            if early and pred < stop_below:
-                stopped[i] = j + 1
-                break
+    h, ha, nf, width, col_now, col_t, nb = _shape(states, actions, features, action_history,
+                                                  step_index)
+    ni = inter_cols.shape[0]
+    X, out, J, R = _start(states, actions, features, step, width + ni, nb, h, ha, nf, col_now,
+                          col_t, step_index)
+    acc = np.empty((8, nb))
+    active = nxt = nb
+    while active > 0:
+        for b in range(active):
+            X[col_now, b] = plan[R[b], J[b]]
+        for k in range(ni):
+            src = inter_cols[k]
+            for b in range(active):
+                X[width + k, b] = X[src, b] * X[action_col, b]
+        _pairwise_columns(X, coef, width + ni, active, acc, out)
+        for b in range(active):
+            out[b] += intercept
+        _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change, clip)
+        active, nxt = _settle(states, actions, features, step, X, out, J, R, active, nxt,
+                              plan.shape[1], stop_below, paths, stopped, h, ha, nf, col_now,
+                              col_t, step_index)
+
+
+@jit
+def rollout_trees(states, actions, plan, features, step, action_history, step_index, change,
+                  clip, stop_below, paths, stopped, thresholds, n_thresholds, nodes, values,
+                  roots, baseline):  # pragma: no cover - jitted
+    """:func:`rollout_linear` with the trees of :func:`forecast._trees.pack_hgb`: a round
+    bins every occupied slot's design row and walks the block through the trees together
+    (:func:`forecast._tree_kernels.walk_trees`)."""
+    h, ha, nf, width, col_now, col_t, nb = _shape(states, actions, features, action_history,
+                                                  step_index)
+    X, out, J, R = _start(states, actions, features, step, width, nb, h, ha, nf, col_now,
+                          col_t, step_index)
+    xb = np.empty((nb, width), dtype=np.uint8)
+    active = nxt = nb
+    while active > 0:
+        for b in range(active):
+            X[col_now, b] = plan[R[b], J[b]]
+            bin_row(X[:, b], thresholds, n_thresholds, xb[b])
+            out[b] = 0.0 + baseline
+        walk_trees(xb, active, nodes, values, roots, out)
+        _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change, clip)
+        active, nxt = _settle(states, actions, features, step, X, out, J, R, active, nxt,
+                              plan.shape[1], stop_below, paths, stopped, h, ha, nf, col_now,
+                              col_t, step_index)

@@ -10,8 +10,8 @@ from sklearn.utils.validation import check_is_fitted
 
 from markovtest import Panel
 
-from ._rollout_kernels import MAX_TERMS, rollout_rows
-from ._trees import pack_hgb
+from ._rollout_kernels import MAX_TERMS, rollout_linear, rollout_trees
+from ._trees import packed_trees
 from .forecasters import GBMForecaster, NextStateForecaster
 from .regressors import ARXRegressor
 from .windows import check_unit_states, feature_matrix, require_actions
@@ -292,9 +292,9 @@ def rollout(
 
 
 def _compiled(forecaster: NextStateForecaster) -> tuple[Any, ...] | None:
-    """The model's arrays for the compiled rollout, or None where it cannot serve.
+    """The kernel and the model's arrays for the compiled rollout, or None where it cannot serve.
 
-    The kernel serves the stock ``_predict`` with an :class:`ARXRegressor` (at most
+    The kernels serve the stock ``_predict`` with an :class:`ARXRegressor` (at most
     ``MAX_TERMS`` terms) or a fitted ``HistGradientBoostingRegressor`` that
     :func:`forecast._trees.pack_hgb` packs (numeric splits, one output, identity link);
     anything else (kNN, a subclass with its own prediction) takes the loop on ``predict``.
@@ -304,20 +304,16 @@ def _compiled(forecaster: NextStateForecaster) -> tuple[Any, ...] | None:
             NextStateForecaster._regress, GBMForecaster._regress):
         return None
     reg, width = getattr(forecaster, "regressor_", None), len(forecaster.layout_.names)
-    none_i, none_f = np.empty(0, dtype=np.int64), np.empty(0)
     if isinstance(reg, ARXRegressor):
         inter = np.asarray([c % width for c in reg.interaction_columns], dtype=np.int64)
         if width + len(inter) > MAX_TERMS or regress is not NextStateForecaster._regress:
             return None
-        return (0, np.ascontiguousarray(reg.coef_, dtype=float), float(reg.intercept_), inter,
-                int(reg.action_column or 0) % width, none_i, none_i, none_f, none_i, none_i,
-                np.empty(0, dtype=bool), none_f, np.empty(0, dtype=bool))
-    packed = pack_hgb(reg)
-    if packed is None:
+        return (rollout_linear, np.ascontiguousarray(reg.coef_, dtype=float),
+                float(reg.intercept_), inter, int(reg.action_column or 0) % width)
+    packed = packed_trees(reg)
+    if packed is None or packed[0].shape[0] != width:
         return None
-    feature, threshold, left, right, leaf, missing_left, value, roots, baseline = packed
-    return (1, none_f, baseline, none_i, 0, roots, feature, threshold, left, right, leaf,
-            value, missing_left)
+    return (rollout_trees, *packed)
 
 
 def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], hist: History,
@@ -330,10 +326,11 @@ def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], h
          else np.ascontiguousarray(hist.features, dtype=float))
     paths = np.full((n, horizon if keep_paths else 0), np.nan)
     stopped = np.full(n, horizon + 1, dtype=np.int64)
-    rollout_rows(np.ascontiguousarray(hist.states, dtype=float),
-                 np.ascontiguousarray(hist.actions, dtype=float).reshape(n, -1),
-                 np.ascontiguousarray(plan, dtype=float), f,
-                 np.asarray(hist.step, dtype=float), layout.action_history, layout.step_index,
-                 forecaster.target == "change", bool(forecaster.clip),
-                 np.nan if stop_below is None else float(stop_below), paths, stopped, *model)
+    kernel, *arrays = model
+    kernel(np.ascontiguousarray(hist.states, dtype=float),
+           np.ascontiguousarray(hist.actions, dtype=float).reshape(n, -1),
+           np.ascontiguousarray(plan, dtype=float), f,
+           np.asarray(hist.step, dtype=float), layout.action_history, layout.step_index,
+           forecaster.target == "change", bool(forecaster.clip),
+           np.nan if stop_below is None else float(stop_below), paths, stopped, *arrays)
     return RolloutResults(paths, stopped, np.asarray(hist.arms))

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from forecast import ARXForecaster, GBMForecaster, rollout
-from forecast._rollout_kernels import pairwise_sum
+from forecast._rollout_kernels import _pairwise_columns
 from policy.synthetic import make_agents, simulate_agents
 
 ro = importlib.import_module("forecast.rollout")  # the module (the package exports the function)
@@ -15,9 +15,13 @@ ro = importlib.import_module("forecast.rollout")  # the module (the package expo
 
 @pytest.mark.parametrize("n", [0, 1, 3, 7, 8, 9, 15, 16, 17, 24, 31, 64, 127, 128])
 def test_pairwise_sum_is_numpys(n):
+    # every column's products summed as numpy sums a row (ARXRegressor.predict), to the bit
     rng = np.random.default_rng(n)
     rows = rng.random((200, n)) * rng.choice([1.0, 1e9, 1e-9, -3.0], (200, n))
-    np.testing.assert_array_equal([pairwise_sum(r, n) for r in rows], rows.sum(axis=1))
+    coef = rng.normal(size=n) * rng.choice([1.0, 1e7, 1e-7], n)
+    out = np.empty(200)
+    _pairwise_columns(np.ascontiguousarray(rows.T), coef, n, 200, np.empty((8, 200)), out)
+    np.testing.assert_array_equal(out, (rows * coef).sum(axis=1))
 
 
 def _panel(n_arms, seed, features=False):
@@ -67,3 +71,22 @@ def test_a_subclass_with_its_own_predict_takes_the_loop():
     f = Shifted(history=2).fit(_panel(60, 0))
     assert ro._compiled(f) is None
     assert rollout(f, _panel(5, 1), "never", horizon=3).paths.shape == (5, 3)
+
+
+@pytest.mark.parametrize("n_arms, stop", [(1, 0.3), (255, None), (700, 0.3), (700, 0.8)])
+def test_tree_kernel_equals_scikit_learns_predict_in_the_loop(n_arms, stop, monkeypatch):
+    # the reference is the loop on scikit-learn's own predict (not the compiled walk), for
+    # batches below, at and beyond the kernel's block of slots, arms stopping at any step
+    f = GBMForecaster(history=4, max_iter=60, features=("age", "w")).fit(_panel(150, 0, True))
+    now = _panel(n_arms, 3, True)
+    plan = (np.random.default_rng(4).random((n_arms, 25)) < 0.3).astype(float)
+    assert ro._compiled(f) is not None
+    fast = rollout(f, now, plan, horizon=25, stop_below=stop)
+    monkeypatch.setattr(GBMForecaster, "_regress",
+                        lambda self, Xm: self.regressor_.predict(Xm))
+    monkeypatch.setattr(ro, "_compiled", lambda forecaster: None)
+    slow = rollout(f, now, plan, horizon=25, stop_below=stop)
+    np.testing.assert_array_equal(fast.paths, slow.paths)
+    np.testing.assert_array_equal(fast.stopped_at, slow.stopped_at)
+    if stop is not None and n_arms > 1:
+        assert len(np.unique(slow.stopped_at)) > 3           # arms leave at various steps

@@ -9,20 +9,22 @@ from forecast._tree_kernels import predict_trees
 from forecast._trees import hgb_predict, pack_hgb
 
 
-def numpy_twin(X, feature, threshold, left, right, is_leaf, missing_left, value, roots,
-               baseline):
-    """All rows at once, one tree level at a time, in plain numpy."""
-    out = np.full(len(X), baseline)
+def numpy_twin(X, est):
+    """All rows at once, one tree level at a time, in plain numpy, on scikit-learn's own
+    node records (not the kernels' binned and packed layout)."""
+    out = np.full(len(X), float(np.ravel(est._baseline_prediction)[0]))
     rows = np.arange(len(X))
-    for root in roots:
-        node = np.full(len(X), root)
-        while not is_leaf[node].all():
-            inner = ~is_leaf[node]
-            x = X[rows[inner], feature[node[inner]]]
-            go_left = np.where(np.isnan(x), missing_left[node[inner]],
-                               x <= threshold[node[inner]])
-            node[inner] = np.where(go_left, left[node[inner]], right[node[inner]])
-        out += value[node]
+    for (pred,) in est._predictors:
+        nd = pred.nodes
+        node = np.zeros(len(X), dtype=np.int64)
+        while not nd["is_leaf"][node].all():
+            inner = nd["is_leaf"][node] == 0
+            at = node[inner]
+            x = X[rows[inner], nd["feature_idx"][at]]
+            go_left = np.where(np.isnan(x), nd["missing_go_to_left"][at] == 1,
+                               x <= nd["num_threshold"][at])
+            node[inner] = np.where(go_left, nd["left"][at], nd["right"][at])
+        out = out + nd["value"][node]
     return out
 
 
@@ -43,7 +45,7 @@ def test_kernel_equals_numpy_twin_and_sklearn(model):
     packed = pack_hgb(model)
     out = np.empty(len(X))
     predict_trees(np.ascontiguousarray(X), *packed, out)
-    np.testing.assert_allclose(out, numpy_twin(X, *packed), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(out, numpy_twin(X, model))      # tree by tree, in order
     np.testing.assert_array_equal(out, model.predict(X))          # same sums, same order
     np.testing.assert_array_equal(hgb_predict(model, X), model.predict(X))
 
@@ -69,3 +71,23 @@ def test_gbm_forecaster_uses_it_with_the_same_forecasts(synthetic_train, synthet
     X = sliding_windows(synthetic_test, f.layout_).X
     want = np.clip(f.regressor_.predict(X) + X[:, 0], 0, 1)
     np.testing.assert_array_equal(f.predict_next(X), want)
+
+
+def test_values_on_and_beside_every_threshold(model):
+    # the binned walk must send x == threshold left and its next float right, as the raw one
+    nodes = np.concatenate([p[0].nodes for p in model._predictors])
+    inner = nodes[nodes["is_leaf"] == 0]
+    rng = np.random.default_rng(3)
+    cols = []
+    for k in range(6):
+        t = inner["num_threshold"][inner["feature_idx"] == k]
+        cols.append(np.concatenate([t, np.nextafter(t, np.inf), np.nextafter(t, -np.inf),
+                                    [np.inf, -np.inf, np.nan, 0.0, 1.0]]))
+    n = max(len(c) for c in cols)
+    X = np.column_stack([rng.permutation(np.resize(c, n)) for c in cols])
+    np.testing.assert_array_equal(hgb_predict(model, X), model.predict(X))
+
+
+def test_a_width_mismatch_is_scikit_learns_error(model):
+    with pytest.raises(ValueError, match="features"):
+        hgb_predict(model, np.zeros((3, 4)))
