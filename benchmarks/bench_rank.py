@@ -2,7 +2,8 @@
 
     OMP_NUM_THREADS=1 python benchmarks/make_population.py --arms 1000000 --out /tmp/pop
     OMP_NUM_THREADS=1 flock /work/coord/bench.lock \
-        python benchmarks/bench_rank.py --population /tmp/pop [--models arx,gbm,knn]
+        python benchmarks/bench_rank.py --population /tmp/pop [--models arx,gbm,knn] \
+        [--engines whole,local,dask]
 
 Fits each model on ``history.parquet`` with ``tari fit``, then ranks ``current/`` three
 ways, each a fresh process:
@@ -13,14 +14,19 @@ ways, each a fresh process:
 * ``local``: ``tari rank`` (the file read and scored block by block, two threads);
 * ``dask``: ``tari rank --engine dask`` (a local cluster, one worker process per core).
 
-The resident memory of the whole process tree (workers included) is sampled every 0.1 s.
-``same_calls`` says whether the call list and the skipped list of ``local`` and ``dask``
-are byte for byte those of ``whole``.
+The resident memory of the whole process tree (workers included) is sampled every 0.1 s,
+and the machine's one-minute load average with it (``load``: its mean over the run; the
+machine has other work on it, so ratios within one run are what count). ``same_calls``
+says whether the call list and the skipped list of ``local`` and ``dask`` are byte for
+byte those of ``whole`` (the ``whole`` files of an earlier run are used when ``whole`` is
+not among ``--engines``). Rows of models not run this time are kept in the results file
+(``rank.csv``; ``rank_ENGINES.csv`` when only some engines run).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import time
@@ -48,24 +54,26 @@ print(f"{calls.n_arms} arms, {calls.budget} calls (whole file in memory)")
 """
 
 
-def run(cmd: list[str]) -> tuple[float, float]:
-    """Wall time and peak resident memory (GiB) of a command and all its children."""
+def run(cmd: list[str]) -> tuple[float, float, float]:
+    """Wall time, peak resident memory (GiB) of a command and all its children, and the mean
+    one-minute load average of the machine while it ran."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    root, peak = psutil.Process(proc.pid), 0
+    root, peak, loads = psutil.Process(proc.pid), 0, [os.getloadavg()[0]]
     while proc.poll() is None:
         try:
             procs = [root, *root.children(recursive=True)]
             peak = max(peak, sum(p.memory_info().rss for p in procs if p.is_running()))
         except psutil.Error:
             pass
+        loads.append(os.getloadavg()[0])
         time.sleep(0.1)
     wall = time.perf_counter() - t0
     out, err = proc.communicate()
     if proc.returncode:
         raise SystemExit(f"{' '.join(cmd)} failed: {err.strip().splitlines()[-1]}")
     print(out.strip().splitlines()[0], flush=True)
-    return wall, peak / 2**30
+    return wall, peak / 2**30, sum(loads) / len(loads)
 
 
 def main() -> None:
@@ -74,7 +82,10 @@ def main() -> None:
     ap.add_argument("--budget", default="0.02")
     ap.add_argument("--horizon", default="52")
     ap.add_argument("--models", default="arx,gbm", help="comma-separated: arx, gbm, knn")
+    ap.add_argument("--engines", default="whole,local,dask",
+                    help="comma-separated: whole, local, dask")
     a = ap.parse_args()
+    engines = a.engines.split(",")
     pop = Path(a.population)
     n_arms = sum(len(pd.read_parquet(f, columns=["id"]).id.unique())
                  for f in sorted((pop / "current").glob("*.parquet")))
@@ -86,7 +97,7 @@ def main() -> None:
                         "30", "--model", model, "--history", "8", "--output", str(mfile)],
                        check=True, capture_output=True)
         outs = {}
-        for engine in ("whole", "local", "dask"):
+        for engine in engines:
             outs[engine] = pop / f"calls_{model}_{engine}.csv"
             if engine == "whole":
                 cmd = [sys.executable, "-c", WHOLE, str(pop / "current"), str(mfile),
@@ -95,24 +106,32 @@ def main() -> None:
                 cmd = [*tari, "rank", str(pop / "current"), "--model", str(mfile),
                        "--budget", a.budget, "--horizon", a.horizon, "--engine", engine,
                        "--output", str(outs[engine])]
-            wall, mem = run(cmd)
+            wall, mem, load = run(cmd)
             rows.append({"arms": n_arms, "model": model, "engine": engine,
-                         "wall_s": round(wall, 1), "peak_rss_gib": round(mem, 2)})
+                         "wall_s": round(wall, 1), "peak_rss_gib": round(mem, 2),
+                         "load": round(load, 1)})
 
-        def same(engine: str, model: str = model) -> bool:
+        def same(engine: str, model: str = model) -> bool | None:
+            if not (pop / f"calls_{model}_whole.csv").exists():
+                return None
             return all((pop / f"calls_{model}_{engine}{s}.csv").read_bytes()
                        == (pop / f"calls_{model}_whole{s}.csv").read_bytes()
                        for s in ("", "_skipped"))
 
-        for r in rows[-3:]:
+        for r in rows[-len(engines):]:
             r["same_calls"] = same(r["engine"])
     table = pd.DataFrame(rows)
     whole = table[table.engine == "whole"].set_index("model")
     table["wall_over_whole"] = [round(r.wall_s / whole.wall_s[r.model], 2)
-                                for r in table.itertuples()]
+                                if r.model in whole.index else None for r in table.itertuples()]
     table["rss_over_whole"] = [round(r.peak_rss_gib / whole.peak_rss_gib[r.model], 2)
-                               for r in table.itertuples()]
-    report(table, "rank")
+                               if r.model in whole.index else None for r in table.itertuples()]
+    name = "rank" if set(engines) == {"whole", "local", "dask"} else "rank_" + "_".join(engines)
+    old = Path(__file__).parent / "results" / f"{name}.csv"
+    if old.exists():
+        kept = pd.read_csv(old)
+        table = pd.concat([kept[~kept.model.isin(table.model)], table], ignore_index=True)
+    report(table, name)
 
 
 if __name__ == "__main__":

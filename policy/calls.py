@@ -198,22 +198,23 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
     times: Any = panel.times[np.clip(last, 0, None)]
     if (last < 0).any():
         times = np.where(last >= 0, times.astype(object), None)
+    n = len(arms)
+    index, u, v = np.full(n, np.nan), np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    if ok.any():
+        rows = np.flatnonzero(ok)
+        feats = feature_matrix(panel.subset(rows), model.layout_) if model.layout_.features \
+            else None
+        hist = History(states[rows], actions[rows], feats, last[rows], arms[rows])
+        res = tari_index(model, hist, threshold=threshold, horizon=horizon)
+        index[rows], u[rows], v[rows] = res.index, res.u, res.v
     out = pd.DataFrame({
         "arm": arms,
         "time": times,
         "state": np.where(last >= 0, states[:, 0], np.nan),
-        "tari_index": np.nan,
-        "steps_if_called": pd.array([pd.NA] * len(arms), dtype="Int64"),
-        "steps_if_not": pd.array([pd.NA] * len(arms), dtype="Int64"),
+        "tari_index": index,
+        "steps_if_called": pd.arrays.IntegerArray(u, ~ok),
+        "steps_if_not": pd.arrays.IntegerArray(v, ~ok),
     })
-    if ok.any():
-        rows = np.flatnonzero(ok)
-        feats = feature_matrix(panel.subset(rows), model.layout_)
-        hist = History(states[rows], actions[rows], feats, last[rows], arms[rows])
-        res = tari_index(model, hist, threshold=threshold, horizon=horizon)
-        out.loc[rows, "tari_index"] = res.index
-        out.loc[rows, "steps_if_called"] = res.u
-        out.loc[rows, "steps_if_not"] = res.v
     if cooldown > 0 and panel.actions is not None:
         cooling = ok & acted_within(panel.actions, last, cooldown)
         reason[cooling] = f"called within the {cooldown} step(s) before its last state " \
@@ -309,8 +310,14 @@ class TopCalls:
         ok = (scores["reason"] == "").to_numpy()
         self.n_ok += int(ok.sum())
         self._skipped.append(scores.loc[~ok, ["arm", "reason"]].assign(_code=codes[~ok]))
-        cand = scores.loc[ok, SCORE_COLUMNS[:-1]].assign(_code=codes[ok],
-                                                          _tie=self._tie[codes[ok]])
+        # only the block's own best `budget` can be among the best of all (the order is
+        # total: the tie-breaking positions are distinct)
+        pos = np.flatnonzero(ok)
+        index, tie = scores["tari_index"].to_numpy(float)[pos], self._tie[codes[pos]]
+        if len(pos) > self.budget:
+            best = np.lexsort((tie, -index))[:self.budget]
+            pos, tie = pos[best], tie[best]
+        cand = scores.iloc[pos][SCORE_COLUMNS[:-1]].assign(_code=codes[pos], _tie=tie)
         if self._best is not None:
             cand = pd.concat([self._best, cand], ignore_index=True)
         order = np.lexsort((cand["_tie"].to_numpy(), -cand["tari_index"].to_numpy(float)))

@@ -119,3 +119,31 @@ def test_score_arms_refuses_an_unfitted_forecaster(now):
 
     with pytest.raises(NotFittedError, match="not fitted"):
         score_arms(ARXForecaster(history=3), now, horizon=10)
+
+
+@pytest.mark.parametrize("budget", [1, 7, 40, 150])
+def test_top_calls_in_blocks_is_the_brute_force_pick_with_ties(budget):
+    # many equal indices, blocks smaller and larger than the budget, skipped arms among them:
+    # the pick is the brute-force order (index down, then the seed's permutation), whatever
+    # the cut into blocks
+    from policy.calls import SCORE_COLUMNS, TopCalls
+
+    rng = np.random.default_rng(budget)
+    n = 400
+    scores = pd.DataFrame({"arm": np.arange(n), "time": 7, "state": rng.random(n),
+                           "tari_index": rng.choice([0.5, 1.0, 2.0, 4.0], n),
+                           "steps_if_called": 3, "steps_if_not": 3, "reason": ""})
+    scores.loc[rng.random(n) < 0.1, "reason"] = "no observed state"
+    scores = scores[SCORE_COLUMNS]
+    ok = (scores.reason == "").to_numpy()
+    perm = np.random.default_rng(9).permutation(n)
+    tie = np.empty(n, dtype=np.int64)
+    tie[perm] = np.arange(n)
+    want = sorted(np.flatnonzero(ok), key=lambda i: (-scores.tari_index[i], tie[i]))[:budget]
+    for cuts in ([], [13, 200], list(range(5, n, 37))):
+        top = TopCalls(n, budget, random_state=9)
+        for part in np.split(np.arange(n), cuts):
+            top.add(scores.iloc[part].reset_index(drop=True), part)
+        res = top.result()
+        assert res.calls.arm.tolist() == want
+        assert res.skipped.arm.tolist() == np.flatnonzero(~ok).tolist()
