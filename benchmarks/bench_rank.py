@@ -16,7 +16,9 @@ ways, each a fresh process:
 
 The resident memory of the whole process tree (workers included) is sampled every 0.1 s,
 and the machine's one-minute load average with it (``load``: its mean over the run; the
-machine has other work on it, so ratios within one run are what count). ``same_calls``
+machine has other work on it, so ratios within one run are what count); ``cpu_s`` is the
+CPU time (user + system) of the command and the processes it waited for (``cpu_s /
+wall_s`` near 2 means both cores were used; well below 1, that other work held them). ``same_calls``
 says whether the call list and the skipped list of ``local`` and ``dask`` are byte for
 byte those of ``whole`` (the ``whole`` files of an earlier run are used when ``whole`` is
 not among ``--engines``). Rows of models not run this time are kept in the results file
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -54,9 +57,11 @@ print(f"{calls.n_arms} arms, {calls.budget} calls (whole file in memory)")
 """
 
 
-def run(cmd: list[str]) -> tuple[float, float, float]:
-    """Wall time, peak resident memory (GiB) of a command and all its children, and the mean
-    one-minute load average of the machine while it ran."""
+def run(cmd: list[str]) -> tuple[float, float, float, float]:
+    """Wall time, peak resident memory (GiB) of a command and all its children, the mean
+    one-minute load average of the machine while it ran, and the CPU time (user + system)
+    of the command and its children."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     root, peak, loads = psutil.Process(proc.pid), 0, [os.getloadavg()[0]]
@@ -72,8 +77,10 @@ def run(cmd: list[str]) -> tuple[float, float, float]:
     out, err = proc.communicate()
     if proc.returncode:
         raise SystemExit(f"{' '.join(cmd)} failed: {err.strip().splitlines()[-1]}")
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     print(out.strip().splitlines()[0], flush=True)
-    return wall, peak / 2**30, sum(loads) / len(loads)
+    return wall, peak / 2**30, sum(loads) / len(loads), cpu
 
 
 def main() -> None:
@@ -106,10 +113,10 @@ def main() -> None:
                 cmd = [*tari, "rank", str(pop / "current"), "--model", str(mfile),
                        "--budget", a.budget, "--horizon", a.horizon, "--engine", engine,
                        "--output", str(outs[engine])]
-            wall, mem, load = run(cmd)
+            wall, mem, load, cpu = run(cmd)
             rows.append({"arms": n_arms, "model": model, "engine": engine,
-                         "wall_s": round(wall, 1), "peak_rss_gib": round(mem, 2),
-                         "load": round(load, 1)})
+                         "wall_s": round(wall, 1), "cpu_s": round(cpu, 1),
+                         "peak_rss_gib": round(mem, 2), "load": round(load, 1)})
 
         def same(engine: str, model: str = model) -> bool | None:
             if not (pop / f"calls_{model}_whole.csv").exists():
