@@ -137,7 +137,8 @@ def main() -> None:
     old = Path(__file__).parent / "results" / f"{name}.csv"
     if old.exists():
         kept = pd.read_csv(old)
-        table = pd.concat([kept[~kept.model.isin(table.model)], table], ignore_index=True)
+        table = pd.concat([kept[~kept.model.isin(table.model)], table],
+                          ignore_index=True)[table.columns]
     report(table, name)
 
 
