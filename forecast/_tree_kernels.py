@@ -12,7 +12,7 @@ feature's distinct split thresholds ``T`` sorted, a value ``x`` is replaced by i
 ``#{T < x}`` (255 for NaN), and ``x <= T[b]`` exactly when ``bin(x) <= b``, so the walk
 compares small integers and reaches the same leaf. A node is one 32-bit word (feature,
 bin threshold, missing-goes-left flag, offset of its left child, whose right sibling
-follows it), 73 KiB for 300 trees of 31 leaves against 770 KiB for scikit-learn's node
+follows it), 71 KiB for 300 trees of 31 leaves against 1,000 KiB of scikit-learn's node
 records; and the trees are walked tree by tree over a block of rows, so one tree's nodes
 stay in the first-level cache while the block goes through it.
 
