@@ -106,8 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     sim = sub.add_parser("simulate", help="compare policies on synthetic agents",
                          description="Simulate scheduling policies on the paper's synthetic "
-                         "agents (test noise) and report engagement and TARI's relative "
-                         "improvement with 95 % intervals over runs.")
+                         "agents (test noise) and report engagement and TARI's lead, relative "
+                         "(%) and absolute (points), with 95 % intervals over runs.")
     sim.add_argument("--arms", type=_positive, default=90, help="N arms (default 90)")
     sim.add_argument("--budget", type=int, default=9, help="k actions a step (default 9)")
     sim.add_argument("--horizon", type=_positive, default=52, help="steps (default 52)")
@@ -121,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "(default: tari, whittle, round-robin, random, control)")
     _reading_args(sim)
     sim.add_argument("--output-dir", default="tari-simulation", metavar="DIR",
-                     help="where engagement.csv/png and improvement.csv go")
+                     help="where engagement.csv/png, improvement.csv and difference.csv go")
     sim.add_argument("--no-progress", action="store_true", help="no progress bar")
     rep = sub.add_parser("reproduce", help="the paper's synthetic experiment as a report",
                          description="N = 90, k = 9: TARI against Whittle (2, 5, 9 bins; "
@@ -246,22 +246,28 @@ def _simulate(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     with_tari = "TARI" in res.engagement and len(res.engagement) > 1
     imp = res.improvement(how=args.metric).round(1) if with_tari else None
-    names = ["engagement.csv", "engagement.png"] + (["improvement.csv"] if with_tari else [])
+    diff = res.difference().round(1) if with_tari else None
+    names = ["engagement.csv", "engagement.png"] + (["improvement.csv", "difference.csv"]
+                                                    if with_tari else [])
     with atomic_write(*(out / n for n in names)) as tmps:
         res.curves().to_csv(tmps[0])
         res.plot().figure.savefig(tmps[1], dpi=110, format="png")
-        if imp is not None:
+        if imp is not None and diff is not None:
             imp.to_csv(tmps[2])
+            diff.to_csv(tmps[3])
     _say(f"mean engagement (% of non-random arms), N={args.arms}, k={args.budget}, "
          f"{args.runs} runs, seed {args.seed}, warm-up {args.warmup}, feature "
          f"{args.feature}, forecaster {args.forecaster}:")
     _say(res.curves().mean().round(1).to_string())
     _say("\nactions per run, and on random agents:")
     _say(res.calls_on_random().round(1).to_string())
-    if imp is not None:
+    if imp is not None and diff is not None:
         _say(f"\nrelative improvement of TARI (%, metric {args.metric!r}, 95 % t interval "
-             "over runs):")
+             "over runs; 'steps' used, NaN interval where undefined):")
         _say(imp.to_string())
+        _say("\nabsolute difference of TARI (percentage points of engaged arms, mean over "
+             "steps, paired 95 % t interval over runs):")
+        _say(diff.to_string())
     _say("\n" + _written(out, names))
     return 0
 
