@@ -173,6 +173,21 @@ def run_selection(states, acts, max_order, n_boot, seed, cv=5):
     return sel
 
 
+def run_cv_rules(states, acts, max_order, seed, cv=5):
+    """``selected["cv"]`` of ``select_order(..., cv=cv, random_state=seed)`` under each rule:
+    "max" (the largest held-out log-likelihood), "1se" (SE paired over arms, the default)
+    and "1se fold" (the same rule with the SE paired over the ``cv`` folds)."""
+    from markovtest.counts import encode
+    from markovtest.heldout import cv_loglik_by_arm, folds_by_arm, one_se_rule
+
+    enc = encode(states, acts)
+    by_arm, n_arm = cv_loglik_by_arm(enc, max_order, max_order, cv, 0.5, seed)
+    folds = np.stack([by_arm[rows].sum(axis=0)
+                      for rows in folds_by_arm(enc.n_arms, cv, seed)])
+    return {"cv": int(np.argmax(by_arm.sum(axis=0))),
+            "cv 1se": one_se_rule(by_arm[n_arm > 0])[0], "cv 1se fold": one_se_rule(folds)[0]}
+
+
 def study(args: argparse.Namespace) -> None:
     new = has_new_api()
     methods = ["g2", "pearson", "bootstrap"] + (
@@ -193,13 +208,14 @@ def study(args: argparse.Namespace) -> None:
               f"{'' if args.methods is None else ' --methods ' + ' '.join(args.methods)}"
               f"{' --no-power' if args.no_power else ''}"
               f"{' --no-selection' if args.no_selection else ''}"
-              f"{' --no-tests' if args.no_tests else ''}; "
+              f"{' --no-tests' if args.no_tests else ''}"
+              f"{' --cv-only' if args.cv_only else ''}; "
               f"reject when p <= 0.05; binomial 95 % band "
               f"around 5 % for {args.reps} panels: [{lo_b / args.reps:.3f}, "
               f"{hi_b / args.reps:.3f}]\n")
     RESULTS.mkdir(exist_ok=True)
     paths = {name: RESULTS / f"calibration_{name}_{args.label}.csv"
-             for name in ("tests", "selection")}
+             for name in (("selection",) if args.cv_only else ("tests", "selection"))}
     for path in paths.values():
         path.write_text(header, encoding="utf-8")
     t0 = time.perf_counter()
@@ -217,10 +233,12 @@ def study(args: argparse.Namespace) -> None:
             seed = int(rng.integers(2**31))
             use = [m for m in methods if (k in args.boot_k or not m.startswith("bootstrap"))
                    and (args.methods is None or m in args.methods)]
-            if not args.no_tests:
+            if not (args.no_tests or args.cv_only):
                 tests += run_tests(states, acts, p, use, args.n_boot, seed, args.high_null,
                                    not args.no_power)
-            if args.high_null is None and not args.no_selection:
+            if args.cv_only:
+                sel.append(run_cv_rules(states, acts, args.max_order, seed))
+            elif args.high_null is None and not args.no_selection:
                 sel.append(run_selection(states, acts, args.max_order, args.n_boot_select,
                                          seed))
         t = pd.DataFrame(tests, columns=["kind", "h", "method", "pvalue", "warned"])
@@ -249,7 +267,7 @@ def study(args: argparse.Namespace) -> None:
         rows, sel_rows = [], []
         print(f"[{ci + 1}/{len(cells)}] k={k} p={p} {design} actions={act}: "
               f"{time.perf_counter() - t0:.0f} s", flush=True)
-    print(f"wrote {paths['tests']} and {paths['selection']}")
+    print("wrote " + " and ".join(map(str, paths.values())))
 
 
 def issue_panel(rng: np.random.Generator) -> pd.DataFrame:
@@ -552,6 +570,9 @@ def main() -> None:
     p.add_argument("--no-power", action="store_true", help="size only")
     p.add_argument("--no-selection", action="store_true", help="tests only")
     p.add_argument("--no-tests", action="store_true", help="selection only")
+    p.add_argument("--cv-only", action="store_true",
+                   help="selection by the held-out likelihood only, under each cv_rule "
+                        "(the same panels and folds as the full selection)")
     p.add_argument("--issue-check", action="store_true")
     p.add_argument("--tables", action="store_true",
                    help="write the docs' tables from the results of --label")

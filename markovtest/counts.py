@@ -108,6 +108,24 @@ def count(enc: Encoded, order: int, start: int) -> TransitionCounts:
                             counts, int(n), enc.n_arms)
 
 
+def target_cells(enc: Encoded, order: int, start: int) -> tuple[np.ndarray, np.ndarray]:
+    """Cell id ``context * k + next`` of every target of :func:`count`, and its arm.
+
+    Targets come in arm-major order, as :func:`count` visits them.
+    """
+    count(enc, order, start)  # the same check on the number of contexts
+    cells = np.empty(enc.codes.size, dtype=np.int64)
+    arm = np.empty(enc.codes.size, dtype=np.int64)
+    table = np.zeros(1, dtype=np.int64)
+    n = 0
+    for i in range(enc.n_arms):
+        got = kern.window_cells(enc.codes[i:i + 1], enc.acts[i:i + 1], enc.k, order,
+                                _MODES[enc.mode], start, False, table, cells[n:])
+        arm[n:n + got] = i
+        n += got
+    return cells[:n], arm[:n]
+
+
 @dataclass(frozen=True)
 class TransitionCounts:
     """Counts of (context, next symbol) for an order-h chain, observed contexts only.

@@ -16,6 +16,7 @@ from .counts import (
     context_width,
     count,
     encode,
+    target_cells,
 )
 
 __all__ = ["heldout_loglik"]
@@ -37,25 +38,28 @@ def smoothed_probabilities(
     return probs
 
 
-def backoff_loglik(
-    train: TransitionCounts, test: TransitionCounts, alpha: float
+def backoff_logprobs(
+    train: TransitionCounts, contexts: np.ndarray, alpha: float
 ) -> np.ndarray:
-    """Log-likelihood of ``test``'s targets for every order 0..train.order (with back-off).
+    """Log next-state probabilities (order + 1, len(contexts), k) of orders 0..train.order.
 
-    ``train`` and ``test`` are counts of the same (maximum) order and action context.
+    ``contexts`` are ids at ``train.order``; an order-h prediction backs off to the order
+    h-1 one where ``train`` never saw the context (uniform below order 0).
     """
     k, mode = train.k, train.action_context
-    probs = np.full((len(test.contexts), k), 1.0 / k)
-    out = np.empty(train.order + 1)
-    observed = test.counts > 0
+    probs = np.full((len(contexts), k), 1.0 / k)
+    out = np.empty((train.order + 1, len(contexts), k))
     for h in range(train.order + 1):
         width = context_width(k, h, mode)
-        probs = smoothed_probabilities(
-            train.marginalize(h), test.contexts % width, alpha, probs
-        )
+        probs = smoothed_probabilities(train.marginalize(h), contexts % width, alpha, probs)
         with np.errstate(divide="ignore"):
-            out[h] = float(np.sum(test.counts[observed] * np.log(probs[observed])))
+            out[h] = np.log(probs)
     return out
+
+
+def scored(counts: np.ndarray, logp: np.ndarray) -> np.ndarray:
+    """``sum counts * logp`` over the last two axes, observed cells only (0 log 0 = 0)."""
+    return np.where(counts > 0, counts * logp, 0.0).sum(axis=(-2, -1))
 
 
 def folds_by_arm(n_arms: int, cv: Any, random_state: Any) -> list[np.ndarray]:
@@ -71,26 +75,86 @@ def folds_by_arm(n_arms: int, cv: Any, random_state: Any) -> list[np.ndarray]:
     return np.array_split(rng.permutation(n_arms), int(cv))
 
 
+def part(enc: Encoded, mask: np.ndarray) -> Encoded:
+    """The arms of ``enc`` where ``mask`` is true."""
+    return Encoded(np.ascontiguousarray(enc.codes[mask]), np.ascontiguousarray(enc.acts[mask]),
+                   enc.k, enc.labels, enc.mode, int(mask.sum()))
+
+
+def cv_loglik_by_arm(
+    enc: Encoded, max_order: int, start: int, cv: int, alpha: float, random_state: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """Held-out log-likelihood of every arm (n_arms, max_order + 1), and its targets per arm.
+
+    Each arm is scored once, by the chains fitted on the folds it is not in.
+    """
+    by_arm = np.zeros((enc.n_arms, max_order + 1))
+    cells, arm_of = target_cells(enc, max_order, start)
+    n_arm = np.bincount(arm_of, minlength=enc.n_arms)
+    for rows in folds_by_arm(enc.n_arms, cv, random_state):
+        test_mask = np.zeros(enc.n_arms, dtype=bool)
+        test_mask[rows] = True
+        train = count(part(enc, ~test_mask), max_order, start)
+        mine = test_mask[arm_of]
+        ctx, nxt = np.divmod(cells[mine], enc.k)
+        contexts = np.unique(ctx)
+        logp = backoff_logprobs(train, contexts, alpha)  # (orders, contexts, k)
+        per_target = logp[:, np.searchsorted(contexts, ctx), nxt]  # (orders, targets)
+        for h in range(max_order + 1):
+            by_arm[:, h] += np.bincount(arm_of[mine], weights=per_target[h],
+                                        minlength=enc.n_arms)
+    return by_arm, n_arm
+
+
 def cv_loglik(
     enc: Encoded, max_order: int, start: int, cv: int, alpha: float, random_state: Any
 ) -> tuple[np.ndarray, int]:
     """Held-out log-likelihood per order 0..max_order, summed over folds; and its n."""
-    total = np.zeros(max_order + 1)
-    n = 0
-    for rows in folds_by_arm(enc.n_arms, cv, random_state):
-        test_mask = np.zeros(enc.n_arms, dtype=bool)
-        test_mask[rows] = True
+    by_arm, n_arm = cv_loglik_by_arm(enc, max_order, start, cv, alpha, random_state)
+    return by_arm.sum(axis=0), int(n_arm.sum())
 
-        def part(mask: np.ndarray) -> Encoded:
-            return Encoded(np.ascontiguousarray(enc.codes[mask]),
-                           np.ascontiguousarray(enc.acts[mask]), enc.k, enc.labels, enc.mode,
-                           int(mask.sum()))
 
-        train = count(part(~test_mask), max_order, start)
-        test = count(part(test_mask), max_order, start)
-        total += backoff_loglik(train, test, alpha)
-        n += test.n_targets
-    return total, n
+#: Rules that turn the held-out log-likelihoods into ``selected["cv"]``.
+CV_RULES = ("1se", "max")
+
+
+def check_cv_rule(rule: Any) -> str:
+    """Validate ``cv_rule``."""
+    if not isinstance(rule, str) or rule not in CV_RULES:
+        raise ValueError(f"cv_rule must be '1se' or 'max'; got {rule!r}")
+    return rule
+
+
+def one_se_rule(units: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """The smallest order within one paired standard error of the best held-out score.
+
+    ``units`` is (n_units, n_orders): held-out log-likelihoods of independent units (arms,
+    or folds). With ``b`` the order of the largest total, ``d_i(h) = units[i, b] -
+    units[i, h]``, the gap ``D(h) = sum_i d_i(h)`` and its standard error
+    ``SE(h) = sqrt(n_units) * sd(d(h))`` (ddof 1); returns the smallest h with
+    ``D(h) <= SE(h)`` (``b`` itself qualifies), and the arrays D and SE. An order whose
+    gap or SE is not finite (a held-out ``-inf`` with ``alpha=0``) never qualifies
+    unless it is ``b``.
+    """
+    total = units.sum(axis=0)
+    best = int(np.argmax(total))
+    with np.errstate(invalid="ignore"):
+        d = units[:, [best]] - units
+        se = (np.sqrt(len(units)) * d.std(axis=0, ddof=1) if len(units) > 1
+              else np.full(units.shape[1], np.nan))
+        gap = total[best] - total
+        ok = np.isfinite(gap) & np.isfinite(se) & (gap <= se)
+    ok[best] = True
+    return int(np.flatnonzero(ok)[0]), gap, se
+
+
+def cv_select(by_arm: np.ndarray, n_arm: np.ndarray, rule: str) -> tuple[int, np.ndarray]:
+    """``selected["cv"]`` under ``rule``, and the paired SE of each order's gap to the best.
+
+    The units of the SE are the arms that have targets (each arm is held out once).
+    """
+    sel, _, se = one_se_rule(by_arm[n_arm > 0])
+    return (sel if rule == "1se" else int(np.argmax(by_arm.sum(axis=0)))), se
 
 
 def check_alpha(alpha: Any) -> float:
