@@ -10,6 +10,7 @@ Parameters = Literal["full", "observed", "nonzero"]
 TestMethod = Literal["auto", "g2", "pearson", "conditional", "bootstrap"]
 #: How select_order's test criterion sets its level from ``level`` and the sample size.
 LevelRule = Literal["fixed", "sqrt_n"]
+CVRule = Literal["1se", "max"]
 #: Statistic simulated by the bootstrap.
 BootstrapStatistic = Literal["g2", "pearson"]
 #: How the state column is interpreted by :meth:`markovtest.Panel.from_frame`.

@@ -18,6 +18,7 @@ from ._files import check_output, write_file
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
+from .heldout import CV_RULES
 from .homogeneity import homogeneity_test
 from .order import LEVEL_RULES, METHODS, OrderSelectionResults, format_table, select_order
 from .panel import ADVICE, Panel
@@ -212,6 +213,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="held-out log-likelihood by K-fold over arms")
     m.add_argument("--alpha", type=float, default=0.5,
                    help="additive smoothing of held-out predictions (default 0.5)")
+    m.add_argument("--cv-rule", choices=list(CV_RULES), default="1se",
+                   help="how --cv selects: 1se (default), the smallest order whose held-out "
+                        "log-likelihood is within one standard error (paired over arms) of "
+                        "the best; max, the best")
     m.add_argument("--method", choices=list(METHODS), default="auto",
                    help="test of h-1 against h and of h against H: asymptotic g2 or pearson, "
                         "the Monte-Carlo conditional test, the parametric bootstrap, or auto "
@@ -325,6 +330,7 @@ def _render(res: OrderSelectionResults, fmt: str,
         "method": res.method, "n_boot": res.n_boot, "tests": res.test_description(),
         "level": res.level, "level_rule": res.level_rule, "test_level": res.test_level,
         "criterion": res.criterion_description(),
+        "cv": res.cv, "cv_rule": res.cv_rule, "cv_criterion": res.cv_description() or None,
         "warnings": res.warnings, "table": table,
     }
     if hom is not None:
@@ -355,7 +361,8 @@ def run(args: argparse.Namespace) -> int:
                            action_context=args.action_context, parameters=args.parameters,
                            start=args.start, cv=args.cv, alpha=args.alpha,
                            level=args.level, method=args.method, n_boot=args.n_boot,
-                           random_state=args.seed, level_rule=args.level_rule)
+                           random_state=args.seed, level_rule=args.level_rule,
+                           cv_rule=args.cv_rule)
     hom = _homogeneity(panel, res, args) if args.groups else None
     text = _render(res, args.format, hom)
     if args.plot:

@@ -11,7 +11,14 @@ import pandas as pd
 from scipy import special, stats
 
 from . import _count_kernels as kern
-from ._typing import ActionContext, BootstrapStatistic, LevelRule, Parameters, TestMethod
+from ._typing import (
+    ActionContext,
+    BootstrapStatistic,
+    CVRule,
+    LevelRule,
+    Parameters,
+    TestMethod,
+)
 from .chain import check_parameters
 from .counts import (
     _MODES,
@@ -24,7 +31,7 @@ from .counts import (
     encode,
 )
 from .exceptions import SparseTableWarning
-from .heldout import check_alpha, cv_loglik
+from .heldout import check_alpha, check_cv_rule, cv_loglik_by_arm, cv_select
 
 __all__ = ["MarkovTestResults", "OrderSelectionResults", "markov_test", "select_order"]
 
@@ -488,12 +495,12 @@ _HEADERS = {
     "rel_nll_improvement": "rel NLL %", "cv_llf": "cv llf", "cv_nll_mean": "cv NLL/obs",
     "cv_rel_nll_improvement": "cv rel %", "g2": "G2", "x2": "X2", "df": "df",
     "p_g2": "p(G2)", "p_x2": "p(X2)", "small_expected": "E<5 %", "pvalue": "p",
-    "p_vs_max": "p vs max", "n_groups": "groups", "p_mc": "p(MC)",
+    "p_vs_max": "p vs max", "n_groups": "groups", "p_mc": "p(MC)", "cv_se": "cv SE",
 }
 _PERCENT = ("rel_nll_improvement", "cv_rel_nll_improvement", "small_expected")
 #: The summary's first block: the fit of each order; the tests of h-1 against h follow.
 _FIT_COLUMNS = ("n_contexts", "n_params", "llf", "aic", "bic", "rel_nll_improvement",
-                "cv_llf", "cv_nll_mean", "cv_rel_nll_improvement")
+                "cv_llf", "cv_nll_mean", "cv_rel_nll_improvement", "cv_se")
 
 
 def _cell(name: str, value: Any) -> str:
@@ -577,13 +584,17 @@ class OrderSelectionResults:
         order h-1 against h (``g2``, ``x2``, ``df``, their asymptotic ``p_g2`` and
         ``p_x2``, ``small_expected`` the share of expected counts below 5, ``method`` the
         method of ``pvalue``), ``p_vs_max`` the p-value of order h against ``max_order``,
-        and with cross-validation ``cv_llf``, ``cv_nll_mean`` and
-        ``cv_rel_nll_improvement``.
+        and with cross-validation ``cv_llf``, ``cv_nll_mean``,
+        ``cv_rel_nll_improvement`` and ``cv_se`` (standard error of ``cv_llf`` of the
+        best order minus that of h, paired over arms; 0 at the best order).
     selected : dict
         Order chosen by ``"aic"``, ``"bic"``, ``"test"`` (the smallest h whose test
         against ``max_order`` is not rejected at ``test_level``; ``max_order`` if every
-        one is) and ``"cv"`` (largest held-out log-likelihood) when cross-validation was
-        run.
+        one is) and ``"cv"`` when cross-validation was run (by ``cv_rule``: the
+        smallest order within one standard error of the best held-out log-likelihood,
+        or the best).
+    cv, cv_rule : int or None, str
+        The arguments of :func:`select_order` (``cv_rule`` is None without ``cv``).
     level, level_rule : float, str
         The arguments of :func:`select_order`.
     test_level : float
@@ -617,7 +628,7 @@ class OrderSelectionResults:
                  start: int, parameters: str, cv: int | None, level: float,
                  method: str = "auto", n_boot: int = 0,
                  warnings: list[str] | None = None, level_rule: str = "fixed",
-                 test_level: float | None = None) -> None:
+                 test_level: float | None = None, cv_rule: str | None = None) -> None:
         self.table = table
         self.selected = selected
         self.counts = counts
@@ -625,6 +636,7 @@ class OrderSelectionResults:
         self.start = start
         self.parameters = parameters
         self.cv = cv
+        self.cv_rule = cv_rule if cv else None
         self.level = level
         self.level_rule = level_rule
         self.test_level = level if test_level is None else test_level
@@ -663,6 +675,8 @@ class OrderSelectionResults:
             head.append(f"held-out: {self.cv}-fold by arm, additive smoothing with back-off")
         head.append(self.test_description())
         head.append(self.criterion_description())
+        if self.cv:
+            head.append(self.cv_description())
         head += [f"warning: {w}" for w in self.warnings]
         sel = ", ".join(f"{k} {v}" for k, v in self.selected.items())
         return "\n".join([*head, format_table(t), f"selected order: {sel}"])
@@ -708,6 +722,25 @@ class OrderSelectionResults:
         if self.nobs <= GOOD_N:
             return f"{head} (level_rule sqrt_n: n <= {GOOD_N})"
         return f"{head} = {self.level:g} x sqrt(100/{self.nobs})"
+
+    def cv_description(self) -> str:
+        """One line: the rule of ``selected["cv"]`` (empty without cross-validation).
+
+        Examples
+        --------
+        >>> from markovtest import select_order
+        >>> x = [[0, 0, 1, 1] * 5] * 4
+        >>> select_order(x, max_order=2, cv=2, random_state=0).cv_description()
+        'cv criterion (cv_rule 1se): smallest h within one SE of the best (SE paired over arms)'
+        >>> select_order(x, max_order=2, cv=2, cv_rule="max").cv_description()
+        'cv criterion (cv_rule max): largest cv llf'
+        """
+        if not self.cv:
+            return ""
+        if self.cv_rule == "max":
+            return "cv criterion (cv_rule max): largest cv llf"
+        return ("cv criterion (cv_rule 1se): smallest h within one SE of the best "
+                "(SE paired over arms)")
 
     def plot(self, ax: Any = None) -> Any:
         """Relative NLL improvement over order 1, in-sample and held-out (paper Figure 3).
@@ -775,6 +808,7 @@ def select_order(
     n_boot: int = 999,
     random_state: Any = None,
     level_rule: LevelRule = "sqrt_n",
+    cv_rule: CVRule = "1se",
 ) -> OrderSelectionResults:
     """Score Markov chains of orders 0..max_order on a common sample and select one.
 
@@ -849,6 +883,18 @@ def select_order(
         "How far can you trust the tests?", ``"sqrt_n"`` finds the true order as often as
         BIC where BIC is right and keeps the test's power where BIC's penalty is too
         heavy; ``"fixed"`` overshoots on about ``level`` of the data sets.
+    cv_rule : {"1se", "max"}, default="1se"
+        How ``selected["cv"]`` follows from the held-out log-likelihoods (with ``cv``).
+        ``"1se"``: the one-standard-error rule (Breiman, Friedman, Olshen & Stone 1984,
+        section 3.4.3; Hastie, Tibshirani & Friedman 2009, section 7.10): with b the
+        order of the largest ``cv_llf``, the smallest h with ``cv_llf[b] - cv_llf[h] <=
+        cv_se[h]``, where ``cv_se[h] = sqrt(m) sd_i(l_i(b) - l_i(h))`` over the m arms
+        with targets and ``l_i`` is arm i's held-out log-likelihood (the paired standard
+        error of the difference, as for the pointwise ``elpd`` differences of Vehtari,
+        Gelman & Gabry 2017; arms, not the few folds, are the independent units).
+        ``"max"``: the order of the largest ``cv_llf``. On the simulated panels of
+        "How far can you trust the tests?", ``"max"`` overshoots on 10-25 % of the
+        two-symbol panels and ``"1se"`` finds the true order as often as BIC.
 
     Returns
     -------
@@ -902,6 +948,7 @@ def select_order(
     method = _check_method(method)
     n_boot = _check_n_boot(n_boot)
     level_rule = _check_level_rule(level_rule)
+    rule = check_cv_rule(cv_rule)
 
     def check_n_boot(test_level: float, n: int, methods: tuple[str, ...]) -> None:
         if method in methods and 1 / (n_boot + 1) > test_level:
@@ -980,11 +1027,12 @@ def select_order(
     if sparse:
         warnings.warn(notes[0], SparseTableWarning, stacklevel=2)
     if cv is not None:
-        cv_llf, n_cv = cv_loglik(enc, max_order, start, cv, alpha, random_state)
+        by_arm, n_arm = cv_loglik_by_arm(enc, max_order, start, cv, alpha, random_state)
+        cv_llf = by_arm.sum(axis=0)
         table["cv_llf"] = cv_llf
-        table["cv_nll_mean"] = -cv_llf / max(n_cv, 1)
+        table["cv_nll_mean"] = -cv_llf / max(int(n_arm.sum()), 1)
         if max_order >= 1:
             table["cv_rel_nll_improvement"] = (cv_llf - cv_llf[1]) / -cv_llf[1]
-        selected["cv"] = int(np.argmax(cv_llf))
+        selected["cv"], table["cv_se"] = cv_select(by_arm, n_arm, rule)
     return OrderSelectionResults(table, selected, top, start, parameters, cv, level, method,
-                                 n_boot, notes, level_rule, test_level)
+                                 n_boot, notes, level_rule, test_level, rule)

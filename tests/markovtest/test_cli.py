@@ -86,6 +86,8 @@ def test_csv_json_output_and_plot(csv, tmp_path, capsys):
           "--level", "2"], "level must be in (0, 1); got 2.0"),
         (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
           "--n-boot", "9"], "--n-boot 9 is too small for --level 0.05"),
+        (["--arm", "id", "--time", "week", "--state", "secs", "--threshold", "0.5",
+          "--cv-rule", "1-se"], "argument --cv-rule: invalid choice: '1-se'"),
     ],
 )
 def test_errors_are_one_line_exit_2(csv, tmp_path, args, message, capsys):
