@@ -176,7 +176,8 @@ def run_selection(states, acts, max_order, n_boot, seed, cv=5):
 def run_cv_rules(states, acts, max_order, seed, cv=5):
     """``selected["cv"]`` of ``select_order(..., cv=cv, random_state=seed)`` under each rule:
     "max" (the largest held-out log-likelihood), "1se" (SE paired over arms, the default)
-    and "1se fold" (the same rule with the SE paired over the ``cv`` folds)."""
+    "1se fold" (the same rule with the SE paired over the ``cv`` folds) and "1se unpaired"
+    (the SE of the best order's own score over arms, not of the differences)."""
     from markovtest.counts import encode
     from markovtest.heldout import cv_loglik_by_arm, folds_by_arm, one_se_rule
 
@@ -184,8 +185,12 @@ def run_cv_rules(states, acts, max_order, seed, cv=5):
     by_arm, n_arm = cv_loglik_by_arm(enc, max_order, max_order, cv, 0.5, seed)
     folds = np.stack([by_arm[rows].sum(axis=0)
                       for rows in folds_by_arm(enc.n_arms, cv, seed)])
-    return {"cv": int(np.argmax(by_arm.sum(axis=0))),
-            "cv 1se": one_se_rule(by_arm[n_arm > 0])[0], "cv 1se fold": one_se_rule(folds)[0]}
+    units = by_arm[n_arm > 0]
+    total = units.sum(axis=0)
+    best = int(np.argmax(total))   # unpaired: the SE of the best order's own total
+    se_best = np.sqrt(len(units)) * units[:, best].std(ddof=1)
+    return {"cv": best, "cv 1se": one_se_rule(units)[0], "cv 1se fold": one_se_rule(folds)[0],
+            "cv 1se unpaired": int(np.flatnonzero(total[best] - total <= se_best)[0])}
 
 
 def study(args: argparse.Namespace) -> None:
@@ -383,6 +388,10 @@ def tables(label: str) -> None:
     t = cells_in_order(pd.read_csv(RESULTS / f"calibration_tests_{label}.csv", comment="#"))
     sel = cells_in_order(pd.read_csv(RESULTS / f"calibration_selection_{label}.csv",
                                      comment="#"))
+    cv_path = RESULTS / f"calibration_selection_cv_{label}.csv"
+    if cv_path.exists():  # --cv-only: every cv rule on the same panels and folds
+        cv = pd.read_csv(cv_path, comment="#")
+        sel = cells_in_order(pd.concat([sel[~sel["criterion"].isin(cv["criterion"])], cv]))
     names = {"design": "panel", "actions": "actions", "k": "k", "true_order": "order"}
 
     def wide(df, kind, cols, unwarned=()):
@@ -443,7 +452,10 @@ def tables(label: str) -> None:
                             "selection_before"),
                            ({"aic": "AIC", "bic": "BIC", "test sqrt_n": "test (default)",
                              "test 0.05": "test at 0.05", "test forward": "forward",
-                             "cv": "CV"}, "selection_after"),
+                             "cv 1se": "CV (default)", "cv": "CV max"}, "selection_after"),
+                           ({"bic": "BIC", "cv": "max (before)", "cv 1se": "1se (default)",
+                             "cv 1se fold": "1se, SE over folds",
+                             "cv 1se unpaired": "1se, unpaired SE"}, "selection_cv"),
                            ({"bic": "BIC", "test 0.05": "0.05", "test 0.01": "0.01",
                              "test bonferroni": "0.05 / 4", "test sqrt_n": "sqrt_n",
                              "test 0.05+next": "0.05, +next", "test sqrt_n+next":

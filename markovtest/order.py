@@ -893,8 +893,9 @@ def select_order(
         error of the difference, as for the pointwise ``elpd`` differences of Vehtari,
         Gelman & Gabry 2017; arms, not the few folds, are the independent units).
         ``"max"``: the order of the largest ``cv_llf``. On the simulated panels of
-        "How far can you trust the tests?", ``"max"`` overshoots on 10-25 % of the
-        two-symbol panels and ``"1se"`` finds the true order as often as BIC.
+        "How far can you trust the tests?", ``"max"`` overshoots on 9.5-24.5 % of the
+        two-symbol panels of order 1 and ``"1se"`` finds the true order at least as often
+        as BIC on every sparse design.
 
     Returns
     -------
@@ -1032,7 +1033,8 @@ def select_order(
         table["cv_llf"] = cv_llf
         table["cv_nll_mean"] = -cv_llf / max(int(n_arm.sum()), 1)
         if max_order >= 1:
-            table["cv_rel_nll_improvement"] = (cv_llf - cv_llf[1]) / -cv_llf[1]
+            with np.errstate(invalid="ignore"):  # -inf - -inf with alpha=0: NaN
+                table["cv_rel_nll_improvement"] = (cv_llf - cv_llf[1]) / -cv_llf[1]
         selected["cv"], table["cv_se"] = cv_select(by_arm, n_arm, rule)
     return OrderSelectionResults(table, selected, top, start, parameters, cv, level, method,
                                  n_boot, notes, level_rule, test_level, rule)

@@ -130,3 +130,10 @@ def test_one_se_rule_never_picks_an_order_with_minus_infinity():
 def test_bad_cv_rule_is_a_clear_error(bad):
     with pytest.raises(ValueError, match=r"cv_rule must be '1se' or 'max'; got "):
         select_order([[0, 1, 1, 0] * 4] * 4, max_order=1, cv=2, cv_rule=bad)
+
+
+def test_one_se_rule_with_raw_frequencies_skips_orders_scored_minus_infinity():
+    data = [[0, 0, 0, 0, 1], [0, 1, 0, 1, 0], [1, 1, 1, 0, 0]]
+    for rule in ("1se", "max"):
+        res = select_order(data, max_order=1, cv=3, alpha=0.0, random_state=0, cv_rule=rule)
+        assert np.isneginf(res.table.loc[1, "cv_llf"]) and res.selected["cv"] == 0
