@@ -3,8 +3,12 @@ The whole command, N = 90 with every policy plus the N and k tables, took 1,686 
 time on a two-core machine whose load average was 9 to 12 at the time (other sessions'
 work, and this page's sensitivity and departure runs beside it). Every engagement curve
 is bit for bit the one of the previous run of this page: what changed is how the lead is
-measured, not the simulation. An earlier run of the same command used 231 s of CPU.
-Profile of a 2-run run of the same command, by cumulative time: 74 % in the
+measured, not the simulation. On a quiet machine (load average 1.0 before it started) the
+same command, ``tari reproduce synthetic --runs 10 --seed 0``, with the code of this
+release (one OpenMP thread per gradient-boosting fit, the block rollout kernels) took
+176 s of wall time and wrote the same curves and tables (164 s before those two changes,
+also on a quiet machine).
+Profile of a 2-run run of the same command, before the block rollout kernels, by cumulative time: 74 % in the
 gradient-boosting forecasts of TARI's rollouts (the compiled tree loop of
 ``forecast/_tree_kernels.py``, 2.6 times faster than scikit-learn's ``predict`` on a
 rollout's 180 rows with one thread, ``benchmarks/bench_gbm_predict.py``), 13 % fitting
