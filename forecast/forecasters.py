@@ -16,7 +16,7 @@ from threadpoolctl import threadpool_limits
 from markovtest import Panel
 
 from ._trees import hgb_predict
-from .regressors import ARXRegressor, KNNRegressor
+from .regressors import ARXRegressor, KNNRegressor, _check_positive_int
 from .windows import WindowLayout, sliding_windows
 
 __all__ = ["ARXForecaster", "GBMForecaster", "KNNForecaster", "NextStateForecaster"]
@@ -282,13 +282,10 @@ class GBMForecaster(NextStateForecaster):
         self.n_threads = n_threads
 
     def _fit_regressor(self, regressor: Any, Xm: np.ndarray, target: np.ndarray) -> Any:
-        n = self.n_threads
-        if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer))
-                              or n < 1):
-            raise ValueError(f"n_threads must be a positive integer or None; got {n!r}")
-        if n is None:
+        _check_positive_int(self.n_threads, "n_threads", allow_none=True)
+        if self.n_threads is None:
             return regressor.fit(Xm, target)
-        with threadpool_limits(limits=int(n), user_api="openmp"):
+        with threadpool_limits(limits=int(self.n_threads), user_api="openmp"):
             return regressor.fit(Xm, target)
 
     def _regress(self, Xm: np.ndarray) -> np.ndarray:

@@ -358,6 +358,9 @@ def _check_columns(cols: Any, width: int) -> np.ndarray:
     return out
 
 
-def _check_positive_int(value: Any, name: str) -> None:
+def _check_positive_int(value: Any, name: str, allow_none: bool = False) -> None:
+    if allow_none and value is None:
+        return
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be a positive integer; got {value!r}")
+        raise ValueError(f"{name} must be a positive integer{' or None' if allow_none else ''}; "
+                         f"got {value!r}")
