@@ -1,17 +1,28 @@
-"""Numba kernels of the exact k-nearest-neighbour search: a k-d tree and its query.
+"""Numba kernels of the exact k-nearest-neighbour search: a forest of k-d trees and its query.
 
-The result of a query is defined without reference to the tree: the k training points with
+The result of a query is defined without reference to the trees: the k training points with
 the smallest ``(squared distance, training index)`` pairs, in that order (equal distances:
 the lower training index first). The squared distance is ``sum_j (q_j - x_j)**2`` summed
-over the columns in order, as scikit-learn's k-d tree computes it; the tree only prunes
-(a node is skipped when its bounding box is farther than the current k-th pair), so the
-answer is the brute-force one bit for bit. The tree may be built in coordinates that only
-bound the distance from below (a block of correlated columns folded into its leading
-principal component and the length of the rest, :func:`tree_coords`): then every row that
-is not skipped by a bound, with a margin far above the coordinates' rounding, gets its
-distance computed exactly as above, and the answer is the same. Kernels take contiguous
-arrays and scalars, do no validation and draw no random numbers; the twin is
-``tests/forecast/test_knn.py::brute_knn``.
+over the columns in order, as scikit-learn's k-d tree computes it. Everything else only
+prunes, with lower bounds on that distance, so the answer is the brute-force one bit for
+bit:
+
+* **Groups.** The rows may be grouped by their values in some columns (0/1 actions): each
+  group has its own tree over the other columns, and a group is searched only while its own
+  part of the distance (the grouped columns) is below the current k-th pair. In a query's
+  own group those columns differ by exactly zero, so its rows' distances are summed over
+  the other columns only: the same bits, since adding ``0.0`` changes nothing.
+* **Tree coordinates.** A tree may be built in coordinates that bound the distance from
+  below (a block of correlated columns folded into its leading principal component and the
+  length of the rest, :func:`tree_coords`); a node is skipped when its bounding box is
+  farther than the current k-th pair.
+* **Leaf filter.** At a leaf, each row's distance over the other columns is first computed
+  from a float32 copy of the rows (``rows``): a row is kept when that bound is within a
+  margin far above float32's rounding of the k-th pair, and kept rows get their exact
+  distance.
+
+Kernels take contiguous arrays and scalars, do no validation and draw no random numbers;
+the twin is ``tests/forecast/test_knn.py::brute_knn``.
 """
 
 from __future__ import annotations
@@ -210,9 +221,14 @@ def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
 
 
 @jit
-def _offer(r, i, hd, hi_, k):  # pragma: no cover - jitted
-    """Put the pair (r, i) into the heap if it beats the worst pair there."""
+def _offer(r, i, hd, hi_, k, unique):  # pragma: no cover - jitted
+    """Put the pair (r, i) into the heap if it beats the worst pair there (with ``unique``:
+    and row i is not there already, as when the heap was seeded)."""
     if r < hd[0] or (r == hd[0] and i < hi_[0]):
+        if unique:
+            for m in range(k):
+                if hi_[m] == i:
+                    return
         hd[0] = r
         hi_[0] = i
         _sift_down(hd, hi_, k)
@@ -271,7 +287,7 @@ def _rdist(q, XR, p):  # pragma: no cover - jitted
 
 
 @jit
-def _exact(q, XR, idx, cand, n_cand, hd, hi_, k):  # pragma: no cover - jitted
+def _exact(q, XR, idx, cand, n_cand, hd, hi_, k, unique):  # pragma: no cover - jitted
     """Offer the training rows cand[:n_cand] with their exact squared distances.
 
     Four rows at a time (four independent sums, each over the columns in order: the same
@@ -298,36 +314,65 @@ def _exact(q, XR, idx, cand, n_cand, hd, hi_, k):  # pragma: no cover - jitted
             r1 += g1 * g1
             r2 += g2 * g2
             r3 += g3 * g3
-        _offer(r0, idx[p0], hd, hi_, k)
-        _offer(r1, idx[p1], hd, hi_, k)
-        _offer(r2, idx[p2], hd, hi_, k)
-        _offer(r3, idx[p3], hd, hi_, k)
+        _offer(r0, idx[p0], hd, hi_, k, unique)
+        _offer(r1, idx[p1], hd, hi_, k, unique)
+        _offer(r2, idx[p2], hd, hi_, k, unique)
+        _offer(r3, idx[p3], hd, hi_, k, unique)
         c += 4
     while c < n_cand:
-        _offer(_rdist(q, XR, cand[c]), idx[cand[c]], hd, hi_, k)
+        _offer(_rdist(q, XR, cand[c]), idx[cand[c]], hd, hi_, k, unique)
         c += 1
 
 
 @jit
-def _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, eps, stack,
-               bound, buf, cand, hd, hi_):  # pragma: no cover - jitted
-    """The k smallest (squared distance, index) pairs of one query, sorted, into hd and hi_.
+def _leaf(q, qs, qf, XR, XS, RT, idx, p, e, limit, same, filt, unique, buf, cand, hd, hi_,
+          k):  # pragma: no cover - jitted
+    """Offer the rows p..e-1 of a leaf: those the filter keeps, with their exact distances.
 
-    ``qc`` and ``CT`` are the query and the training rows (one column each) in the tree's
-    coordinates; ``XR`` the training rows. Without ``bounded`` these are the original
-    coordinates, the bounds are exact and a node is skipped when its box is farther than
-    the k-th pair. With ``bounded`` the coordinates give lower bounds (see
-    :func:`tree_coords`): a node or row is skipped when its bound exceeds the k-th squared
-    distance by more than a relative 1e-9 plus ``eps``, and the rows of a leaf that are
-    not skipped get their exact distances (``buf`` and ``cand``: room for the largest leaf).
+    With ``filt`` a row is kept when its distance over the other columns, computed from
+    ``RT`` (one column per row, float32 or float64) and ``qf``, is at most ``limit``;
+    without it every row is. Kept rows are summed over ``qs`` and ``XS`` (the other
+    columns; ``same``: the query's own group) or over ``q`` and ``XR`` (every column).
     """
-    dc = qc.shape[0]
-    grow = 1.0 + 1e-9 if bounded else 1.0
-    for m in range(k):      # heap of k "infinitely far" pairs: every real point beats them
-        hd[m] = np.inf
-        hi_[m] = np.iinfo(np.int64).max
-    stack[0] = 0
-    bound[0] = _box_rdist(qc, lo, hi, 0)
+    n = e - p
+    n_cand = 0
+    if filt:
+        q0 = qf[0]
+        row = RT[0, p:e]
+        for t in range(n):
+            g = q0 - row[t]
+            buf[t] = g * g
+        for j in range(1, RT.shape[0]):
+            qj = qf[j]
+            row = RT[j, p:e]
+            for t in range(n):
+                g = qj - row[t]
+                buf[t] += g * g
+        for t in range(n):     # branch-free: the slot is overwritten unless the row is kept
+            cand[n_cand] = p + t
+            n_cand += buf[t] <= limit
+    else:
+        for t in range(n):
+            cand[t] = p + t
+        n_cand = n
+    if same:
+        _exact(qs, XS, idx, cand, n_cand, hd, hi_, k, unique)
+    else:
+        _exact(q, XR, idx, cand, n_cand, hd, hi_, k, unique)
+
+
+@jit
+def _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, root, base, same,
+            filt, unique, k, grow, eps, stack, bound, buf, cand, hd,
+            hi_):  # pragma: no cover - jitted
+    """Search one group's tree (from ``root``) into the heap of k pairs ``hd``, ``hi_``.
+
+    ``base`` is a lower bound on the group's part of every distance. A node is skipped when
+    ``base`` plus its box's distance exceeds the k-th squared distance by more than the
+    margin (relative ``grow``, absolute ``eps``); nearer children are searched first.
+    """
+    stack[0] = root
+    bound[0] = base + _box_rdist(qc, lo, hi, root)
     top = 1
     while top > 0:
         top -= 1
@@ -335,31 +380,13 @@ def _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, 
         if bound[top] > hd[0] * grow + eps:
             continue
         if left[node] < 0:
-            p = start[node]
-            e = end[node]
-            n_cand = 0
-            limit = hd[0] * grow + eps
-            n = e - p
-            acc = buf[:n]   # the leaf's rows column by column (a loop numba vectorises);
-            acc[:] = 0.0    # each row's sum still runs over the columns in order
-            for j in range(dc):
-                qj = qc[j]
-                row = CT[j, p:e]
-                for t in range(n):
-                    g = qj - row[t]
-                    acc[t] += g * g
-            for t in range(n):
-                if not bounded:
-                    _offer(acc[t], idx[p + t], hd, hi_, k)
-                elif acc[t] <= limit:
-                    cand[n_cand] = p + t
-                    n_cand += 1
-            _exact(q, XR, idx, cand, n_cand, hd, hi_, k)
+            _leaf(q, qs, qf, XR, XS, RT, idx, start[node], end[node],
+                  hd[0] * grow + eps - base, same, filt, unique, buf, cand, hd, hi_, k)
             continue
         a = left[node]
         b = right[node]
-        ra = _box_rdist(qc, lo, hi, a)
-        rb = _box_rdist(qc, lo, hi, b)
+        ra = base + _box_rdist(qc, lo, hi, a)
+        rb = base + _box_rdist(qc, lo, hi, b)
         if ra > rb:         # push the farther child first so the nearer one is searched first
             a, b = b, a
             ra, rb = rb, ra
@@ -372,6 +399,78 @@ def _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, 
             stack[top] = a
             bound[top] = ra
             top += 1
+
+
+@jit
+def scratch(model):  # pragma: no cover - jitted
+    """Work arrays of one thread's queries (see :func:`query_one`)."""
+    XR, XS, RT, idx, start, end, left, right, lo, hi, depth, roots = model[:12]
+    n_leaf = 1
+    for node in range(start.shape[0]):
+        if left[node] < 0:
+            n_leaf = max(n_leaf, end[node] - start[node])
+    n_other = XS.shape[1]
+    n_groups = roots.shape[0]
+    return (np.empty(depth + 2, dtype=np.int64), np.empty(depth + 2),
+            np.empty(n_leaf, dtype=np.int64), np.empty(n_leaf, dtype=RT.dtype),
+            np.empty(n_other), np.empty(n_other, dtype=RT.dtype), np.empty(lo.shape[1]),
+            np.empty(n_groups), np.zeros(n_groups, dtype=np.bool_))
+
+
+@jit
+def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
+    """The k smallest (squared distance, index) pairs of one query, sorted, into hd and hi_.
+
+    ``model`` is the tuple of :func:`query_serial`; ``work`` is :func:`scratch`'s.
+    ``seeds``: tree positions of rows to offer first (-1: none), so that the search starts
+    from their k-th distance (the query's neighbours one step before, in a rollout); the
+    answer does not depend on them.
+    """
+    (XR, XS, RT, idx, start, end, left, right, lo, hi, depth, roots, gvals, gcols, scols,
+     cols, rest, mean, axes, scale, rel, tiny, big) = model
+    stack, bound, cand, buf, qs, qf, qc, dg, done = work
+    filt = RT.shape[0] > 0
+    for j in range(scols.shape[0]):
+        qs[j] = q[scols[j]]
+        qf[j] = qs[j]
+        if abs(qs[j]) > big:    # beyond what the filter's copy can hold: no filter
+            filt = False
+    coords(qs, cols, rest, mean, axes, qc)
+    q2 = 0.0
+    for j in range(q.shape[0]):
+        q2 += q[j] * q[j]
+    eps = rel * (q2 + scale) + tiny
+    grow = 1.0 + rel
+    for m in range(k):      # heap of k "infinitely far" pairs: every real point beats them
+        hd[m] = np.inf
+        hi_[m] = np.iinfo(np.int64).max
+    unique = False
+    for s in range(seeds.shape[0]):
+        p = seeds[s]
+        if p >= 0:
+            _offer(_rdist(q, XR, p), idx[p], hd, hi_, k, True)
+            unique = True
+    n_groups = roots.shape[0]
+    for g in range(n_groups):
+        s = 0.0
+        for j in range(gcols.shape[0]):
+            t = q[gcols[j]] - gvals[g, j]
+            s += t * t
+        dg[g] = s
+        done[g] = False
+    while True:             # groups nearest first, while one can still hold a neighbour
+        g = -1
+        best = np.inf
+        for h in range(n_groups):
+            if not done[h] and dg[h] < best:
+                best = dg[h]
+                g = h
+        base = best * (1.0 - 1e-12)
+        if g < 0 or base > hd[0] * grow + eps:
+            break
+        done[g] = True
+        _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roots[g],
+                base, best == 0.0, filt, unique, k, grow, eps, stack, bound, buf, cand, hd, hi_)
     for m in range(1, k):   # sort the k pairs ascending (insertion sort: k is small)
         dm = hd[m]
         im = hi_[m]
@@ -385,48 +484,37 @@ def _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, 
 
 
 @jit
-def _query_rows(Q, lo_row, hi_row, XR, CT, idx, start, end, left, right, lo, hi, depth, k,
-                cols, rest, mean, axes, scale, out_d, out_i):  # pragma: no cover - jitted
-    """_query_one for rows lo_row..hi_row-1 of Q (the tree's coordinates computed here)."""
-    stack = np.empty(depth + 2, dtype=np.int64)
-    bound = np.empty(depth + 2)
-    cand = np.empty(max(1, np.max(end - start)), dtype=np.int64)
-    buf = np.empty(cand.shape[0])
-    bounded = cols.shape[0] > 0
-    qc = np.empty(CT.shape[0])
+def _query_rows(Q, lo_row, hi_row, model, k, out_d, out_i):  # pragma: no cover - jitted
+    """query_one for rows lo_row..hi_row-1 of Q, without seeds."""
+    work = scratch(model)
+    none = np.empty(0, dtype=np.int64)
     for i in range(lo_row, hi_row):
-        q = Q[i]
-        coords(q, cols, rest, mean, axes, qc)
-        eps = 0.0
-        if bounded:     # the coordinates' rounding, many times over (it is below 1e-13 x)
-            q2 = 0.0
-            for j in range(q.shape[0]):
-                q2 += q[j] * q[j]
-            eps = 1e-9 * (q2 + scale)
-        _query_one(q, qc, XR, CT, idx, start, end, left, right, lo, hi, k, bounded, eps,
-                   stack, bound, buf, cand, out_d[i], out_i[i])
+        query_one(Q[i], model, k, none, work, out_d[i], out_i[i])
 
 
 @jit
-def query_serial(Q, XR, CT, idx, start, end, left, right, lo, hi, depth, k, cols, rest, mean,
-                 axes, scale, out_d, out_i):  # pragma: no cover - jitted
-    """_query_one for every row of Q, one after the other.
+def query_serial(Q, model, k, out_d, out_i):  # pragma: no cover - jitted
+    """The k nearest training rows of every row of Q, one query after the other.
 
-    ``XR`` holds the training rows and ``CT`` their tree coordinates (one column each), in
-    tree order; ``cols`` (the correlated columns; empty for a plain k-d tree), ``rest``,
-    ``mean`` and ``axes`` define those coordinates (:func:`tree_coords`), ``scale`` is the
-    largest squared length of a training row plus that of ``mean``.
+    ``model`` is the tuple ``(XR, XS, RT, idx, start, end, left, right, lo, hi, depth,
+    roots, gvals, gcols, scols, cols, rest, mean, axes, scale, rel, tiny, big)``. The
+    training rows, in tree order: ``XR`` (every column), ``XS`` (the columns ``scols`` that
+    are not grouped) and ``RT`` (the same, one column per row, float32 or float64: the leaf
+    filter), with training indices ``idx``. The forest: node arrays ``start, end, left,
+    right`` (children -1 at a leaf), boxes ``lo, hi`` in tree coordinates (the columns
+    ``scols`` folded by ``cols, rest, mean, axes``; :func:`tree_coords`), the largest
+    ``depth``, and each group's root node ``roots`` and values ``gvals`` in the grouped
+    columns ``gcols``. Margins: relative ``rel`` and absolute ``rel * (|q|^2 + scale) +
+    tiny``; a query with a column beyond ``big`` in magnitude is not filtered. Writes the
+    sorted squared distances and training indices into ``out_d`` and ``out_i``.
     """
-    _query_rows(Q, 0, Q.shape[0], XR, CT, idx, start, end, left, right, lo, hi, depth, k,
-                cols, rest, mean, axes, scale, out_d, out_i)
+    _query_rows(Q, 0, Q.shape[0], model, k, out_d, out_i)
 
 
 @pjit
-def query_parallel(Q, XR, CT, idx, start, end, left, right, lo, hi, depth, k, cols, rest,
-                   mean, axes, scale, out_d, out_i, chunk):  # pragma: no cover - jitted
+def query_parallel(Q, model, k, out_d, out_i, chunk):  # pragma: no cover - jitted
     """query_serial over chunks of ``chunk`` rows of Q in parallel (queries are independent)."""
     n = Q.shape[0]
     n_chunks = (n + chunk - 1) // chunk
     for c in prange(n_chunks):
-        _query_rows(Q, c * chunk, min(n, (c + 1) * chunk), XR, CT, idx, start, end, left,
-                    right, lo, hi, depth, k, cols, rest, mean, axes, scale, out_d, out_i)
+        _query_rows(Q, c * chunk, min(n, (c + 1) * chunk), model, k, out_d, out_i)

@@ -1,4 +1,4 @@
-"""Numba kernels for the batched rollout of a linear (ARX) or gradient-boosted forecaster.
+"""Numba kernels for the batched rollout of a linear (ARX), gradient-boosted or kNN forecaster.
 
 Kernels take contiguous arrays and scalars and do no validation. Each arm's path is computed
 on its own (arms never interact) with the arithmetic of the regressor's own ``predict`` to
@@ -7,7 +7,10 @@ the last bit: the design row in :class:`forecast.WindowLayout`'s column order; f
 pairwise order (``numpy.add.reduce`` over a row of at most 128 terms: eight accumulators,
 then a tree) plus the intercept; for scikit-learn's ``HistGradientBoostingRegressor``
 (squared error, numeric features) the baseline plus each tree's leaf in tree order, as its
-predictors add them; then the change target and the clip.
+predictors add them; for :class:`forecast.KNNRegressor` behind a ``StandardScaler`` the
+scaled row ``(x - mean) / scale``, the same neighbours (``forecast._knn_kernels``) and the
+mean or inverse-distance weighted mean of their targets in numpy's pairwise order; then the
+change target and the clip.
 
 The arms go through a block of ``BLOCK`` slots that advance together, one step per round:
 the linear model computes all slots' sums at once across SIMD lanes, the trees are walked
@@ -21,12 +24,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from numba import prange
+
 from markovtest._numba import njit
 
+from ._knn_kernels import query_one, scratch
 from ._tree_kernels import BLOCK, bin_row, walk_trees
 
 # the one place that sets the kernels' options (no fastmath: the sums must be numpy's)
 jit = njit(cache=True, nogil=True)
+pjit = njit(cache=True, nogil=True, parallel=True)
 
 #: Longest row the pairwise sum reproduces (numpy's unrolled block, PW_BLOCKSIZE).
 MAX_TERMS = 128
@@ -236,3 +243,105 @@ def rollout_trees(states, actions, plan, features, step, action_history, step_in
         active, nxt = _settle(states, actions, features, step, X, out, J, R, active, nxt,
                               plan.shape[1], stop_below, paths, stopped, h, ha, nf, col_now,
                               col_t, step_index)
+
+
+@jit
+def _knn_output(hd, hi_, y, k, distance, yk, w, ones, acc, out):  # pragma: no cover - jitted
+    """:meth:`forecast.KNNRegressor.predict` of one query from its k sorted pairs.
+
+    ``uniform``: ``mean(y[ind])``; ``distance``: ``sum(y[ind] * w) / sum(w)`` with ``w =
+    1 / dist``, or where a weight is infinite (the query on a training row) 1 there and 0
+    elsewhere; each sum numpy's pairwise one over the k terms.
+    """
+    coincident = False
+    for m in range(k):
+        yk[m, 0] = y[hi_[m]]
+        w[m] = 1.0 / np.sqrt(hd[m])
+        if np.isinf(w[m]):
+            coincident = True
+    if not distance:
+        _pairwise_columns(yk, ones, k, 1, acc, out)
+        return out[0] / k
+    if coincident:
+        for m in range(k):
+            w[m] = 1.0 if np.isinf(w[m]) else 0.0
+    _pairwise_columns(yk, w, k, 1, acc, out)
+    num = out[0]
+    for m in range(k):
+        yk[m, 0] = w[m]
+    _pairwise_columns(yk, ones, k, 1, acc, out)
+    return num / out[0]
+
+
+@jit
+def _rollout_knn_arms(states, actions, plan, features, step, action_history, step_index, change,
+                      clip, stop_below, paths, stopped, smean, sscale, model, y, k, distance,
+                      position, seeds):  # pragma: no cover - jitted
+    """:func:`rollout_linear` with the kNN regressor; ``seeds`` (n, 2k) the tree positions of
+    each arm's neighbours at its last step and of the training rows after them (-1: none)."""
+    h, ha, nf, width, col_now, col_t, nb = _shape(states, actions, features, action_history,
+                                                  step_index)
+    X, out, J, R = _start(states, actions, features, step, width, nb, h, ha, nf, col_now,
+                          col_t, step_index)
+    work = scratch(model)
+    q = np.empty(width)
+    hd = np.empty(k)
+    hi_ = np.empty(k, dtype=np.int64)
+    yk = np.empty((k, 1))
+    w = np.empty(k)
+    ones = np.ones(k)
+    acc = np.empty((8, 1))
+    res = np.empty(1)
+    n_train = position.shape[0]
+    active = nxt = nb
+    while active > 0:
+        for b in range(active):
+            X[col_now, b] = plan[R[b], J[b]]
+            for j in range(width):
+                q[j] = (X[j, b] - smean[j]) / sscale[j]
+            arm = R[b]
+            query_one(q, model, k, seeds[arm], work, hd, hi_)
+            for m in range(k):      # next step's seeds: these neighbours and their successors
+                seeds[arm, m] = position[hi_[m]]
+                seeds[arm, k + m] = position[hi_[m] + 1] if hi_[m] + 1 < n_train else -1
+            out[b] = _knn_output(hd, hi_, y, k, distance, yk, w, ones, acc, res)
+        _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change, clip)
+        active, nxt = _settle(states, actions, features, step, X, out, J, R, active, nxt,
+                              plan.shape[1], stop_below, paths, stopped, h, ha, nf, col_now,
+                              col_t, step_index)
+
+
+@jit
+def rollout_knn_serial(states, actions, plan, features, step, action_history, step_index, change,
+                       clip, stop_below, paths, stopped, smean, sscale, model, y, k, distance,
+                       position):  # pragma: no cover - jitted
+    """:func:`rollout_knn` on one thread."""
+    seeds = np.full((states.shape[0], 2 * k), -1, dtype=np.int64)
+    _rollout_knn_arms(states, actions, plan, features, step, action_history, step_index, change,
+                      clip, stop_below, paths, stopped, smean, sscale, model, y, k, distance,
+                      position, seeds)
+
+
+@pjit
+def rollout_knn(states, actions, plan, features, step, action_history, step_index, change, clip,
+                stop_below, paths, stopped, smean, sscale, model, y, k, distance, position,
+                n_parts):  # pragma: no cover - jitted
+    """Forecast every arm's path with the kNN regressor (see :func:`rollout_linear`), the
+    arms cut into ``n_parts`` contiguous parts run on numba's threads.
+
+    ``smean``, ``sscale``: the scaler's ``mean_`` and ``scale_``; ``model``: the
+    regressor's search structure (``forecast._knn_kernels.query_serial``); ``y`` its
+    targets; ``distance``: inverse-distance weights; ``position``: the tree position of
+    each training row. Each query starts from the arm's neighbours at its last step and the
+    rows after them (``seeds``), which never changes an answer, only the search's length.
+    """
+    n = states.shape[0]
+    seeds = np.full((n, 2 * k), -1, dtype=np.int64)
+    for part in prange(n_parts):
+        lo = part * n // n_parts
+        hi = (part + 1) * n // n_parts
+        if hi > lo:
+            _rollout_knn_arms(states[lo:hi], actions[lo:hi], plan[lo:hi], features[lo:hi],
+                              step[lo:hi], action_history, step_index, change, clip,
+                              stop_below, paths[lo:hi], stopped[lo:hi], smean, sscale, model,
+                              y, k, distance, position, seeds[lo:hi])

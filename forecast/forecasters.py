@@ -307,8 +307,9 @@ class KNNForecaster(NextStateForecaster):
 
     The regressor is ``make_pipeline(StandardScaler(), KNNRegressor(...))``: the same
     neighbours and predictions as scikit-learn's ``KNeighborsRegressor`` on the scaled
-    windows, found by a numba k-d tree (see :class:`~forecast.KNNRegressor`, which also
-    says how equally distant windows are chosen) that folds the state lags, which move
+    windows, found by numba k-d trees (see :class:`~forecast.KNNRegressor`, which also
+    says how equally distant windows are chosen): one tree per pattern of the window's
+    actions (``grouped_columns``), in coordinates that fold the state lags, which move
     together, into their level and the length of the rest (``correlated_columns``).
 
     Parameters
@@ -340,8 +341,10 @@ class KNNForecaster(NextStateForecaster):
         self.weights = weights
 
     def _make_regressor(self, layout: WindowLayout) -> Any:
-        # the state lags are strongly correlated: the tree indexes them by their level and
-        # the length of the rest, which prunes far better (speed only, never the result)
+        # speed only, never the result: the rows are grouped by their 0/1 actions (past and
+        # candidate), and the state lags, which move together, are indexed by their level
+        # and the length of the rest
         return make_pipeline(StandardScaler(), KNNRegressor(
-            n_neighbors=self.n_neighbors, weights=self.weights,
-            correlated_columns=tuple(range(layout.history)) if layout.history > 1 else ()))
+            n_neighbors=self.n_neighbors, weights=self.weights, leaf_size=128,
+            correlated_columns=tuple(range(layout.history)) if layout.history > 1 else (),
+            grouped_columns=tuple(range(layout.history, layout.action_column + 1))))

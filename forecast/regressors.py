@@ -17,6 +17,11 @@ __all__ = ["ARXRegressor", "KNNRegressor"]
 # waking a second thread can cost milliseconds (see benchmarks/bench_tari.py).
 PARALLEL_MIN_WORK = 100_000_000
 
+# Largest magnitude the kNN leaf filter holds in float32 (training rows beyond it keep a
+# float64 copy; a query beyond it skips the filter): squares of differences stay far below
+# float32's largest value, 3.4e38, for up to a million columns.
+FLOAT32_FILTER_MAX = 1e15
+
 
 class ARXRegressor(RegressorMixin, BaseEstimator):
     """Linear autoregression with an exogenous action and state x action interactions.
@@ -127,18 +132,24 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
     :class:`~sklearn.neighbors.KNeighborsRegressor` with the Euclidean metric: the
     distances are computed as scikit-learn's k-d tree computes them (the squared differences
     summed over the columns in order), so the predictions agree to the last bit. Queries are
-    answered by a k-d tree whose nodes are cut where a column separates its points most (a
-    0/1 action column is cut between its values early), searched depth first; a batch of
-    many queries runs on numba's threads.
+    answered by a k-d tree whose nodes are cut where a column separates its points most,
+    searched depth first; a batch of many queries runs on numba's threads. Three devices
+    make the search faster and never change its answer (``benchmarks/bench_tari.py``):
 
-    **Correlated columns.** Columns that move together (the lags of one series) make a k-d
-    tree's boxes loose. With ``correlated_columns`` the tree is built in other coordinates:
-    those columns' leading principal component, the length of their other components, and
-    the remaining columns as they are. Distances there are never larger than the true ones
-    (a rotation keeps lengths; the difference of two lengths is at most the length of the
-    difference), so they prune nodes and rows, with a margin far above their rounding, and
-    every row not pruned gets its exact distance: the neighbours are the same, only found
-    faster (``benchmarks/bench_tari.py``).
+    * **Grouped columns.** With ``grouped_columns`` (columns with few values: the 0/1
+      actions of a window) the rows are grouped by their values there and each group gets
+      its own tree over the other columns. A query searches its own group first and another
+      only while that group's part of the distance could still let one of its rows in, so
+      the trees and the distances of its own group's rows run over fewer columns.
+    * **Correlated columns.** Columns that move together (the lags of one series) make a
+      k-d tree's boxes loose. With ``correlated_columns`` the trees are built in other
+      coordinates: those columns' leading principal component, the length of their other
+      components, and the remaining columns as they are. Distances there are never larger
+      than the true ones (a rotation keeps lengths; the difference of two lengths is at most
+      the length of the difference), so they prune nodes.
+    * **A float32 filter.** At a leaf, rows are first screened with a float32 copy of their
+      columns; every row within a margin far above float32's rounding of the current k-th
+      distance gets its exact distance (rows too large for float32 are kept in float64).
 
     **Ties.** When several training rows are equally far from a query, the rows with the
     lower training index are the neighbours: the answer is the k smallest ``(distance,
@@ -160,10 +171,17 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         ``"distance"`` weighs each neighbour by the inverse of its distance; a query that
         coincides with training rows gets the mean of their targets (as in scikit-learn).
     leaf_size : int, default=64
-        Largest number of rows in a leaf of the tree (speed only, never the result).
+        Largest number of rows in a leaf of a tree (speed only, never the result).
     correlated_columns : tuple of int, default=()
-        None, or at least two columns to fold into the tree's coordinates as above (speed
+        None, or at least two columns to fold into the trees' coordinates as above (speed
         only, never the result).
+    grouped_columns : tuple of int, default=()
+        Columns to group the rows by, as above (speed only, never the result); none of them
+        among ``correlated_columns``.
+    max_groups : int, default=256
+        The rows are grouped only if they take at most this many distinct values in
+        ``grouped_columns`` (a query looks at every group's values); otherwise they form one
+        group (``n_groups_`` says which).
 
     Attributes
     ----------
@@ -172,13 +190,24 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         Number of training rows.
     y_ : numpy.ndarray, shape (``n_samples_fit_``,)
         Training targets.
+    n_groups_ : int
+        Number of groups (1: not grouped).
+    group_columns_ : numpy.ndarray of int
+        The columns the rows are grouped by (empty when ``n_groups_`` is 1).
+    group_values_ : numpy.ndarray, shape (``n_groups_``, n_grouped)
+        Each group's values in them.
+    group_roots_ : numpy.ndarray of int, shape (``n_groups_``,)
+        Root node of each group's tree.
+    other_columns_ : numpy.ndarray of int
+        The other columns, in order.
     tree_X_ : numpy.ndarray, shape (``n_samples_fit_``, ``n_features_in_``)
-        Training rows in tree order.
-    tree_coords_ : numpy.ndarray, shape (n_coords, ``n_samples_fit_``)
-        The same rows in the tree's coordinates, one column per row (``tree_X_.T``
-        without correlated columns).
+        Training rows in tree order (group by group).
+    tree_other_ : numpy.ndarray, shape (``n_samples_fit_``, n_other)
+        Their other columns.
+    tree_rows_ : numpy.ndarray of float32 (or float64), shape (n_other, ``n_samples_fit_``)
+        The same, one column per row: the leaf filter's copy.
     coords_columns_, coords_rest_ : numpy.ndarray of int
-        The correlated columns, and the others.
+        The correlated columns and the rest, as positions among ``other_columns_``.
     coords_mean_ : numpy.ndarray, shape (n_correlated,)
         Mean of the correlated columns.
     coords_axes_ : numpy.ndarray, shape (n_correlated, n_correlated)
@@ -189,10 +218,11 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
     tree_index_ : numpy.ndarray of int
         Training index of each row of ``tree_X_``.
     tree_nodes_ : numpy.ndarray of int, shape (n_nodes, 4)
-        Start, end, left and right child (-1 at a leaf) of each node.
+        Start, end, left and right child (-1 at a leaf) of each node of the forest.
     tree_lo_, tree_hi_ : numpy.ndarray, shape (n_nodes, n_coords)
-        Bounding box of each node's rows in the tree's coordinates.
+        Bounding box of each node's rows in the trees' coordinates.
     tree_depth_ : int
+        Depth of the deepest tree.
 
     See Also
     --------
@@ -214,21 +244,29 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
     [10.0]
     >>> rng = np.random.default_rng(0)
     >>> lags = np.cumsum(rng.normal(size=(200, 4)), axis=1)      # four correlated columns
-    >>> fast = KNNRegressor(correlated_columns=(0, 1, 2, 3)).fit(lags, lags[:, 0])
-    >>> plain = KNNRegressor().fit(lags, lags[:, 0])
-    >>> bool((fast.kneighbors(lags[:9])[1] == plain.kneighbors(lags[:9])[1]).all())
+    >>> acts = rng.integers(0, 2, size=(200, 2)).astype(float)   # two 0/1 columns
+    >>> Xw = np.column_stack([lags, acts])
+    >>> fast = KNNRegressor(correlated_columns=(0, 1, 2, 3), grouped_columns=(4, 5))
+    >>> fast = fast.fit(Xw, lags[:, 0])
+    >>> fast.n_groups_
+    4
+    >>> plain = KNNRegressor().fit(Xw, lags[:, 0])
+    >>> bool((fast.kneighbors(Xw[:9])[1] == plain.kneighbors(Xw[:9])[1]).all())
     True
     """
 
     def __init__(self, n_neighbors: int = 5, weights: str = "uniform",
-                 leaf_size: int = 64, correlated_columns: tuple[int, ...] = ()) -> None:
+                 leaf_size: int = 64, correlated_columns: tuple[int, ...] = (),
+                 grouped_columns: tuple[int, ...] = (), max_groups: int = 256) -> None:
         self.n_neighbors = n_neighbors
         self.weights = weights
         self.leaf_size = leaf_size
         self.correlated_columns = correlated_columns
+        self.grouped_columns = grouped_columns
+        self.max_groups = max_groups
 
     def fit(self, X: Any, y: Any) -> KNNRegressor:
-        """Store the training rows in a k-d tree.
+        """Store the training rows in a forest of k-d trees.
 
         Parameters
         ----------
@@ -242,38 +280,62 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         Raises
         ------
         ValueError
-            If ``n_neighbors`` or ``leaf_size`` is not a positive integer, ``weights`` is
-            unknown, ``correlated_columns`` are not distinct columns of X (none, or at least
-            two), or X and y are not finite numbers of matching length.
+            If ``n_neighbors``, ``leaf_size`` or ``max_groups`` is not a positive integer,
+            ``weights`` is unknown, ``correlated_columns`` are not distinct columns of X
+            (none, or at least two), ``grouped_columns`` are not distinct columns of X
+            outside them, or X and y are not finite numbers of matching length.
         """
         _check_positive_int(self.n_neighbors, "n_neighbors")
         _check_positive_int(self.leaf_size, "leaf_size")
+        _check_positive_int(self.max_groups, "max_groups")
         if self.weights not in ("uniform", "distance"):
             raise ValueError(f"weights must be 'uniform' or 'distance'; got {self.weights!r}")
         X, y = validate_data(self, X, y, y_numeric=True, dtype=np.float64)
         X = np.ascontiguousarray(X)
-        cols = _check_columns(self.correlated_columns, X.shape[1])
-        rest = np.setdiff1d(np.arange(X.shape[1]), cols)
+        corr = _check_columns(self.correlated_columns, X.shape[1])
+        grouped = _check_columns(self.grouped_columns, X.shape[1], "grouped_columns", 1)
+        if np.intersect1d(corr, grouped).size:
+            raise ValueError(f"grouped_columns {self.grouped_columns!r} and "
+                             f"correlated_columns {self.correlated_columns!r} overlap")
+        values, group = np.zeros((1, 0)), np.zeros(X.shape[0], dtype=np.int64)
+        if len(grouped):
+            v, g = np.unique(X[:, grouped], axis=0, return_inverse=True)
+            if len(v) <= self.max_groups:
+                values, group = v, g.ravel()
+            else:
+                grouped = grouped[:0]
+        other = np.setdiff1d(np.arange(X.shape[1]), grouped)
+        sub = np.ascontiguousarray(X[:, other])
+        cols = np.searchsorted(other, corr)
+        rest = np.setdiff1d(np.arange(len(other)), cols)
         mean, axes = np.zeros(len(cols)), np.zeros((len(cols), len(cols)))
         if len(cols):
-            mean = X[:, cols].mean(axis=0)
-            vec = np.linalg.eigh((X[:, cols] - mean).T @ (X[:, cols] - mean))[1]
+            mean = sub[:, cols].mean(axis=0)
+            vec = np.linalg.eigh((sub[:, cols] - mean).T @ (sub[:, cols] - mean))[1]
             axes = np.ascontiguousarray(vec[:, ::-1].T)     # leading axis first
-        C = knn_kern.tree_coords(X, cols, rest, mean, axes)
-        perm, start, end, left, right, lo, hi, depth = knn_kern.build_tree(
-            C, int(self.leaf_size))
+        C = knn_kern.tree_coords(sub, cols, rest, mean, axes)
+        perm, nodes, lo, hi, roots, depth = _forest(C, group, len(values), int(self.leaf_size))
+        self.n_groups_ = len(values)
+        self.group_columns_ = grouped
+        self.group_values_ = np.ascontiguousarray(values, dtype=np.float64)
+        self.group_roots_ = roots
+        self.other_columns_ = other
         self.tree_X_ = np.ascontiguousarray(X[perm])
-        self.tree_coords_ = np.ascontiguousarray(C[perm].T)
+        self.tree_other_ = np.ascontiguousarray(sub[perm])
+        # float32 holds every value up to 1e15 with room for its squares' sums
+        small = sub.size == 0 or float(np.abs(sub).max()) <= FLOAT32_FILTER_MAX
+        self.tree_rows_ = np.ascontiguousarray(
+            self.tree_other_.T, dtype=np.float32 if small else np.float64)
         self.coords_columns_ = cols
         self.coords_rest_ = rest
         self.coords_mean_ = mean
         self.coords_axes_ = axes
         self.coords_scale_ = float(np.max((X * X).sum(axis=1)) + mean @ mean)
         self.tree_index_ = perm
-        self.tree_nodes_ = np.column_stack([start, end, left, right])
+        self.tree_nodes_ = nodes
         self.tree_lo_ = lo
         self.tree_hi_ = hi
-        self.tree_depth_ = int(depth)
+        self.tree_depth_ = depth
         self.y_ = np.asarray(y, dtype=np.float64)
         self.n_samples_fit_ = X.shape[0]
         return self
@@ -308,20 +370,37 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
             raise ValueError(f"Expected n_neighbors <= n_samples_fit, but n_neighbors = {k}, "
                              f"n_samples_fit = {self.n_samples_fit_}")
         Q = np.ascontiguousarray(validate_data(self, X, reset=False, dtype=np.float64))
-        rdist = np.empty((Q.shape[0], k))
-        ind = np.empty((Q.shape[0], k), dtype=np.int64)
-        start, end, left, right = (np.ascontiguousarray(c) for c in self.tree_nodes_.T)
-        args = (Q, self.tree_X_, self.tree_coords_, self.tree_index_, start, end, left, right,
-                self.tree_lo_, self.tree_hi_, self.tree_depth_, int(k), self.coords_columns_,
-                self.coords_rest_, self.coords_mean_, self.coords_axes_, self.coords_scale_,
-                rdist, ind)
-        if Q.shape[0] * self.n_samples_fit_ >= PARALLEL_MIN_WORK and Q.shape[0] > 1:
-            knn_kern.query_parallel(*args, 64)
-        else:
-            knn_kern.query_serial(*args)
+        parallel = Q.shape[0] * self.n_samples_fit_ >= PARALLEL_MIN_WORK and Q.shape[0] > 1
+        rdist, ind = self._query(Q, int(k), parallel)
         if not return_distance:
             return ind
         return np.sqrt(rdist), ind
+
+    def _query(self, Q: np.ndarray, k: int, parallel: bool,
+               chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
+        """Squared distances and indices of the k nearest rows of each row of Q (the kernels)."""
+        rdist = np.empty((Q.shape[0], k))
+        ind = np.empty((Q.shape[0], k), dtype=np.int64)
+        if parallel:
+            knn_kern.query_parallel(Q, self._model(), k, rdist, ind, chunk)
+        else:
+            knn_kern.query_serial(Q, self._model(), k, rdist, ind)
+        return rdist, ind
+
+    def _model(self) -> tuple[Any, ...]:
+        """The fitted search structure as the kernels take it (``knn_kern.query_serial``)."""
+        start, end, left, right = (np.ascontiguousarray(c) for c in self.tree_nodes_.T)
+        f32 = self.tree_rows_.dtype == np.float32
+        n_other = len(self.other_columns_)
+        # float32 rounds each value by 2^-24 of it: a row's filter distance is within
+        # (n_other + 8) 2^-24 of its float64 one relative to |q|^2 + |x|^2, plus underflow
+        rel = max(1e-9, 4.0 * (n_other + 8) * 2.0 ** -24) if f32 else 1e-9
+        return (self.tree_X_, self.tree_other_, self.tree_rows_, self.tree_index_, start, end,
+                left, right, self.tree_lo_, self.tree_hi_, self.tree_depth_, self.group_roots_,
+                self.group_values_, self.group_columns_, self.other_columns_,
+                self.coords_columns_, self.coords_rest_, self.coords_mean_, self.coords_axes_,
+                self.coords_scale_, rel, 1e-28 * n_other if f32 else 0.0,
+                FLOAT32_FILTER_MAX if f32 else np.inf)
 
     def predict(self, X: Any) -> np.ndarray:
         """Mean (or inverse-distance weighted mean) of the neighbours' targets.
@@ -346,15 +425,42 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         return np.sum(y[ind, 0] * w, axis=1) / np.sum(w, axis=1)
 
 
-def _check_columns(cols: Any, width: int) -> np.ndarray:
-    """correlated_columns as sorted int64 indices: none, or at least two distinct columns of X."""
+def _forest(C: np.ndarray, group: np.ndarray, n_groups: int,
+            leaf_size: int) -> tuple[np.ndarray, ...]:
+    """One k-d tree per group over the rows of C: row order, nodes, boxes, roots, depth."""
+    perms, nodes, los, his, roots = [], [], [], [], []
+    n_rows = n_nodes = depth = 0
+    for g in range(n_groups):
+        rows = np.flatnonzero(group == g)
+        perm, start, end, left, right, lo, hi, d = knn_kern.build_tree(
+            np.ascontiguousarray(C[rows]), leaf_size)
+        inner = left >= 0
+        perms.append(rows[perm])
+        nodes.append(np.column_stack([start + n_rows, end + n_rows,
+                                      np.where(inner, left + n_nodes, -1),
+                                      np.where(inner, right + n_nodes, -1)]))
+        los.append(lo)
+        his.append(hi)
+        roots.append(n_nodes)
+        n_rows += len(rows)
+        n_nodes += len(start)
+        depth = max(depth, int(d))
+    return (np.concatenate(perms), np.ascontiguousarray(np.concatenate(nodes)),
+            np.ascontiguousarray(np.concatenate(los)), np.ascontiguousarray(np.concatenate(his)),
+            np.asarray(roots, dtype=np.int64), depth)
+
+
+def _check_columns(cols: Any, width: int, name: str = "correlated_columns",
+                   least: int = 2) -> np.ndarray:
+    """Column indices as sorted int64: none, or at least ``least`` distinct columns of X."""
     items = (cols,) if isinstance(cols, (int, np.integer)) else tuple(cols)
     if any(isinstance(c, bool) or not isinstance(c, (int, np.integer)) for c in items):
-        raise ValueError(f"correlated_columns must be column indices; got {cols!r}")
+        raise ValueError(f"{name} must be column indices; got {cols!r}")
     out = np.unique(np.asarray(items, dtype=np.int64))
-    if len(out) != len(items) or len(out) == 1 or (out < 0).any() or (out >= width).any():
-        raise ValueError(f"correlated_columns must be none or at least two distinct columns of "
-                         f"X (0..{width - 1}); got {cols!r}")
+    if (len(out) != len(items) or 0 < len(out) < least or (out < 0).any()
+            or (out >= width).any()):
+        many = "at least two distinct columns" if least == 2 else "distinct columns"
+        raise ValueError(f"{name} must be none or {many} of X (0..{width - 1}); got {cols!r}")
     return out
 
 
