@@ -6,10 +6,12 @@ against the literal loop, the test oracle ``tests/policy/oracles.py::algorithm1`
 at a time, one forecast at a time, the same fitted model). Both must give the same u and v.
 The GBM loop runs on the first ``--gbm-loop-arms`` arms only (its ratio is against the
 batched index of those same arms, which is slower per arm than of all 10,000).
-For kNN also the batched index with our k-d tree in plain coordinates (no
-``correlated_columns``: the search before the state lags were folded; the same u and v,
-checked), and with scikit-learn's ``KNeighborsRegressor`` (k-d tree) in place of ours, on
-the same scaled windows: the number of arms whose u or v differ (only where equally distant
+For kNN also the batched index through the generic rollout loop (one batched search per
+step, no seeds from the step before: the path before the compiled kNN rollout), with our
+k-d tree in plain coordinates (no ``grouped_columns`` nor ``correlated_columns``: one tree
+over the windows' own columns), and with scikit-learn's ``KNeighborsRegressor`` (k-d tree)
+in place of ours, on the same scaled windows (all the same u and v as ours, checked, but
+scikit-learn's: the number of arms whose u or v differ, only where equally distant
 neighbours with different targets are picked differently; see ``forecast.KNNRegressor``).
 The batched times are the best of ``--repeat``; the loops run once.
 
@@ -48,11 +50,18 @@ class SklearnKNN(KNNForecaster):
 
 
 class PlainTreeKNN(KNNForecaster):
-    """KNNForecaster with its k-d tree in the windows' own coordinates."""
+    """KNNForecaster with one k-d tree in the windows' own coordinates."""
 
     def _make_regressor(self, layout):
         return make_pipeline(StandardScaler(), KNNRegressor(
             n_neighbors=self.n_neighbors, weights=self.weights))
+
+
+class LoopKNN(KNNForecaster):
+    """KNNForecaster through the generic rollout loop (its own ``_predict``, the same one)."""
+
+    def _predict(self, Xm):
+        return super()._predict(Xm)
 
 
 MODELS = {"arx": ARXForecaster, "gbm": GBMForecaster, "knn": KNNForecaster}
@@ -84,9 +93,14 @@ def main() -> None:
         row = {"model": name, "arms": args.arms, "batched_s": round(t_batch, 3),
                "loop_arms": m, "literal_loop_s": round(t_loop, 1),
                "batched_same_arms_s": round(t_same, 3), "ratio": round(t_loop / t_same, 1),
-               "same_u_v": True, "plain_tree_knn_batched_s": "", "sklearn_knn_batched_s": "",
-               "arms_differing_from_sklearn": ""}
+               "same_u_v": True, "loop_rollout_knn_batched_s": "", "plain_tree_knn_batched_s": "",
+               "sklearn_knn_batched_s": "", "arms_differing_from_sklearn": ""}
         if name == "knn":
+            loop_f = LoopKNN(features=FEATURES).fit(train)
+            t_lp, lp = best_of(lambda loop_f=loop_f: tari_index(loop_f, now, 0.25, 52),
+                               args.repeat)
+            assert np.array_equal(lp.u, res.u) and np.array_equal(lp.v, res.v)
+            row["loop_rollout_knn_batched_s"] = round(t_lp, 3)
             plain_f = PlainTreeKNN(features=FEATURES).fit(train)
             t_plain, plain = best_of(lambda plain_f=plain_f: tari_index(plain_f, now, 0.25, 52),
                                      args.repeat)

@@ -402,6 +402,32 @@ def _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roo
 
 
 @jit
+def _own_group(q, gcols, gvals):  # pragma: no cover - jitted
+    """The group whose values q has exactly in the grouped columns (binary search over the
+    groups in ascending order), or -1."""
+    lo = 0
+    hi = gvals.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        c = 0
+        for j in range(gcols.shape[0]):
+            v = q[gcols[j]]
+            if gvals[mid, j] < v:
+                c = -1
+                break
+            if gvals[mid, j] > v:
+                c = 1
+                break
+        if c == 0:
+            return mid
+        if c < 0:
+            lo = mid + 1
+        else:
+            hi = mid
+    return -1
+
+
+@jit
 def scratch(model):  # pragma: no cover - jitted
     """Work arrays of one thread's queries (see :func:`query_one`)."""
     XR, XS, RT, idx, start, end, left, right, lo, hi, depth, roots = model[:12]
@@ -427,7 +453,7 @@ def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
     answer does not depend on them.
     """
     (XR, XS, RT, idx, start, end, left, right, lo, hi, depth, roots, gvals, gcols, scols,
-     cols, rest, mean, axes, scale, rel, tiny, big) = model
+     sep, cols, rest, mean, axes, scale, rel, tiny, big) = model
     stack, bound, cand, buf, qs, qf, qc, dg, done = work
     filt = RT.shape[0] > 0
     for j in range(scols.shape[0]):
@@ -452,25 +478,33 @@ def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
             unique = True
     n_groups = roots.shape[0]
     for g in range(n_groups):
-        s = 0.0
-        for j in range(gcols.shape[0]):
-            t = q[gcols[j]] - gvals[g, j]
-            s += t * t
-        dg[g] = s
         done[g] = False
-    while True:             # groups nearest first, while one can still hold a neighbour
-        g = -1
-        best = np.inf
-        for h in range(n_groups):
-            if not done[h] and dg[h] < best:
-                best = dg[h]
-                g = h
-        base = best * (1.0 - 1e-12)
-        if g < 0 or base > hd[0] * grow + eps:
-            break
-        done[g] = True
-        _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roots[g],
-                base, best == 0.0, filt, unique, k, grow, eps, stack, bound, buf, cand, hd, hi_)
+    own = _own_group(q, gcols, gvals)
+    if own >= 0:            # the query's own group first, and the others only if one is near
+        done[own] = True
+        _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roots[own],
+                0.0, True, filt, unique, k, grow, eps, stack, bound, buf, cand, hd, hi_)
+    if own < 0 or sep[own] * (1.0 - 1e-12) <= hd[0] * grow + eps:
+        for g in range(n_groups):
+            s = 0.0
+            for j in range(gcols.shape[0]):
+                t = q[gcols[j]] - gvals[g, j]
+                s += t * t
+            dg[g] = s
+        while True:         # the other groups nearest first, while one can hold a neighbour
+            g = -1
+            best = np.inf
+            for h in range(n_groups):
+                if not done[h] and dg[h] < best:
+                    best = dg[h]
+                    g = h
+            base = best * (1.0 - 1e-12)
+            if g < 0 or base > hd[0] * grow + eps:
+                break
+            done[g] = True
+            _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roots[g],
+                    base, best == 0.0, filt, unique, k, grow, eps, stack, bound, buf, cand, hd,
+                    hi_)
     for m in range(1, k):   # sort the k pairs ascending (insertion sort: k is small)
         dm = hd[m]
         im = hi_[m]
@@ -497,14 +531,15 @@ def query_serial(Q, model, k, out_d, out_i):  # pragma: no cover - jitted
     """The k nearest training rows of every row of Q, one query after the other.
 
     ``model`` is the tuple ``(XR, XS, RT, idx, start, end, left, right, lo, hi, depth,
-    roots, gvals, gcols, scols, cols, rest, mean, axes, scale, rel, tiny, big)``. The
+    roots, gvals, gcols, scols, sep, cols, rest, mean, axes, scale, rel, tiny, big)``. The
     training rows, in tree order: ``XR`` (every column), ``XS`` (the columns ``scols`` that
     are not grouped) and ``RT`` (the same, one column per row, float32 or float64: the leaf
     filter), with training indices ``idx``. The forest: node arrays ``start, end, left,
     right`` (children -1 at a leaf), boxes ``lo, hi`` in tree coordinates (the columns
     ``scols`` folded by ``cols, rest, mean, axes``; :func:`tree_coords`), the largest
-    ``depth``, and each group's root node ``roots`` and values ``gvals`` in the grouped
-    columns ``gcols``. Margins: relative ``rel`` and absolute ``rel * (|q|^2 + scale) +
+    ``depth``, and each group's root node ``roots``, values ``gvals`` in the grouped columns
+    ``gcols`` (rows in ascending order) and squared distance ``sep`` to the nearest other
+    group there. Margins: relative ``rel`` and absolute ``rel * (|q|^2 + scale) +
     tiny``; a query with a column beyond ``big`` in magnitude is not filtered. Writes the
     sorted squared distances and training indices into ``out_d`` and ``out_i``.
     """

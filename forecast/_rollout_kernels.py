@@ -23,7 +23,6 @@ compares the trees with scikit-learn's own ``predict``).
 from __future__ import annotations
 
 import numpy as np
-
 from numba import prange
 
 from markovtest._numba import njit
@@ -256,7 +255,8 @@ def _knn_output(hd, hi_, y, k, distance, yk, w, ones, acc, out):  # pragma: no c
     coincident = False
     for m in range(k):
         yk[m, 0] = y[hi_[m]]
-        w[m] = 1.0 / np.sqrt(hd[m])
+        d = np.sqrt(hd[m])
+        w[m] = np.inf if d == 0.0 else 1.0 / d     # numpy's 1 / 0 (numba would raise)
         if np.isinf(w[m]):
             coincident = True
     if not distance:

@@ -345,6 +345,6 @@ class KNNForecaster(NextStateForecaster):
         # candidate), and the state lags, which move together, are indexed by their level
         # and the length of the rest
         return make_pipeline(StandardScaler(), KNNRegressor(
-            n_neighbors=self.n_neighbors, weights=self.weights, leaf_size=128,
+            n_neighbors=self.n_neighbors, weights=self.weights, leaf_size=192,
             correlated_columns=tuple(range(layout.history)) if layout.history > 1 else (),
             grouped_columns=tuple(range(layout.history, layout.action_column + 1))))

@@ -33,7 +33,7 @@ from sklearn.utils.validation import check_is_fitted
 from markovtest._files import write_file
 
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
-from .regressors import ARXRegressor, KNNRegressor
+from .regressors import ARXRegressor, KNNRegressor, _group_separation
 from .windows import WindowLayout
 
 __all__ = ["SHIPPED", "load_model", "save_model", "trusted_types"]
@@ -346,48 +346,70 @@ def _check_knn(knn: KNNRegressor, n: int) -> None:
     m = int(knn.n_samples_fit_)
     _array(knn, "y_", (m,))
     _array(knn, "tree_X_", (m, n))
-    # the search reads a query's columns coords_columns_ and coords_rest_ and its tree
-    # coordinates (as many as tree_coords_ has rows) without bounds checks
+    # the search reads a query's grouped columns and other columns, folds coords_columns_
+    # of the latter and keeps as many tree coordinates as tree_lo_ has, without bounds
+    # checks: the columns must partition the window's as the parameters say
+    gcols = _array(knn, "group_columns_", (None,), np.int64)
+    other = _array(knn, "other_columns_", (None,), np.int64)
     cols = _array(knn, "coords_columns_", (None,), np.int64)
     rest = _array(knn, "coords_rest_", (None,), np.int64)
-    c = len(cols)
-    width = 2 + len(rest) if c else n
-    _expect(c != 1 and np.array_equal(np.sort(np.concatenate([cols, rest])), np.arange(n))
-            and np.array_equal(cols, np.asarray(knn.correlated_columns, dtype=np.int64)),
-            "its KNNRegressor's tree coordinates do not partition the window's columns as "
-            "its correlated_columns say")
+    c, g, o = len(cols), len(gcols), len(other)
+    width = 2 + len(rest) if c else o
+    grouped = np.asarray(knn.grouped_columns, dtype=np.int64).reshape(-1)
+    _expect(np.array_equal(np.sort(np.concatenate([gcols, other])), np.arange(n))
+            and (g == 0 or np.array_equal(gcols, np.unique(grouped)))
+            and c != 1 and np.array_equal(np.sort(np.concatenate([cols, rest])), np.arange(o))
+            and np.array_equal(other[cols], np.asarray(knn.correlated_columns,
+                                                       dtype=np.int64).reshape(-1)),
+            "its KNNRegressor's columns do not partition the window's as its grouped_columns "
+            "and correlated_columns say")
     _array(knn, "coords_mean_", (c,))
     _array(knn, "coords_axes_", (c, c))
     scale = knn.__dict__.get("coords_scale_")
     _expect(isinstance(scale, float) and math.isfinite(scale) and scale >= 0,
             f"its KNNRegressor.coords_scale_ is {_short(scale)}")
-    _array(knn, "tree_coords_", (width, m))
+    _array(knn, "tree_other_", (m, o))
+    rows = knn.__dict__.get("tree_rows_")
+    _expect(isinstance(rows, np.ndarray) and rows.dtype in (np.float32, np.float64)
+            and rows.shape == (o, m) and rows.flags.c_contiguous
+            and bool(np.isfinite(rows).all()),
+            "its KNNRegressor.tree_rows_ is not a finite float32 or float64 array of shape "
+            f"{(o, m)}")
     idx = _array(knn, "tree_index_", (m,), np.int64)
     nodes = _array(knn, "tree_nodes_", (None, 4), np.int64)
     k = len(nodes)
     _array(knn, "tree_lo_", (k, width), finite=False)
     _array(knn, "tree_hi_", (k, width), finite=False)
+    n_groups = knn.__dict__.get("n_groups_")
+    _expect(isinstance(n_groups, int) and n_groups >= 1 and (g == 0) == (n_groups == 1),
+            f"its KNNRegressor.n_groups_ is {_short(n_groups)}")
+    values = _array(knn, "group_values_", (n_groups, g))
+    sep = _array(knn, "group_separation_", (n_groups,), finite=False)
+    # the search skips the other groups when the nearest is farther than this
+    _expect(np.array_equal(sep, _group_separation(values)),
+            "its KNNRegressor.group_separation_ is not its groups' separation")
+    roots = _array(knn, "group_roots_", (n_groups,), np.int64)
     start, end, left, right = nodes.T
     inner = np.flatnonzero(left >= 0)
     children = np.concatenate([left[inner], right[inner]])
-    # the numba search reads tree_coords_[:, start:end] and those rows of tree_X_ at a
-    # leaf, visits left and right of an inner node and keeps a stack of tree_depth_ + 2
-    # nodes, all without bounds checks: children come after their parent (every path
-    # ends), each node but the root has one parent, leaves stay inside the data, and the
-    # depth is the tree's
+    # the numba search reads tree_rows_[:, start:end] and those rows of tree_X_ and
+    # tree_other_ at a leaf, visits left and right of an inner node from each group's root
+    # and keeps a stack of tree_depth_ + 2 nodes, all without bounds checks: children come
+    # after their parent (every path ends), each node but the roots has one parent, leaves
+    # stay inside the data, and the depth is the deepest tree's
     _expect(k >= 1 and np.array_equal(np.sort(idx), np.arange(m))
             and ((left >= 0) == (right >= 0)).all()
             and (left[inner] > inner).all() and (right[inner] > inner).all()
             and (left[inner] < k).all() and (right[inner] < k).all()
-            and np.array_equal(np.sort(children), np.arange(1, k))
+            and np.array_equal(np.sort(np.concatenate([children, roots])), np.arange(k))
             and (start >= 0).all() and (start <= end).all() and (end <= m).all(),
-            "its KNNRegressor's k-d tree points outside itself or its data")
+            "its KNNRegressor's k-d trees point outside themselves or their data")
     depth = np.zeros(k, dtype=np.int64)
     for i in inner:  # parents before children
         depth[left[i]] = depth[right[i]] = depth[i] + 1
     _expect(knn.__dict__.get("tree_depth_") == int(depth.max()),
             f"its KNNRegressor's tree_depth_ is {_short(knn.__dict__.get('tree_depth_'))}, "
-            f"but its tree is {int(depth.max())} deep")
+            f"but its deepest tree is {int(depth.max())} deep")
 
 
 # deeper checks of the fitted state, by estimator class (every estimator also gets the

@@ -198,6 +198,10 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         Each group's values in them.
     group_roots_ : numpy.ndarray of int, shape (``n_groups_``,)
         Root node of each group's tree.
+    group_separation_ : numpy.ndarray, shape (``n_groups_``,)
+        Squared distance from each group's values to the nearest other group's (inf for a
+        single group): a query with a group's values searches the others only if its k-th
+        distance exceeds it.
     other_columns_ : numpy.ndarray of int
         The other columns, in order.
     tree_X_ : numpy.ndarray, shape (``n_samples_fit_``, ``n_features_in_``)
@@ -319,6 +323,7 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         self.group_columns_ = grouped
         self.group_values_ = np.ascontiguousarray(values, dtype=np.float64)
         self.group_roots_ = roots
+        self.group_separation_ = _group_separation(self.group_values_)
         self.other_columns_ = other
         self.tree_X_ = np.ascontiguousarray(X[perm])
         self.tree_other_ = np.ascontiguousarray(sub[perm])
@@ -391,15 +396,16 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         """The fitted search structure as the kernels take it (``knn_kern.query_serial``)."""
         start, end, left, right = (np.ascontiguousarray(c) for c in self.tree_nodes_.T)
         f32 = self.tree_rows_.dtype == np.float32
-        n_other = len(self.other_columns_)
+        n_filter = len(self.tree_rows_)
         # float32 rounds each value by 2^-24 of it: a row's filter distance is within
-        # (n_other + 8) 2^-24 of its float64 one relative to |q|^2 + |x|^2, plus underflow
-        rel = max(1e-9, 4.0 * (n_other + 8) * 2.0 ** -24) if f32 else 1e-9
+        # (n_filter + 8) 2^-24 of its float64 one relative to |q|^2 + |x|^2, plus underflow
+        rel = max(1e-9, 4.0 * (n_filter + 8) * 2.0 ** -24) if f32 else 1e-9
         return (self.tree_X_, self.tree_other_, self.tree_rows_, self.tree_index_, start, end,
                 left, right, self.tree_lo_, self.tree_hi_, self.tree_depth_, self.group_roots_,
                 self.group_values_, self.group_columns_, self.other_columns_,
-                self.coords_columns_, self.coords_rest_, self.coords_mean_, self.coords_axes_,
-                self.coords_scale_, rel, 1e-28 * n_other if f32 else 0.0,
+                self.group_separation_, self.coords_columns_, self.coords_rest_,
+                self.coords_mean_, self.coords_axes_, self.coords_scale_, rel,
+                1e-28 * n_filter if f32 else 0.0,
                 FLOAT32_FILTER_MAX if f32 else np.inf)
 
     def predict(self, X: Any) -> np.ndarray:
@@ -425,8 +431,15 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         return np.sum(y[ind, 0] * w, axis=1) / np.sum(w, axis=1)
 
 
+def _group_separation(values: np.ndarray) -> np.ndarray:
+    """Squared distance from each group's values to the nearest other group's (inf if none)."""
+    d = ((values[:, None, :] - values[None, :, :]) ** 2).sum(axis=-1)
+    np.fill_diagonal(d, np.inf)
+    return d.min(axis=1) if len(values) > 1 else np.full(len(values), np.inf)
+
+
 def _forest(C: np.ndarray, group: np.ndarray, n_groups: int,
-            leaf_size: int) -> tuple[np.ndarray, ...]:
+            leaf_size: int) -> tuple[Any, ...]:
     """One k-d tree per group over the rows of C: row order, nodes, boxes, roots, depth."""
     perms, nodes, los, his, roots = [], [], [], [], []
     n_rows = n_nodes = depth = 0

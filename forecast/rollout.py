@@ -5,14 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
+from sklearn.pipeline import Pipeline
+from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted
 
 from markovtest import Panel
-
-import numba
-from sklearn.pipeline import Pipeline
-from sklearn.preprocessing import StandardScaler
 
 from ._rollout_kernels import (
     MAX_TERMS,

@@ -27,30 +27,42 @@ def brute_knn(X, Q, k):
     return np.take_along_axis(rd, ind, axis=1), ind
 
 
-def tree_query(X, Q, k, leaf_size, parallel, cols=()):
-    """The kernels' answer, through a tree built as KNNRegressor.fit builds it (in the
-    coordinates of ``cols`` when given), and checks of the tree's invariants."""
-    reg = KNNRegressor(n_neighbors=1, leaf_size=leaf_size, correlated_columns=cols).fit(
-        X, np.zeros(len(X)))
-    start, end, left, right = (np.ascontiguousarray(c) for c in reg.tree_nodes_.T)
-    rd = np.empty((len(Q), k))
-    ind = np.empty((len(Q), k), dtype=np.int64)
-    args = (np.ascontiguousarray(Q, dtype=float), reg.tree_X_, reg.tree_coords_,
-            reg.tree_index_, start, end, left, right, reg.tree_lo_, reg.tree_hi_,
-            reg.tree_depth_, k, reg.coords_columns_, reg.coords_rest_, reg.coords_mean_,
-            reg.coords_axes_, reg.coords_scale_, rd, ind)
-    if parallel:
-        kern.query_parallel(*args, 7)
-    else:
-        kern.query_serial(*args)
-    # the tree is a partition of the rows, and every box holds its rows' coordinates
+def tree_query(X, Q, k, leaf_size, parallel, cols=(), grouped=()):
+    """The kernels' answer, through a forest built as KNNRegressor.fit builds it (in the
+    coordinates of ``cols``, one tree per group of ``grouped`` values, when given), and
+    checks of the forest's invariants."""
+    reg = KNNRegressor(n_neighbors=1, leaf_size=leaf_size, correlated_columns=cols,
+                       grouped_columns=grouped).fit(X, np.zeros(len(X)))
+    rd, ind = reg._query(np.ascontiguousarray(Q, dtype=float), k, parallel, chunk=7)
+    check_forest(reg, X)
+    return rd, ind
+
+
+def check_forest(reg, X):
+    """The trees partition the rows group by group, and every box holds its rows' tree
+    coordinates."""
     perm = reg.tree_index_
     assert sorted(perm.tolist()) == list(range(len(X)))
     np.testing.assert_array_equal(reg.tree_X_, X[perm])
-    for node in range(len(start)):
-        rows = reg.tree_coords_[:, start[node]:end[node]].T
-        assert (rows >= reg.tree_lo_[node]).all() and (rows <= reg.tree_hi_[node]).all()
-    return rd, ind
+    np.testing.assert_array_equal(reg.tree_other_, X[perm][:, reg.other_columns_])
+    np.testing.assert_array_equal(reg.tree_rows_, reg.tree_other_.T.astype(reg.tree_rows_.dtype))
+    assert sorted(np.concatenate([reg.group_columns_, reg.other_columns_]).tolist()) == list(
+        range(X.shape[1]))
+    C = kern.tree_coords(reg.tree_other_, reg.coords_columns_, reg.coords_rest_,
+                         reg.coords_mean_, reg.coords_axes_)
+    start, end, left, right = reg.tree_nodes_.T
+    roots = list(reg.group_roots_) + [len(start)]
+    for g in range(reg.n_groups_):
+        nodes = range(roots[g], roots[g + 1])
+        rows = np.arange(start[roots[g]], end[roots[g]])
+        np.testing.assert_array_equal(reg.tree_X_[rows][:, reg.group_columns_],
+                                      np.broadcast_to(reg.group_values_[g],
+                                                      (len(rows), len(reg.group_columns_))))
+        for node in nodes:
+            inside = C[start[node]:end[node]]
+            assert (inside >= reg.tree_lo_[node]).all() and (inside <= reg.tree_hi_[node]).all()
+            if left[node] >= 0:
+                assert left[node] in nodes and right[node] in nodes
 
 
 def tied_data(rng, n, m):
@@ -63,24 +75,84 @@ def tied_data(rng, n, m):
 
 @pytest.mark.parametrize("leaf_size", [1, 3, 16, 500])
 @pytest.mark.parametrize("parallel", [False, True])
-@pytest.mark.parametrize("cols", [(), (0, 1, 2), (3, 0)])
-def test_kernels_match_brute_force_with_ties(leaf_size, parallel, cols):
+@pytest.mark.parametrize("cols, grouped", [((), ()), ((0, 1, 2), ()), ((3, 0), ()),
+                                           ((), (3, 4)), ((0, 1, 2), (4,)), ((), (0, 1, 2, 3, 4))])
+def test_kernels_match_brute_force_with_ties(leaf_size, parallel, cols, grouped):
     # cols: a plain k-d tree, or one in bounding coordinates (the grid columns, or a binary
-    # and a grid column folded together)
+    # and a grid column folded together); grouped: one tree per value of the binary
+    # columns, of a binary column beside folded ones, or of every column (trees of none)
     rng = np.random.default_rng(leaf_size)
     X, Q = tied_data(rng, 300, 80)
+    Q[:10, 3] = 0.5                             # grouped values that no group has
     for k in (1, 7, 300):
-        rd, ind = tree_query(X, Q, k, leaf_size, parallel, cols)
+        rd, ind = tree_query(X, Q, k, leaf_size, parallel, cols, grouped)
         ref_d, ref_i = brute_knn(X, Q, k)
         np.testing.assert_array_equal(ind, ref_i)
         np.testing.assert_array_equal(rd, ref_d)
     cont = rng.normal(size=(400, 6))
     cont[:, 1:4] += cont[:, [0]] * 3               # correlated columns, as state lags are
-    for c in ((), (0, 1, 2, 3), (1, 5)):
-        rd, ind = tree_query(cont, cont[:50] + 0.01, 5, leaf_size, parallel, c)
+    cont[:, 5] = rng.integers(0, 3, 400)           # and a column of three values
+    for c, g in (((), ()), ((0, 1, 2, 3), ()), ((1, 5), ()), ((0, 1, 2, 3), (5,)), ((), (4,))):
+        rd, ind = tree_query(cont, cont[:50] + 0.01, 5, leaf_size, parallel, c, g)
         ref_d, ref_i = brute_knn(cont, cont[:50] + 0.01, 5)
         np.testing.assert_array_equal(ind, ref_i)
         np.testing.assert_array_equal(rd, ref_d)
+
+
+@pytest.mark.parametrize("scale", [1e-30, 1.0, 1e14, 1e16])
+def test_float32_filter_and_its_limits(scale):
+    """Values near float32's underflow, ordinary ones, ones float32 holds only roughly and
+    ones beyond the filter's limit (the rows then keep a float64 copy); queries beyond it
+    skip the filter. Near-ties closer than float32 can tell apart are resolved exactly."""
+    rng = np.random.default_rng(7)
+    X = rng.normal(size=(600, 4)) * scale
+    X[300:] = X[:300] * (1 + 1e-12)                # pairs float32 cannot tell apart
+    reg = KNNRegressor(n_neighbors=1, leaf_size=8, grouped_columns=(3,), max_groups=1000).fit(
+        X, np.zeros(600))
+    small = scale <= regressors.FLOAT32_FILTER_MAX
+    assert reg.tree_rows_.dtype == (np.float32 if small else np.float64)
+    Q = np.vstack([X[:40] * (1 + 1e-9), rng.normal(size=(20, 4)) * scale,
+                   [[1e17, 0, 0, X[0, 3]], [0, -1e20, 0, X[1, 3]]]])
+    for k in (1, 3, 12):
+        rd, ind = reg._query(np.ascontiguousarray(Q), k, False)
+        ref_d, ref_i = brute_knn(X, Q, k)
+        np.testing.assert_array_equal(ind, ref_i)
+        np.testing.assert_array_equal(rd, ref_d)
+
+
+def test_seeds_change_the_search_not_the_answer():
+    """query_one offered any rows first (the neighbours of a rollout's last step; here
+    random rows, repeated, and the true neighbours) finds the brute-force answer."""
+    rng = np.random.default_rng(11)
+    X, Q = tied_data(rng, 500, 60)
+    reg = KNNRegressor(leaf_size=4, correlated_columns=(0, 1), grouped_columns=(3, 4)).fit(
+        X, np.zeros(500))
+    model = reg._model()
+    work = kern.scratch(model)
+    position = np.argsort(reg.tree_index_)
+    for k in (1, 5, 40):
+        ref_d, ref_i = brute_knn(X, Q, k)
+        for i, q in enumerate(Q):
+            for seeds in (rng.integers(-1, 500, 2 * k), np.full(2 * k, 7),
+                          position[ref_i[i]], np.concatenate([position[ref_i[i]], [-1, 3]])):
+                hd, hi_ = np.empty(k), np.empty(k, dtype=np.int64)
+                kern.query_one(q, model, k, np.ascontiguousarray(seeds, dtype=np.int64), work,
+                               hd, hi_)
+                np.testing.assert_array_equal(hi_, ref_i[i])
+                np.testing.assert_array_equal(hd, ref_d[i])
+
+
+def test_grouping_needs_few_groups():
+    rng = np.random.default_rng(2)
+    X = rng.normal(size=(300, 3))
+    X[:, 2] = rng.integers(0, 40, 300)
+    y = rng.random(300)
+    few = KNNRegressor(grouped_columns=(2,), max_groups=40).fit(X, y)
+    many = KNNRegressor(grouped_columns=(2,), max_groups=39).fit(X, y)
+    assert few.n_groups_ == 40 and many.n_groups_ == 1 and len(many.group_columns_) == 0
+    Q = rng.normal(size=(50, 3)) + [0, 0, 20]
+    np.testing.assert_array_equal(few.predict(Q), many.predict(Q))
+    np.testing.assert_array_equal(few.kneighbors(Q)[1], brute_knn(X, Q, 5)[1])
 
 
 def test_tree_coords_bound_the_distance_from_below():
@@ -94,7 +166,7 @@ def test_tree_coords_bound_the_distance_from_below():
     np.testing.assert_allclose(axes @ axes.T, np.eye(3), atol=1e-12)
     z = (X[:, :3] - mean) @ axes.T
     twin = np.column_stack([z[:, 0], np.linalg.norm(z[:, 1:], axis=1), X[:, 3:]])
-    C = reg.tree_coords_.T[np.argsort(reg.tree_index_)]
+    C = kern.tree_coords(X, reg.coords_columns_, reg.coords_rest_, mean, axes)
     np.testing.assert_allclose(C, twin, rtol=0, atol=1e-12)
     lead = np.cov(z.T)
     assert lead[0, 0] == pytest.approx(np.linalg.eigvalsh(np.cov(X[:, :3].T)).max())
@@ -107,7 +179,8 @@ def test_tree_coords_bound_the_distance_from_below():
     assert (lb <= true * (1 + 1e-12) + 1e-12).all()
     assert (lb >= others).all() and (lb > others + 1).mean() > 0.5 and (lb < true - 1).any()
     plain = KNNRegressor().fit(X, np.zeros(500))
-    np.testing.assert_array_equal(plain.tree_coords_, plain.tree_X_.T)
+    np.testing.assert_array_equal(kern.tree_coords(X, plain.coords_columns_, plain.coords_rest_,
+                                                   plain.coords_mean_, plain.coords_axes_), X)
 
 
 @pytest.mark.parametrize("cols", [(), (0, 1)])
@@ -203,6 +276,15 @@ def test_knn_regressor_bad_input():
     for cols in ((0,), (0, 0), (0, 2), (-1, 0), (0.0, 1), "01"):
         with pytest.raises(ValueError, match="correlated_columns must be"):
             KNNRegressor(correlated_columns=cols).fit(X, y)
+    for cols in ((0, 0), (2,), (-1,), (True,), "0"):
+        with pytest.raises(ValueError, match="grouped_columns must be none or distinct|"
+                                             "grouped_columns must be column"):
+            KNNRegressor(grouped_columns=cols).fit(X, y)
+    with pytest.raises(ValueError, match=r"grouped_columns \(1,\) and correlated_columns "
+                                         r"\(0, 1\) overlap"):
+        KNNRegressor(grouped_columns=(1,), correlated_columns=(0, 1)).fit(X, y)
+    with pytest.raises(ValueError, match="max_groups must be a positive integer; got 0"):
+        KNNRegressor(max_groups=0).fit(X, y)
 
 
 @parametrize_with_checks([KNNRegressor(), KNNRegressor(n_neighbors=1, weights="distance")])

@@ -1,4 +1,5 @@
-"""The compiled ARX rollout against its numpy twin: the generic loop on ``predict``, bit for bit."""
+"""The compiled ARX, GBM and kNN rollouts against their numpy twin: the generic loop on
+``predict``, bit for bit."""
 
 import importlib
 
@@ -6,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from forecast import ARXForecaster, GBMForecaster, rollout
+from forecast import ARXForecaster, GBMForecaster, KNNForecaster, rollout, sliding_windows
 from forecast._rollout_kernels import _pairwise_columns
 from policy.synthetic import make_agents, simulate_agents
 
@@ -52,14 +53,19 @@ def test_kernel_equals_the_numpy_loop(kw, stop, monkeypatch):
     now = _panel(300, 1, feats)
     rng = np.random.default_rng(2)
     plan = (rng.random((300, 20)) < 0.2).astype(float)
+    _compiled_equals_loop(f, now, plan, stop, monkeypatch)
+
+
+def _compiled_equals_loop(f, now, plan, stop, monkeypatch):
+    """The compiled rollout (also without paths) and the loop on predict, bit for bit."""
     assert ro._compiled(f) is not None
-    fast = rollout(f, now, plan, horizon=20, stop_below=stop)
+    fast = rollout(f, now, plan, horizon=plan.shape[1], stop_below=stop)
+    lean = rollout(f, now, plan, horizon=plan.shape[1], stop_below=stop, keep_paths=False)
     monkeypatch.setattr(ro, "_compiled", lambda forecaster: None)
-    slow = rollout(f, now, plan, horizon=20, stop_below=stop)
+    slow = rollout(f, now, plan, horizon=plan.shape[1], stop_below=stop)
     np.testing.assert_array_equal(fast.paths, slow.paths)
     np.testing.assert_array_equal(fast.stopped_at, slow.stopped_at)
-    lean = rollout(f, now, plan, horizon=20, stop_below=stop, keep_paths=False)
-    assert lean.paths.shape == (300, 0)
+    assert lean.paths.shape == (len(plan), 0)
     np.testing.assert_array_equal(lean.stopped_at, slow.stopped_at)
 
 
@@ -90,3 +96,33 @@ def test_tree_kernel_equals_scikit_learns_predict_in_the_loop(n_arms, stop, monk
     np.testing.assert_array_equal(fast.stopped_at, slow.stopped_at)
     if stop is not None and n_arms > 1:
         assert len(np.unique(slow.stopped_at)) > 3           # arms leave at various steps
+
+
+@pytest.mark.parametrize("kw", [
+    dict(history=3), dict(history=5, weights="uniform"), dict(history=1, n_neighbors=1),
+    dict(history=4, action_history=False, features=("age", "w")),
+    dict(history=3, step_index=True, target="level", n_neighbors=3),
+    dict(history=4, n_neighbors=12, clip=False, weights="uniform"),
+])
+@pytest.mark.parametrize("stop", [None, 0.3])
+@pytest.mark.parametrize("parallel", [False, True])
+def test_knn_kernel_equals_the_numpy_loop(kw, stop, parallel, monkeypatch):
+    # the loop calls KNNRegressor.predict on each step's batch (no seeds, numpy's sums);
+    # runs at state 1 put queries on training windows (zero distances, ties)
+    feats = bool(kw.get("features"))
+    f = KNNForecaster(**kw).fit(_panel(150, 0, feats))
+    now = _panel(400, 1, feats)
+    plan = (np.random.default_rng(3).random((400, 20)) < 0.2).astype(float)
+    if parallel:
+        monkeypatch.setattr(ro, "PARALLEL_MIN_WORK", 0)
+    _compiled_equals_loop(f, now, plan, stop, monkeypatch)
+    if not feats:                                   # windows on training windows
+        dist, _ = f.regressor_[-1].kneighbors(
+            f.regressor_[0].transform(sliding_windows(now, f.layout_).X))
+        assert (dist[:, 0] == 0).any()
+
+
+def test_knn_with_many_neighbours_takes_the_loop():
+    f = KNNForecaster(history=2, n_neighbors=129).fit(_panel(100, 0))
+    assert ro._compiled(f) is None
+    assert rollout(f, _panel(5, 1), "never", horizon=3).paths.shape == (5, 3)
