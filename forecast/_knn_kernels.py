@@ -350,7 +350,7 @@ def _leaf(q, qs, qf, XR, XS, RT, idx, p, e, limit, same, filt, unique, buf, cand
                 buf[t] += g * g
         for t in range(n):     # branch-free: the slot is overwritten unless the row is kept
             cand[n_cand] = p + t
-            n_cand += buf[t] <= limit
+            n_cand += not buf[t] > limit
     else:
         for t in range(n):
             cand[t] = p + t
@@ -391,11 +391,11 @@ def _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roo
             a, b = b, a
             ra, rb = rb, ra
         limit = hd[0] * grow + eps
-        if rb <= limit:
+        if not rb > limit:  # (written so that a NaN bound prunes nothing)
             stack[top] = b
             bound[top] = rb
             top += 1
-        if ra <= limit:
+        if not ra > limit:
             stack[top] = a
             bound[top] = ra
             top += 1
@@ -453,7 +453,7 @@ def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
     answer does not depend on them.
     """
     (XR, XS, RT, idx, start, end, left, right, lo, hi, depth, roots, gvals, gcols, scols,
-     sep, cols, rest, mean, axes, scale, rel, tiny, big) = model
+     sep, cols, rest, mean, axes, fold_max, scale, rel, tiny, big) = model
     stack, bound, cand, buf, qs, qf, qc, dg, done = work
     filt = RT.shape[0] > 0
     for j in range(scols.shape[0]):
@@ -462,6 +462,11 @@ def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
         if abs(qs[j]) > big:    # beyond what the filter's copy can hold: no filter
             filt = False
     coords(qs, cols, rest, mean, axes, qc)
+    for j in range(qs.shape[0]):
+        if abs(qs[j]) > fold_max:  # its folded coordinates may overflow: no bound holds
+            for c in range(qc.shape[0]):
+                qc[c] = np.nan
+            break
     q2 = 0.0
     for j in range(q.shape[0]):
         q2 += q[j] * q[j]
@@ -494,8 +499,8 @@ def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
         while True:         # the other groups nearest first, while one can hold a neighbour
             g = -1
             best = np.inf
-            for h in range(n_groups):
-                if not done[h] and dg[h] < best:
+            for h in range(n_groups):   # (a group at an infinite distance is still a group)
+                if not done[h] and (g < 0 or dg[h] < best):
                     best = dg[h]
                     g = h
             base = best * (1.0 - 1e-12)
@@ -531,17 +536,19 @@ def query_serial(Q, model, k, out_d, out_i):  # pragma: no cover - jitted
     """The k nearest training rows of every row of Q, one query after the other.
 
     ``model`` is the tuple ``(XR, XS, RT, idx, start, end, left, right, lo, hi, depth,
-    roots, gvals, gcols, scols, sep, cols, rest, mean, axes, scale, rel, tiny, big)``. The
-    training rows, in tree order: ``XR`` (every column), ``XS`` (the columns ``scols`` that
-    are not grouped) and ``RT`` (the same, one column per row, float32 or float64: the leaf
-    filter), with training indices ``idx``. The forest: node arrays ``start, end, left,
-    right`` (children -1 at a leaf), boxes ``lo, hi`` in tree coordinates (the columns
-    ``scols`` folded by ``cols, rest, mean, axes``; :func:`tree_coords`), the largest
-    ``depth``, and each group's root node ``roots``, values ``gvals`` in the grouped columns
-    ``gcols`` (rows in ascending order) and squared distance ``sep`` to the nearest other
-    group there. Margins: relative ``rel`` and absolute ``rel * (|q|^2 + scale) +
-    tiny``; a query with a column beyond ``big`` in magnitude is not filtered. Writes the
-    sorted squared distances and training indices into ``out_d`` and ``out_i``.
+    roots, gvals, gcols, scols, sep, cols, rest, mean, axes, fold_max, scale, rel, tiny,
+    big)``. The training rows, in tree order: ``XR`` (every column), ``XS`` (the columns
+    ``scols`` that are not grouped) and ``RT`` (the same, one column per row, float32 or
+    float64: the leaf filter), with training indices ``idx``. The forest: node arrays
+    ``start, end, left, right`` (children -1 at a leaf), boxes ``lo, hi`` in tree
+    coordinates (the columns ``scols`` folded by ``cols, rest, mean, axes``;
+    :func:`tree_coords`), the largest ``depth``, and each group's root node ``roots``,
+    values ``gvals`` in the grouped columns ``gcols`` (rows in ascending order) and squared
+    distance ``sep`` to the nearest other group there. A query with a column beyond
+    ``fold_max`` in magnitude (its folded coordinates could overflow) gets NaN tree
+    coordinates, which prune nothing. Margins: relative ``rel`` and absolute ``rel * (|q|^2
+    + scale) + tiny``; a query with a column beyond ``big`` in magnitude is not filtered.
+    Writes the sorted squared distances and training indices into ``out_d`` and ``out_i``.
     """
     _query_rows(Q, 0, Q.shape[0], model, k, out_d, out_i)
 

@@ -359,8 +359,8 @@ def _check_knn(knn: KNNRegressor, n: int) -> None:
     _expect(np.array_equal(np.sort(np.concatenate([gcols, other])), np.arange(n))
             and (g == 0 or np.array_equal(gcols, np.unique(grouped)))
             and c != 1 and np.array_equal(np.sort(np.concatenate([cols, rest])), np.arange(o))
-            and np.array_equal(other[cols], np.asarray(knn.correlated_columns,
-                                                       dtype=np.int64).reshape(-1)),
+            and (c == 0 or np.array_equal(other[cols], np.asarray(
+                knn.correlated_columns, dtype=np.int64).reshape(-1))),
             "its KNNRegressor's columns do not partition the window's as its grouped_columns "
             "and correlated_columns say")
     _array(knn, "coords_mean_", (c,))
@@ -381,7 +381,7 @@ def _check_knn(knn: KNNRegressor, n: int) -> None:
     _array(knn, "tree_lo_", (k, width), finite=False)
     _array(knn, "tree_hi_", (k, width), finite=False)
     n_groups = knn.__dict__.get("n_groups_")
-    _expect(isinstance(n_groups, int) and n_groups >= 1 and (g == 0) == (n_groups == 1),
+    _expect(type(n_groups) is int and n_groups >= 1 and (g == 0) == (n_groups == 1),
             f"its KNNRegressor.n_groups_ is {_short(n_groups)}")
     values = _array(knn, "group_values_", (n_groups, g))
     sep = _array(knn, "group_separation_", (n_groups,), finite=False)
@@ -407,7 +407,8 @@ def _check_knn(knn: KNNRegressor, n: int) -> None:
     depth = np.zeros(k, dtype=np.int64)
     for i in inner:  # parents before children
         depth[left[i]] = depth[right[i]] = depth[i] + 1
-    _expect(knn.__dict__.get("tree_depth_") == int(depth.max()),
+    _expect(type(knn.__dict__.get("tree_depth_")) is int
+            and knn.__dict__.get("tree_depth_") == int(depth.max()),
             f"its KNNRegressor's tree_depth_ is {_short(knn.__dict__.get('tree_depth_'))}, "
             f"but its deepest tree is {int(depth.max())} deep")
 

@@ -22,6 +22,11 @@ PARALLEL_MIN_WORK = 100_000_000
 # float32's largest value, 3.4e38, for up to a million columns.
 FLOAT32_FILTER_MAX = 1e15
 
+# Largest magnitude folded into the kNN trees' coordinates (sums of squares of up to a
+# million such values stay finite): larger training rows get a plain tree, larger queries
+# no pruning by the trees
+FOLD_MAX = 1e150
+
 
 class ARXRegressor(RegressorMixin, BaseEstimator):
     """Linear autoregression with an exogenous action and state x action interactions.
@@ -174,7 +179,8 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         Largest number of rows in a leaf of a tree (speed only, never the result).
     correlated_columns : tuple of int, default=()
         None, or at least two columns to fold into the trees' coordinates as above (speed
-        only, never the result).
+        only, never the result; not folded if a training value exceeds 1e150, where sums of
+        squares could overflow).
     grouped_columns : tuple of int, default=()
         Columns to group the rows by, as above (speed only, never the result); none of them
         among ``correlated_columns``.
@@ -310,6 +316,8 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
                 grouped = grouped[:0]
         other = np.setdiff1d(np.arange(X.shape[1]), grouped)
         sub = np.ascontiguousarray(X[:, other])
+        if sub.size and float(np.abs(sub).max()) > FOLD_MAX:
+            corr = corr[:0]         # folding rows this large could overflow: a plain tree
         cols = np.searchsorted(other, corr)
         rest = np.setdiff1d(np.arange(len(other)), cols)
         mean, axes = np.zeros(len(cols)), np.zeros((len(cols), len(cols)))
@@ -404,7 +412,7 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
                 left, right, self.tree_lo_, self.tree_hi_, self.tree_depth_, self.group_roots_,
                 self.group_values_, self.group_columns_, self.other_columns_,
                 self.group_separation_, self.coords_columns_, self.coords_rest_,
-                self.coords_mean_, self.coords_axes_, self.coords_scale_, rel,
+                self.coords_mean_, self.coords_axes_, FOLD_MAX, self.coords_scale_, rel,
                 1e-28 * n_filter if f32 else 0.0,
                 FLOAT32_FILTER_MAX if f32 else np.inf)
 

@@ -336,6 +336,7 @@ def _compiled_knn(pipe: Pipeline, width: int) -> tuple[Any, ...] | None:
     scaler, knn = pipe.steps[0][1], pipe.steps[1][1]
     if (type(scaler) is not StandardScaler or type(knn) is not KNNRegressor
             or not (scaler.with_mean and scaler.with_std) or knn.n_neighbors > MAX_TERMS
+            or knn.n_neighbors > knn.n_samples_fit_          # the loop says why not
             or getattr(knn, "n_features_in_", None) != width):
         return None
     position = np.empty(knn.n_samples_fit_, dtype=np.int64)

@@ -120,6 +120,31 @@ def test_float32_filter_and_its_limits(scale):
         np.testing.assert_array_equal(rd, ref_d)
 
 
+def test_overflowing_distances():
+    """Rows and queries whose squared distances overflow to inf: a group at an infinite
+    distance, rows too large to fold (a plain tree then), a query too large for the folded
+    coordinates (no pruning by the trees): still the brute-force answer."""
+    X = np.array([[0.0, 0.0], [0.0, 1.0], [1e300, 0.0], [1e300, 2.0]])
+    Q = np.array([[0.0, 0.5], [1e300, 1.0]])
+    big = np.array([[0.0, 0.0, 0.0], [1e154, 1e154, 1.0], [-1e154, 1e154, 0.0],
+                    [2e154, 0.0, 1.0], [1.0, 2.0, 0.0]])
+    rng = np.random.default_rng(4)
+    lags = np.cumsum(rng.normal(size=(200, 3)), axis=1)
+    cases = [(KNNRegressor(n_neighbors=3, grouped_columns=(0,)), X, Q),
+             (KNNRegressor(n_neighbors=4, leaf_size=1, correlated_columns=(0, 1)), big, big),
+             (KNNRegressor(n_neighbors=5, leaf_size=4, correlated_columns=(0, 1, 2)), lags,
+              np.vstack([lags[:5], [[1e200, -1e200, 0.0], [1e160, 1e160, 1e160]]]))]
+    with np.errstate(over="ignore", invalid="ignore"):
+        for reg, data, queries in cases:
+            reg.fit(data, np.arange(len(data), dtype=float))
+            ref_d, ref_i = brute_knn(data, queries, reg.n_neighbors)
+            rd, ind = reg._query(np.ascontiguousarray(queries), reg.n_neighbors, False)
+            np.testing.assert_array_equal(ind, ref_i)
+            np.testing.assert_array_equal(rd, ref_d)
+            assert np.isfinite(reg.predict(queries[:1])).all()
+    assert len(cases[1][0].coords_columns_) == 0 and len(cases[2][0].coords_columns_) == 3
+
+
 def test_seeds_change_the_search_not_the_answer():
     """query_one offered any rows first (the neighbours of a rollout's last step; here
     random rows, repeated, and the true neighbours) finds the brute-force answer."""

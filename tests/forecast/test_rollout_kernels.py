@@ -126,3 +126,7 @@ def test_knn_with_many_neighbours_takes_the_loop():
     f = KNNForecaster(history=2, n_neighbors=129).fit(_panel(100, 0))
     assert ro._compiled(f) is None
     assert rollout(f, _panel(5, 1), "never", horizon=3).paths.shape == (5, 3)
+    few = KNNForecaster(history=2, n_neighbors=100).fit(_panel(2, 0))   # 24 windows
+    assert ro._compiled(few) is None
+    with pytest.raises(ValueError, match="Expected n_neighbors <= n_samples_fit"):
+        rollout(few, _panel(3, 1), "never", horizon=3)
