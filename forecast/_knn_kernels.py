@@ -348,6 +348,11 @@ def _leaf(q, qs, qf, XR, XS, RT, idx, p, e, limit, same, filt, unique, buf, cand
             for t in range(n):
                 g = qj - row[t]
                 buf[t] += g * g
+        kept = 0
+        for t in range(n):     # a count numba vectorises: most leaves keep no row
+            kept += not buf[t] > limit
+        if kept == 0:
+            return
         for t in range(n):     # branch-free: the slot is overwritten unless the row is kept
             cand[n_cand] = p + t
             n_cand += not buf[t] > limit
