@@ -350,7 +350,7 @@ def _knn_kernel(states: np.ndarray, *args: Any) -> None:
     """rollout_knn on numba's threads for a large batch, its serial twin for a small one."""
     n_train = len(args[-1])
     if states.shape[0] * n_train >= PARALLEL_MIN_WORK and states.shape[0] > 1:
-        rollout_knn(states, *args, 4 * numba.get_num_threads())
+        rollout_knn(states, *args, 32 * numba.get_num_threads())  # small parts: no long tail
     else:
         rollout_knn_serial(states, *args)
 
