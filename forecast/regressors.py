@@ -178,7 +178,7 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
     leaf_size : int, default=64
         Largest number of rows in a leaf of a tree (speed only, never the result).
     correlated_columns : tuple of int, default=()
-        None, or at least two columns to fold into the trees' coordinates as above (speed
+        No columns, or at least two columns to fold into the trees' coordinates as above (speed
         only, never the result; not folded if a training value exceeds 1e150, where sums of
         squares could overflow).
     grouped_columns : tuple of int, default=()

@@ -661,7 +661,7 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
         if os.path.isdir(path) or path.lower().endswith((".parquet", ".pq")):
             df = pd.read_parquet(path)
         else:
-            df = pd.read_csv(path)
+            df = pd.read_csv(path, low_memory=False)   # one dtype a column: no DtypeWarning
     except UnicodeDecodeError as exc:
         raise ValueError(f"file {path!r} is not UTF-8 text: {exc.reason}") from None
     except pd.errors.EmptyDataError:

@@ -126,7 +126,8 @@ def read_blocks(source: str | os.PathLike[str], columns: list[str], block_rows: 
                                                                columns=columns):
                     yield batch.to_pandas()
         else:
-            with pd.read_csv(path, usecols=columns, chunksize=block_rows, dtype=dtype) as it:
+            with pd.read_csv(path, usecols=columns, chunksize=block_rows, dtype=dtype,
+                             low_memory=False) as it:   # one dtype a column: no DtypeWarning
                 yield from it
     except _READ_ERRORS as exc:
         raise _cannot_read(path, exc) from None

@@ -143,6 +143,22 @@ def test_numeric_state_type_refuses_text():
                          state="secs", state_type="numeric")
 
 
+def test_one_text_value_in_a_large_csv_is_an_error_not_a_warning(tmp_path):
+    # pandas reads a large file in pieces and warns (DtypeWarning) when one piece of a
+    # column holds text; the reader must leave that to the error (one line on stderr)
+    n = 400_000
+    rows = pd.DataFrame({"id": np.arange(n) // 10, "week": np.arange(n) % 10,
+                         "secs": (np.arange(n) % 120).astype(object)})
+    rows.loc[n - 7, "secs"] = "abc"
+    rows.to_csv(tmp_path / "big.csv", index=False)
+    with pytest.raises(ValueError, match="state column 'secs' mixes numbers and text: found "
+                                         "'abc'"):
+        Panel.read(tmp_path / "big.csv", arm="id", time="week", state="secs")
+    from policy.stream import read_blocks
+    blocks = read_blocks(str(tmp_path / "big.csv"), ["id", "week", "secs"], 350_000)
+    assert sum(len(b) for b in blocks) == n        # and the block reader does not warn
+
+
 def test_as_panel_inputs():
     assert as_panel(np.array([[0, 1], [1, 1]])).n_arms == 2
     assert as_panel(pd.Series([0, 1, 1])).n_arms == 1
