@@ -360,10 +360,9 @@ def _leaf(q, qs, qf, XR, XS, RT, idx, p, e, limit, same, filt, unique, buf, cand
         for t in range(n):
             cand[t] = p + t
         n_cand = n
-    if same:
-        _exact(qs, XS, idx, cand, n_cand, hd, hi_, k, unique)
-    else:
-        _exact(q, XR, idx, cand, n_cand, hd, hi_, k, unique)
+    qq = qs if same else q      # one call site: the kernels compile one copy of _exact
+    XX = XS if same else XR
+    _exact(qq, XX, idx, cand, n_cand, hd, hi_, k, unique)
 
 
 @jit
@@ -490,31 +489,36 @@ def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
     for g in range(n_groups):
         done[g] = False
     own = _own_group(q, gcols, gvals)
-    if own >= 0:            # the query's own group first, and the others only if one is near
-        done[own] = True
-        _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roots[own],
-                0.0, True, filt, unique, k, grow, eps, stack, bound, buf, cand, hd, hi_)
-    if own < 0 or sep[own] * (1.0 - 1e-12) <= hd[0] * grow + eps:
-        for g in range(n_groups):
-            s = 0.0
-            for j in range(gcols.shape[0]):
-                t = q[gcols[j]] - gvals[g, j]
-                s += t * t
-            dg[g] = s
-        while True:         # the other groups nearest first, while one can hold a neighbour
-            g = -1
+    g = own                 # the query's own group first, then the others nearest first
+    base = 0.0
+    ranked = False
+    while True:
+        if g < 0:
+            if not ranked:  # the others only if one could be near enough
+                if own >= 0 and sep[own] * (1.0 - 1e-12) > hd[0] * grow + eps:
+                    break
+                for h in range(n_groups):
+                    s = 0.0
+                    for j in range(gcols.shape[0]):
+                        t = q[gcols[j]] - gvals[h, j]
+                        s += t * t
+                    dg[h] = s
+                ranked = True
             best = np.inf
             for h in range(n_groups):   # (a group at an infinite distance is still a group)
                 if not done[h] and (g < 0 or dg[h] < best):
                     best = dg[h]
                     g = h
-            base = best * (1.0 - 1e-12)
-            if g < 0 or base > hd[0] * grow + eps:
+            if g < 0:
                 break
-            done[g] = True
-            _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roots[g],
-                    base, best == 0.0, filt, unique, k, grow, eps, stack, bound, buf, cand, hd,
-                    hi_)
+            base = best * (1.0 - 1e-12)
+            if base > hd[0] * grow + eps:
+                break
+        done[g] = True
+        _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roots[g],
+                base, g == own or dg[g] == 0.0, filt, unique, k, grow, eps, stack, bound, buf,
+                cand, hd, hi_)
+        g = -1
     for m in range(1, k):   # sort the k pairs ascending (insertion sort: k is small)
         dm = hd[m]
         im = hi_[m]

@@ -245,32 +245,31 @@ def rollout_trees(states, actions, plan, features, step, action_history, step_in
 
 
 @jit
-def _knn_output(hd, hi_, y, k, distance, yk, w, ones, acc, out):  # pragma: no cover - jitted
+def _knn_output(hd, hi_, y, k, distance, yk, w, acc, out):  # pragma: no cover - jitted
     """:meth:`forecast.KNNRegressor.predict` of one query from its k sorted pairs.
 
     ``uniform``: ``mean(y[ind])``; ``distance``: ``sum(y[ind] * w) / sum(w)`` with ``w =
     1 / dist``, or where a weight is infinite (the query on a training row) 1 there and 0
-    elsewhere; each sum numpy's pairwise one over the k terms.
+    elsewhere; each sum numpy's pairwise one over the k terms. Both sums come from one
+    pass: column 0 of ``yk`` holds the targets and column 1 ones, so that ``yk[:, b] * w``
+    is ``y * w`` and ``w`` (and with unit weights the targets alone).
     """
     coincident = False
     for m in range(k):
         yk[m, 0] = y[hi_[m]]
-        d = np.sqrt(hd[m])
-        w[m] = np.inf if d == 0.0 else 1.0 / d     # numpy's 1 / 0 (numba would raise)
-        if np.isinf(w[m]):
-            coincident = True
-    if not distance:
-        _pairwise_columns(yk, ones, k, 1, acc, out)
-        return out[0] / k
+        yk[m, 1] = 1.0
+        if distance:
+            d = np.sqrt(hd[m])
+            w[m] = np.inf if d == 0.0 else 1.0 / d     # numpy's 1 / 0 (numba would raise)
+            if np.isinf(w[m]):
+                coincident = True
+        else:
+            w[m] = 1.0
     if coincident:
         for m in range(k):
             w[m] = 1.0 if np.isinf(w[m]) else 0.0
-    _pairwise_columns(yk, w, k, 1, acc, out)
-    num = out[0]
-    for m in range(k):
-        yk[m, 0] = w[m]
-    _pairwise_columns(yk, ones, k, 1, acc, out)
-    return num / out[0]
+    _pairwise_columns(yk, w, k, 2, acc, out)
+    return out[0] / out[1] if distance else out[0] / k
 
 
 @jit
@@ -287,11 +286,10 @@ def _rollout_knn_arms(states, actions, plan, features, step, action_history, ste
     q = np.empty(width)
     hd = np.empty(k)
     hi_ = np.empty(k, dtype=np.int64)
-    yk = np.empty((k, 1))
+    yk = np.empty((k, 2))
     w = np.empty(k)
-    ones = np.ones(k)
-    acc = np.empty((8, 1))
-    res = np.empty(1)
+    acc = np.empty((8, 2))
+    res = np.empty(2)
     n_train = position.shape[0]
     active = nxt = nb
     while active > 0:
@@ -304,7 +302,7 @@ def _rollout_knn_arms(states, actions, plan, features, step, action_history, ste
             for m in range(k):      # next step's seeds: these neighbours and their successors
                 seeds[arm, m] = position[hi_[m]]
                 seeds[arm, k + m] = position[hi_[m] + 1] if hi_[m] + 1 < n_train else -1
-            out[b] = _knn_output(hd, hi_, y, k, distance, yk, w, ones, acc, res)
+            out[b] = _knn_output(hd, hi_, y, k, distance, yk, w, acc, res)
         _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change, clip)
         active, nxt = _settle(states, actions, features, step, X, out, J, R, active, nxt,
                               plan.shape[1], stop_below, paths, stopped, h, ha, nf, col_now,
