@@ -14,8 +14,10 @@ __all__ = ["ARXRegressor", "KNNRegressor"]
 
 # A batch goes parallel (numba threads) only when it holds at least this much work, counted
 # as queries x training rows: below it one thread is faster on a busy two-core machine, where
-# waking a second thread can cost milliseconds (see benchmarks/bench_tari.py).
-PARALLEL_MIN_WORK = 100_000_000
+# waking a second thread can cost milliseconds (see benchmarks/bench_tari.py). About 0.1 s
+# of one thread's search: the parallel kernels' first compile (seconds) is paid only where
+# it can pay back (tari demo makes one batched search, of 1.6e8)
+PARALLEL_MIN_WORK = 200_000_000
 
 # Largest magnitude the kNN leaf filter holds in float32 (training rows beyond it keep a
 # float64 copy; a query beyond it skips the filter): squares of differences stay far below
