@@ -30,13 +30,72 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from markovtest._numba import njit
+from markovtest._numba import inner, njit
 
 jit = njit(cache=True, nogil=True)
 pjit = njit(cache=True, nogil=True, parallel=True)
 
 
-@jit
+@inner
+def _select(a, k):  # pragma: no cover - jitted
+    """The (k+1)-th smallest value of a (k from 0), partially reordering a in place.
+
+    Quickselect with a median-of-three pivot and two-sided scans that stop at equal values,
+    so that many ties (0/1 columns) still split evenly. The values must not be NaN.
+    """
+    lo = 0
+    hi = a.shape[0] - 1
+    while hi > lo + 1:
+        mid = (lo + hi) // 2
+        a[mid], a[lo + 1] = a[lo + 1], a[mid]
+        if a[lo] > a[hi]:       # order a[lo] <= a[lo + 1] <= a[hi]: sentinels for the scans
+            a[lo], a[hi] = a[hi], a[lo]
+        if a[lo + 1] > a[hi]:
+            a[lo + 1], a[hi] = a[hi], a[lo + 1]
+        if a[lo] > a[lo + 1]:
+            a[lo], a[lo + 1] = a[lo + 1], a[lo]
+        pivot = a[lo + 1]
+        i = lo + 1
+        j = hi
+        while True:
+            i += 1
+            while a[i] < pivot:
+                i += 1
+            j -= 1
+            while a[j] > pivot:
+                j -= 1
+            if j < i:
+                break
+            a[i], a[j] = a[j], a[i]
+        a[lo + 1] = a[j]        # the pivot to its place j: a[:j] <= pivot <= a[j + 1:]
+        a[j] = pivot
+        if j >= k:
+            hi = j - 1
+        if j <= k:
+            lo = i
+    if hi == lo + 1 and a[hi] < a[lo]:
+        a[lo], a[hi] = a[hi], a[lo]
+    return a[k]
+
+
+@inner
+def _median(vals, work):  # pragma: no cover - jitted
+    """The median of vals (the mean of the two middle values when their number is even),
+    selected in the scratch array work of the same length."""
+    n = vals.shape[0]
+    for p in range(n):
+        work[p] = vals[p]
+    upper = _select(work, n // 2)
+    if n % 2 == 1:
+        return upper
+    lower = work[0]         # the largest of work[:n // 2], all at most the upper middle
+    for p in range(1, n // 2):
+        if work[p] > lower:
+            lower = work[p]
+    return (lower + upper) / 2
+
+
+@inner
 def _best_split(X, perm, start, end):  # pragma: no cover - jitted
     """The column and threshold of the split of perm[start:end] that removes the most variance.
 
@@ -49,18 +108,22 @@ def _best_split(X, perm, start, end):  # pragma: no cover - jitted
     n = end - start
     d = X.shape[1]
     vals = np.empty(n)
+    work = np.empty(n)
     best_gain = -1.0
     best_col = -1
     best_thr = 0.0
     best_strict = False
     for j in range(d):
+        lo = np.inf
+        hi = -np.inf
         for p in range(n):
-            vals[p] = X[perm[start + p], j]
-        lo = vals.min()
-        hi = vals.max()
+            v = X[perm[start + p], j]
+            vals[p] = v
+            lo = min(lo, v)
+            hi = max(hi, v)
         if lo == hi:
             continue
-        med = np.median(vals)
+        med = _median(vals, work)
         strict = False
         if med >= hi:   # x <= median would hold everywhere: cut below it instead
             strict = True
@@ -144,7 +207,9 @@ def build_tree(X, leaf_size):  # pragma: no cover - jitted
             n_todo += 1
     lo = np.empty((n_nodes, d))
     hi = np.empty((n_nodes, d))
+    max_depth = 0
     for node in range(n_nodes):
+        max_depth = max(max_depth, depth[node])
         for j in range(d):
             lo[node, j] = np.inf
             hi[node, j] = -np.inf
@@ -156,10 +221,10 @@ def build_tree(X, leaf_size):  # pragma: no cover - jitted
                 if v > hi[node, j]:
                     hi[node, j] = v
     return (perm, start[:n_nodes].copy(), end[:n_nodes].copy(), left[:n_nodes].copy(),
-            right[:n_nodes].copy(), lo, hi, int(depth[:n_nodes].max()))
+            right[:n_nodes].copy(), lo, hi, max_depth)
 
 
-@jit
+@inner
 def _box_rdist(q, lo, hi, node):  # pragma: no cover - jitted
     """Squared distance from q to the bounding box of a node, shrunk by a relative 1e-12.
 
@@ -185,20 +250,20 @@ def _box_rdist(q, lo, hi, node):  # pragma: no cover - jitted
     return ((r0 + r1) + (r2 + r3)) * (1.0 - 1e-12)
 
 
-@jit
+@inner
 def _gap2(x, lo, hi):  # pragma: no cover - jitted
     """Squared distance from x to the interval [lo, hi]."""
     g = max(lo - x, 0.0) + max(x - hi, 0.0)
     return g * g
 
 
-@jit
+@inner
 def _worse(d_a, i_a, d_b, i_b):  # pragma: no cover - jitted
     """Whether pair a comes after pair b in (distance, index) order."""
     return d_a > d_b or (d_a == d_b and i_a > i_b)
 
 
-@jit
+@inner
 def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
     """Restore the max-heap (by (distance, index)) from the root."""
     p = 0
@@ -220,7 +285,7 @@ def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
             break
 
 
-@jit
+@inner
 def _offer(r, i, hd, hi_, k, unique):  # pragma: no cover - jitted
     """Put the pair (r, i) into the heap if it beats the worst pair there (with ``unique``:
     and row i is not there already, as when the heap was seeded)."""
@@ -234,7 +299,7 @@ def _offer(r, i, hd, hi_, k, unique):  # pragma: no cover - jitted
         _sift_down(hd, hi_, k)
 
 
-@jit
+@inner
 def coords(x, cols, rest, mean, axes, out):  # pragma: no cover - jitted
     """The tree coordinates of a row: see :func:`tree_coords`; ``cols`` empty: x itself."""
     m = cols.shape[0]
@@ -276,7 +341,7 @@ def tree_coords(X, cols, rest, mean, axes):  # pragma: no cover - jitted
     return out
 
 
-@jit
+@inner
 def _rdist(q, XR, p):  # pragma: no cover - jitted
     """Squared distance from q to training row p, summed over the columns in order."""
     r = 0.0
@@ -286,7 +351,7 @@ def _rdist(q, XR, p):  # pragma: no cover - jitted
     return r
 
 
-@jit
+@inner
 def _exact(q, XR, idx, cand, n_cand, hd, hi_, k, unique):  # pragma: no cover - jitted
     """Offer the training rows cand[:n_cand] with their exact squared distances.
 
@@ -324,7 +389,7 @@ def _exact(q, XR, idx, cand, n_cand, hd, hi_, k, unique):  # pragma: no cover - 
         c += 1
 
 
-@jit
+@inner
 def _leaf(q, qs, qf, XR, XS, RT, idx, p, e, limit, same, filt, unique, buf, cand, hd, hi_,
           k):  # pragma: no cover - jitted
     """Offer the rows p..e-1 of a leaf: those the filter keeps, with their exact distances.
@@ -365,7 +430,7 @@ def _leaf(q, qs, qf, XR, XS, RT, idx, p, e, limit, same, filt, unique, buf, cand
     _exact(qq, XX, idx, cand, n_cand, hd, hi_, k, unique)
 
 
-@jit
+@inner
 def _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, root, base, same,
             filt, unique, k, grow, eps, stack, bound, buf, cand, hd,
             hi_):  # pragma: no cover - jitted
@@ -405,7 +470,7 @@ def _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roo
             top += 1
 
 
-@jit
+@inner
 def _own_group(q, gcols, gvals):  # pragma: no cover - jitted
     """The group whose values q has exactly in the grouped columns (binary search over the
     groups in ascending order), or -1."""
@@ -431,7 +496,7 @@ def _own_group(q, gcols, gvals):  # pragma: no cover - jitted
     return -1
 
 
-@jit
+@inner
 def scratch(model):  # pragma: no cover - jitted
     """Work arrays of one thread's queries (see :func:`query_one`)."""
     XR, XS, RT, idx, start, end, left, right, lo, hi, depth, roots = model[:12]
@@ -447,7 +512,7 @@ def scratch(model):  # pragma: no cover - jitted
             np.empty(n_groups), np.zeros(n_groups, dtype=np.bool_))
 
 
-@jit
+@inner
 def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
     """The k smallest (squared distance, index) pairs of one query, sorted, into hd and hi_.
 
@@ -479,12 +544,13 @@ def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
     for m in range(k):      # heap of k "infinitely far" pairs: every real point beats them
         hd[m] = np.inf
         hi_[m] = np.iinfo(np.int64).max
-    unique = False
+    n_seeded = 0
     for s in range(seeds.shape[0]):
         p = seeds[s]
         if p >= 0:
             _offer(_rdist(q, XR, p), idx[p], hd, hi_, k, True)
-            unique = True
+            n_seeded += 1
+    unique = n_seeded > 0   # (not a literal False: one compiled copy of the search)
     n_groups = roots.shape[0]
     for g in range(n_groups):
         done[g] = False
@@ -531,7 +597,7 @@ def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
         hi_[p + 1] = im
 
 
-@jit
+@inner
 def _query_rows(Q, lo_row, hi_row, model, k, out_d, out_i):  # pragma: no cover - jitted
     """query_one for rows lo_row..hi_row-1 of Q, without seeds."""
     work = scratch(model)

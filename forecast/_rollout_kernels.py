@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from markovtest._numba import njit
+from markovtest._numba import inner, njit
 
 from ._knn_kernels import query_one, scratch
 from ._tree_kernels import BLOCK, bin_row, walk_trees
@@ -38,7 +38,7 @@ pjit = njit(cache=True, nogil=True, parallel=True)
 MAX_TERMS = 128
 
 
-@jit
+@inner
 def _finish(raw, s0, change, clip):  # pragma: no cover - jitted
     """The forecast from the regressor's output: the change target, then the clip."""
     pred = raw + s0 if change else raw
@@ -47,7 +47,7 @@ def _finish(raw, s0, change, clip):  # pragma: no cover - jitted
     return pred
 
 
-@jit
+@inner
 def _shape(states, actions, features, action_history, step_index):  # pragma: no cover
     """State lags, action lags, features, width of the design row, its columns of the current
     action and of the step index, and the number of slots."""
@@ -60,7 +60,7 @@ def _shape(states, actions, features, action_history, step_index):  # pragma: no
     return h, ha, nf, width, col_now, col_t, min(BLOCK, states.shape[0])
 
 
-@jit
+@inner
 def _pairwise_columns(X, coef, n, nb, acc, out):  # pragma: no cover - jitted
     """numpy's pairwise sum of ``X[:n, b] * coef[:n]`` for every column ``b < nb`` at once
     (the same operations in the same order for each column; the loops over the columns
@@ -95,7 +95,7 @@ def _pairwise_columns(X, coef, n, nb, acc, out):  # pragma: no cover - jitted
         i += 1
 
 
-@jit
+@inner
 def _start(states, actions, features, step, rows, nb, h, ha, nf, col_now, col_t,
            step_index):  # pragma: no cover - jitted
     """The slots: the design matrix (``rows`` terms by ``nb`` slots) holding the first
@@ -110,7 +110,7 @@ def _start(states, actions, features, step, rows, nb, h, ha, nf, col_now, col_t,
     return X, out, J, R
 
 
-@jit
+@inner
 def _load_column(states, actions, features, step, i, X, J, R, b, h, ha, nf, col_now, col_t,
                  step_index):  # pragma: no cover - jitted
     """Arm ``i``'s window into column ``b`` of the design matrix ``X``."""
@@ -126,7 +126,7 @@ def _load_column(states, actions, features, step, i, X, J, R, b, h, ha, nf, col_
     R[b] = i
 
 
-@jit
+@inner
 def _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change,
                   clip):  # pragma: no cover - jitted
     """Every slot's forecast from the regressor's output ``out`` (in place), and its window
@@ -149,7 +149,7 @@ def _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change,
             X[col_t, b] += 1.0
 
 
-@jit
+@inner
 def _settle(states, actions, features, step, X, out, J, R, active, nxt, horizon, stop_below,
             paths, stopped, h, ha, nf, col_now, col_t, step_index):  # pragma: no cover
     """Record each slot's forecast; a slot whose arm stopped or reached the horizon takes the
@@ -178,7 +178,8 @@ def _settle(states, actions, features, step, X, out, J, R, active, nxt, horizon,
         else:                           # the last occupied slot moves here, still to record
             active -= 1
             if b < active:
-                X[:, b] = X[:, active]
+                for r in range(X.shape[0]):    # (a loop: a slice copy compiles numba's
+                    X[r, b] = X[r, active]      # shape-mismatch error path, ~1.7 s)
                 J[b], R[b], out[b] = J[active], R[active], out[active]
     return active, nxt
 
@@ -244,7 +245,7 @@ def rollout_trees(states, actions, plan, features, step, action_history, step_in
                               col_t, step_index)
 
 
-@jit
+@inner
 def _knn_output(hd, hi_, y, k, distance, yk, w, acc, out):  # pragma: no cover - jitted
     """:meth:`forecast.KNNRegressor.predict` of one query from its k sorted pairs.
 
@@ -272,7 +273,7 @@ def _knn_output(hd, hi_, y, k, distance, yk, w, acc, out):  # pragma: no cover -
     return out[0] / out[1] if distance else out[0] / k
 
 
-@jit
+@inner
 def _rollout_knn_arms(states, actions, plan, features, step, action_history, step_index, change,
                       clip, stop_below, paths, stopped, smean, sscale, model, y, k, distance,
                       position, seeds):  # pragma: no cover - jitted

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from markovtest._numba import njit
+from markovtest._numba import inner, njit
 
 jit = njit(cache=True, nogil=True)
 
@@ -35,7 +35,7 @@ LEAF = 255
 BLOCK = 256
 
 
-@jit
+@inner
 def bin_row(x, thresholds, n_thresholds, out):  # pragma: no cover - jitted
     """Each ``x[k]`` as ``#{thresholds[k, :n_thresholds[k]] < x[k]}`` (``NAN_BIN`` if NaN)."""
     for k in range(x.shape[0]):
@@ -53,7 +53,7 @@ def bin_row(x, thresholds, n_thresholds, out):  # pragma: no cover - jitted
         out[k] = lo
 
 
-@jit
+@inner
 def walk_trees(xb, nb, nodes, values, roots, raw):  # pragma: no cover - jitted
     """Add each tree's leaf, in tree order, to ``raw[b]`` for the binned rows ``xb[:nb]``.
 

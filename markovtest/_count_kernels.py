@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._numba import njit
+from ._numba import inner, njit
 
 # the one place that sets the kernels' options (no fastmath: log-likelihoods meet log 0)
 jit = njit(cache=True, nogil=True)
 
 
-@jit
+@inner
 def _target_ok(codes, acts, i, t, run, order, mode, start):  # pragma: no cover - jitted
     """Whether position t of arm i is a target with a complete context."""
     if t < start or codes[i, t] < 0 or run < order:
@@ -31,7 +31,7 @@ def _target_ok(codes, acts, i, t, run, order, mode, start):  # pragma: no cover 
     return True
 
 
-@jit
+@inner
 def _context(acts, i, t, roll, mode):  # pragma: no cover - jitted
     """Context id of target t from the rolling state digits."""
     if mode == 1:
@@ -39,7 +39,7 @@ def _context(acts, i, t, roll, mode):  # pragma: no cover - jitted
     return roll
 
 
-@jit
+@inner
 def _advance(x, a, run, roll, base, width, mode):  # pragma: no cover - jitted
     """Push position (x, a) into the rolling context; a missing value resets it."""
     if x < 0 or (mode == 2 and a < 0):
@@ -48,7 +48,7 @@ def _advance(x, a, run, roll, base, width, mode):  # pragma: no cover - jitted
     return run + 1, (roll * base + digit) % width
 
 
-@jit
+@inner
 def _width(k, order, mode):  # pragma: no cover - jitted
     base = 2 * k if mode == 2 else k
     width = 1

@@ -25,10 +25,11 @@ from typing import Any
 
 import numba
 from numba.core import config as _config
+from numba.extending import register_jitable
 
 config: Any = _config   # numba's settings (CACHE_DIR is NUMBA_CACHE_DIR)
 
-__all__ = ["cache_dir", "njit"]
+__all__ = ["cache_dir", "inner", "njit"]
 
 
 def cache_dir() -> str:
@@ -103,3 +104,39 @@ def njit(func: Callable[..., Any] | None = None, **options: Any) -> Any:
         return numba.njit(**options)(func)
     finally:
         config.CACHE_DIR = before
+
+
+def inner(func: Callable[..., Any]) -> Any:
+    """A kernel's helper, compiled only into the kernels that call it (numba's
+    :func:`~numba.extending.register_jitable`).
+
+    numba compiles every ``njit`` function with a CPython and a C entry point, whether or not
+    it is ever called from Python; for the helpers of the kNN kernels (which pass a tuple of
+    25 arrays) those entry points took about a third of the first run's compiling. A helper
+    made by ``inner`` has neither: jitted code calls it, and Python calling it runs the plain
+    Python function (tests call a helper through a jitted caller, to test compiled code).
+
+    Parameters
+    ----------
+    func : callable
+        The helper.
+
+    Returns
+    -------
+    callable
+        ``func`` itself, registered for jitted callers.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest._numba import inner, njit
+    >>> @inner
+    ... def twice(x):
+    ...     return 2 * x
+    >>> @njit
+    ... def caller(a):
+    ...     return twice(a[0])
+    >>> caller(np.array([1.5])), twice(3)
+    (3.0, 6)
+    """
+    return register_jitable(func)

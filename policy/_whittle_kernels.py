@@ -14,13 +14,24 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from markovtest._numba import njit
+from markovtest._numba import inner, njit
 
 jit = njit(cache=True, nogil=True)
 pjit = njit(cache=True, nogil=True, parallel=True)
 
 
-@jit
+@inner
+def _matvec(M, x, c, out):  # pragma: no cover - jitted
+    """out = c (M x), each row's sum over the columns in order (loops: numba compiles them
+    faster than ``@``, and the kernel's time is in its O(n^2) updates either way)."""
+    for i in range(M.shape[0]):
+        t = 0.0
+        for j in range(M.shape[1]):
+            t += M[i, j] * x[j]
+        out[i] = c * t
+
+
+@inner
 def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
     """Exact Whittle indices of one arm by a parametric sweep in the subsidy m.
 
@@ -36,19 +47,32 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
     whether the arm is indexable.
     """
     n = R.shape[0]
-    D = P0 - P1
-    M = np.ascontiguousarray(np.linalg.inv(np.eye(n) - gamma * P1))  # LAPACK returns F order
+    D = np.empty((n, n))
+    Z = np.empty((n, n))
+    r_max = 0.0
+    for i in range(n):
+        r_max = max(r_max, abs(R[i]))
+        for j in range(n):
+            D[i, j] = P0[i, j] - P1[i, j]
+            Z[i, j] = (1.0 if i == j else 0.0) - gamma * P1[i, j]
+    M = np.ascontiguousarray(np.linalg.inv(Z))  # LAPACK returns F order
     passive = np.zeros(n, dtype=np.bool_)
     pas_f = np.zeros(n)
-    A = M @ R
+    A = np.empty(n)
+    _matvec(M, R, 1.0, A)
     B = np.zeros(n)
-    DA = gamma * (D @ A)
-    DB = gamma * (D @ B)
-    scale = 1.0 + np.max(np.abs(R)) / (1.0 - gamma)
+    DA = np.empty(n)
+    _matvec(D, A, gamma, DA)
+    DB = np.zeros(n)
+    scale = 1.0 + r_max / (1.0 - gamma)
     eps = tol * scale
     m_prev = -np.inf
     indexable = True
-    out[:] = np.nan
+    col = np.empty(n)
+    row = np.empty(n)
+    Dcol = np.empty(n)
+    for s in range(n):
+        out[s] = np.nan
     for _ in range(n):
         best = np.inf
         best_s = -1
@@ -77,8 +101,13 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
         # A = M R and B = M 1_passive then change along col only, and so do D A and D B:
         # one vector-matrix product, one matrix-vector product and one rank-one update.
         s = best_s
-        col = M[:, s].copy()
-        row = D[s] @ M
+        for i in range(n):
+            col[i] = M[i, s]
+            row[i] = 0.0
+        for i in range(n):      # row = D[s] M
+            d = D[s, i]
+            for j in range(n):
+                row[j] += d * M[i, j]
         c = gamma / (1.0 - gamma * row[s])
         r_dot = 0.0
         p_dot = 0.0
@@ -86,7 +115,7 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
             r_dot += row[j] * R[j]
             p_dot += row[j] * pas_f[j]
         k_b = c * p_dot + 1.0 + c * row[s]   # B' = B + c col (row . 1_pi) + M'[:, s]
-        Dcol = gamma * (D @ col)
+        _matvec(D, col, gamma, Dcol)
         for i in range(n):
             A[i] += c * r_dot * col[i]
             B[i] += k_b * col[i]
@@ -115,7 +144,7 @@ def exact_batch_parallel(P0, P1, R, gamma, tol, out, ok):  # pragma: no cover - 
         ok[i] = exact_one(P0[i], P1[i], R[i], gamma, tol, out[i])
 
 
-@jit
+@inner
 def value_iteration(P0, P1, R, gamma, m, tol, V):  # pragma: no cover - jitted
     """Optimal values with passive subsidy m (in place in V); returns Q0 - Q1."""
     n = R.shape[0]
@@ -135,7 +164,7 @@ def value_iteration(P0, P1, R, gamma, m, tol, V):  # pragma: no cover - jitted
     return out
 
 
-@jit
+@inner
 def bisection_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
     """Textbook index: for each state, bisection on m for the smallest m making passive optimal.
 

@@ -14,7 +14,24 @@ from forecast import (
     sliding_windows,
 )
 from forecast import _knn_kernels as kern
+from markovtest._numba import njit
 from policy.synthetic import FEATURES
+
+
+@njit
+def compiled_query_one(q, model, k, seeds, hd, hi_):
+    """kern.query_one as the kernels run it (a helper: Python calling it runs plain Python)."""
+    kern.query_one(q, model, k, seeds, kern.scratch(model), hd, hi_)
+
+
+@njit
+def compiled_median(vals):
+    return kern._median(vals, np.empty(vals.shape[0]))
+
+
+@njit
+def compiled_select(a, k):
+    return kern._select(a, k)
 
 
 def brute_knn(X, Q, k):
@@ -153,7 +170,6 @@ def test_seeds_change_the_search_not_the_answer():
     reg = KNNRegressor(leaf_size=4, correlated_columns=(0, 1), grouped_columns=(3, 4)).fit(
         X, np.zeros(500))
     model = reg._model()
-    work = kern.scratch(model)
     position = np.argsort(reg.tree_index_)
     for k in (1, 5, 40):
         ref_d, ref_i = brute_knn(X, Q, k)
@@ -161,10 +177,27 @@ def test_seeds_change_the_search_not_the_answer():
             for seeds in (rng.integers(-1, 500, 2 * k), np.full(2 * k, 7),
                           position[ref_i[i]], np.concatenate([position[ref_i[i]], [-1, 3]])):
                 hd, hi_ = np.empty(k), np.empty(k, dtype=np.int64)
-                kern.query_one(q, model, k, np.ascontiguousarray(seeds, dtype=np.int64), work,
-                               hd, hi_)
+                compiled_query_one(q, model, k, np.ascontiguousarray(seeds, dtype=np.int64),
+                                   hd, hi_)
                 np.testing.assert_array_equal(hi_, ref_i[i])
                 np.testing.assert_array_equal(hd, ref_d[i])
+
+
+@pytest.mark.parametrize("kind", ["normal", "binary", "four values", "descending", "equal"])
+def test_split_median_is_numpys(kind):
+    # the tree's split points: quickselect (ties split evenly) against numpy's median and sort
+    rng = np.random.default_rng(len(kind))
+    for n in list(range(1, 40)) + [199, 200, 4001]:
+        v = {"normal": rng.normal(size=n), "binary": rng.integers(0, 2, n) * 1.0,
+             "four values": rng.integers(0, 4, n) * 0.5, "descending": -np.arange(n) * 1.0,
+             "equal": np.full(n, 3.0)}[kind]
+        assert compiled_median(v) == np.median(v)
+        for k in {0, n // 2, n - 1}:
+            a = v.copy()
+            x = compiled_select(a, k)
+            assert x == np.sort(v)[k]
+            np.testing.assert_array_equal(np.sort(a), np.sort(v))   # a permutation of v,
+            assert (a[:k] <= x).all() and (a[k + 1:] >= x).all()    # split at position k
 
 
 def test_grouping_needs_few_groups():

@@ -9,7 +9,10 @@ import pytest
 
 from forecast import ARXForecaster, GBMForecaster, KNNForecaster, rollout, sliding_windows
 from forecast._rollout_kernels import _pairwise_columns
+from markovtest._numba import njit
 from policy.synthetic import make_agents, simulate_agents
+
+pairwise_columns = njit(lambda *a: _pairwise_columns(*a))  # compiled, as the kernels run it
 
 ro = importlib.import_module("forecast.rollout")  # the module (the package exports the function)
 
@@ -21,7 +24,7 @@ def test_pairwise_sum_is_numpys(n):
     rows = rng.random((200, n)) * rng.choice([1.0, 1e9, 1e-9, -3.0], (200, n))
     coef = rng.normal(size=n) * rng.choice([1.0, 1e7, 1e-7], n)
     out = np.empty(200)
-    _pairwise_columns(np.ascontiguousarray(rows.T), coef, n, 200, np.empty((8, 200)), out)
+    pairwise_columns(np.ascontiguousarray(rows.T), coef, n, 200, np.empty((8, 200)), out)
     np.testing.assert_array_equal(out, (rows * coef).sum(axis=1))
 
 
