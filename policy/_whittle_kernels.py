@@ -21,14 +21,18 @@ pjit = njit(cache=True, nogil=True, parallel=True)
 
 
 @inner
-def _matvec(M, x, c, out):  # pragma: no cover - jitted
-    """out = c (M x), each row's sum over the columns in order (loops: numba compiles them
-    faster than ``@``, and the kernel's time is in its O(n^2) updates either way)."""
-    for i in range(M.shape[0]):
-        t = 0.0
-        for j in range(M.shape[1]):
-            t += M[i, j] * x[j]
-        out[i] = c * t
+def _tmatvec(T, x, c, out):  # pragma: no cover - jitted
+    """out = c (T^T x), as a sum of rows of T scaled by x (contiguous, so numba vectorises
+    it; ``@`` would cost a second of compiling per signature)."""
+    n = out.shape[0]
+    for i in range(n):
+        out[i] = 0.0
+    for j in range(T.shape[0]):
+        xj = x[j]
+        for i in range(n):
+            out[i] += T[j, i] * xj
+    for i in range(n):
+        out[i] *= c
 
 
 @inner
@@ -47,22 +51,26 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
     whether the arm is indexable.
     """
     n = R.shape[0]
-    D = np.empty((n, n))
+    DT = np.empty((n, n))   # (P0 - P1) transposed: its products are sums of rows
     Z = np.empty((n, n))
     r_max = 0.0
     for i in range(n):
         r_max = max(r_max, abs(R[i]))
         for j in range(n):
-            D[i, j] = P0[i, j] - P1[i, j]
+            DT[j, i] = P0[i, j] - P1[i, j]
             Z[i, j] = (1.0 if i == j else 0.0) - gamma * P1[i, j]
     M = np.ascontiguousarray(np.linalg.inv(Z))  # LAPACK returns F order
     passive = np.zeros(n, dtype=np.bool_)
     pas_f = np.zeros(n)
     A = np.empty(n)
-    _matvec(M, R, 1.0, A)
+    for i in range(n):
+        t = 0.0
+        for j in range(n):
+            t += M[i, j] * R[j]
+        A[i] = t
     B = np.zeros(n)
     DA = np.empty(n)
-    _matvec(D, A, gamma, DA)
+    _tmatvec(DT, A, gamma, DA)
     DB = np.zeros(n)
     scale = 1.0 + r_max / (1.0 - gamma)
     eps = tol * scale
@@ -105,7 +113,7 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
             col[i] = M[i, s]
             row[i] = 0.0
         for i in range(n):      # row = D[s] M
-            d = D[s, i]
+            d = DT[i, s]
             for j in range(n):
                 row[j] += d * M[i, j]
         c = gamma / (1.0 - gamma * row[s])
@@ -115,7 +123,7 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
             r_dot += row[j] * R[j]
             p_dot += row[j] * pas_f[j]
         k_b = c * p_dot + 1.0 + c * row[s]   # B' = B + c col (row . 1_pi) + M'[:, s]
-        _matvec(D, col, gamma, Dcol)
+        _tmatvec(DT, col, gamma, Dcol)
         for i in range(n):
             A[i] += c * r_dot * col[i]
             B[i] += k_b * col[i]
