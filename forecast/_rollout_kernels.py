@@ -153,7 +153,10 @@ def _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change,
 def _settle(states, actions, features, step, X, out, J, R, active, nxt, horizon, stop_below,
             paths, stopped, h, ha, nf, col_now, col_t, step_index):  # pragma: no cover
     """Record each slot's forecast; a slot whose arm stopped or reached the horizon takes the
-    next arm, or the last occupied slot if none is left. Returns (active, next arm)."""
+    next arm, or the last occupied slot if none is left. Returns (active, next arm).
+
+    A forecast that is not a number ends its arm with ``stopped`` at minus its step (the
+    caller raises; kernels called on numba's threads must not raise)."""
     n = states.shape[0]
     early = not np.isnan(stop_below)
     keep = paths.shape[1] > 0
@@ -167,6 +170,9 @@ def _settle(states, actions, features, step, X, out, J, R, active, nxt, horizon,
         done = j + 1 == horizon
         if early and pred < stop_below:
             stopped[i] = j + 1
+            done = True
+        if np.isnan(pred):
+            stopped[i] = -(j + 1)
             done = True
         if not done:
             b += 1
@@ -270,7 +276,11 @@ def _knn_output(hd, hi_, y, k, distance, yk, w, acc, out):  # pragma: no cover -
         for m in range(k):
             w[m] = 1.0 if np.isinf(w[m]) else 0.0
     _pairwise_columns(yk, w, k, 2, acc, out)
-    return out[0] / out[1] if distance else out[0] / k
+    if not distance:
+        return out[0] / k
+    if out[1] == 0.0:       # every neighbour infinitely far: numpy's 0 / 0, without raising
+        return np.nan
+    return out[0] / out[1]
 
 
 @inner

@@ -252,7 +252,9 @@ def rollout(
     ------
     ValueError
         If the forecaster is not fitted, the history is too short, the plan is malformed,
-        or the horizon is not a positive integer.
+        the horizon is not a positive integer, or a forecast is not a number (the first
+        such arm is named: kNN gives one when an arm's window is infinitely far from every
+        training window, as with a feature near 1e200).
 
     Examples
     --------
@@ -286,7 +288,11 @@ def rollout(
         a_now = actions_plan[active, j]
         X = layout.assemble(S, A, a_now, None if hist.features is None else
                             hist.features[active], step)
-        pred = forecaster._predict(X)
+        with np.errstate(invalid="ignore"):     # a NaN forecast gets the error below
+            pred = forecaster._predict(X)
+        bad = np.isnan(pred)
+        if bad.any():
+            _not_a_number(hist, int(active[np.argmax(bad)]), j + 1)
         if keep_paths:
             paths[active, j] = pred
         S = np.hstack([pred[:, None], S[:, :-1]])
@@ -372,4 +378,18 @@ def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], h
            np.asarray(hist.step, dtype=float), layout.action_history, layout.step_index,
            forecaster.target == "change", bool(forecaster.clip),
            np.nan if stop_below is None else float(stop_below), paths, stopped, *arrays)
+    bad = np.flatnonzero(stopped < 0)       # the kernels' mark of a NaN forecast
+    if bad.size:
+        i = bad[np.lexsort((bad, -stopped[bad]))[0]]   # the loop's: earliest step, first arm
+        _not_a_number(hist, int(i), int(-stopped[i]))
     return RolloutResults(paths, stopped, np.asarray(hist.arms))
+
+
+def _not_a_number(hist: History, i: int, step: int) -> None:
+    """The error of a forecast that is not a number (every path raises the same one)."""
+    arm = hist.arms[i]
+    arm = arm.item() if isinstance(arm, np.generic) else arm
+    raise ValueError(
+        f"arm {arm!r}: its forecast {step} step(s) ahead is not a number (its window is too "
+        "far from every window the model was fitted on: are its states or features far "
+        "outside the training data's range?)")

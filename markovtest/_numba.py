@@ -10,10 +10,12 @@ So every ``_*_kernels.py`` module imports :func:`njit` from here instead of from
 same decorator, with the cache in a per-user cache directory (``NUMBA_CACHE_DIR`` if the
 user set one; otherwise ``$XDG_CACHE_HOME/tari/numba``, ``~/.cache/tari/numba``, or the
 platform's equivalent). numba keys each cached kernel by the full path of its source file
-and checks its time stamp, so a regular and an editable install never share entries and an
-edited kernel is recompiled. Compiling every kernel the demo uses takes about 8 s, which
-the cache saves on every later run; if no cache folder can be written, kernels are
-compiled without a cache rather than into the package.
+and checks its time stamp, so a regular and an editable install never share entries, and a
+reinstall (which rewrites every file) recompiles every kernel; only a kernel's own file is
+checked, so a developer who edits a helper in another file clears the cache (DEVELOPERS.md).
+Compiling every kernel the demo uses takes about 14 s (numba's compile events), which the
+cache saves on every later run; if no cache folder can be written, kernels are compiled
+without a cache rather than into the package.
 """
 
 from __future__ import annotations
@@ -42,8 +44,9 @@ def cache_dir() -> str:
 
     Examples
     --------
+    >>> import os
     >>> from markovtest._numba import cache_dir
-    >>> cache_dir().endswith("numba")
+    >>> cache_dir() == os.environ.get("NUMBA_CACHE_DIR") or cache_dir().endswith("numba")
     True
     """
     if config.CACHE_DIR:

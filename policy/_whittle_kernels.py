@@ -48,7 +48,8 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
     the way: every policy of the sweep must be optimal at its switch points (passive states
     with delta >= 0, active ones with delta <= 0) and the roots must not decrease.
     Writes the indices into ``out`` (NaN for states that never turn passive) and returns
-    whether the arm is indexable.
+    whether the arm is indexable (False too if an update's denominator is exactly zero, where
+    the sweep stops: it never raises, as a kernel on numba's threads must not).
     """
     n = R.shape[0]
     DT = np.empty((n, n))   # (P0 - P1) transposed: its products are sums of rows
@@ -116,7 +117,11 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
             d = DT[i, s]
             for j in range(n):
                 row[j] += d * M[i, j]
-        c = gamma / (1.0 - gamma * row[s])
+        den = 1.0 - gamma * row[s]
+        if den == 0.0:  # (I - gamma P_pi) singular in floating point: the sweep stops here
+            indexable = False
+            break
+        c = gamma / den
         r_dot = 0.0
         p_dot = 0.0
         for j in range(n):

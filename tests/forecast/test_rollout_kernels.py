@@ -133,3 +133,22 @@ def test_knn_with_many_neighbours_takes_the_loop():
     assert ro._compiled(few) is None
     with pytest.raises(ValueError, match="Expected n_neighbors <= n_samples_fit"):
         rollout(few, _panel(3, 1), "never", horizon=3)
+
+
+@pytest.mark.parametrize("path", ["serial", "parallel", "loop"])
+@pytest.mark.parametrize("stop", [None, 0.3])
+def test_a_forecast_that_is_not_a_number_is_an_error_naming_the_arm(path, stop, monkeypatch):
+    # a feature near 1e200 puts arm 7's window infinitely far from every training window:
+    # every inverse-distance weight is 0 and the forecast 0 / 0; on numba's threads a kernel
+    # cannot raise, so each path marks it and the same error names the arm and the step
+    f = KNNForecaster(history=3, features=("age", "w")).fit(_panel(150, 0, True))
+    now = _panel(40, 1, True)
+    now.features.iloc[[7, 30], 0] = [1e200, -1e200]
+    if path == "parallel":
+        monkeypatch.setattr(ro, "PARALLEL_MIN_WORK", 0)
+    if path == "loop":
+        monkeypatch.setattr(ro, "_compiled", lambda forecaster: None)
+    for keep in (True, False):
+        with pytest.raises(ValueError, match=r"^arm 7: its forecast 1 step\(s\) ahead is not a "
+                                             r"number .*features far outside"):
+            rollout(f, now, "never", horizon=5, stop_below=stop, keep_paths=keep)
