@@ -1,6 +1,6 @@
 """Fitting the gradient-boosted forecaster: one OpenMP thread against every thread.
 
-    flock /work/coord/bench.lock python benchmarks/bench_gbm_fit.py [--agents 400,1000]
+    python benchmarks/bench_gbm_fit.py [--agents 400,1000]
 
 Fits the synthetic experiment's forecaster (``policy.simulation.synthetic_forecaster``:
 127 leaves, 300 iterations, on the change) with ``n_threads=1`` (the default) and with

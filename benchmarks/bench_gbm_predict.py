@@ -4,7 +4,7 @@ TARI's forecaster (gradient boosting on the change, 127 leaves, 300 iterations, 
 trained on 1,000 synthetic agents); batches of the sizes a rollout makes (180 rows: both
 plans for N = 90; 1,200: N = 600; 20,000: a call list). Identical outputs are asserted.
 
-    OMP_NUM_THREADS=1 flock /work/coord/bench.lock python benchmarks/bench_gbm_predict.py
+    OMP_NUM_THREADS=1 python benchmarks/bench_gbm_predict.py
 """
 
 from __future__ import annotations

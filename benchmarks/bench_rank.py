@@ -1,8 +1,7 @@
 """`tari rank` on a generated population: wall time and peak memory per engine, same calls.
 
     OMP_NUM_THREADS=1 python benchmarks/make_population.py --arms 1000000 --out /tmp/pop
-    OMP_NUM_THREADS=1 flock /work/coord/bench.lock \
-        python benchmarks/bench_rank.py --population /tmp/pop [--models arx,gbm,knn] \
+    OMP_NUM_THREADS=1 python benchmarks/bench_rank.py --population /tmp/pop [--models arx,gbm,knn] \
         [--engines whole,local,dask]
 
 Fits each model on ``history.parquet`` with ``tari fit``, then ranks ``current/`` three
