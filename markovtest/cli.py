@@ -45,8 +45,8 @@ MARKOVTEST_NAMES = (
      r"--n-boot \1 is too small for --level "),
     (r"use n_boot >= ", "use --n-boot >= "),
     (r"\blevel_rule='(\w+)'", r"--level-rule \1"),
-    (r"feature column ('[^']*') varies within an arm; features must be static per arm",
-     r"--groups column \1 varies within an arm; each arm must belong to one group"),
+    (r"feature column ('[^']*') varies within arm (.*); features must be static per arm",
+     r"--groups column \1 varies within arm \2; each arm must belong to one group"),
 )
 
 

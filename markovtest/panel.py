@@ -42,6 +42,13 @@ def _show(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
 
 
+def _duplicate_message(arm: str, time: str, a: Any, t: Any, rows: np.ndarray) -> str:
+    """The error of repeated (arm, time) rows: the pair, how often, and its first rows."""
+    shown = ", ".join(map(str, rows[:3])) + (", ..." if len(rows) > 3 else "")
+    return (f"duplicate (arm, time) rows: {arm}={_show(a)!r}, {time}={_show(t)!r} appears "
+            f"{len(rows)} times (rows {shown})")
+
+
 def _where(arms: np.ndarray, steps: np.ndarray, mask: np.ndarray) -> str:
     i, j = np.argwhere(mask)[0]
     return f"arm {_show(arms[i])!r}, time {_show(steps[j])!r}"
@@ -407,13 +414,10 @@ class Panel:
                 raise ValueError(f"column {col!r} has a missing value (row {row})")
         dup = df.duplicated([arm, time], keep=False).to_numpy()
         if dup.any():
-            rows = np.flatnonzero(dup)[:2]
-            a, t = _show(df[arm].iloc[rows[0]]), _show(df[time].iloc[rows[0]])
-            raise ValueError(
-                f"duplicate (arm, time) rows: {arm}={a!r}, {time}={t!r} appears "
-                f"{int(((df[arm] == a) & (df[time] == t)).sum())} times (rows "
-                f"{', '.join(map(str, rows))}, ...)"
-            )
+            i = int(np.flatnonzero(dup)[0])
+            a, t = df[arm].iloc[i], df[time].iloc[i]
+            raise ValueError(_duplicate_message(
+                arm, time, a, t, np.flatnonzero(((df[arm] == a) & (df[time] == t)).to_numpy())))
         arm_codes, arm_ids = pd.factorize(df[arm], sort=True)
         step_codes, times = _time_grid(df[time], time, time_step, df[arm])
         n_arms, n_steps = len(arm_ids), len(times)
@@ -442,12 +446,15 @@ class Panel:
         feats = None
         if features:
             grouped = df[list(features)].groupby(arm_codes, sort=True)
-            varying = grouped.nunique(dropna=False).max()
-            bad = [c for c in features if varying[c] > 1]
+            n_values = grouped.nunique(dropna=False)    # one row per arm code, in order
+            bad = [c for c in features if n_values[c].max() > 1]
             if bad:
+                g = int(np.flatnonzero(n_values[bad[0]].to_numpy() > 1)[0])
+                first, second = pd.unique(df[bad[0]].to_numpy()[arm_codes == g])[:2]
                 raise ValueError(
-                    f"feature column {bad[0]!r} varies within an arm; features must be "
-                    "static per arm"
+                    f"feature column {bad[0]!r} varies within arm {_show(arm_ids[g])!r} "
+                    f"({_show(first)!r} and {_show(second)!r}); features must be static "
+                    "per arm"
                 )
             feats = grouped.first()
             feats.index = pd.Index(arm_ids, name=arm)

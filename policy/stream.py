@@ -33,7 +33,7 @@ import pandas as pd
 
 from forecast import NextStateForecaster
 from markovtest import Panel
-from markovtest.panel import _time_grid
+from markovtest.panel import _duplicate_message, _time_grid
 
 from .calls import CallList, TopCalls, resolve_budget, score_arms
 from .deployment import Deployment
@@ -364,10 +364,7 @@ def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:
         i = int(np.flatnonzero(dup)[np.argmin(rows[dup])])
         a, t = (df[col].to_numpy()[i] for col in (arm, time))
         same = np.sort(rows[(df[arm] == a).to_numpy() & (df[time] == t).to_numpy()])
-        a, t = (v.item() if isinstance(v, np.generic) else v for v in (a, t))
-        raise ValueError(
-            f"duplicate (arm, time) rows: {arm}={a!r}, {time}={t!r} "
-            f"appears {len(same)} times (rows {', '.join(map(str, same[:2]))}, ...)")
+        raise ValueError(_duplicate_message(arm, time, a, t, same))
 
 
 def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,

@@ -139,7 +139,8 @@ COLS = ["--arm", "id", "--time", "week", "--state", "secs", "--action", "called"
      "categorical to treat every value as a label"),
     ({}, ["--threshold", "30", "--groups", "clinic"], "column(s) 'clinic' not found"),
     ({"r3__site": "b"}, ["--threshold", "30", "--groups", "site"],
-     "--groups column 'site' varies within an arm; each arm must belong to one group"),
+     "--groups column 'site' varies within arm 1 ('a' and 'b'); each arm must belong to "
+     "one group"),
 ])
 def test_data_errors_name_the_row_and_the_flags(tmp_path, capsys, changes, args, message):
     path = _weeks(tmp_path, "data.csv", **changes)

@@ -56,7 +56,9 @@ def test_numbers_written_as_text_are_numeric():
         (frame(), {"state": "sec"}, r"column\(s\) 'sec' not found; the data has columns 'id'"),
         (frame(), {"action": "call"}, r"column\(s\) 'call' not found"),
         (frame(id=[1, 1, 1, 2, 1], week=[0, 1, 2, 0, 1]), {},
-         r"duplicate \(arm, time\) rows: id=1, week=1 appears 2 times"),
+         r"duplicate \(arm, time\) rows: id=1, week=1 appears 2 times \(rows 1, 4\)$"),
+        (frame(id=[2, 1, 1, 2, 1], week=[0, 1, 0, 0, 1]), {},   # the first pair's own rows
+         r"id=2, week=0 appears 2 times \(rows 0, 3\)$"),
         (frame(called=[0, 1, 2, 0, 1]), {}, r"action column 'called' must be 0 or 1 .*found 2 "
          r"\(arm 1, week=2\)"),
         (frame(called=["no call", 1, 0, 0, 1]), {}, "must be 0 or 1 .*found 'no call'"),
@@ -64,7 +66,10 @@ def test_numbers_written_as_text_are_numeric():
          "state column 'secs' mixes numbers and text: found 'fast'"),
         (frame(id=[1, None, 1, 2, 2]), {}, "column 'id' has a missing value"),
         (frame().iloc[:0], {}, "the data are empty"),
-        (frame(group=[1, 2, 1, 3, 3]), {"features": ["group"]}, "feature column 'group' varies"),
+        (frame(group=[1, 2, 1, 3, 3]), {"features": ["group"]},
+         r"feature column 'group' varies within arm 1 \(1 and 2\); features must be static"),
+        (frame(age=[30, 30, 30, 41, "unknown"]), {"features": ["age"]},   # a typo in one row
+         r"feature column 'age' varies within arm 2 \(41 and 'unknown'\)"),
         # the time column: integers, or dates with a stated step; never text sorted as text
         (frame(week=[0, 1, "w5", 0, 1]), {},
          r"time column 'week' must hold integers \(or dates\) only; row 2 \(arm 1\) has 'w5'"),

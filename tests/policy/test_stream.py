@@ -85,7 +85,7 @@ def test_duplicates_across_blocks_are_an_error_naming_the_file_rows(model, frame
     df = pd.concat([frame, frame.iloc[[2]]], ignore_index=True)
     df.to_csv(tmp_path / "dup.csv", index=False)
     with pytest.raises(ValueError, match=r"id='m000', week=2 appears 2 times \(rows 2, "
-                                         f"{len(df) - 1}, ...\\)"):
+                                         f"{len(df) - 1}\\)$"):
         rank_file(tmp_path / "dup.csv", model, DEP, 2, 0.25, 12, block_rows=5)
     out = tmp_path / "c.csv"
     save_deployment(model, DEP, tmp_path / "m.skops")
