@@ -318,7 +318,8 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
                 grouped = grouped[:0]
         other = np.setdiff1d(np.arange(X.shape[1]), grouped)
         sub = np.ascontiguousarray(X[:, other])
-        if sub.size and float(np.abs(sub).max()) > FOLD_MAX:
+        top = float(np.abs(sub).max()) if sub.size else 0.0     # the largest magnitude
+        if top > FOLD_MAX:
             corr = corr[:0]         # folding rows this large could overflow: a plain tree
         cols = np.searchsorted(other, corr)
         rest = np.setdiff1d(np.arange(len(other)), cols)
@@ -338,9 +339,8 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
         self.tree_X_ = np.ascontiguousarray(X[perm])
         self.tree_other_ = np.ascontiguousarray(sub[perm])
         # float32 holds every value up to 1e15 with room for its squares' sums
-        small = sub.size == 0 or float(np.abs(sub).max()) <= FLOAT32_FILTER_MAX
         self.tree_rows_ = np.ascontiguousarray(
-            self.tree_other_.T, dtype=np.float32 if small else np.float64)
+            self.tree_other_.T, dtype=np.float32 if top <= FLOAT32_FILTER_MAX else np.float64)
         self.coords_columns_ = cols
         self.coords_rest_ = rest
         self.coords_mean_ = mean

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numba
@@ -347,14 +348,15 @@ def _compiled_knn(pipe: Pipeline, width: int) -> tuple[Any, ...] | None:
         return None
     position = np.empty(knn.n_samples_fit_, dtype=np.int64)
     position[knn.tree_index_] = np.arange(knn.n_samples_fit_)
-    return (_knn_kernel, np.ascontiguousarray(scaler.mean_, dtype=float),
+    return (partial(_knn_kernel, n_train=int(knn.n_samples_fit_)),
+            np.ascontiguousarray(scaler.mean_, dtype=float),
             np.ascontiguousarray(scaler.scale_, dtype=float), knn._model(), knn.y_,
             int(knn.n_neighbors), knn.weights == "distance", position)
 
 
-def _knn_kernel(states: np.ndarray, *args: Any) -> None:
-    """rollout_knn on numba's threads for a large batch, its serial twin for a small one."""
-    n_train = len(args[-1])
+def _knn_kernel(states: np.ndarray, *args: Any, n_train: int) -> None:
+    """rollout_knn on numba's threads for a large batch (queries x ``n_train`` training rows),
+    its serial twin for a small one."""
     if states.shape[0] * n_train >= PARALLEL_MIN_WORK and states.shape[0] > 1:
         rollout_knn(states, *args, 32 * numba.get_num_threads())  # small parts: no long tail
     else:
