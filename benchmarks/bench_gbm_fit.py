@@ -2,7 +2,7 @@
 
     python benchmarks/bench_gbm_fit.py [--agents 400,1000]
 
-Fits the synthetic experiment's forecaster (``policy.simulation.synthetic_forecaster``:
+Fits the synthetic experiment's forecaster (``policy.synthetic.simulation.synthetic_forecaster``:
 127 leaves, 300 iterations, on the change) with ``n_threads=1`` (the default) and with
 ``n_threads=None`` (scikit-learn's choice: every core), in two modes: ``idle``, and
 ``busy`` with a busy-loop process pinned to one core (as in ``bench_whittle.py``). The
@@ -20,8 +20,8 @@ import pandas as pd
 from _timing import best_of, neighbour, report
 
 from forecast import sliding_windows
-from policy.simulation import synthetic_forecaster
-from policy.synthetic import FEATURES, make_agents, simulate_agents
+from policy.synthetic.agents import FEATURES, make_agents, simulate_agents
+from policy.synthetic.simulation import synthetic_forecaster
 
 
 def main() -> None:

@@ -16,7 +16,7 @@ from _timing import best_of, report
 from forecast._trees import hgb_predict
 from forecast.windows import sliding_windows
 from policy import FEATURES, SyntheticConfig, make_agents, simulate_agents
-from policy.simulation import synthetic_forecaster
+from policy.synthetic.simulation import synthetic_forecaster
 
 
 def main() -> None:

@@ -45,7 +45,7 @@ COLUMNS = ["--arm", "id", "--time", "week", "--state", "secs", "--action", "call
 WHOLE = """
 import sys
 from policy import rank_arms
-from policy.deployment import load_deployment
+from policy.deploy.deployment import load_deployment
 current, model_file, budget, horizon, out = sys.argv[1:]
 model, dep = load_deployment(model_file)
 calls = rank_arms(model, dep.read(current), budget, dep.unit_threshold(), int(horizon))

@@ -22,7 +22,7 @@ from _timing import best_of, report
 from sklearn.linear_model import LinearRegression
 
 from forecast import NextStateForecaster, rollout
-from policy.synthetic import make_agents, simulate_agents
+from policy.synthetic.agents import make_agents, simulate_agents
 
 
 def main() -> None:

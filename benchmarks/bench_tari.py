@@ -35,7 +35,7 @@ from sklearn.preprocessing import StandardScaler
 
 from forecast import ARXForecaster, GBMForecaster, KNNForecaster, KNNRegressor
 from policy import SyntheticConfig, make_agents, simulate_agents, tari_index
-from policy.synthetic import FEATURES
+from policy.synthetic.agents import FEATURES
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
 from tests.policy.oracles import algorithm1  # noqa: E402

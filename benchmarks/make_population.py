@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from policy.synthetic import make_agents, simulate_agents
+from policy.synthetic.agents import make_agents, simulate_agents
 
 
 def frame(n_arms: int, n_steps: int, seed: int, offset: int = 0) -> pd.DataFrame:

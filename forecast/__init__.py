@@ -3,6 +3,7 @@
 from .evaluation import WalkForwardResults, walk_forward
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
 from .persistence import load_model, save_model
+from .registry import FORECASTERS, make_forecaster
 from .regressors import ARXRegressor, KNNRegressor
 from .rollout import History, RolloutResults, history_from_panel, history_status, rollout
 from .scale import StateScale
@@ -10,6 +11,7 @@ from .windows import WindowLayout, Windows, sliding_windows, split_arms
 
 __all__ = [
     "ARXForecaster",
+    "FORECASTERS",
     "ARXRegressor",
     "GBMForecaster",
     "History",
@@ -24,6 +26,7 @@ __all__ = [
     "history_from_panel",
     "history_status",
     "load_model",
+    "make_forecaster",
     "rollout",
     "save_model",
     "sliding_windows",

@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from markovtest._numba import inner, njit
+from markovtest.jit import inner, njit
 
 jit = njit(cache=True, nogil=True)
 pjit = njit(cache=True, nogil=True, parallel=True)

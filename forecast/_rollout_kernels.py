@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from markovtest._numba import inner, njit
+from markovtest.jit import inner, njit
 
 from ._knn_kernels import query_one, scratch
 from ._tree_kernels import BLOCK, bin_row, walk_trees

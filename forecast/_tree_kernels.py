@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from markovtest._numba import inner, njit
+from markovtest.jit import inner, njit
 
 jit = njit(cache=True, nogil=True)
 

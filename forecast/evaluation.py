@@ -72,7 +72,7 @@ class WalkForwardResults:
         >>> import matplotlib
         >>> matplotlib.use("Agg")
         >>> from forecast import ARXForecaster, walk_forward
-        >>> from policy.synthetic import make_agents, simulate_agents
+        >>> from policy.synthetic.agents import make_agents, simulate_agents
         >>> panel = simulate_agents(make_agents(30, random_state=0), random_state=0)
         >>> res = walk_forward(ARXForecaster(history=3).fit(panel), panel)
         >>> res.plot(n_arms=2).shape
@@ -134,7 +134,7 @@ def walk_forward(forecaster: NextStateForecaster, panel: Panel) -> WalkForwardRe
     Examples
     --------
     >>> from forecast import ARXForecaster, walk_forward
-    >>> from policy.synthetic import make_agents, simulate_agents
+    >>> from policy.synthetic.agents import make_agents, simulate_agents
     >>> train = simulate_agents(make_agents(90, random_state=0), random_state=0)
     >>> test = simulate_agents(make_agents(30, random_state=1), random_state=1)
     >>> walk_forward(ARXForecaster(history=3).fit(train), test)

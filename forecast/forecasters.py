@@ -65,7 +65,7 @@ class NextStateForecaster(BaseEstimator):
     --------
     >>> from sklearn.linear_model import Ridge
     >>> from forecast import NextStateForecaster
-    >>> from policy.synthetic import make_agents, simulate_agents
+    >>> from policy.synthetic.agents import make_agents, simulate_agents
     >>> panel = simulate_agents(make_agents(30, random_state=0), random_state=0)
     >>> f = NextStateForecaster(Ridge(alpha=1.0), history=3).fit(panel)
     >>> f.layout_.names
@@ -215,7 +215,7 @@ class ARXForecaster(NextStateForecaster):
     Examples
     --------
     >>> from forecast import ARXForecaster
-    >>> from policy.synthetic import make_agents, simulate_agents
+    >>> from policy.synthetic.agents import make_agents, simulate_agents
     >>> panel = simulate_agents(make_agents(60, random_state=0), random_state=0)
     >>> f = ARXForecaster(history=2).fit(panel)
     >>> f.regressor_.coef_.shape   # 2 states, 1 past action, a[t], 2 interactions
@@ -263,7 +263,7 @@ class GBMForecaster(NextStateForecaster):
     Examples
     --------
     >>> from forecast import GBMForecaster
-    >>> from policy.synthetic import make_agents, simulate_agents
+    >>> from policy.synthetic.agents import make_agents, simulate_agents
     >>> panel = simulate_agents(make_agents(30, random_state=0), random_state=0)
     >>> GBMForecaster(history=3, max_iter=20).fit(panel).n_train_
     1470
@@ -326,7 +326,7 @@ class KNNForecaster(NextStateForecaster):
     Examples
     --------
     >>> from forecast import KNNForecaster
-    >>> from policy.synthetic import make_agents, simulate_agents
+    >>> from policy.synthetic.agents import make_agents, simulate_agents
     >>> panel = simulate_agents(make_agents(30, random_state=0), random_state=0)
     >>> KNNForecaster(history=3).fit(panel).predict_next([[0.5, 0.52, 0.54, 0, 0, 0]]).round(2)
     array([0.48])

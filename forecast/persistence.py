@@ -30,7 +30,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted
 
-from markovtest._files import write_file
+from markovtest.files import write_file
 
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
 from .regressors import ARXRegressor, KNNRegressor, _group_separation
@@ -508,7 +508,7 @@ def save_model(model: NextStateForecaster, path: str | os.PathLike[str],
     --------
     >>> import tempfile, os
     >>> from forecast import ARXForecaster, load_model, save_model
-    >>> from policy.synthetic import make_agents, simulate_agents
+    >>> from policy.synthetic.agents import make_agents, simulate_agents
     >>> f = ARXForecaster(history=2).fit(simulate_agents(make_agents(9, random_state=0),
     ...                                           random_state=0))
     >>> path = os.path.join(tempfile.mkdtemp(), "m.skops")

@@ -63,7 +63,7 @@ class History:
     arms: np.ndarray
 
 
-def _window_rows(forecaster: NextStateForecaster, panel: Panel
+def window_rows(forecaster: NextStateForecaster, panel: Panel
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Each arm's last window, its last observed step, and why it is unusable ("" if usable)."""
     layout = forecaster.layout_
@@ -113,7 +113,7 @@ def history_status(forecaster: NextStateForecaster, panel: Panel) -> np.ndarray:
     >>> history_status(f, as_panel([[0.7, 0.6], [0.5, None]], actions=[[0, 0], [0, 0]])).tolist()
     ['', 'fewer than 2 consecutive observed states ending at the last one']
     """
-    return _window_rows(forecaster, panel)[3]
+    return window_rows(forecaster, panel)[3]
 
 
 def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History:
@@ -150,7 +150,7 @@ def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History
     >>> h.states.tolist(), h.actions.tolist(), h.step.tolist()
     ([[0.7, 0.8], [0.5, 0.6]], [[1.0], [1.0]], [2, 1])
     """
-    states, actions, last, reason, arms = _window_rows(forecaster, panel)
+    states, actions, last, reason, arms = window_rows(forecaster, panel)
     bad = reason != ""
     if bad.any():
         h = forecaster.layout_.history

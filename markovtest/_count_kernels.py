@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._numba import inner, njit
+from .jit import inner, njit
 
 # the one place that sets the kernels' options (no fastmath: log-likelihoods meet log 0)
 jit = njit(cache=True, nogil=True)

@@ -14,14 +14,15 @@ from typing import Any, NoReturn
 
 import pandas as pd
 
-from ._files import check_output, write_file
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
+from .files import check_output, write_file
 from .heldout import CV_RULES
 from .homogeneity import homogeneity_test
 from .order import LEVEL_RULES, METHODS, OrderSelectionResults, format_table, select_order
-from .panel import ADVICE, Panel
+from .panel import Panel
+from .parse import ADVICE
 
 __all__ = ["OneLineParser", "at_least", "build_parser", "command_message", "main"]
 
@@ -58,7 +59,7 @@ def command_message(message: Any, advice: Mapping[str, str],
     ----------
     message : str or Exception
     advice : mapping
-        Replacement of each ``markovtest.panel.ADVICE`` text by key (``""`` drops it).
+        Replacement of each ``markovtest.parse.ADVICE`` text by key (``""`` drops it).
     names : sequence of (pattern, replacement)
         Regular expressions rewriting Python argument names to flags.
 
@@ -69,7 +70,7 @@ def command_message(message: Any, advice: Mapping[str, str],
     Examples
     --------
     >>> from markovtest.cli import MARKOVTEST_ADVICE, command_message
-    >>> from markovtest.panel import ADVICE
+    >>> from markovtest.parse import ADVICE
     >>> command_message(f"states are continuous; {ADVICE['discretize']}", MARKOVTEST_ADVICE)
     'states are continuous; discretise them with --threshold, --bins or --quantiles'
     >>> command_message(f"must be numeric: found 'x'; {ADVICE['categorical']}",

@@ -15,7 +15,8 @@ from ._typing import ActionContext
 from .counts import _MODES, Encoded, check_order, check_start, context_width, count, encode
 from .exceptions import SparseTableWarning
 from .order import COCHRAN_MIN, COCHRAN_SHARE
-from .panel import _show, as_panel
+from .panel import as_panel
+from .parse import show
 
 __all__ = ["HomogeneityResults", "homogeneity_test"]
 
@@ -149,7 +150,7 @@ def _group_codes(panel: Any, groups: Any) -> tuple[np.ndarray, str]:
     missing = pd.isna(labels)
     if np.any(missing):
         i = int(np.flatnonzero(missing)[0])
-        raise ValueError(f"{what} is missing for arm {_show(panel.arms[i])!r}")
+        raise ValueError(f"{what} is missing for arm {show(panel.arms[i])!r}")
     codes, _ = pd.factorize(pd.Series(labels), sort=True)
     return np.asarray(codes, dtype=np.int64), what
 

@@ -10,192 +10,23 @@ import numpy as np
 import pandas as pd
 
 from ._typing import StateType
+from .parse import (
+    ADVICE,
+    MAX_INTEGER_SYMBOLS,
+    duplicate_message,
+    is_missing,
+    parse_actions,
+    parse_states,
+    show,
+    time_grid,
+    where_first,
+)
+from .tables import read_table
 
 __all__ = ["Panel", "as_panel"]
 
-_TRUE = {"1", "true", "t", "yes"}
-_FALSE = {"0", "false", "f", "no"}
 # A dense panel above this many cells is refused rather than allocated (integer time gaps).
 _MAX_CELLS = 500_000_000
-#: Whole-number states with more distinct values than this are refused as symbols: they are
-#: counts or measurements (seconds, steps) to discretise, not the alphabet of a chain.
-MAX_INTEGER_SYMBOLS = 20
-#: Advice in messages, by key; the command-line tools replace it with their own flags
-#: (see :func:`markovtest.cli.command_message`).
-ADVICE = {
-    "categorical": "pass state_type='categorical' to treat every value as a label",
-    "discretize": "discretise them first with markovtest.discretize (threshold, bins or "
-                  "quantiles)",
-    "time_step": "give time_step (a pandas frequency such as '1D', '7D', 'W-MON' or 'MS') to "
-                 "state the step between consecutive times",
-}
-
-
-def _is_missing(values: np.ndarray) -> np.ndarray:
-    return np.asarray(pd.isna(values), dtype=bool)
-
-
-def _show(value: Any) -> Any:
-    """A numpy scalar as its Python value, for messages."""
-    if isinstance(value, np.datetime64):
-        return pd.Timestamp(value)
-    return value.item() if isinstance(value, np.generic) else value
-
-
-def _duplicate_message(arm: str, time: str, a: Any, t: Any, rows: np.ndarray) -> str:
-    """The error of repeated (arm, time) rows: the pair, how often, and its first rows."""
-    shown = ", ".join(map(str, rows[:3])) + (", ..." if len(rows) > 3 else "")
-    return (f"duplicate (arm, time) rows: {arm}={_show(a)!r}, {time}={_show(t)!r} appears "
-            f"{len(rows)} times (rows {shown})")
-
-
-def _where(arms: np.ndarray, steps: np.ndarray, mask: np.ndarray) -> str:
-    i, j = np.argwhere(mask)[0]
-    return f"arm {_show(arms[i])!r}, time {_show(steps[j])!r}"
-
-
-def _parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarray:
-    """Map bool / 0-1 numbers / 'True'-'False' text to int8 with -1 for missing."""
-    values = np.asarray(values, dtype=object) if values.dtype.kind in "OUS" else np.asarray(values)
-    missing = _is_missing(values)
-    out = np.full(values.shape, -1, dtype=np.int8)
-    if values.dtype.kind == "b":
-        out[:] = values.astype(np.int8)
-        return out
-    if values.dtype.kind in "iuf":
-        bad = ~missing & ~np.isin(values, (0, 1))
-        if bad.any():
-            first = _show(values[bad].flat[0])
-            where = f" ({locate(bad)})" if locate else ""
-            raise ValueError(
-                f"{name} must be 0 or 1 (or True/False); found {first!r}{where}"
-            )
-        out[~missing] = values[~missing].astype(np.int8)
-        return out
-    flat = values.ravel()
-    res = out.ravel()
-    for idx in np.flatnonzero(~missing.ravel()):
-        v = flat[idx]
-        key = str(v).strip().lower()
-        if isinstance(v, (bool, np.bool_)):
-            res[idx] = int(v)
-        elif isinstance(v, (int, float, np.integer, np.floating)) and v in (0, 1):
-            res[idx] = int(v)
-        elif key in _TRUE:
-            res[idx] = 1
-        elif key in _FALSE:
-            res[idx] = 0
-        else:
-            bad = np.zeros(values.shape, dtype=bool)
-            bad.ravel()[idx] = True
-            where = f" ({locate(bad)})" if locate else ""
-            raise ValueError(f"{name} must be 0 or 1 (or True/False); found {v!r}{where}")
-    return res.reshape(values.shape)
-
-
-def _parse_states(
-    values: np.ndarray, name: str, state_type: StateType
-) -> tuple[np.ndarray, tuple[Any, ...] | None]:
-    """Return float states (NaN missing) and, for categorical input, the labels."""
-    if state_type not in ("auto", "numeric", "categorical"):
-        raise ValueError(
-            f"state_type must be 'auto', 'numeric' or 'categorical'; got {state_type!r}"
-        )
-    values = np.asarray(values)
-    missing = _is_missing(values)
-    if values.dtype.kind == "b":
-        values = values.astype(float)
-    if state_type != "categorical" and values.dtype.kind in "iuf":
-        out = values.astype(float)
-        if np.isinf(out).any():
-            raise ValueError(f"{name} contains infinite values")
-        return out, None
-    obj = values.astype(object)
-    present = obj[~missing]
-    if state_type != "categorical":
-        parsed = pd.to_numeric(pd.Series(present, dtype=object), errors="coerce").to_numpy(float)
-        ok = ~np.isnan(parsed)
-        if ok.all():
-            out = np.full(values.shape, np.nan)
-            out[~missing] = parsed
-            return out, None
-        if state_type == "numeric" or ok.any():
-            bad = present[~ok][0]
-            kind = "must be numeric" if state_type == "numeric" else "mixes numbers and text"
-            raise ValueError(
-                f"{name} {kind}: found {bad!r}; {ADVICE['categorical']}"
-            )
-    try:
-        labels = tuple(sorted(set(present.tolist())))
-    except TypeError:
-        labels = tuple(sorted(set(present.tolist()), key=str))
-    lookup = {lab: i for i, lab in enumerate(labels)}
-    out = np.full(values.shape, np.nan)
-    out[~missing] = [lookup[v] for v in present]
-    return out, labels
-
-
-def _time_grid(tcol: pd.Series, name: str, time_step: Any,
-               arms: pd.Series) -> tuple[np.ndarray, np.ndarray]:
-    """Step codes of every row and the time grid: integers, or dates with a stated step.
-
-    Integer times span every integer from the smallest to the largest (a skipped week is a
-    missing step); dates span every ``time_step`` from the earliest. Anything else (text,
-    fractional numbers, booleans, dates off the grid) is an error naming the first bad row.
-    """
-    def bad(mask: Any, what: str) -> ValueError:
-        row = int(np.flatnonzero(np.asarray(mask))[0])
-        return ValueError(f"time column {name!r} must hold {what}; row {row} (arm "
-                          f"{_show(arms.iloc[row])!r}) has {_show(tcol.iloc[row])!r}")
-
-    if pd.api.types.is_bool_dtype(tcol):
-        raise bad(np.ones(len(tcol), dtype=bool), "integers or dates")
-    if pd.api.types.is_datetime64_any_dtype(tcol):
-        dates = pd.DatetimeIndex(tcol)
-    elif pd.api.types.is_numeric_dtype(tcol):
-        dates = None
-    else:
-        text = tcol.astype(object)
-        numbers = pd.to_numeric(text, errors="coerce")
-        is_bool = text.map(lambda v: isinstance(v, (bool, np.bool_))).to_numpy(bool)
-        ok = numbers.notna().to_numpy() & ~is_bool
-        if ok.all():
-            tcol, dates = numbers, None
-        elif ok.any():
-            raise bad(~ok, "integers (or dates) only")
-        else:
-            parsed = pd.to_datetime(text, errors="coerce", format="ISO8601")
-            if parsed.isna().all():
-                raise bad(parsed.isna(), "integers or dates")
-            if parsed.isna().any():
-                raise bad(parsed.isna(), "dates only (ISO format, e.g. 2024-01-31)")
-            dates = pd.DatetimeIndex(parsed)
-    if dates is None:
-        if time_step is not None:
-            raise ValueError(f"time_step is for dates; time column {name!r} holds integers "
-                             "(each integer is one step)")
-        tv = tcol.to_numpy(dtype=float)
-        frac = ~np.isfinite(tv) | (tv != np.round(tv))
-        if frac.any():
-            raise bad(frac, "whole numbers (integer steps)")
-        lo, hi = int(tv.min()), int(tv.max())
-        return (tv - lo).astype(np.int64), np.arange(lo, hi + 1)
-    if time_step is None:
-        raise ValueError(f"time column {name!r} holds dates; {ADVICE['time_step']}")
-    try:
-        offset = pd.tseries.frequencies.to_offset(time_step)
-    except (ValueError, TypeError):
-        raise ValueError(f"time_step {time_step!r} is not a pandas frequency (e.g. '1D', "
-                         "'7D', 'W-MON', 'MS')") from None
-    lo, hi = dates.min(), dates.max()
-    grid = pd.date_range(lo, hi, freq=offset)
-    if len(grid) == 0 or grid[0] != lo:
-        raise ValueError(f"time column {name!r}: the first time {str(lo)!r} is not on the "
-                         f"{time_step!r} grid (e.g. an anchored weekly step on another day)")
-    codes = grid.get_indexer(dates)
-    if (codes < 0).any():
-        raise bad(codes < 0, f"dates every {time_step!r} from {str(lo)!r}")
-    return codes.astype(np.int64), np.asarray(grid)
 
 
 class Panel:
@@ -280,7 +111,7 @@ class Panel:
                 )
             if actions.dtype.kind in "iuf":  # -1 is the panel's code for missing
                 actions = np.where(actions == -1, np.nan, actions)
-            actions = _parse_actions(actions, "actions")
+            actions = parse_actions(actions, "actions")
         self.states: np.ndarray = states
         self.actions: np.ndarray | None = actions
         self.arms: np.ndarray = np.arange(n_arms) if arms is None else np.asarray(arms)
@@ -416,10 +247,10 @@ class Panel:
         if dup.any():
             i = int(np.flatnonzero(dup)[0])
             a, t = df[arm].iloc[i], df[time].iloc[i]
-            raise ValueError(_duplicate_message(
+            raise ValueError(duplicate_message(
                 arm, time, a, t, np.flatnonzero(((df[arm] == a) & (df[time] == t)).to_numpy())))
         arm_codes, arm_ids = pd.factorize(df[arm], sort=True)
-        step_codes, times = _time_grid(df[time], time, time_step, df[arm])
+        step_codes, times = time_grid(df[time], time, time_step, df[arm])
         n_arms, n_steps = len(arm_ids), len(times)
         if n_arms * n_steps > _MAX_CELLS:
             raise ValueError(
@@ -430,15 +261,15 @@ class Panel:
 
         def locate(mask: np.ndarray) -> str:
             i = int(np.flatnonzero(mask)[0])
-            return f"arm {_show(where[0][arm_codes[i]])!r}, {time}={_show(df[time].iloc[i])!r}"
+            return f"arm {show(where[0][arm_codes[i]])!r}, {time}={show(df[time].iloc[i])!r}"
 
-        s_values, categories = _parse_states(df[state].to_numpy(), f"state column {state!r}",
+        s_values, categories = parse_states(df[state].to_numpy(), f"state column {state!r}",
                                              state_type)
         states = np.full((n_arms, n_steps), np.nan)
         states[arm_codes, step_codes] = s_values
         acts = None
         if action:
-            a_values = _parse_actions(df[action].to_numpy(), f"action column {action!r}", locate)
+            a_values = parse_actions(df[action].to_numpy(), f"action column {action!r}", locate)
             acts = np.full((n_arms, n_steps), -1, dtype=np.int8)
             acts[arm_codes, step_codes] = a_values
         present = np.zeros((n_arms, n_steps), dtype=bool)
@@ -452,8 +283,8 @@ class Panel:
                 g = int(np.flatnonzero(n_values[bad[0]].to_numpy() > 1)[0])
                 first, second = pd.unique(df[bad[0]].to_numpy()[arm_codes == g])[:2]
                 raise ValueError(
-                    f"feature column {bad[0]!r} varies within arm {_show(arm_ids[g])!r} "
-                    f"({_show(first)!r} and {_show(second)!r}); features must be static "
+                    f"feature column {bad[0]!r} varies within arm {show(arm_ids[g])!r} "
+                    f"({show(first)!r} and {show(second)!r}); features must be static "
                     "per arm"
                 )
             feats = grouped.first()
@@ -545,7 +376,7 @@ class Panel:
         >>> as_panel([[0, 1], [1, 1]]).where(1, 0)
         'arm 1, time=0'
         """
-        return f"arm {_show(self.arms[row])!r}, {self.names['time']}={_show(self.times[col])!r}"
+        return f"arm {show(self.arms[row])!r}, {self.names['time']}={show(self.times[col])!r}"
 
     def subset(self, rows: Any) -> Panel:
         """Return the panel restricted to the arms at positions ``rows``.
@@ -611,8 +442,8 @@ class Panel:
         if not integer:
             frac = ~np.isnan(states) & (states != np.round(states))
             raise ValueError(
-                f"states are continuous (e.g. {_show(states[frac][0])!r} at "
-                f"{_where(self.arms, self.times, frac)}); {ADVICE['discretize']}"
+                f"states are continuous (e.g. {show(states[frac][0])!r} at "
+                f"{where_first(self.arms, self.times, frac)}); {ADVICE['discretize']}"
             )
         if hi - lo <= 1_000_000:  # small integer range: a lookup table instead of a sort
             seen = np.zeros(int(hi - lo) + 1, dtype=bool)
@@ -634,53 +465,6 @@ class Panel:
             )
         labels = tuple(int(v) for v in values)
         return codes, labels
-
-
-def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
-    """Read a CSV or Parquet file, with a clear error for what cannot be read.
-
-    Parameters
-    ----------
-    path : str or path-like
-        ``.parquet``/``.pq`` files and directories of Parquet files are read with
-        pyarrow; anything else as CSV.
-
-    Returns
-    -------
-    pandas.DataFrame
-
-    Raises
-    ------
-    ValueError
-        If the file does not exist, is empty, or is not a table.
-
-    Examples
-    --------
-    >>> from markovtest.panel import read_table
-    >>> from markovtest.datasets import heartsteps_path
-    >>> read_table(heartsteps_path()).shape
-    (8274, 7)
-    """
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise ValueError(f"file {path!r} does not exist")
-    try:
-        if os.path.isdir(path) or path.lower().endswith((".parquet", ".pq")):
-            df = pd.read_parquet(path)
-        else:
-            df = pd.read_csv(path, low_memory=False)   # one dtype a column: no DtypeWarning
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"file {path!r} is not UTF-8 text: {exc.reason}") from None
-    except pd.errors.EmptyDataError:
-        raise ValueError(f"file {path!r} is empty") from None
-    except (pd.errors.ParserError, OSError, ValueError, ImportError) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ValueError(f"cannot read {path!r} as a table: {msg}") from None
-    if df.shape[1] == 1 and df.columns[0].count(";") + df.columns[0].count("\t") > 0:
-        raise ValueError(
-            f"file {path!r} has a single column {df.columns[0]!r}: is it comma-separated?"
-        )
-    return df
 
 
 def as_panel(data: Any, actions: Any = None) -> Panel:
@@ -745,14 +529,14 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
     padded = np.full((len(rows), width), np.nan, dtype=object)
     for i, r in enumerate(rows):
         padded[i, : len(r)] = r
-    missing = _is_missing(padded)
+    missing = is_missing(padded)
     padded[missing] = np.nan
     flat = padded[~missing]
     if flat.size and all(isinstance(v, (int, float, np.integer, np.floating, bool, np.bool_))
                          for v in flat.tolist()):
         states, categories = padded.astype(float), None
     elif all(isinstance(v, str) for v in flat.tolist()):
-        states, categories = _parse_states(padded, "states", "categorical")
+        states, categories = parse_states(padded, "states", "categorical")
     else:
         raise ValueError(
             "states mix numbers and text (e.g. "
@@ -770,7 +554,7 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
         acts_obj = np.full((len(rows), width), np.nan, dtype=object)
         for i, r in enumerate(arows):
             acts_obj[i, : len(r)] = r
-        acts = _parse_actions(acts_obj, "actions")
+        acts = parse_actions(acts_obj, "actions")
     present = np.zeros(states.shape, dtype=bool)
     for i, r in enumerate(rows):
         present[i, : len(r)] = True

@@ -1,31 +1,50 @@
-"""policy: TARI, the Whittle index, baselines and simulations."""
+"""policy: whom to act on when actions are scarce.
 
-from .calls import CallList, rank_arms, resolve_budget, score_arms, select_calls
-from .deployment import Columns, Deployment, fit_deployment, load_deployment, read_panel
-from .evaluation import CriticalRule, EvaluationResults, evaluate
-from .policies import (
+Four rooms: :mod:`policy.core` (TARI, the Whittle index, the baselines), :mod:`policy.synthetic`
+(the paper's experiment), :mod:`policy.offline` (counterfactual evaluation on recorded data)
+and :mod:`policy.deploy` (the weekly call list). The names below are re-exported from them.
+"""
+
+from policy.core import (
     ControlPolicy,
     MyopicPolicy,
     Policy,
     RandomPolicy,
     RoundRobinPolicy,
+    TARIIndex,
     TARIOraclePolicy,
     TARIPolicy,
     WhittlePolicy,
+    WhittleResults,
     make_policy,
+    resolve_budget,
+    select_top,
+    tari_index,
+    whittle_index,
 )
-from .simulation import SimulationResults, simulate
-from .synthetic import (
+from policy.deploy import (
+    CallList,
+    Columns,
+    Deployment,
+    fit_deployment,
+    load_deployment,
+    rank_arms,
+    read_panel,
+    score_arms,
+    select_calls,
+)
+from policy.offline import CriticalRule, EvaluationResults, evaluate
+from policy.synthetic import (
     AGENT_TYPES,
     FEATURES,
+    SimulationResults,
     SyntheticAgents,
     SyntheticConfig,
     feature_columns,
     make_agents,
+    simulate,
     simulate_agents,
 )
-from .tari import TARIIndex, select_top, tari_index
-from .whittle import WhittleResults, whittle_index
 
 __all__ = [
     "AGENT_TYPES",

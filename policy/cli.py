@@ -13,8 +13,8 @@ from typing import Any
 import pandas as pd
 
 from forecast import StateScale
-from markovtest._files import atomic_write, check_output, write_file
 from markovtest.cli import OneLineParser, at_least, command_message
+from markovtest.files import atomic_write, check_output, write_file
 
 __all__ = ["build_parser", "main"]
 
@@ -77,7 +77,7 @@ def _reading_args(p: argparse.ArgumentParser) -> None:
 
 
 def _configs(args: argparse.Namespace) -> dict[str, Any]:
-    from .synthetic import SyntheticConfig
+    from policy.synthetic.agents import SyntheticConfig
 
     kw: dict[str, Any] = {"feature": args.feature}
     if args.feature_noise is not None:
@@ -236,7 +236,7 @@ def _written(folder: str | Path, names: Sequence[str]) -> str:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from .simulation import simulate
+    from policy.synthetic.simulation import simulate
 
     names = [s.strip() for s in args.policies.split(",") if s.strip()]
     res = simulate(names, n_arms=args.arms, budget=args.budget, horizon=args.horizon,
@@ -275,7 +275,7 @@ def _simulate(args: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     from contextlib import ExitStack
 
-    from .reproduce import (
+    from policy.synthetic.reproduce import (
         reproduction,
         sensitivity,
         write_grid,
@@ -288,7 +288,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     with ExitStack() as stack:
         extra: dict[str, Any] = {}
         if args.engine == "dask":  # the runs become tasks on the cluster
-            from .engine import dask_client
+            from policy.deploy.engine import dask_client
 
             extra["client"] = stack.enter_context(dask_client(args.scheduler))
         res, grid = reproduction(runs=args.runs, random_state=args.seed, grid=not args.no_grid,
@@ -313,7 +313,7 @@ def _scale(args: argparse.Namespace) -> StateScale:
 
 
 def _fit(args: argparse.Namespace) -> int:
-    from .deployment import Columns, fit_deployment, save_deployment
+    from policy.deploy.deployment import Columns, fit_deployment, save_deployment
 
     check_output(args.output)
     cols = Columns(args.arm, args.time, args.state, args.action,
@@ -329,9 +329,9 @@ def _fit(args: argparse.Namespace) -> int:
 
 
 def _rank(args: argparse.Namespace) -> int:
-    from .calls import select_calls, skipped_path
-    from .deployment import load_deployment
-    from .stream import rank_file
+    from policy.deploy.calls import select_calls, skipped_path
+    from policy.deploy.deployment import load_deployment
+    from policy.deploy.stream import rank_file
 
     out = Path(args.output)
     check_output(out, skipped_path(out))
@@ -339,7 +339,7 @@ def _rank(args: argparse.Namespace) -> int:
     s_star = dep.unit_threshold(args.threshold)
     t0 = time.perf_counter()
     if args.engine == "dask":
-        from .engine import dask_client, score_arms_dask
+        from policy.deploy.engine import dask_client, score_arms_dask
 
         with dask_client(args.scheduler) as client:
             scores = score_arms_dask(args.current, model, dep, client, s_star, args.horizon,
@@ -364,8 +364,8 @@ def _rank(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from .deployment import Columns, Deployment
-    from .evaluation import CriticalRule, evaluate
+    from policy.deploy.deployment import Columns, Deployment
+    from policy.offline.evaluation import CriticalRule, evaluate
 
     cols = Columns(args.arm, args.time, args.state, args.action,
                    tuple(c.strip() for c in args.features.split(",") if c.strip()))
@@ -399,9 +399,8 @@ def _demo(args: argparse.Namespace) -> int:
     from forecast import KNNForecaster, split_arms, walk_forward
     from markovtest import discretize, select_order
     from markovtest.datasets import load_heartsteps
-
-    from .simulation import simulate
-    from .synthetic import FEATURES, SyntheticConfig, make_agents, simulate_agents
+    from policy.synthetic.agents import FEATURES, SyntheticConfig, make_agents, simulate_agents
+    from policy.synthetic.simulation import simulate
 
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)

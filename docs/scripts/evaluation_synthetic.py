@@ -22,7 +22,7 @@ import pandas as pd  # noqa: E402
 from forecast import split_arms  # noqa: E402
 from markovtest import Panel  # noqa: E402
 from policy import FEATURES, evaluate, make_agents, make_policy, simulate_agents  # noqa: E402
-from policy.evaluation import markdown_table  # noqa: E402
+from policy.core.report import markdown_table  # noqa: E402
 
 N, T, START, SEED, RUNS, RATE = 2000, 31, 8, 0, 3, 0.02
 POLICIES = ["tari", "whittle", "round-robin", "random", "control"]

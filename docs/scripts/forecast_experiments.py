@@ -1,6 +1,6 @@
 """Generate the outputs of docs/user_guide/forecasting.rst (run by conf.py at each build).
 
-Synthetic data, the paper's protocol (policy.reproduce.forecast_protocol): trajectories of
+Synthetic data, the paper's protocol (policy.synthetic.reproduce.forecast_protocol): trajectories of
 52 steps, history h = 7, agents with the training noise for training and validation (64 %
 and 16 % of all agents), agents with the higher test noise for testing (20 %), random
 agents excluded from the errors; every model sees the noisy per-type feature. HeartSteps:
@@ -30,7 +30,7 @@ from forecast import (  # noqa: E402
     walk_forward,
 )
 from markovtest.datasets import load_heartsteps  # noqa: E402
-from policy.reproduce import (  # noqa: E402
+from policy.synthetic.reproduce import (  # noqa: E402
     PAPER_FORECASTS,
     PROTOCOL,
     forecast_protocol,

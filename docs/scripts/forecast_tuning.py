@@ -1,6 +1,6 @@
 """The tuning runs behind TARI's forecaster (docs/reproduction/synthetic/forecast_tuning.txt).
 
-Gradient boosting on the paper's synthetic forecast protocol (policy.reproduce.
+Gradient boosting on the paper's synthetic forecast protocol (policy.synthetic.reproduce.
 forecast_protocol: 3,200 training and 800 validation agents with the training noise,
 1,000 test agents with the test noise, random agents left out, h = 7, the per-type
 feature), one reading changed at a time; the choice is made on the validation arms.
@@ -24,8 +24,8 @@ from sklearn.preprocessing import FunctionTransformer
 
 from forecast import NextStateForecaster, walk_forward
 from forecast.windows import sliding_windows
-from policy.reproduce import forecast_protocol
-from policy.synthetic import FEATURES
+from policy.synthetic.agents import FEATURES
+from policy.synthetic.reproduce import forecast_protocol
 
 H = 7
 

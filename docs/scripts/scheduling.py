@@ -25,9 +25,9 @@ from policy import (  # noqa: E402
     simulate_agents,
     tari_index,
 )
-from policy.exceptions import NonIndexableWarning  # noqa: E402
-from policy.simulation import synthetic_forecaster  # noqa: E402
-from policy.synthetic import FEATURES  # noqa: E402
+from policy.core.exceptions import NonIndexableWarning  # noqa: E402
+from policy.synthetic.agents import FEATURES  # noqa: E402
+from policy.synthetic.simulation import synthetic_forecaster  # noqa: E402
 
 
 def main(out: Path) -> None:

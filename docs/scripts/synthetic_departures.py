@@ -22,11 +22,11 @@ import pandas as pd
 
 from markovtest import Panel
 from policy import Policy, SimulationResults
-from policy.exceptions import NonIndexableWarning
-from policy.policies import TARIOraclePolicy, TARIPolicy, WhittlePolicy
-from policy.reproduce import policies
-from policy.simulation import simulate_grid
-from policy.synthetic import FEATURES
+from policy.core.exceptions import NonIndexableWarning
+from policy.core.policies import TARIOraclePolicy, TARIPolicy, WhittlePolicy
+from policy.synthetic.agents import FEATURES
+from policy.synthetic.reproduce import policies
+from policy.synthetic.simulation import simulate_grid
 
 
 class Tally(Policy):

@@ -15,7 +15,7 @@ import numpy as np
 
 from forecast import StateScale, rollout
 from policy import Columns, fit_deployment, make_agents, rank_arms, simulate_agents
-from policy.synthetic import FEATURES
+from policy.synthetic.agents import FEATURES
 
 rec = simulate_agents(make_agents(400, random_state=0), n_steps=20, random_state=1)
 df = rec.to_frame().rename(columns={"arm": "id", "step": "week", "state": "secs",

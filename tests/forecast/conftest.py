@@ -1,6 +1,6 @@
 import pytest
 
-from policy.synthetic import SyntheticConfig, make_agents, simulate_agents
+from policy.synthetic.agents import SyntheticConfig, make_agents, simulate_agents
 
 
 @pytest.fixture(scope="session")

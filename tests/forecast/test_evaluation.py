@@ -3,7 +3,7 @@ import pytest
 
 from forecast import ARXForecaster, KNNForecaster, walk_forward
 from markovtest import as_panel
-from policy.synthetic import FEATURES
+from policy.synthetic.agents import FEATURES
 
 
 def brute_walk_forward(f, panel):

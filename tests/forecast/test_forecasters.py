@@ -13,7 +13,7 @@ from forecast import (
     WindowLayout,
     sliding_windows,
 )
-from policy.synthetic import FEATURES
+from policy.synthetic.agents import FEATURES
 
 
 @parametrize_with_checks([ARXRegressor(), ARXRegressor(action_column=0, interaction_columns=(1,)),

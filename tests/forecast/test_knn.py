@@ -14,8 +14,8 @@ from forecast import (
     sliding_windows,
 )
 from forecast import _knn_kernels as kern
-from markovtest._numba import njit
-from policy.synthetic import FEATURES
+from markovtest.jit import njit
+from policy.synthetic.agents import FEATURES
 
 
 @njit

@@ -61,7 +61,7 @@ def test_foreign_files_are_refused(tmp_path):
 
     path = tmp_path / "x.skops"
     sio.dump({"format": "tari-forecaster/1", "model": pd.Timestamp(0)}, path)
-    with pytest.raises(ValueError, match="holds pandas._libs.tslibs.timestamps.Timestamp, "
+    with pytest.raises(ValueError, match=r"holds pandas\.(_libs\.tslibs\.timestamps\.)?Timestamp, "
                        "which tari never writes"):
         load_model(path)
     sio.dump({"x": 1}, path)

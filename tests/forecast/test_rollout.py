@@ -14,7 +14,7 @@ from forecast import (
     rollout,
 )
 from markovtest import as_panel
-from policy.synthetic import FEATURES
+from policy.synthetic.agents import FEATURES
 
 
 def literal_rollout(forecaster, panel, plan, horizon, stop_below):

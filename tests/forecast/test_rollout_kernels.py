@@ -9,8 +9,8 @@ import pytest
 
 from forecast import ARXForecaster, GBMForecaster, KNNForecaster, rollout, sliding_windows
 from forecast._rollout_kernels import _pairwise_columns
-from markovtest._numba import njit
-from policy.synthetic import make_agents, simulate_agents
+from markovtest.jit import njit
+from policy.synthetic.agents import make_agents, simulate_agents
 
 pairwise_columns = njit(lambda *a: _pairwise_columns(*a))  # compiled, as the kernels run it
 

@@ -9,24 +9,24 @@ import pytest
 from numba.core import config
 from numba.core.dispatcher import Dispatcher
 
-from markovtest import _numba
-from markovtest._numba import cache_dir, njit
+from markovtest import jit as _numba
+from markovtest.jit import cache_dir, njit
 
 ROOT = Path(__file__).parents[2]
 KERNEL_FILES = sorted(p for pkg in ("markovtest", "forecast", "policy")
-                      for p in (ROOT / pkg).glob("_*_kernels.py"))
+                      for p in (ROOT / pkg).rglob("_*_kernels.py"))
 
 
 def test_every_kernel_module_is_found():
     assert {p.stem for p in KERNEL_FILES} >= {"_count_kernels", "_whittle_kernels"}
 
 
-@pytest.mark.parametrize("path", KERNEL_FILES, ids=lambda p: f"{p.parent.name}.{p.stem}")
+@pytest.mark.parametrize("path", KERNEL_FILES, ids=lambda p: ".".join(p.relative_to(ROOT).with_suffix("").parts))
 def test_kernels_cache_outside_the_package(path):
     text = path.read_text()
     assert "from numba import njit" not in text and "numba.njit" not in text, (
-        f"{path.name}: import njit from markovtest._numba (per-user cache), not from numba")
-    mod = importlib.import_module(f"{path.parent.name}.{path.stem}")
+        f"{path.name}: import njit from markovtest.jit (per-user cache), not from numba")
+    mod = importlib.import_module(".".join(path.relative_to(ROOT).with_suffix("").parts))
     kernels = [v for v in vars(mod).values() if isinstance(v, Dispatcher)]
     assert kernels
     package = os.path.dirname(os.path.abspath(mod.__file__))

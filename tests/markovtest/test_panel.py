@@ -4,7 +4,7 @@ import pytest
 
 from markovtest import Panel, as_panel
 from markovtest.datasets import load_heartsteps
-from markovtest.panel import read_table
+from markovtest.tables import read_table
 
 
 def frame(**cols):
@@ -159,7 +159,7 @@ def test_one_text_value_in_a_large_csv_is_an_error_not_a_warning(tmp_path):
     with pytest.raises(ValueError, match="state column 'secs' mixes numbers and text: found "
                                          "'abc'"):
         Panel.read(tmp_path / "big.csv", arm="id", time="week", state="secs")
-    from policy.stream import read_blocks
+    from markovtest.tables import read_blocks
     blocks = read_blocks(str(tmp_path / "big.csv"), ["id", "week", "secs"], 350_000)
     assert sum(len(b) for b in blocks) == n        # and the block reader does not warn
 

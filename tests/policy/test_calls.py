@@ -126,7 +126,7 @@ def test_top_calls_in_blocks_is_the_brute_force_pick_with_ties(budget):
     # many equal indices, blocks smaller and larger than the budget, skipped arms among them:
     # the pick is the brute-force order (index down, then the seed's permutation), whatever
     # the cut into blocks
-    from policy.calls import SCORE_COLUMNS, TopCalls
+    from policy.deploy.calls import SCORE_COLUMNS, TopCalls
 
     rng = np.random.default_rng(budget)
     n = 400

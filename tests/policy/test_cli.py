@@ -57,8 +57,8 @@ def test_errors_one_line_exit_2(args, message, capsys, tmp_path):
 def test_reproduce_report_roundtrip(tmp_path):
     import warnings
 
-    from policy.exceptions import NonIndexableWarning
-    from policy.reproduce import load_results, main_comparison, write_report
+    from policy.core.exceptions import NonIndexableWarning
+    from policy.synthetic.reproduce import load_results, main_comparison, write_report
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NonIndexableWarning)

@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 
 from forecast import ARXForecaster, StateScale, save_model
 from policy import Columns, fit_deployment, load_deployment, read_panel
-from policy.deployment import save_deployment
+from policy.deploy.deployment import save_deployment
 
 COLS = Columns("id", "week", "secs", "called")
 
@@ -77,7 +77,7 @@ def test_model_for_other_columns():
 def test_threshold_outside_scale_and_unknown_model():
     with pytest.raises(ValueError, match="outside the state scale"):
         fit_deployment(frame(), COLS, StateScale(0, 120), "arx", 3, threshold=200)
-    with pytest.raises(ValueError, match="unknown model"):
+    with pytest.raises(ValueError, match="unknown forecaster"):
         fit_deployment(frame(), COLS, StateScale(0, 120), "lstm", 3)
 
 

@@ -9,8 +9,8 @@ pytest.importorskip("dask.dataframe")
 
 from policy import rank_arms, select_calls, simulate  # noqa: E402
 from policy.cli import main  # noqa: E402
-from policy.deployment import load_deployment  # noqa: E402
-from policy.engine import score_arms_dask  # noqa: E402
+from policy.deploy.deployment import load_deployment  # noqa: E402
+from policy.deploy.engine import score_arms_dask  # noqa: E402
 
 from .test_cli_real_data import COLS, history_frame  # noqa: E402
 

@@ -6,8 +6,8 @@ import stat
 import pandas as pd
 import pytest
 
-from markovtest._files import atomic_write
 from markovtest.cli import main as markovtest_main
+from markovtest.files import atomic_write
 from policy.cli import main
 
 from .test_cli_real_data import COLS, history_frame

@@ -15,7 +15,7 @@ import pytest
 from forecast import ARXForecaster, StateScale
 from policy import Columns, Deployment, rank_arms
 from policy.cli import main
-from policy.deployment import read_panel, save_deployment
+from policy.deploy.deployment import read_panel, save_deployment
 
 from .test_cli_real_data import history_frame
 
@@ -56,7 +56,7 @@ def files(tmp_path_factory):
 
 def one_process(d):
     """The reference: the whole file in one panel, scored and ranked in memory."""
-    from policy.deployment import load_deployment
+    from policy.deploy.deployment import load_deployment
 
     model, dep = load_deployment(d / "m.skops")
     return rank_arms(model, dep.read(d / "all.csv"), 4, dep.unit_threshold(), 15, 2, 1)

@@ -12,8 +12,8 @@ from policy import (
     make_agents,
     simulate_agents,
 )
-from policy.replay import ReplayTrace, check_replayable, replay
-from policy.synthetic import FEATURES
+from policy.offline.replay import ReplayTrace, check_replayable, replay
+from policy.synthetic.agents import FEATURES
 
 from .oracles import replay_loop
 

@@ -5,7 +5,7 @@ import pandas as pd
 import pytest
 
 from policy import SimulationResults
-from policy.reproduce import GRID, _with_interval, grid_comparison
+from policy.synthetic.reproduce import GRID, _with_interval, grid_comparison
 
 
 def test_grid_tables_carry_the_absolute_difference():

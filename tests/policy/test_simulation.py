@@ -15,8 +15,8 @@ from policy import (
     make_policy,
     simulate,
 )
-from policy.simulation import _run_env
-from policy.synthetic import simulate_agents
+from policy.synthetic.agents import simulate_agents
+from policy.synthetic.simulation import _run_env
 
 
 class _Recorder(Policy):
@@ -248,12 +248,12 @@ def test_one_policy_factory():
     assert make_policy("Whittle", bins=5, whittle_history=2, features=FEATURES).history == 2
     with pytest.raises(ValueError, match="unknown policy 'best'; choose from tari, tari-oracle"):
         make_policy("best")
-    with pytest.raises(ValueError, match="unknown model 'lstm'"):
+    with pytest.raises(ValueError, match="unknown forecaster 'lstm'"):
         make_policy("tari", "lstm")
 
 
 def test_grid_cells_equal_separate_simulations():
-    from policy.simulation import simulate_grid
+    from policy.synthetic.simulation import simulate_grid
 
     f = ARXForecaster(history=3, features=FEATURES)
 

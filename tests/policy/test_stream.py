@@ -1,4 +1,4 @@
-"""tari rank block by block (policy.stream) against the whole file read into one panel."""
+"""tari rank block by block (policy.deploy.stream) against the whole file read into one panel."""
 
 import numpy as np
 import pandas as pd
@@ -7,8 +7,8 @@ import pytest
 from forecast import ARXForecaster, StateScale
 from policy import Columns, Deployment, rank_arms
 from policy.cli import main
-from policy.deployment import read_panel, save_deployment
-from policy.stream import _complete_arms, index_file, rank_file
+from policy.deploy.deployment import read_panel, save_deployment
+from policy.deploy.stream import _complete_arms, index_file, rank_file
 
 from .test_cli_real_data import history_frame
 
@@ -111,7 +111,9 @@ def test_csv_chunks_that_read_a_column_differently_are_read_as_the_whole_file(mo
     df.loc[df.id == "039", "id"] = "x39"  # ... and, in the last chunk only, text
     df.to_csv(tmp_path / "mixed.csv", index=False)
     ref = whole(model, pd.read_csv(tmp_path / "mixed.csv"))
-    assert ref.calls.arm.dtype == object  # the whole file reads every id as text
+    # the whole file reads every id as text (object on pandas 2, str on pandas 3)
+    assert pd.api.types.is_string_dtype(ref.calls.arm)
+    assert ref.calls.arm.map(type).eq(str).all()
     assert_same(rank_file(tmp_path / "mixed.csv", model, DEP, 5, 0.25, 12, random_state=3,
                           block_rows=50), ref)
 
@@ -134,7 +136,7 @@ def test_block_rows_must_be_positive(model, frame, tmp_path, bad, message):
 
 def test_a_part_off_the_files_time_grid_is_refused():
     from markovtest import Panel
-    from policy.stream import on_grid
+    from policy.deploy.stream import on_grid
 
     with pytest.raises(ValueError, match="'time' mixes numbers and text"):
         on_grid(Panel([[0.5]], times=np.array(["w1"], dtype=object)), np.arange(3))

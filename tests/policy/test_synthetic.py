@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from policy.synthetic import SyntheticConfig, make_agents, schedule_actions, simulate_agents
+from policy.synthetic.agents import SyntheticConfig, make_agents, schedule_actions, simulate_agents
 
 
 def test_parameters_follow_the_appendix():
@@ -55,7 +55,7 @@ def test_type_is_recoverable_from_the_default_feature():
 
 
 def test_panel_carries_the_feature_columns():
-    from policy.synthetic import FEATURES, feature_columns
+    from policy.synthetic.agents import FEATURES, feature_columns
 
     p = simulate_agents(make_agents(6, random_state=0), random_state=0)
     assert p.features.columns.tolist() == ["type", *FEATURES]
@@ -92,7 +92,7 @@ def test_dynamics_rules():
 
 def test_habit_duration_against_a_hand_computed_trace():
     """The appendix: once at 1 the state "stays there ... for a duration" d: d steps at 1."""
-    from policy.synthetic import SyntheticAgents
+    from policy.synthetic.agents import SyntheticAgents
 
     one = SyntheticAgents(types=np.array(["habit"]), start=np.array([0.9]),
                           drop=np.array([0.05]), gain=np.array([0.25]),

@@ -18,7 +18,7 @@ from policy import (
     tari_index,
     whittle_index,
 )
-from policy.synthetic import FEATURES
+from policy.synthetic.agents import FEATURES
 
 from .oracles import algorithm1
 

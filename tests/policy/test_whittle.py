@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from policy import whittle_index
-from policy.exceptions import NonIndexableWarning
+from policy.core.exceptions import NonIndexableWarning
 
 from .conftest import history_arm, random_arm
 
@@ -135,8 +135,8 @@ def test_bad_input(P, R, kw, match):
 
 @pytest.mark.parametrize("method", ["exact", "bisection"])
 def test_parallel_batch_equals_serial_and_small_work_stays_serial(method, monkeypatch):
-    from policy import _whittle_kernels as kern
-    from policy import whittle as wh
+    from policy.core import _whittle_kernels as kern
+    from policy.core import whittle as wh
 
     rng = np.random.default_rng(11)
     P = np.stack([random_arm(rng, 3)[0] for _ in range(12)])

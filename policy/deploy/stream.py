@@ -6,7 +6,7 @@ and keeps what the ranking needs of the whole population: the sorted arm identif
 which each arm's rows end, and the time grid with its latest observed time (so that
 ``--max-age`` and a step-index model judge every arm against the whole file). The second
 reads all the model's columns block by block, scores every arm whose rows are complete and
-feeds :class:`policy.calls.TopCalls`, which keeps the best ``budget`` arms and the skipped
+feeds :class:`policy.deploy.calls.TopCalls`, which keeps the best ``budget`` arms and the skipped
 ones.
 
 An arm's rows may lie anywhere in the file: the rows of an arm that continues in a later
@@ -33,107 +33,18 @@ import pandas as pd
 
 from forecast import NextStateForecaster
 from markovtest import Panel
-from markovtest.panel import _duplicate_message, _time_grid
+from markovtest.parse import duplicate_message, time_grid
+from markovtest.tables import is_parquet, read_blocks, read_columns
+from policy.deploy.calls import CallList, TopCalls, resolve_budget, score_arms
+from policy.deploy.deployment import Deployment
 
-from .calls import CallList, TopCalls, resolve_budget, score_arms
-from .deployment import Deployment
-
-__all__ = ["FileIndex", "index_file", "on_grid", "rank_file", "read_blocks", "time_grid"]
+__all__ = ["FileIndex", "index_file", "on_grid", "rank_file", "population_grid"]
 
 #: Rows per block when ``tari rank`` reads a file.
 BLOCK_ROWS = 500_000
 
 
-def _is_parquet(path: str) -> bool:
-    return os.path.isdir(path) or path.lower().endswith((".parquet", ".pq"))
-
-
-def _cannot_read(path: str, exc: BaseException) -> ValueError:
-    if isinstance(exc, UnicodeDecodeError):
-        return ValueError(f"file {path!r} is not UTF-8 text: {exc.reason}")
-    if isinstance(exc, pd.errors.EmptyDataError):
-        return ValueError(f"file {path!r} is empty")
-    msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    return ValueError(f"cannot read {path!r} as a table: {msg}")
-
-
-_READ_ERRORS = (UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError, OSError,
-                ValueError, ImportError)
-
-
-def _columns_of(path: str) -> list[str]:
-    """The file's column names, read without its rows."""
-    try:
-        if _is_parquet(path):
-            import pyarrow.dataset as ds
-
-            names = ds.dataset(path, format="parquet").schema.names
-            return [c for c in names if not c.startswith("__index_level_")]
-        head = pd.read_csv(path, nrows=0)
-    except _READ_ERRORS as exc:
-        raise _cannot_read(path, exc) from None
-    if head.shape[1] == 1 and head.columns[0].count(";") + head.columns[0].count("\t") > 0:
-        raise ValueError(
-            f"file {path!r} has a single column {head.columns[0]!r}: is it comma-separated?")
-    return [str(c) for c in head.columns]
-
-
-def read_blocks(source: str | os.PathLike[str], columns: list[str], block_rows: int,
-                dtype: dict[str, Any] | None = None) -> Iterator[pd.DataFrame]:
-    """The rows of a CSV file, a Parquet file or a directory of Parquet files, in blocks.
-
-    Parameters
-    ----------
-    source : str or path-like
-    columns : list of str
-        Columns to read (checked to exist first).
-    block_rows : int
-        At most this many rows per block: CSV chunks, Parquet batches (within and across
-        files, in the order of the files' names).
-    dtype : dict, optional
-        CSV column types, so that every chunk reads a column alike.
-
-    Yields
-    ------
-    pandas.DataFrame
-        Each block with a default index.
-
-    Raises
-    ------
-    ValueError
-        If the file does not exist, cannot be read, or is empty.
-
-    Examples
-    --------
-    >>> import os, tempfile
-    >>> import pandas as pd
-    >>> from policy.stream import read_blocks
-    >>> path = os.path.join(tempfile.mkdtemp(), "x.csv")
-    >>> pd.DataFrame({"a": range(5), "b": range(5)}).to_csv(path, index=False)
-    >>> [len(b) for b in read_blocks(path, ["a"], 2)]
-    [2, 2, 1]
-    """
-    path = os.fspath(source)
-    if not os.path.exists(path):
-        raise ValueError(f"file {path!r} does not exist")
-    try:
-        if _is_parquet(path):
-            import pyarrow.dataset as ds
-            import pyarrow.parquet as pq
-
-            for name in sorted(ds.dataset(path, format="parquet").files):
-                for batch in pq.ParquetFile(name).iter_batches(batch_size=block_rows,
-                                                               columns=columns):
-                    yield batch.to_pandas()
-        else:
-            with pd.read_csv(path, usecols=columns, chunksize=block_rows, dtype=dtype,
-                             low_memory=False) as it:   # one dtype a column: no DtypeWarning
-                yield from it
-    except _READ_ERRORS as exc:
-        raise _cannot_read(path, exc) from None
-
-
-def time_grid(distinct: Any, observed: Any, time: str) -> tuple[np.ndarray, int]:
+def population_grid(distinct: Any, observed: Any, time: str) -> tuple[np.ndarray, int]:
     """The time grid of a whole population, and the position of its latest observed time.
 
     The grid follows :meth:`markovtest.Panel.from_frame`'s rule (every integer between
@@ -159,8 +70,8 @@ def time_grid(distinct: Any, observed: Any, time: str) -> tuple[np.ndarray, int]
 
     Examples
     --------
-    >>> from policy.stream import time_grid
-    >>> times, latest = time_grid([3, 7, 4], [3, 4], "week")
+    >>> from policy.deploy.stream import population_grid
+    >>> times, latest = population_grid([3, 7, 4], [3, 4], "week")
     >>> times.tolist(), latest
     ([3, 4, 5, 6, 7], 1)
     """
@@ -185,7 +96,7 @@ def on_grid(panel: Panel, times: np.ndarray) -> Panel:
     panel : markovtest.Panel
         Arms read from a block or partition of the file (their own grid).
     times : numpy.ndarray
-        The whole file's grid (:func:`policy.stream.time_grid`).
+        The whole file's grid (:func:`policy.deploy.stream.population_grid`).
 
     Returns
     -------
@@ -202,7 +113,7 @@ def on_grid(panel: Panel, times: np.ndarray) -> Panel:
     --------
     >>> import numpy as np
     >>> from markovtest import Panel
-    >>> from policy.stream import on_grid
+    >>> from policy.deploy.stream import on_grid
     >>> p = Panel([[0.5, 0.4]], times=[3, 4])
     >>> on_grid(p, np.arange(2, 6)).states.tolist()
     [[nan, 0.5, 0.4, nan]]
@@ -249,7 +160,7 @@ class FileIndex:
 
     Examples
     --------
-    See :func:`policy.stream.index_file`.
+    See :func:`policy.deploy.stream.index_file`.
     """
 
     arms: pd.Index
@@ -272,7 +183,7 @@ def _common_dtype(kinds: set[Any]) -> Any:
 
 def index_file(source: str | os.PathLike[str], deployment: Deployment,
                block_rows: int = BLOCK_ROWS) -> FileIndex:
-    """The first pass of :func:`policy.stream.rank_file`: arms, their last blocks and the time grid.
+    """The first pass of :func:`rank_file`: arms, their last blocks and the time grid.
 
     Parameters
     ----------
@@ -299,7 +210,7 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
     >>> import pandas as pd
     >>> from forecast import StateScale
     >>> from policy import Columns, Deployment
-    >>> from policy.stream import index_file
+    >>> from policy.deploy.stream import index_file
     >>> path = os.path.join(tempfile.mkdtemp(), "now.csv")
     >>> pd.DataFrame({"id": [2, 1, 2, 1], "week": [0, 0, 1, 1], "secs": [9, 8, 7, None],
     ...               "called": 0}).to_csv(path, index=False)
@@ -312,7 +223,7 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
     if not os.path.exists(path):
         raise ValueError(f"file {path!r} does not exist")
     c = deployment.columns
-    deployment.check_columns(_columns_of(path))
+    deployment.check_columns(read_columns(path))
     dtype: dict[str, Any] = {}
     for _ in range(2):  # a second pass only if CSV chunks read the arm or time differently
         arms, blocks, times, observed = [], [], [], []
@@ -333,7 +244,7 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
             observed.append(pd.Series(pd.unique(df.loc[df[c.state].notna(), c.time])))
             n_rows += len(df)
         common = {col: t for col, k in kinds.items() if (t := _common_dtype(k)) is not None}
-        if not common or _is_parquet(path):
+        if not common or is_parquet(path):
             break
         dtype = common
     if n_rows == 0:
@@ -341,7 +252,7 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
     codes, uniq_arms = pd.factorize(pd.concat(arms, ignore_index=True), sort=True)
     last_block = np.zeros(len(uniq_arms), dtype=np.int64)
     np.maximum.at(last_block, codes, np.concatenate(blocks))
-    grid, latest = time_grid(pd.concat(times), pd.concat(observed), c.time)
+    grid, latest = population_grid(pd.concat(times), pd.concat(observed), c.time)
     return FileIndex(pd.Index(uniq_arms), last_block, grid, latest, dtype, n_rows)
 
 
@@ -349,7 +260,7 @@ def _check_times(df: pd.DataFrame, arm: str, time: str, start: int) -> None:
     """The time column of a block, checked by the panel's own rule; the bad row is named by
     its row in the whole file (the block starts at row ``start``)."""
     try:
-        _time_grid(df[time], time, None, df[arm])
+        time_grid(df[time], time, None, df[arm])
     except ValueError as exc:
         msg = re.sub(r"\brow (\d+) \(arm", lambda m: f"row {int(m.group(1)) + start} (arm",
                      str(exc), count=1)
@@ -364,7 +275,7 @@ def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:
         i = int(np.flatnonzero(dup)[np.argmin(rows[dup])])
         a, t = (df[col].to_numpy()[i] for col in (arm, time))
         same = np.sort(rows[(df[arm] == a).to_numpy() & (df[time] == t).to_numpy()])
-        raise ValueError(_duplicate_message(arm, time, a, t, same))
+        raise ValueError(duplicate_message(arm, time, a, t, same))
 
 
 def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
@@ -414,7 +325,7 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
     >>> import os, tempfile
     >>> from forecast import ARXForecaster, StateScale
     >>> from policy import Columns, Deployment, make_agents, simulate_agents
-    >>> from policy.stream import rank_file
+    >>> from policy.deploy.stream import rank_file
     >>> f = ARXForecaster(history=3).fit(simulate_agents(make_agents(50, random_state=0),
     ...                                                  random_state=0))
     >>> now = simulate_agents(make_agents(20, random_state=1), n_steps=6, random_state=1)

@@ -10,8 +10,7 @@ import numpy as np
 from forecast import History, NextStateForecaster, rollout
 from forecast.windows import feature_matrix
 from markovtest import Panel
-
-from .policies import Policy
+from policy.core.policies import Policy
 
 __all__ = ["ReplayTrace", "check_replayable", "record_end", "replay"]
 
@@ -60,7 +59,7 @@ def check_replayable(truth: Panel, start: int, gaps: Gaps) -> np.ndarray:
     Examples
     --------
     >>> from markovtest import as_panel
-    >>> from policy.replay import check_replayable
+    >>> from policy.offline.replay import check_replayable
     >>> p = as_panel([[0.9, 0.8, 0.7], [0.9, None, 0.7]], actions=[[0, 0, 0], [0, 0, 0]])
     >>> check_replayable(p, 1, "exclude").tolist(), check_replayable(p, 1, "model").tolist()
     ([0], [0, 1])
@@ -155,7 +154,7 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
     >>> from markovtest import as_panel
     >>> from forecast import ARXForecaster
     >>> from policy import ControlPolicy
-    >>> from policy.replay import replay
+    >>> from policy.offline.replay import replay
     >>> rec = as_panel([[0.9, 0.8, 0.7, 0.6], [0.9, 0.9, 0.9, 0.9]],
     ...                actions=[[0, 0, 0, 0], [0, 1, 0, 0]])
     >>> cf = ARXForecaster(history=1).fit(rec)

@@ -12,17 +12,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from forecast import NextStateForecaster, StateScale, split_arms
+from forecast import FORECASTERS, NextStateForecaster, StateScale, make_forecaster, split_arms
 from markovtest import Panel
-from markovtest._files import atomic_write
+from markovtest.files import atomic_write
+from policy.core.budget import resolve_budget
+from policy.core.policies import Policy, check_seed, make_policy
+from policy.core.report import markdown_table
+from policy.offline.replay import Gaps, ReplayTrace, check_replayable, replay
 
-from .calls import resolve_budget
-from .deployment import MODELS, make_forecaster
-from .policies import Policy, check_seed, make_policy
-from .replay import Gaps, ReplayTrace, check_replayable, replay
-
-__all__ = ["CriticalRule", "EvaluationResults", "METRICS", "METRIC_UNITS", "evaluate",
-           "markdown_table"]
+__all__ = ["CriticalRule", "EvaluationResults", "METRICS", "METRIC_UNITS", "evaluate"]
 
 #: Rows of the metric table, in the paper's order (appendix, "real data" tables).
 METRICS = (
@@ -316,7 +314,7 @@ class EvaluationResults:
               n_boot: int = 1000) -> str:
         """Write the report, metrics, curves and plot to ``out_dir``; return the report.
 
-        Every file is written complete or not at all (``markovtest._files.atomic_write``);
+        Every file is written complete or not at all (``markovtest.files.atomic_write``);
         ``out_dir`` is created if needed.
 
         Parameters
@@ -400,29 +398,6 @@ class EvaluationResults:
         return text
 
 
-def markdown_table(df: pd.DataFrame, decimals: int = 1) -> str:
-    """A DataFrame as a GitHub Markdown table (numbers to ``decimals``, blanks for NaN).
-
-    Examples
-    --------
-    >>> import pandas as pd
-    >>> from policy.evaluation import markdown_table
-    >>> print(markdown_table(pd.DataFrame({"mean": [44.25, None]}, index=["Whittle", "x"])))
-    |  | mean |
-    |---|---|
-    | Whittle | 44.2 |
-    | x |  |
-    """
-    def cell(v: Any) -> str:
-        if isinstance(v, float | np.floating):
-            return "" if pd.isna(v) else f"{v:.{decimals}f}"
-        return str(v)
-
-    head = "| " + str(df.index.name or "") + " | " + " | ".join(map(str, df.columns)) + " |"
-    rule = "|" + "---|" * (len(df.columns) + 1)
-    body = ["| " + str(i) + " | " + " | ".join(cell(v) for v in row) + " |"
-            for i, row in zip(df.index, df.itertuples(index=False), strict=True)]
-    return "\n".join([head, rule, *body])
 
 
 def _replay_run(pol: Policy, r: int, test: Panel, counterfactual: NextStateForecaster,
@@ -462,7 +437,7 @@ def evaluate(
        The policies (TARI's forecaster, Whittle's transitions) learn from the training
        arms; a *separate* counterfactual forecaster of the same kind learns from all arms.
     2. Each policy schedules ``budget`` actions a step on the test arms from step
-       ``start - 1``, replayed by :func:`policy.replay.replay` (Method 1 or 2); ``runs``
+       ``start - 1``, replayed by :func:`policy.offline.replay.replay` (Method 1 or 2); ``runs``
        replays differ in tie-breaking (and the random policy).
     3. :class:`EvaluationResults` gives the paper's metrics, drops prevented and critical
        arms reached. Control always runs (drops are counted against it).
@@ -534,8 +509,8 @@ def evaluate(
         raise ValueError("tari-oracle needs the true simulator; it runs only in simulate")
     if "control" not in names:
         names.append("control")
-    if model not in MODELS:
-        raise ValueError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
+    if model not in FORECASTERS:
+        raise ValueError(f"unknown forecaster {model!r}; choose from {', '.join(FORECASTERS)}")
     if not 0 < test_fraction < 1:
         raise ValueError(f"test_fraction must be in (0, 1); got {test_fraction!r}")
     random_state = check_seed(random_state)

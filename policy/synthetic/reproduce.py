@@ -9,12 +9,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from markovtest._files import write_file
-
-from .evaluation import markdown_table
-from .policies import MyopicPolicy, Policy, make_policy
-from .simulation import SimulationResults, simulate, simulate_grid, synthetic_forecaster
-from .synthetic import FEATURES, SyntheticConfig, feature_columns
+from markovtest.files import write_file
+from policy.core.policies import MyopicPolicy, Policy, make_policy
+from policy.core.report import markdown_table
+from policy.synthetic.agents import FEATURES, SyntheticConfig, feature_columns
+from policy.synthetic.simulation import (
+    SimulationResults,
+    simulate,
+    simulate_grid,
+    synthetic_forecaster,
+)
 
 __all__ = ["GRID", "PAPER", "PAPER_FORECASTS", "PAPER_GRID", "PROTOCOL", "SENSITIVITY",
            "effect_error", "forecast_protocol", "forecaster_models", "forecaster_table",
@@ -68,12 +72,12 @@ def policies(features: tuple[str, ...] = FEATURES, horizon: int = 52,
     """TARI, the baselines and the Whittle variants of the appendix, by display name.
 
     Every policy comes from :func:`policy.make_policy`; ``forecaster`` is TARI's and
-    myopic's (a name for :func:`policy.simulation.synthetic_forecaster`, or a forecaster),
+    myopic's (a name for :func:`policy.synthetic.simulation.synthetic_forecaster`, or a forecaster),
     ``oracle`` adds ``TARI-oracle``.
 
     Examples
     --------
-    >>> from policy.reproduce import policies
+    >>> from policy.synthetic.reproduce import policies
     >>> list(policies())[:3]
     ['TARI', 'TARI-oracle', 'Whittle']
     """
@@ -110,7 +114,7 @@ def main_comparison(runs: int = 10, random_state: int = 0, n_arms: int = 90, bud
 
     Examples
     --------
-    >>> from policy.reproduce import main_comparison
+    >>> from policy.synthetic.reproduce import main_comparison
     >>> res = main_comparison(runs=1, n_arms=12, budget=2, horizon=4, n_train=120)
     >>> sorted(res.engagement)[:3]
     ['TARI', 'TARI-oracle', 'Whittle']
@@ -140,7 +144,7 @@ def reproduction(runs: int = 10, random_state: int = 0, progress: bool = False, 
 
     Examples
     --------
-    >>> from policy.reproduce import reproduction
+    >>> from policy.synthetic.reproduce import reproduction
     >>> main, grid = reproduction(runs=1, grid=False, main_cell=(12, 2), horizon=4,
     ...                           n_train=60)
     >>> main.settings["n_arms"], grid
@@ -175,7 +179,7 @@ def grid_comparison(runs: int = 10, random_state: int = 0, progress: bool = Fals
 
     Examples
     --------
-    >>> from policy.reproduce import GRID, grid_comparison
+    >>> from policy.synthetic.reproduce import GRID, grid_comparison
     >>> GRID["arms"][:1]
     [(30, 3)]
     """
@@ -231,7 +235,7 @@ def sensitivity(runs: int = 10, random_state: int = 0, n_arms: int = 90, budget:
 
     Examples
     --------
-    >>> from policy.reproduce import sensitivity
+    >>> from policy.synthetic.reproduce import sensitivity
     >>> tab = sensitivity(runs=2, n_arms=12, budget=2, horizon=4, n_train=60,
     ...                   readings={"defaults": {}, "pad": {"warmup": "pad"}})
     >>> tab.index.tolist(), "TARI vs Whittle" in tab.columns
@@ -295,14 +299,13 @@ def forecast_protocol(config: SyntheticConfig | None = None) -> dict[str, Any]:
 
     Examples
     --------
-    >>> from policy.reproduce import forecast_protocol
+    >>> from policy.synthetic.reproduce import forecast_protocol
     >>> data = forecast_protocol()
     >>> data["train"].n_arms, data["val"].n_arms, data["test"].n_arms
     (3200, 800, 1000)
     """
     from forecast import split_arms
-
-    from .synthetic import make_agents, simulate_agents
+    from policy.synthetic.agents import make_agents, simulate_agents
 
     seeds, n = PROTOCOL["seeds"], PROTOCOL["n_agents"]
     n_train = int(PROTOCOL["train_share"] * n)
@@ -329,7 +332,7 @@ def effect_error(forecaster: Any, agents: Any, panel: Any, t: int = 20,
     --------
     >>> from forecast import ARXForecaster
     >>> from policy import make_agents, simulate_agents
-    >>> from policy.reproduce import effect_error
+    >>> from policy.synthetic.reproduce import effect_error
     >>> agents = make_agents(30, random_state=0)
     >>> panel = simulate_agents(agents, random_state=4)
     >>> f = ARXForecaster(history=3).fit(panel)
@@ -337,8 +340,7 @@ def effect_error(forecaster: Any, agents: Any, panel: Any, t: int = 20,
     True
     """
     from forecast import rollout
-
-    from .synthetic import simulate_agents
+    from policy.synthetic.agents import simulate_agents
 
     n = len(agents)
     paths = {}
@@ -372,7 +374,7 @@ def forecaster_table(models: dict[str, Any] | None = None, runs: int = 3,
     Examples
     --------
     >>> from forecast import ARXForecaster
-    >>> from policy.reproduce import forecaster_table
+    >>> from policy.synthetic.reproduce import forecaster_table
     >>> tab = forecaster_table({"ARX": ARXForecaster()}, simulate_calls=False)
     >>> tab.columns.tolist()[:4]
     ['val MAE@1', 'val MAE@end', 'test MAE@1', 'test MAE@end']
@@ -411,7 +413,7 @@ def forecaster_models(features: tuple[str, ...] = FEATURES) -> dict[str, Any]:
 
     Examples
     --------
-    >>> from policy.reproduce import forecaster_models
+    >>> from policy.synthetic.reproduce import forecaster_models
     >>> list(forecaster_models())[:2]
     ['ARX (level, interactions)', 'GBM (change, 31 leaves)']
     """
@@ -435,7 +437,7 @@ def load_results(folder: Path) -> SimulationResults:
     >>> from pathlib import Path
     >>> import numpy as np
     >>> from policy import SimulationResults
-    >>> from policy.reproduce import load_results, write_report
+    >>> from policy.synthetic.reproduce import load_results, write_report
     >>> folder = Path(tempfile.mkdtemp())
     >>> res = SimulationResults({"TARI": np.array([[0.5, 0.4]]),
     ...                          "control": np.array([[0.25, 0.2]])},
@@ -466,7 +468,7 @@ def write_grid(tables: dict[str, pd.DataFrame], out: Path) -> str:
     >>> import tempfile
     >>> from pathlib import Path
     >>> import pandas as pd
-    >>> from policy.reproduce import write_grid
+    >>> from policy.synthetic.reproduce import write_grid
     >>> t = pd.DataFrame({"mean": [40.0]}, index=pd.Index(["N=90, k=1"], name="setting"))
     >>> print(write_grid({"budget": t}, Path(tempfile.mkdtemp())).splitlines()[-1])
     | N=90, k=1 | 40.0 |
@@ -487,7 +489,7 @@ def write_sensitivity(table: pd.DataFrame, out: Path) -> str:
     >>> import tempfile
     >>> from pathlib import Path
     >>> import pandas as pd
-    >>> from policy.reproduce import write_sensitivity
+    >>> from policy.synthetic.reproduce import write_sensitivity
     >>> t = pd.DataFrame({"TARI (%)": [40.0]}, index=pd.Index(["defaults"], name="reading"))
     >>> print(write_sensitivity(t, Path(tempfile.mkdtemp())).splitlines()[-1])
     | defaults | 40.0 |

@@ -122,7 +122,7 @@ class SyntheticConfig:
 
         Examples
         --------
-        >>> from policy.synthetic import SyntheticConfig
+        >>> from policy.synthetic.agents import SyntheticConfig
         >>> SyntheticConfig.test().habit_drop
         0.1
         """
@@ -203,7 +203,7 @@ class SyntheticAgents:
         Examples
         --------
         >>> import numpy as np
-        >>> from policy.synthetic import make_agents
+        >>> from policy.synthetic.agents import make_agents
         >>> agents = make_agents(3, random_state=0)
         >>> s = agents.start.copy()
         >>> nxt, left = agents.step(s, np.array([1, 1, 0]), np.zeros(3, int),
@@ -268,7 +268,7 @@ def make_agents(n_agents: int, config: SyntheticConfig | None = None,
 
     Examples
     --------
-    >>> from policy.synthetic import make_agents
+    >>> from policy.synthetic.agents import make_agents
     >>> make_agents(6, random_state=0).types.tolist()
     ['habit', 'motivation', 'random', 'habit', 'motivation', 'random']
     """
@@ -307,7 +307,7 @@ def feature_columns(config: SyntheticConfig | None = None) -> tuple[str, ...]:
 
     Examples
     --------
-    >>> from policy.synthetic import SyntheticConfig, feature_columns
+    >>> from policy.synthetic.agents import SyntheticConfig, feature_columns
     >>> feature_columns(), feature_columns(SyntheticConfig(feature="index"))
     (('feature_habit', 'feature_motivation', 'feature_random'), ('feature',))
     """
@@ -357,7 +357,7 @@ def simulate_agents(agents: SyntheticAgents, n_steps: int = 52, actions: np.ndar
 
     Examples
     --------
-    >>> from policy.synthetic import make_agents, simulate_agents
+    >>> from policy.synthetic.agents import make_agents, simulate_agents
     >>> p = simulate_agents(make_agents(30, random_state=1), random_state=2)
     >>> p.states.shape, p.features.columns.tolist()
     ((30, 52), ['type', 'feature_habit', 'feature_motivation', 'feature_random'])

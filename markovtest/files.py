@@ -26,7 +26,7 @@ def check_output(*paths: str | os.PathLike[str]) -> None:
 
     Examples
     --------
-    >>> from markovtest._files import check_output
+    >>> from markovtest.files import check_output
     >>> check_output("nodir/m.skops")
     Traceback (most recent call last):
     ...
@@ -67,7 +67,7 @@ def atomic_write(*paths: str | os.PathLike[str]) -> Iterator[list[Path]]:
     Examples
     --------
     >>> import os, tempfile
-    >>> from markovtest._files import atomic_write
+    >>> from markovtest.files import atomic_write
     >>> folder = tempfile.mkdtemp()
     >>> with atomic_write(os.path.join(folder, "a.txt")) as (tmp,):
     ...     _ = tmp.write_text("done\\n")
@@ -113,7 +113,7 @@ def write_file(path: str | os.PathLike[str], write: Callable[[Path], object]) ->
     Examples
     --------
     >>> import os, stat, tempfile
-    >>> from markovtest._files import write_file
+    >>> from markovtest.files import write_file
     >>> out = write_file(os.path.join(tempfile.mkdtemp(), "b.csv"),
     ...                  lambda tmp: tmp.write_text("x\\n1\\n"))
     >>> out.read_text().split()

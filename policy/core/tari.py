@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
@@ -11,6 +10,7 @@ from sklearn.utils.validation import check_is_fitted
 from forecast import History, NextStateForecaster, history_from_panel, rollout
 from forecast.rollout import check_horizon
 from markovtest import Panel
+from policy.core.budget import check_budget
 
 __all__ = ["TARIIndex", "select_top", "tari_index"]
 
@@ -127,7 +127,7 @@ def select_top(index: np.ndarray, budget: int, rng: np.random.Generator,
     Examples
     --------
     >>> import numpy as np
-    >>> from policy.tari import select_top
+    >>> from policy.core.tari import select_top
     >>> select_top(np.array([1.0, 3.0, 2.0, 3.0]), 2, np.random.default_rng(0)).tolist()
     [1, 3]
     """
@@ -142,13 +142,3 @@ def select_top(index: np.ndarray, budget: int, rng: np.random.Generator,
         ranked = ranked[np.asarray(eligible)[ranked]]
     return ranked[:budget]
 
-
-def check_budget(budget: Any, n_arms: int) -> int:
-    """The budget must be an integer in [0, n_arms]."""
-    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)):
-        raise ValueError(f"budget must be an integer number of arms; got {budget!r}")
-    if budget < 0:
-        raise ValueError(f"budget must be >= 0; got {budget}")
-    if budget > n_arms:
-        raise ValueError(f"budget ({budget}) is larger than the population ({n_arms} arms)")
-    return int(budget)

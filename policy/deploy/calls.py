@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,13 +12,13 @@ import pandas as pd
 from sklearn.utils.validation import check_is_fitted
 
 from forecast import NextStateForecaster
-from forecast.rollout import History, _window_rows
+from forecast.rollout import History, window_rows
 from forecast.windows import feature_matrix
 from markovtest import Panel
-from markovtest._files import atomic_write
-
-from .policies import acted_within
-from .tari import check_budget, tari_index
+from markovtest.files import atomic_write
+from policy.core.budget import resolve_budget
+from policy.core.policies import acted_within
+from policy.core.tari import tari_index
 
 __all__ = ["CallList", "TopCalls", "rank_arms", "resolve_budget", "score_arms", "select_calls"]
 
@@ -82,53 +81,6 @@ def skipped_path(calls: Path) -> Path:
     return calls.with_name(stem + "_skipped.csv")
 
 
-def resolve_budget(budget: Any, n_arms: int) -> int:
-    """A number of calls from an integer ``K`` or a fraction of the arms in (0, 1).
-
-    A fraction is rounded to the nearest whole call (the paper's 2 % of 2,290 is 46).
-
-    Parameters
-    ----------
-    budget : int, float or str
-        ``K >= 1`` calls, or a fraction strictly between 0 and 1.
-    n_arms : int
-        Arms in the population.
-
-    Returns
-    -------
-    int
-
-    Raises
-    ------
-    ValueError
-        If the budget is not a number, is 0 or negative, is a fraction that rounds to no
-        call, or is larger than the population.
-
-    Examples
-    --------
-    >>> from policy import resolve_budget
-    >>> resolve_budget("0.02", 2290), resolve_budget(9, 90)
-    (46, 9)
-    """
-    text = str(budget).strip()
-    try:
-        value = float(text)
-    except ValueError:
-        raise ValueError(f"budget must be a number of calls or a fraction in (0, 1); got "
-                         f"{budget!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"budget must be at least 1 call or a fraction in (0, 1); got "
-                         f"{budget!r}")
-    if value < 1:
-        k = math.floor(value * n_arms + 0.5)
-        if k == 0:
-            raise ValueError(f"budget {budget!r} of {n_arms} arms rounds to 0 calls; give a "
-                             "number of calls (for instance 1) or a larger fraction")
-        return k
-    if value != int(value):
-        raise ValueError(f"budget must be a whole number of calls or a fraction in (0, 1); "
-                         f"got {budget!r}")
-    return check_budget(int(value), n_arms)
 
 
 def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25,
@@ -161,7 +113,7 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
         whole population. Default: the latest in ``panel``. A part of the population
         (a block of a file, a Dask partition) must be put on the population's time grid
         and given the population's ``latest``, so that its arms are judged stale, and its
-        step index counted, as in one piece (:func:`policy.stream.on_grid`).
+        step index counted, as in one piece (:func:`policy.deploy.stream.on_grid`).
 
     Returns
     -------
@@ -184,7 +136,7 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
     3    3  fewer than 3 consecutive observed states endin...
     """
     check_is_fitted(model, "layout_")
-    states, actions, last, reason, arms = _window_rows(model, panel)
+    states, actions, last, reason, arms = window_rows(model, panel)
     reason = reason.copy()
     if max_age is not None:
         if latest is None:
@@ -283,7 +235,7 @@ class TopCalls:
     Examples
     --------
     >>> import numpy as np, pandas as pd
-    >>> from policy.calls import TopCalls
+    >>> from policy.deploy.calls import TopCalls
     >>> top = TopCalls(3, 1, random_state=0)
     >>> block = pd.DataFrame({"arm": ["a", "b"], "time": [5, 5], "state": [0.5, 0.6],
     ...                       "tari_index": [2.0, 1.0], "steps_if_called": [4, 3],

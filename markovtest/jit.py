@@ -45,7 +45,7 @@ def cache_dir() -> str:
     Examples
     --------
     >>> import os
-    >>> from markovtest._numba import cache_dir
+    >>> from markovtest.jit import cache_dir
     >>> cache_dir() == os.environ.get("NUMBA_CACHE_DIR") or cache_dir().endswith("numba")
     True
     """
@@ -87,7 +87,7 @@ def njit(func: Callable[..., Any] | None = None, **options: Any) -> Any:
 
     Examples
     --------
-    >>> from markovtest._numba import cache_dir
+    >>> from markovtest.jit import cache_dir
     >>> from markovtest._count_kernels import window_cells   # made by ``@jit``
     >>> window_cells._cache.cache_path.startswith(cache_dir())
     True
@@ -132,7 +132,7 @@ def inner(func: Callable[..., Any]) -> Any:
     Examples
     --------
     >>> import numpy as np
-    >>> from markovtest._numba import inner, njit
+    >>> from markovtest.jit import inner, njit
     >>> @inner
     ... def twice(x):
     ...     return 2 * x

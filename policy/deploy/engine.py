@@ -17,10 +17,10 @@ import numpy as np
 import pandas as pd
 
 from forecast import NextStateForecaster
-
-from .calls import SCORE_COLUMNS, score_arms
-from .deployment import Deployment
-from .stream import on_grid, time_grid
+from markovtest.tables import read_dask
+from policy.deploy.calls import SCORE_COLUMNS, score_arms
+from policy.deploy.deployment import Deployment
+from policy.deploy.stream import on_grid, population_grid
 
 __all__ = ["dask_client", "score_arms_dask"]
 
@@ -57,7 +57,7 @@ def dask_client(scheduler: str | None = None, n_workers: int | None = None) -> I
 
     Examples
     --------
-    >>> from policy.engine import dask_client
+    >>> from policy.deploy.engine import dask_client
     >>> with dask_client(n_workers=1) as client:                   # doctest: +SKIP
     ...     client.submit(sum, [1, 2]).result()
     3
@@ -146,20 +146,8 @@ def score_arms_dask(source: str | os.PathLike[str], model: NextStateForecaster,
     See the user guide, "Scaling out with Dask".
     """
     _require_dask()
-    import dask.dataframe as dd
 
-    path = os.fspath(source)
-    if not os.path.exists(path):
-        raise ValueError(f"file {path!r} does not exist")
-    try:
-        if os.path.isdir(path) or path.lower().endswith((".parquet", ".pq")):
-            ddf = dd.read_parquet(path)
-        else:
-            ddf = dd.read_csv(path, blocksize="64MB", assume_missing=False)
-    except Exception as exc:  # dask raises pyarrow, OS and parser errors
-        raise ValueError(f"cannot read {path!r} as a table: "
-                         f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") \
-            from None
+    ddf = read_dask(source)
     deployment.check_columns(ddf.columns)
     c = deployment.columns
     ddf = ddf[c.names()]
@@ -168,7 +156,7 @@ def score_arms_dask(source: str | os.PathLike[str], model: NextStateForecaster,
         sync=True)
     if len(distinct) == 0:
         raise ValueError("the data are empty: no rows")
-    times, latest = time_grid(distinct, observed, c.time)
+    times, latest = population_grid(distinct, observed, c.time)
     ddf = ddf.shuffle(on=c.arm)
     [model_f] = client.scatter([model], broadcast=True)
     parts = ddf.map_partitions(_score_partition, model_f, deployment, threshold, horizon,

@@ -11,12 +11,11 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from forecast import NextStateForecaster
+from forecast import NextStateForecaster, make_forecaster
 from markovtest import Panel
-
-from .policies import Policy, check_seed, make_policy
-from .synthetic import SyntheticConfig, feature_columns, make_agents, simulate_agents
-from .tari import check_budget
+from policy.core.budget import check_budget
+from policy.core.policies import Policy, check_seed, make_policy
+from policy.synthetic.agents import SyntheticConfig, feature_columns, make_agents, simulate_agents
 
 __all__ = ["IMPROVEMENT_METRICS", "WARMUPS", "SimulationResults", "simulate", "simulate_grid",
            "synthetic_forecaster"]
@@ -318,26 +317,18 @@ def synthetic_forecaster(model: str = "gbm", features: tuple[str, ...] = ()) -> 
 
     Examples
     --------
-    >>> from policy.simulation import synthetic_forecaster
+    >>> from policy.synthetic.simulation import synthetic_forecaster
     >>> synthetic_forecaster("knn").target
     'change'
     """
-    from forecast import ARXForecaster, GBMForecaster, KNNForecaster
-
-    feats = tuple(features)
-    table = {
-        "gbm": lambda: GBMForecaster(features=feats, **GBM_SETTINGS),
-        "knn": lambda: KNNForecaster(features=feats, **KNN_SETTINGS),
-        "arx": lambda: ARXForecaster(features=feats),
-    }
-    if model not in table:
-        raise ValueError(f"unknown forecaster {model!r}; choose from {', '.join(table)}")
-    return table[model]()
+    return make_forecaster(model, features=tuple(features), **SYNTHETIC_SETTINGS.get(model, {}))
 
 
-#: The synthetic experiment's GBM and kNN settings (chosen on the validation arms).
-GBM_SETTINGS: dict[str, Any] = {"target": "change", "max_leaf_nodes": 127}
-KNN_SETTINGS: dict[str, Any] = {"target": "change"}
+#: The synthetic experiment's settings of each forecaster kind (chosen on the validation arms).
+SYNTHETIC_SETTINGS: dict[str, dict[str, Any]] = {
+    "gbm": {"target": "change", "max_leaf_nodes": 127},
+    "knn": {"target": "change"},
+}
 
 
 def _run_env(policy: Policy, agents: Any, warmup: str, pad: int, horizon: int, budget: int,
@@ -478,7 +469,7 @@ def simulate(
         The history before the first decision (see above).
     forecaster : {"gbm", "knn", "arx"} or NextStateForecaster, default="gbm"
         TARI's and myopic's forecaster when policies are given by name
-        (:func:`~policy.simulation.synthetic_forecaster`).
+        (:func:`~policy.synthetic.simulation.synthetic_forecaster`).
 
     Returns
     -------
@@ -583,7 +574,7 @@ def simulate_grid(policies: dict[str, Policy], cells: Sequence[Cell], runs: int 
     Examples
     --------
     >>> from policy import make_policy
-    >>> from policy.simulation import simulate_grid
+    >>> from policy.synthetic.simulation import simulate_grid
     >>> pols = {"random": make_policy("random"), "control": make_policy("control")}
     >>> out = simulate_grid(pols, [(12, 2, None), (24, 3, ("control",))], runs=2,
     ...                     horizon=4, n_train=30)

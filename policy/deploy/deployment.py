@@ -9,41 +9,18 @@ from typing import Any
 import numpy as np
 
 from forecast import (
-    ARXForecaster,
-    GBMForecaster,
-    KNNForecaster,
     NextStateForecaster,
     StateScale,
     load_model,
+    make_forecaster,
     save_model,
 )
 from markovtest import Panel
-from markovtest.panel import read_table
+from markovtest.tables import read_table
 
 __all__ = ["Columns", "Deployment", "fit_deployment", "load_deployment", "read_panel"]
 
 #: Forecasters by the names the command line uses.
-MODELS: dict[str, type[NextStateForecaster]] = {
-    "arx": ARXForecaster, "gbm": GBMForecaster, "knn": KNNForecaster,
-}
-
-
-def make_forecaster(model: str, history: int, features: tuple[str, ...] = (),
-                    random_state: int = 0) -> NextStateForecaster:
-    """An unfitted forecaster by its command-line name (``arx``, ``gbm`` or ``knn``).
-
-    Examples
-    --------
-    >>> from policy.deployment import make_forecaster
-    >>> make_forecaster("knn", 8)
-    KNNForecaster(history=8)
-    """
-    if model not in MODELS:
-        raise ValueError(f"unknown model {model!r}; choose from {', '.join(MODELS)}")
-    kwargs: dict[str, Any] = {"history": history, "features": tuple(features)}
-    if model == "gbm":
-        kwargs["random_state"] = random_state
-    return MODELS[model](**kwargs)
 
 
 @dataclass(frozen=True)
@@ -291,7 +268,7 @@ def save_deployment(forecaster: NextStateForecaster, deployment: Deployment,
 
 
 def load_deployment(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, Deployment]:
-    """Read a model file written by ``tari fit`` (or :func:`policy.deployment.save_deployment`).
+    """Read a model file written by ``tari fit`` (or :func:`save_deployment`).
 
     Raises
     ------
@@ -305,7 +282,7 @@ def load_deployment(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, 
     >>> import pandas as pd
     >>> from forecast import StateScale
     >>> from policy import Columns, fit_deployment, load_deployment
-    >>> from policy.deployment import save_deployment
+    >>> from policy.deploy.deployment import save_deployment
     >>> df = pd.DataFrame({"id": [1] * 4, "week": range(4), "secs": [120, 90, 60, 30],
     ...                    "called": [0, 1, 0, 0]})
     >>> f, dep = fit_deployment(df, Columns("id", "week", "secs", "called"),

@@ -8,8 +8,8 @@ from typing import Literal
 
 import numpy as np
 
-from . import _whittle_kernels as kern
-from .exceptions import NonIndexableWarning
+from policy.core import _whittle_kernels as kern
+from policy.core.exceptions import NonIndexableWarning
 
 __all__ = ["WhittleResults", "whittle_index"]
 

@@ -9,12 +9,12 @@ import numpy as np
 from sklearn.cluster import KMeans
 from sklearn.preprocessing import StandardScaler
 
-from forecast import NextStateForecaster, history_from_panel
+from forecast import NextStateForecaster, history_from_panel, make_forecaster
 from markovtest import Panel, discretize, transition_counts
-
-from .exceptions import NonIndexableWarning
-from .tari import check_budget, select_top, tari_index
-from .whittle import whittle_index
+from policy.core.budget import check_budget
+from policy.core.exceptions import NonIndexableWarning
+from policy.core.tari import select_top, tari_index
+from policy.core.whittle import whittle_index
 
 __all__ = [
     "ControlPolicy",
@@ -71,7 +71,7 @@ def acted_within(actions: np.ndarray, last: np.ndarray, cooldown: int) -> np.nda
     Examples
     --------
     >>> import numpy as np
-    >>> from policy.policies import acted_within
+    >>> from policy.core.policies import acted_within
     >>> acted_within(np.array([[1, 0, 0], [0, 0, 1]]), np.array([2, 2]), 2).tolist()
     [True, False]
     """
@@ -296,7 +296,7 @@ class WhittlePolicy(Policy):
     5. Whittle indices per cluster by :func:`policy.whittle_index` (exact); each step the
        arms with the largest index of their current state are acted on, ties at random.
        Non-indexable clusters are reported by a
-       :class:`~policy.exceptions.NonIndexableWarning` at ``fit`` and in ``nonindexable_``;
+       :class:`~policy.core.exceptions.NonIndexableWarning` at ``fit`` and in ``nonindexable_``;
        their arms are ranked by the sweep's values.
 
     Parameters
@@ -442,7 +442,7 @@ class TARIOraclePolicy(Policy):
     --------
     >>> import numpy as np
     >>> from policy import make_agents
-    >>> from policy.policies import TARIOraclePolicy
+    >>> from policy.core.policies import TARIOraclePolicy
     >>> agents = make_agents(3, random_state=0)
     >>> pol = TARIOraclePolicy(horizon=20)
     >>> pol.bind(agents, np.zeros(3, dtype=int))
@@ -467,7 +467,7 @@ class TARIOraclePolicy(Policy):
 
     def index(self, states: np.ndarray) -> Any:
         """The true TARI index (u, v as in :func:`policy.tari_index`) from current states."""
-        from .tari import TARIIndex
+        from policy.core.tari import TARIIndex
 
         if not hasattr(self, "agents_"):
             raise ValueError("TARI-oracle needs the true simulator: run it with "
@@ -510,7 +510,7 @@ def check_seed(value: Any, name: str = "random_state") -> int:
 
     Examples
     --------
-    >>> from policy.policies import check_seed
+    >>> from policy.core.policies import check_seed
     >>> check_seed(3)
     3
     """
@@ -530,7 +530,7 @@ def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
     Parameters
     ----------
     name : str
-        One of ``policy.policies.POLICY_NAMES`` (case-insensitive).
+        One of ``policy.core.policies.POLICY_NAMES`` (case-insensitive).
     forecaster : {"arx", "gbm", "knn"} or NextStateForecaster, default="knn"
         TARI's and myopic's forecaster: a model name (built with ``history``, ``features``
         and ``random_state``) or an unfitted forecaster (cloned, so policies never share one).
@@ -572,8 +572,6 @@ def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
 
     def model() -> NextStateForecaster:
         if isinstance(forecaster, str):
-            from .deployment import make_forecaster
-
             return make_forecaster(forecaster, history, feats, random_state)
         return clone(forecaster)
 

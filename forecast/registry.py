@@ -1,0 +1,67 @@
+"""The forecaster kinds by name: the one place a name becomes a forecaster.
+
+Every command, policy and experiment that takes a forecaster by name (``tari fit
+--forecaster``, :func:`policy.make_policy`, the synthetic experiment) builds it here.
+A new kind is its class plus one entry in :data:`FORECASTERS`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
+
+__all__ = ["FORECASTERS", "make_forecaster"]
+
+#: The forecaster classes by their command-line name.
+FORECASTERS: dict[str, type[NextStateForecaster]] = {
+    "arx": ARXForecaster, "gbm": GBMForecaster, "knn": KNNForecaster,
+}
+
+
+def make_forecaster(kind: str, history: int = 7, features: tuple[str, ...] = (),
+                    random_state: int = 0, **params: Any) -> NextStateForecaster:
+    """An unfitted forecaster of a kind given by name.
+
+    Parameters
+    ----------
+    kind : {"arx", "gbm", "knn"}
+        A key of :data:`FORECASTERS`.
+    history : int, default=7
+        Past states in a window.
+    features : tuple of str, default=()
+        Static feature columns.
+    random_state : int, default=0
+        The seed, for the kinds that draw random numbers (``gbm``); the others take none.
+    **params
+        Any other parameter of the kind's class (``target="change"``, ``max_leaf_nodes``).
+
+    Returns
+    -------
+    NextStateForecaster
+
+    Raises
+    ------
+    ValueError
+        If the kind is unknown.
+    TypeError
+        If a parameter is not one of the kind's.
+
+    Examples
+    --------
+    >>> from forecast import make_forecaster
+    >>> make_forecaster("knn", 8)
+    KNNForecaster(history=8)
+    >>> make_forecaster("gbm", 7, target="level", max_leaf_nodes=127)
+    GBMForecaster(max_leaf_nodes=127, target='level')
+    """
+    if kind not in FORECASTERS:
+        raise ValueError(f"unknown forecaster {kind!r}; choose from {', '.join(FORECASTERS)}")
+    cls = FORECASTERS[kind]
+    kwargs: dict[str, Any] = {"history": history, "features": tuple(features), **params}
+    if "random_state" in cls().get_params():
+        kwargs["random_state"] = random_state
+    unknown = sorted(set(kwargs) - set(cls().get_params()))
+    if unknown:
+        raise TypeError(f"{cls.__name__} has no parameter {', '.join(unknown)}")
+    return cls(**kwargs)

@@ -1,0 +1,199 @@
+"""Reading a long table's columns: actions, states, the time grid, and their errors.
+
+The rules every reader of a long-format table applies (:meth:`markovtest.Panel.from_frame`,
+``tari rank`` block by block, the Dask engine), in one place, with one wording of errors.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from ._typing import StateType
+
+__all__ = ["ADVICE", "MAX_INTEGER_SYMBOLS", "duplicate_message", "parse_actions",
+           "parse_states", "show", "time_grid"]
+
+_TRUE = {"1", "true", "t", "yes"}
+_FALSE = {"0", "false", "f", "no"}
+#: Whole-number states with more distinct values than this are refused as symbols: they are
+#: counts or measurements (seconds, steps) to discretise, not the alphabet of a chain.
+MAX_INTEGER_SYMBOLS = 20
+#: Advice in messages, by key; the command-line tools replace it with their own flags
+#: (see :func:`markovtest.cli.command_message`).
+ADVICE = {
+    "categorical": "pass state_type='categorical' to treat every value as a label",
+    "discretize": "discretise them first with markovtest.discretize (threshold, bins or "
+                  "quantiles)",
+    "time_step": "give time_step (a pandas frequency such as '1D', '7D', 'W-MON' or 'MS') to "
+                 "state the step between consecutive times",
+}
+
+
+def is_missing(values: np.ndarray) -> np.ndarray:
+    return np.asarray(pd.isna(values), dtype=bool)
+
+
+def show(value: Any) -> Any:
+    """A numpy scalar as its Python value, for messages."""
+    if isinstance(value, np.datetime64):
+        return pd.Timestamp(value)
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def duplicate_message(arm: str, time: str, a: Any, t: Any, rows: np.ndarray) -> str:
+    """The error of repeated (arm, time) rows: the pair, how often, and its first rows."""
+    shown = ", ".join(map(str, rows[:3])) + (", ..." if len(rows) > 3 else "")
+    return (f"duplicate (arm, time) rows: {arm}={show(a)!r}, {time}={show(t)!r} appears "
+            f"{len(rows)} times (rows {shown})")
+
+
+def where_first(arms: np.ndarray, steps: np.ndarray, mask: np.ndarray) -> str:
+    i, j = np.argwhere(mask)[0]
+    return f"arm {show(arms[i])!r}, time {show(steps[j])!r}"
+
+
+def parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarray:
+    """Map bool / 0-1 numbers / 'True'-'False' text to int8 with -1 for missing."""
+    values = np.asarray(values, dtype=object) if values.dtype.kind in "OUS" else np.asarray(values)
+    missing = is_missing(values)
+    out = np.full(values.shape, -1, dtype=np.int8)
+    if values.dtype.kind == "b":
+        out[:] = values.astype(np.int8)
+        return out
+    if values.dtype.kind in "iuf":
+        bad = ~missing & ~np.isin(values, (0, 1))
+        if bad.any():
+            first = show(values[bad].flat[0])
+            where = f" ({locate(bad)})" if locate else ""
+            raise ValueError(
+                f"{name} must be 0 or 1 (or True/False); found {first!r}{where}"
+            )
+        out[~missing] = values[~missing].astype(np.int8)
+        return out
+    flat = values.ravel()
+    res = out.ravel()
+    for idx in np.flatnonzero(~missing.ravel()):
+        v = flat[idx]
+        key = str(v).strip().lower()
+        if isinstance(v, (bool, np.bool_)):
+            res[idx] = int(v)
+        elif isinstance(v, (int, float, np.integer, np.floating)) and v in (0, 1):
+            res[idx] = int(v)
+        elif key in _TRUE:
+            res[idx] = 1
+        elif key in _FALSE:
+            res[idx] = 0
+        else:
+            bad = np.zeros(values.shape, dtype=bool)
+            bad.ravel()[idx] = True
+            where = f" ({locate(bad)})" if locate else ""
+            raise ValueError(f"{name} must be 0 or 1 (or True/False); found {v!r}{where}")
+    return res.reshape(values.shape)
+
+
+def parse_states(
+    values: np.ndarray, name: str, state_type: StateType
+) -> tuple[np.ndarray, tuple[Any, ...] | None]:
+    """Return float states (NaN missing) and, for categorical input, the labels."""
+    if state_type not in ("auto", "numeric", "categorical"):
+        raise ValueError(
+            f"state_type must be 'auto', 'numeric' or 'categorical'; got {state_type!r}"
+        )
+    values = np.asarray(values)
+    missing = is_missing(values)
+    if values.dtype.kind == "b":
+        values = values.astype(float)
+    if state_type != "categorical" and values.dtype.kind in "iuf":
+        out = values.astype(float)
+        if np.isinf(out).any():
+            raise ValueError(f"{name} contains infinite values")
+        return out, None
+    obj = values.astype(object)
+    present = obj[~missing]
+    if state_type != "categorical":
+        parsed = pd.to_numeric(pd.Series(present, dtype=object), errors="coerce").to_numpy(float)
+        ok = ~np.isnan(parsed)
+        if ok.all():
+            out = np.full(values.shape, np.nan)
+            out[~missing] = parsed
+            return out, None
+        if state_type == "numeric" or ok.any():
+            bad = present[~ok][0]
+            kind = "must be numeric" if state_type == "numeric" else "mixes numbers and text"
+            raise ValueError(
+                f"{name} {kind}: found {bad!r}; {ADVICE['categorical']}"
+            )
+    try:
+        labels = tuple(sorted(set(present.tolist())))
+    except TypeError:
+        labels = tuple(sorted(set(present.tolist()), key=str))
+    lookup = {lab: i for i, lab in enumerate(labels)}
+    out = np.full(values.shape, np.nan)
+    out[~missing] = [lookup[v] for v in present]
+    return out, labels
+
+
+def time_grid(tcol: pd.Series, name: str, time_step: Any,
+               arms: pd.Series) -> tuple[np.ndarray, np.ndarray]:
+    """Step codes of every row and the time grid: integers, or dates with a stated step.
+
+    Integer times span every integer from the smallest to the largest (a skipped week is a
+    missing step); dates span every ``time_step`` from the earliest. Anything else (text,
+    fractional numbers, booleans, dates off the grid) is an error naming the first bad row.
+    """
+    def bad(mask: Any, what: str) -> ValueError:
+        row = int(np.flatnonzero(np.asarray(mask))[0])
+        return ValueError(f"time column {name!r} must hold {what}; row {row} (arm "
+                          f"{show(arms.iloc[row])!r}) has {show(tcol.iloc[row])!r}")
+
+    if pd.api.types.is_bool_dtype(tcol):
+        raise bad(np.ones(len(tcol), dtype=bool), "integers or dates")
+    if pd.api.types.is_datetime64_any_dtype(tcol):
+        dates = pd.DatetimeIndex(tcol)
+    elif pd.api.types.is_numeric_dtype(tcol):
+        dates = None
+    else:
+        text = tcol.astype(object)
+        numbers = pd.to_numeric(text, errors="coerce")
+        is_bool = text.map(lambda v: isinstance(v, (bool, np.bool_))).to_numpy(bool)
+        ok = numbers.notna().to_numpy() & ~is_bool
+        if ok.all():
+            tcol, dates = numbers, None
+        elif ok.any():
+            raise bad(~ok, "integers (or dates) only")
+        else:
+            parsed = pd.to_datetime(text, errors="coerce", format="ISO8601")
+            if parsed.isna().all():
+                raise bad(parsed.isna(), "integers or dates")
+            if parsed.isna().any():
+                raise bad(parsed.isna(), "dates only (ISO format, e.g. 2024-01-31)")
+            dates = pd.DatetimeIndex(parsed)
+    if dates is None:
+        if time_step is not None:
+            raise ValueError(f"time_step is for dates; time column {name!r} holds integers "
+                             "(each integer is one step)")
+        tv = tcol.to_numpy(dtype=float)
+        frac = ~np.isfinite(tv) | (tv != np.round(tv))
+        if frac.any():
+            raise bad(frac, "whole numbers (integer steps)")
+        lo, hi = int(tv.min()), int(tv.max())
+        return (tv - lo).astype(np.int64), np.arange(lo, hi + 1)
+    if time_step is None:
+        raise ValueError(f"time column {name!r} holds dates; {ADVICE['time_step']}")
+    try:
+        offset = pd.tseries.frequencies.to_offset(time_step)
+    except (ValueError, TypeError):
+        raise ValueError(f"time_step {time_step!r} is not a pandas frequency (e.g. '1D', "
+                         "'7D', 'W-MON', 'MS')") from None
+    lo, hi = dates.min(), dates.max()
+    grid = pd.date_range(lo, hi, freq=offset)
+    if len(grid) == 0 or grid[0] != lo:
+        raise ValueError(f"time column {name!r}: the first time {str(lo)!r} is not on the "
+                         f"{time_step!r} grid (e.g. an anchored weekly step on another day)")
+    codes = grid.get_indexer(dates)
+    if (codes < 0).any():
+        raise bad(codes < 0, f"dates every {time_step!r} from {str(lo)!r}")
+    return codes.astype(np.int64), np.asarray(grid)
