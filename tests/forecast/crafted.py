@@ -3,7 +3,7 @@
 Each case starts from a fitted shipped forecaster and changes what it holds; the file is
 written with skops directly, in save_model's own document (format, versions, metadata,
 model), as anyone can. Shared by tests/forecast/test_persistence.py (load_model) and
-tests/policy/test_model_trust.py (tari rank).
+tests/policy/deploy/test_model_trust.py (tari rank).
 """
 
 import builtins

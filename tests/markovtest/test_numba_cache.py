@@ -21,12 +21,16 @@ def test_every_kernel_module_is_found():
     assert {p.stem for p in KERNEL_FILES} >= {"_count_kernels", "_whittle_kernels"}
 
 
-@pytest.mark.parametrize("path", KERNEL_FILES, ids=lambda p: ".".join(p.relative_to(ROOT).with_suffix("").parts))
+def _dotted(path):
+    return ".".join(path.relative_to(ROOT).with_suffix("").parts)
+
+
+@pytest.mark.parametrize("path", KERNEL_FILES, ids=_dotted)
 def test_kernels_cache_outside_the_package(path):
     text = path.read_text()
     assert "from numba import njit" not in text and "numba.njit" not in text, (
         f"{path.name}: import njit from markovtest.jit (per-user cache), not from numba")
-    mod = importlib.import_module(".".join(path.relative_to(ROOT).with_suffix("").parts))
+    mod = importlib.import_module(_dotted(path))
     kernels = [v for v in vars(mod).values() if isinstance(v, Dispatcher)]
     assert kernels
     package = os.path.dirname(os.path.abspath(mod.__file__))

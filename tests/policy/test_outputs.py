@@ -10,7 +10,7 @@ from markovtest.cli import main as markovtest_main
 from markovtest.files import atomic_write
 from policy.cli import main
 
-from .test_cli_real_data import COLS, history_frame
+from .programme import COLS, history_frame
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ from policy.cli import main  # noqa: E402
 from policy.deploy.deployment import load_deployment  # noqa: E402
 from policy.deploy.engine import score_arms_dask  # noqa: E402
 
-from .test_cli_real_data import COLS, history_frame  # noqa: E402
+from ..programme import COLS, history_frame  # noqa: E402
 
 
 @pytest.fixture(scope="module")

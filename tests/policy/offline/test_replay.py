@@ -15,7 +15,7 @@ from policy import (
 from policy.offline.replay import ReplayTrace, check_replayable, replay
 from policy.synthetic.agents import FEATURES
 
-from .oracles import replay_loop
+from ..oracles import replay_loop
 
 
 class Scheduled(Policy):

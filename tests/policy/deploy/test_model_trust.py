@@ -8,8 +8,8 @@ from forecast import StateScale
 from policy import Columns, fit_deployment
 from policy.cli import main
 
-from ..forecast.crafted import CASES, craft
-from .test_cli_real_data import history_frame
+from ...forecast.crafted import CASES, craft
+from ..programme import history_frame
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +51,7 @@ def test_tari_fit_files_hold_only_trusted_types(model, capsys, tmp_path):
     from forecast import persistence
     from policy import load_deployment
 
-    from .test_cli_real_data import COLS
+    from ..programme import COLS
 
     df = history_frame(n_arms=20, n_steps=10)
     df["age"] = df["id"].str[1:].astype(int) % 7

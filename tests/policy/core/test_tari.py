@@ -20,7 +20,7 @@ from policy import (
 )
 from policy.synthetic.agents import FEATURES
 
-from .oracles import algorithm1
+from ..oracles import algorithm1
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ from forecast import ARXForecaster, GBMForecaster
 from markovtest import Panel, as_panel
 from policy import make_agents, rank_arms, resolve_budget, score_arms, select_calls, simulate_agents
 
-from .oracles import algorithm1
+from ..oracles import algorithm1
 
 
 @pytest.fixture(scope="module")

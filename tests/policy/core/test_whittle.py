@@ -6,7 +6,7 @@ import pytest
 from policy import whittle_index
 from policy.core.exceptions import NonIndexableWarning
 
-from .conftest import history_arm, random_arm
+from .arms import history_arm, random_arm
 
 
 def oracle(mb, P, R, discount):

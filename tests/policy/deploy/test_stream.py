@@ -10,7 +10,7 @@ from policy.cli import main
 from policy.deploy.deployment import read_panel, save_deployment
 from policy.deploy.stream import _complete_arms, index_file, rank_file
 
-from .test_cli_real_data import history_frame
+from ..programme import history_frame
 
 COLS = Columns("id", "week", "secs", "called")
 DEP = Deployment(COLS, StateScale(0, 120), 30.0)

@@ -17,7 +17,7 @@ from policy import Columns, Deployment, rank_arms
 from policy.cli import main
 from policy.deploy.deployment import read_panel, save_deployment
 
-from .test_cli_real_data import history_frame
+from ..programme import history_frame
 
 COLS = Columns("id", "week", "secs", "called")
 SCALE = StateScale(0, 120)
