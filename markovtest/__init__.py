@@ -14,8 +14,9 @@ from .discretize import discretize
 from .exceptions import SparseTableWarning
 from .heldout import heldout_loglik
 from .homogeneity import HomogeneityResults, homogeneity_test
-from .order import MarkovTestResults, OrderSelectionResults, markov_test, select_order
+from .order import MarkovTestResults, markov_test
 from .panel import Panel, as_panel
+from .selection import OrderSelectionResults, select_order
 
 try:
     __version__ = version("tari")

@@ -20,9 +20,11 @@ from .exceptions import SparseTableWarning
 from .files import check_output, write_file
 from .heldout import CV_RULES
 from .homogeneity import homogeneity_test
-from .order import LEVEL_RULES, METHODS, OrderSelectionResults, format_table, select_order
+from .nested import LEVEL_RULES, METHODS
 from .panel import Panel
 from .parse import ADVICE
+from .report import format_table
+from .selection import OrderSelectionResults, select_order
 
 __all__ = ["OneLineParser", "at_least", "build_parser", "command_message", "main"]
 

@@ -14,7 +14,7 @@ from . import _count_kernels as kern
 from ._typing import ActionContext
 from .counts import _MODES, Encoded, check_order, check_start, context_width, count, encode
 from .exceptions import SparseTableWarning
-from .order import COCHRAN_MIN, COCHRAN_SHARE
+from .nested import COCHRAN_MIN, COCHRAN_SHARE
 from .panel import as_panel
 from .parse import show
 
@@ -318,7 +318,7 @@ def homogeneity_test(
         for b in range(n_boot):
             boot[b] = _statistics(rng.permutation(arm_group)[target_arm], cells, enc.k)[pick]
     else:
-        from .order import _fitted_blocks
+        from .nested import _fitted_blocks
 
         pooled = count(enc, order, start)
         ctx, cum, offsets = _fitted_blocks(pooled)

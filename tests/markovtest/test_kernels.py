@@ -5,7 +5,7 @@ import pytest
 
 from markovtest import _count_kernels as kern
 from markovtest import transition_counts
-from markovtest.order import _fitted_blocks
+from markovtest.nested import _fitted_blocks
 
 from . import brute
 

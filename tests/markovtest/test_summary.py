@@ -8,7 +8,7 @@ import pytest
 
 from markovtest import discretize, select_order
 from markovtest.datasets import load_heartsteps
-from markovtest.order import format_table
+from markovtest.report import format_table
 
 matplotlib.use("Agg")
 
