@@ -100,7 +100,7 @@ def main() -> None:
     for model in a.models.split(","):
         mfile = pop / f"{model}.skops"
         subprocess.run([*tari, "fit", str(pop / "history.parquet"), *COLUMNS, "--threshold",
-                        "30", "--model", model, "--history", "8", "--output", str(mfile)],
+                        "30", "--forecaster", model, "--history", "8", "--output", str(mfile)],
                        check=True, capture_output=True)
         outs = {}
         for engine in engines:

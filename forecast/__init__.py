@@ -5,7 +5,7 @@ from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateF
 from .persistence import load_model, save_model
 from .registry import FORECASTERS, make_forecaster
 from .regressors import ARXRegressor, KNNRegressor
-from .rollout import History, RolloutResults, history_from_panel, history_status, rollout
+from .rollout import RolloutResults, StartWindows, rollout, start_windows, window_status
 from .scale import StateScale
 from .windows import WindowLayout, Windows, sliding_windows, split_arms
 
@@ -14,7 +14,7 @@ __all__ = [
     "FORECASTERS",
     "ARXRegressor",
     "GBMForecaster",
-    "History",
+    "StartWindows",
     "KNNForecaster",
     "KNNRegressor",
     "NextStateForecaster",
@@ -23,8 +23,8 @@ __all__ = [
     "WalkForwardResults",
     "WindowLayout",
     "Windows",
-    "history_from_panel",
-    "history_status",
+    "start_windows",
+    "window_status",
     "load_model",
     "make_forecaster",
     "rollout",

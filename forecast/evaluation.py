@@ -11,7 +11,7 @@ from sklearn.utils.validation import check_is_fitted
 from markovtest import Panel
 
 from .forecasters import NextStateForecaster
-from .rollout import History, rollout
+from .rollout import StartWindows, rollout
 from .windows import check_unit_states, feature_matrix, require_actions, sliding_windows
 
 __all__ = ["WalkForwardResults", "walk_forward"]
@@ -184,7 +184,7 @@ def walk_forward(forecaster: NextStateForecaster, panel: Panel) -> WalkForwardRe
                 f"{panel.where(rows[r], cols[r, j])}: no action after the start of the "
                 "recursion; fill the missing actions (say what they mean) first"
             )
-        hist = History(s[rows[:, None], lags], acts[rows[:, None], lags[:, 1:]].astype(float),
+        hist = StartWindows(s[rows[:, None], lags], acts[rows[:, None], lags[:, 1:]].astype(float),
                        None if feats is None else feats[rows], t0, panel.arms[rows])
         res = rollout(forecaster, hist, plan.astype(float), horizon=int(length.max()))
         r, j = np.nonzero(inside)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
 
 __all__ = ["FORECASTERS", "make_forecaster"]
@@ -20,7 +22,8 @@ FORECASTERS: dict[str, type[NextStateForecaster]] = {
 
 
 def make_forecaster(kind: str, history: int = 7, features: tuple[str, ...] = (),
-                    random_state: int = 0, **params: Any) -> NextStateForecaster:
+                    random_state: int | np.random.Generator = 0,
+                    **params: Any) -> NextStateForecaster:
     """An unfitted forecaster of a kind given by name.
 
     Parameters
@@ -31,8 +34,9 @@ def make_forecaster(kind: str, history: int = 7, features: tuple[str, ...] = (),
         Past states in a window.
     features : tuple of str, default=()
         Static feature columns.
-    random_state : int, default=0
-        The seed, for the kinds that draw random numbers (``gbm``); the others take none.
+    random_state : int or numpy.random.Generator, default=0
+        The seed, for the kinds that draw random numbers (``gbm``; a Generator gives the
+        seed by drawing it); the others take none.
     **params
         Any other parameter of the kind's class (``target="change"``, ``max_leaf_nodes``).
 
@@ -60,7 +64,9 @@ def make_forecaster(kind: str, history: int = 7, features: tuple[str, ...] = (),
     cls = FORECASTERS[kind]
     kwargs: dict[str, Any] = {"history": history, "features": tuple(features), **params}
     if "random_state" in cls().get_params():
-        kwargs["random_state"] = random_state
+        kwargs["random_state"] = (int(random_state.integers(2**31 - 1))
+                                  if isinstance(random_state, np.random.Generator)
+                                  else random_state)
     unknown = sorted(set(kwargs) - set(cls().get_params()))
     if unknown:
         raise TypeError(f"{cls.__name__} has no parameter {', '.join(unknown)}")

@@ -26,11 +26,11 @@ from .forecasters import GBMForecaster, NextStateForecaster
 from .regressors import PARALLEL_MIN_WORK, ARXRegressor, KNNRegressor
 from .windows import check_unit_states, feature_matrix, require_actions
 
-__all__ = ["History", "RolloutResults", "history_from_panel", "history_status", "rollout"]
+__all__ = ["StartWindows", "RolloutResults", "start_windows", "window_status", "rollout"]
 
 
 @dataclass(frozen=True)
-class History:
+class StartWindows:
     """The windows every arm's forecast starts from (all blocks most recent first).
 
     Attributes
@@ -48,8 +48,8 @@ class History:
     Examples
     --------
     >>> import numpy as np
-    >>> from forecast import History
-    >>> h = History(np.array([[0.5, 0.6]]), np.array([[0.0]]), None, np.array([1]),
+    >>> from forecast import StartWindows
+    >>> h = StartWindows(np.array([[0.5, 0.6]]), np.array([[0.0]]), None, np.array([1]),
     ...             np.array(["a"]))
     >>> h.states.shape
     (1, 2)
@@ -88,7 +88,7 @@ def window_rows(forecaster: NextStateForecaster, panel: Panel
     return states, actions, last, reason, panel.arms
 
 
-def history_status(forecaster: NextStateForecaster, panel: Panel) -> np.ndarray:
+def window_status(forecaster: NextStateForecaster, panel: Panel) -> np.ndarray:
     """Why each arm's history cannot start a forecast ("" where it can).
 
     Parameters
@@ -107,16 +107,16 @@ def history_status(forecaster: NextStateForecaster, panel: Panel) -> np.ndarray:
     --------
     >>> from markovtest import as_panel
     >>> from forecast import ARXForecaster
-    >>> from forecast.rollout import history_status
+    >>> from forecast.rollout import window_status
     >>> f = ARXForecaster(history=2).fit(as_panel([[0.9, 0.8, 0.7, 0.6]] * 3,
     ...                                           actions=[[0, 1, 0, 0]] * 3))
-    >>> history_status(f, as_panel([[0.7, 0.6], [0.5, None]], actions=[[0, 0], [0, 0]])).tolist()
+    >>> window_status(f, as_panel([[0.7, 0.6], [0.5, None]], actions=[[0, 0], [0, 0]])).tolist()
     ['', 'fewer than 2 consecutive observed states ending at the last one']
     """
     return window_rows(forecaster, panel)[3]
 
 
-def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History:
+def start_windows(forecaster: NextStateForecaster, panel: Panel) -> StartWindows:
     """Each arm's last ``history`` observed states and actions, ending at its last observed state.
 
     Parameters
@@ -128,7 +128,7 @@ def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History
 
     Returns
     -------
-    History
+    StartWindows
 
     Raises
     ------
@@ -137,16 +137,16 @@ def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History
 
     See Also
     --------
-    forecast.rollout.history_status : Which arms are usable, and why the others are not.
+    forecast.rollout.window_status : Which arms are usable, and why the others are not.
 
     Examples
     --------
     >>> from markovtest import as_panel
-    >>> from forecast import ARXForecaster, history_from_panel
+    >>> from forecast import ARXForecaster, start_windows
     >>> p = as_panel([[0.9, 0.8, 0.7], [0.6, 0.5, None]], actions=[[0, 1, 0], [1, 0, 0]])
     >>> f = ARXForecaster(history=2).fit(as_panel([[0.9, 0.8, 0.7, 0.6]] * 3,
     ...                                           actions=[[0, 1, 0, 0]] * 3))
-    >>> h = history_from_panel(f, p)
+    >>> h = start_windows(f, p)
     >>> h.states.tolist(), h.actions.tolist(), h.step.tolist()
     ([[0.7, 0.8], [0.5, 0.6]], [[1.0], [1.0]], [2, 1])
     """
@@ -160,7 +160,7 @@ def history_from_panel(forecaster: NextStateForecaster, panel: Panel) -> History
             f"last observation (e.g. arm {', '.join(map(repr, arms[bad][:3].tolist()))}); the "
             "history is too short"
         )
-    return History(states, actions, feature_matrix(panel, forecaster.layout_), last, arms)
+    return StartWindows(states, actions, feature_matrix(panel, forecaster.layout_), last, arms)
 
 
 @dataclass(frozen=True)
@@ -215,7 +215,7 @@ def _plan(plan: Any, n_arms: int, horizon: int) -> np.ndarray:
 
 def rollout(
     forecaster: NextStateForecaster,
-    history: Panel | History,
+    history: Panel | StartWindows,
     plan: Any = "never",
     horizon: int = 52,
     stop_below: float | None = None,
@@ -233,7 +233,7 @@ def rollout(
     ----------
     forecaster : NextStateForecaster
         A fitted forecaster.
-    history : markovtest.Panel or History
+    history : markovtest.Panel or StartWindows
         Trajectories up to now (each arm starts from its last observed state), or windows.
     plan : {"never", "act-once"} or array-like of shape (n_arms, horizon) or (horizon,)
         Actions ``a[t], a[t+1], ...``; ``"act-once"`` acts at the first step only.
@@ -270,7 +270,7 @@ def rollout(
     """
     horizon = check_horizon(horizon)
     check_is_fitted(forecaster, "layout_")
-    hist = history_from_panel(forecaster, history) if isinstance(history, Panel) else history
+    hist = start_windows(forecaster, history) if isinstance(history, Panel) else history
     layout = forecaster.layout_
     n = len(hist.states)
     actions_plan = _plan(plan, n, horizon)
@@ -363,7 +363,7 @@ def _knn_kernel(states: np.ndarray, *args: Any, n_train: int) -> None:
         rollout_knn_serial(states, *args)
 
 
-def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], hist: History,
+def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], hist: StartWindows,
                       plan: np.ndarray, stop_below: float | None,
                       keep_paths: bool) -> RolloutResults:
     """:func:`rollout` in one compiled pass over the arms (the same bits as the loop)."""
@@ -387,7 +387,7 @@ def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], h
     return RolloutResults(paths, stopped, np.asarray(hist.arms))
 
 
-def _not_a_number(hist: History, i: int, step: int) -> None:
+def _not_a_number(hist: StartWindows, i: int, step: int) -> None:
     """The error of a forecast that is not a number (every path raises the same one)."""
     arm = hist.arms[i]
     arm = arm.item() if isinstance(arm, np.generic) else arm

@@ -12,9 +12,10 @@ from typing import Any
 
 import pandas as pd
 
-from forecast import StateScale
+from forecast import FORECASTERS, StateScale
 from markovtest.cli import OneLineParser, at_least, command_message
 from markovtest.files import atomic_write, check_output, write_file
+from policy.offline.replay import DEVIATIONS
 
 __all__ = ["build_parser", "main"]
 
@@ -147,10 +148,13 @@ def build_parser() -> argparse.ArgumentParser:
                          "Parquet file (one row per arm and time) and write a safe model file "
                          "(skops: no code runs on load) that remembers the columns, the state "
                          "scale, the threshold and the versions.")
-    fit.add_argument("history", metavar="HISTORY", help="CSV or Parquet file, or directory")
+    fit.add_argument("data", metavar="HISTORY",
+                     help="the programme's history: CSV or Parquet file, or directory")
     _columns_args(fit)
-    fit.add_argument("--model", choices=["arx", "gbm", "knn"], default="arx")
-    fit.add_argument("--history", dest="history_length", type=_positive, default=8,
+    fit.add_argument("--forecaster", choices=list(FORECASTERS), default="arx",
+                     help="forecaster kind: arx (linear), gbm (gradient boosting), knn "
+                          "(nearest neighbours) (default arx)")
+    fit.add_argument("--history", type=_positive, default=8,
                      metavar="H", help="past states in a window (default 8)")
     fit.add_argument("--threshold", type=float,
                      help="engagement threshold in the state's own units, stored for rank")
@@ -188,18 +192,24 @@ def build_parser() -> argparse.ArgumentParser:
                         "arms supplies the states (Method 1), or one state before the arm "
                         "leaves (Method 2). Writes the paper's metric table, drops prevented "
                         "vs control and high dropout-risk arms reached (Markdown, CSV, PNG).")
-    ev.add_argument("history", metavar="HISTORY", help="CSV or Parquet file, or directory")
+    ev.add_argument("data", metavar="HISTORY",
+                    help="the programme's history: CSV or Parquet file, or directory")
     _columns_args(ev)
     ev.add_argument("--threshold", type=float, required=True,
                     help="engagement threshold in the state's own units")
-    ev.add_argument("--method", type=int, choices=[1, 2], default=1)
+    ev.add_argument("--deviation", choices=list(DEVIATIONS), default="fill",
+                    help="once a policy's call differs from the record: fill = the "
+                         "counterfactual forecaster supplies that arm's later states (the "
+                         "paper's Method 1, default); exit = the arm leaves the replay after "
+                         "one forecast step (Method 2)")
     ev.add_argument("--budget", required=True, metavar="K|FRACTION",
                     help="actions a step, or a fraction of the test arms")
     ev.add_argument("--policies", default="tari,whittle,round-robin,random,control",
                     help="comma-separated, tari first: tari, whittle, myopic, round-robin, "
                          "random, control (control always runs)")
-    ev.add_argument("--model", choices=["arx", "gbm", "knn"], default="arx")
-    ev.add_argument("--history", dest="history_length", type=_positive, default=8,
+    ev.add_argument("--forecaster", choices=list(FORECASTERS), default="arx",
+                    help="kind of TARI's and the counterfactual forecaster (default arx)")
+    ev.add_argument("--history", type=_positive, default=8,
                     metavar="H", help="past states in a window and steps of input (default 8)")
     ev.add_argument("--horizon", type=_positive, default=52, help="TARI's horizon (default 52)")
     ev.add_argument("--test-fraction", type=float, default=0.2,
@@ -318,10 +328,10 @@ def _fit(args: argparse.Namespace) -> int:
     check_output(args.output)
     cols = Columns(args.arm, args.time, args.state, args.action,
                    tuple(c.strip() for c in args.features.split(",") if c.strip()))
-    f, dep = fit_deployment(args.history, cols, _scale(args), args.model, args.history_length,
+    f, dep = fit_deployment(args.data, cols, _scale(args), args.forecaster, args.history,
                             args.threshold, args.missing_action, args.seed)
     save_deployment(f, dep, args.output)
-    _say(f"fitted {args.model} (history {args.history_length}) on {dep.info['windows']} "
+    _say(f"fitted {args.forecaster} (history {args.history}) on {dep.info['windows']} "
          f"windows of {dep.info['arms']} arms; states {dep.scale} -> [0, 1]"
          + ("" if dep.threshold is None else f", threshold {dep.threshold:g}"))
     _say(f"written: {args.output}")
@@ -371,10 +381,10 @@ def _evaluate(args: argparse.Namespace) -> int:
                    tuple(c.strip() for c in args.features.split(",") if c.strip()))
     dep = Deployment(cols, _scale(args), args.threshold, args.missing_action)
     s_star = dep.unit_threshold()
-    panel = dep.read(args.history)
+    panel = dep.read(args.data)
     t0 = time.perf_counter()
     res = evaluate(panel, [p for p in args.policies.split(",") if p.strip()], args.budget,
-                   args.method, args.model, args.history_length, cols.features, s_star,
+                   args.deviation, args.forecaster, args.history, cols.features, s_star,
                    args.horizon, args.test_fraction, None, args.runs, args.seed, args.gaps,
                    CriticalRule(args.critical_first, args.critical_last,
                                 not args.critical_any_action), dep.scale,

@@ -26,7 +26,7 @@ from policy.core.report import markdown_table  # noqa: E402
 
 N, T, START, SEED, RUNS, RATE = 2000, 31, 8, 0, 3, 0.02
 POLICIES = ["tari", "whittle", "round-robin", "random", "control"]
-SETUP = dict(budget=0.02, model="knn", history=START, features=FEATURES,
+SETUP = dict(budget=0.02, forecaster="knn", history=START, features=FEATURES,
              test_fraction=0.2, runs=RUNS, random_state=SEED, horizon=26)
 
 
@@ -54,7 +54,7 @@ def main(out: Path) -> None:
     env_seed = SEED + 2
     record = simulate_agents(agents, n_steps=T, actions=record_actions, random_state=env_seed)
     record.features = record.features[list(FEATURES)]
-    est = {m: evaluate(record, POLICIES, method=m, **SETUP) for m in (1, 2)}
+    est = {m: evaluate(record, POLICIES, deviation=d, **SETUP) for m, d in ((1, "fill"), (2, "exit"))}
     # the same split, fits and seeds as evaluate()
     train, test = split_arms(record, (0.8, 0.2), random_state=SEED)
     test_rows = np.searchsorted(record.arms, test.arms)

@@ -40,14 +40,14 @@ def main(out: Path) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         steps = {
-            "fit": ["fit", hs, *COLS, "--threshold", "100", "--model", "arx", "--history",
+            "fit": ["fit", hs, *COLS, "--threshold", "100", "--forecaster", "arx", "--history",
                     "7", "--output", "hs.skops"],
             "rank": ["rank", hs, "--model", "hs.skops", "--budget", "3",
                      "--output", "calls.csv"],
         }
-        for m in (1, 2):
-            steps[f"evaluate{m}"] = ["evaluate", hs, *COLS, "--threshold", "100", "--method",
-                                     str(m), "--budget", "2", "--test-fraction", "0.5",
+        for m, deviation in ((1, "fill"), (2, "exit")):
+            steps[f"evaluate{m}"] = ["evaluate", hs, *COLS, "--threshold", "100", "--deviation",
+                                     deviation, "--budget", "2", "--test-fraction", "0.5",
                                      "--gaps", "model", "--history", "7", "--runs", "5",
                                      "--no-progress", "--output-dir", f"ev{m}"]
         steps["rank_dask"] = [*steps["rank"][:-1], "calls_dask.csv", "--engine", "dask"]

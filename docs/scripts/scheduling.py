@@ -77,7 +77,7 @@ def main(out: Path) -> None:
         warnings.simplefilter("always", NonIndexableWarning)
         lines = []
         for bins, h in ((None, 1), (5, 1), (None, 3), (None, 5)):
-            pol = WhittlePolicy(bins=bins, history=h, features=FEATURES).fit(history)
+            pol = WhittlePolicy(bins=bins, order=h, features=FEATURES).fit(history)
             n = pol.indices_.shape[1]
             lines.append(f"bins={bins or 2}, history={h}: {n} states per cluster, "
                          f"non-indexable clusters {pol.nonindexable_.tolist()}")

@@ -29,7 +29,7 @@ print(df.head())
 # would be) lets the model tell people whose listening is pure noise from those whose
 # engagement responds to a call: without it, the top of the list holds such people.
 cols = Columns("id", "week", "secs", "called", features=FEATURES)
-model, dep = fit_deployment(df, cols, StateScale(0, 120), model="arx", history_length=8,
+model, dep = fit_deployment(df, cols, StateScale(0, 120), forecaster="arx", history=8,
                             threshold=30)
 print(dep.info, "threshold on [0, 1]:", dep.unit_threshold())
 
@@ -68,7 +68,7 @@ plt.show()
 # (:doc:`/user_guide/scheduling`) the nearest-neighbour model does best.
 types = rec.features["type"]
 for kind in ("arx", "gbm", "knn"):
-    m, d = fit_deployment(df, cols, StateScale(0, 120), model=kind, history_length=8,
+    m, d = fit_deployment(df, cols, StateScale(0, 120), forecaster=kind, history=8,
                           threshold=30)
     picked = rank_arms(m, d.read(df), budget=0.02, threshold=0.25, horizon=26).calls.arm
     print(f"{kind}: {types.loc[picked].value_counts().to_dict()}")

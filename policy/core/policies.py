@@ -9,8 +9,9 @@ import numpy as np
 from sklearn.cluster import KMeans
 from sklearn.preprocessing import StandardScaler
 
-from forecast import NextStateForecaster, history_from_panel, make_forecaster
+from forecast import NextStateForecaster, make_forecaster, start_windows
 from markovtest import Panel, discretize, transition_counts
+from policy.core._typing import PolicyName, TARICompare
 from policy.core.budget import check_budget
 from policy.core.exceptions import NonIndexableWarning
 from policy.core.tari import select_top, tari_index
@@ -51,7 +52,7 @@ class Policy:
 
     name = "policy"
 
-    def fit(self, history: Panel) -> Policy:
+    def fit(self, data: Panel) -> Policy:
         """Learn from historical trajectories (no-op for the simple baselines)."""
         return self
 
@@ -96,10 +97,10 @@ class _ForecastingPolicy(Policy):
         self.cooldown = cooldown
         self.refit = refit
 
-    def fit(self, history: Panel) -> Policy:
+    def fit(self, data: Panel) -> Policy:
         """Fit the forecaster on historical trajectories (unless fitted and ``refit=False``)."""
         if self.refit or not hasattr(self.forecaster, "layout_"):
-            self.forecaster.fit(history)
+            self.forecaster.fit(data)
         return self
 
 
@@ -140,7 +141,7 @@ class TARIPolicy(_ForecastingPolicy):
 
     def __init__(self, forecaster: NextStateForecaster, threshold: float = 0.25,
                  horizon: int = 52, cooldown: int = 0, refit: bool = True,
-                 compare: str = "ratio") -> None:
+                 compare: TARICompare = "ratio") -> None:
         super().__init__(forecaster, cooldown, refit)
         self.threshold = threshold
         self.horizon = horizon
@@ -196,7 +197,7 @@ class MyopicPolicy(_ForecastingPolicy):
         """The ``budget`` arms with the largest one-step gain."""
         check_budget(budget, panel.n_arms)
         f = self.forecaster
-        hist = history_from_panel(f, panel)
+        hist = start_windows(f, panel)
         n = panel.n_arms
 
         def one_step(a: float) -> np.ndarray:
@@ -226,7 +227,7 @@ class RoundRobinPolicy(Policy):
     def __init__(self) -> None:
         self._next = 0
 
-    def fit(self, history: Panel) -> RoundRobinPolicy:
+    def fit(self, data: Panel) -> RoundRobinPolicy:
         """Reset the turn."""
         self._next = 0
         return self
@@ -285,7 +286,7 @@ class WhittlePolicy(Policy):
     1. Discretise the states: binary at ``threshold`` (``bins=None``) or ``bins`` equal
        bins of [0, 1]; the reward of a bin is the share of its training observations at or
        above the threshold.
-    2. With ``history = h``, the state is the last h symbols (``bins^h`` states, a shift
+    2. With ``order = h``, the state is the last h symbols (``bins^h`` states, a shift
        register); transitions come from :func:`markovtest.transition_counts` of order h
        with the current action, per cluster of arms.
     3. Arms are clustered by k-means on their standardised ``features`` (one cluster
@@ -303,7 +304,7 @@ class WhittlePolicy(Policy):
     ----------
     threshold : float, default=0.25
     bins : int, optional
-    history : int, default=1
+    order : int, default=1
     features : tuple of str, default=()
     n_clusters : int, default=3
     discount : float, default=0.95
@@ -327,12 +328,12 @@ class WhittlePolicy(Policy):
 
     name = "Whittle"
 
-    def __init__(self, threshold: float = 0.25, bins: int | None = None, history: int = 1,
+    def __init__(self, threshold: float = 0.25, bins: int | None = None, order: int = 1,
                  features: tuple[str, ...] = (), n_clusters: int = 3, discount: float = 0.95,
                  alpha: float = 1.0, cooldown: int = 0, random_state: int = 0) -> None:
         self.threshold = threshold
         self.bins = bins
-        self.history = history
+        self.order = order
         self.features = features
         self.n_clusters = n_clusters
         self.discount = discount
@@ -352,18 +353,18 @@ class WhittlePolicy(Policy):
             raise ValueError(f"the panel lacks the feature column(s) {self.features!r}")
         return panel.features[list(self.features)].to_numpy(dtype=float)
 
-    def fit(self, history: Panel) -> WhittlePolicy:
+    def fit(self, data: Panel) -> WhittlePolicy:
         """Estimate transitions and rewards per cluster and compute the indices."""
-        sym = self._symbols(history)
+        sym = self._symbols(data)
         k = len(sym.categories or ())
-        h = self.history
+        h = self.order
         codes, _ = sym.symbols()
-        obs = ~np.isnan(history.states)
-        engaged = history.states >= self.threshold
+        obs = ~np.isnan(data.states)
+        engaged = data.states >= self.threshold
         reward = np.array([engaged[obs & (codes == b)].mean() if (obs & (codes == b)).any()
                            else (b + 0.5) / k for b in range(k)])
-        X = self._features(history)
-        n_clusters = min(self.n_clusters, history.n_arms) if self.features else 1
+        X = self._features(data)
+        n_clusters = min(self.n_clusters, data.n_arms) if self.features else 1
         self.scaler_ = StandardScaler().fit(X)
         self.kmeans_ = KMeans(n_clusters=n_clusters, n_init=10,
                               random_state=self.random_state).fit(self.scaler_.transform(X))
@@ -406,7 +407,7 @@ class WhittlePolicy(Policy):
         """The ``budget`` arms with the largest Whittle index of their current state."""
         check_budget(budget, panel.n_arms)
         codes, _ = self._symbols(panel).symbols()
-        h, k = self.history, self.n_symbols_
+        h, k = self.order, self.n_symbols_
         last = panel.n_steps - 1 - np.argmax((codes >= 0)[:, ::-1], axis=1)
         state = np.zeros(panel.n_arms, dtype=np.int64)
         for j in range(h):
@@ -455,7 +456,7 @@ class TARIOraclePolicy(Policy):
     uses_simulator = True
 
     def __init__(self, threshold: float = 0.25, horizon: int = 52,
-                 compare: str = "ratio") -> None:
+                 compare: TARICompare = "ratio") -> None:
         self.threshold = threshold
         self.horizon = horizon
         self.compare = _check_compare(compare)
@@ -506,23 +507,32 @@ POLICY_NAMES = ("tari", "tari-oracle", "whittle", "myopic", "round-robin", "rand
 
 
 def check_seed(value: Any, name: str = "random_state") -> int:
-    """An integer seed, or a clear error (runs derive one stream each from it).
+    """An integer seed from an int or a ``numpy.random.Generator``, or a clear error.
+
+    Runs derive one stream each from the seed; a Generator gives the seed by drawing it
+    (so it advances), which keeps the runs reproducible from the Generator's own seed.
 
     Examples
     --------
+    >>> import numpy as np
     >>> from policy.core.policies import check_seed
     >>> check_seed(3)
     3
+    >>> check_seed(np.random.default_rng(0)) == check_seed(np.random.default_rng(0))
+    True
     """
+    if isinstance(value, np.random.Generator):
+        return int(value.integers(2**63 - 1))
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
-        raise TypeError(f"{name} must be a non-negative integer seed (each run draws its own "
-                        f"stream from it); got {type(value).__name__} {value!r}")
+        raise TypeError(f"{name} must be a non-negative integer seed or a "
+                        f"numpy.random.Generator (each run draws its own stream from it); "
+                        f"got {type(value).__name__} {value!r}")
     return int(value)
 
 
-def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
+def make_policy(name: PolicyName | str, forecaster: Any = "knn", *, history: int = 7,
                 features: tuple[str, ...] = (), threshold: float = 0.25, horizon: int = 52,
-                bins: int | None = None, whittle_history: int = 1, cooldown: int = 0,
+                bins: int | None = None, whittle_order: int = 1, cooldown: int = 0,
                 random_state: int = 0) -> Policy:
     """A policy by name: the one factory of the command line, the evaluation and the
     reproduction.
@@ -540,7 +550,7 @@ def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
         Static feature columns, for the forecaster (by name) and the Whittle clusters.
     threshold, horizon : float, int
         Engagement threshold and TARI's horizon.
-    bins, whittle_history : int
+    bins, whittle_order : int
         The Whittle baseline's state space (binary at ``threshold`` when ``bins`` is None).
     cooldown : int, default=0
     random_state : int, default=0
@@ -582,7 +592,7 @@ def make_policy(name: str, forecaster: Any = "knn", *, history: int = 7,
     if key == "myopic":
         return MyopicPolicy(model(), cooldown=cooldown)
     if key == "whittle":
-        return WhittlePolicy(threshold=threshold, bins=bins, history=whittle_history,
+        return WhittlePolicy(threshold=threshold, bins=bins, order=whittle_order,
                              features=feats, cooldown=cooldown, random_state=random_state)
     simple = {"round-robin": RoundRobinPolicy, "random": RandomPolicy,
               "control": ControlPolicy}

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.utils.validation import check_is_fitted
 
-from forecast import History, NextStateForecaster, history_from_panel, rollout
+from forecast import NextStateForecaster, StartWindows, rollout, start_windows
 from forecast.rollout import check_horizon
 from markovtest import Panel
 from policy.core.budget import check_budget
@@ -42,7 +42,7 @@ class TARIIndex:
     arms: np.ndarray
 
 
-def tari_index(forecaster: NextStateForecaster, history: Panel | History,
+def tari_index(forecaster: NextStateForecaster, data: Panel | StartWindows,
                threshold: float = 0.25, horizon: int = 52) -> TARIIndex:
     """TARI index of every arm: steps engaged if called once now, over steps if never called.
 
@@ -54,8 +54,8 @@ def tari_index(forecaster: NextStateForecaster, history: Panel | History,
     ----------
     forecaster : NextStateForecaster
         A fitted next-state forecaster.
-    history : markovtest.Panel or forecast.History
-        Each arm's trajectory up to now.
+    data : markovtest.Panel or forecast.StartWindows
+        Each arm's trajectory up to now (or the windows its forecasts start from).
     threshold : float, default=0.25
         Engagement threshold s*.
     horizon : int, default=52
@@ -84,10 +84,10 @@ def tari_index(forecaster: NextStateForecaster, history: Panel | History,
     if not 0 <= threshold <= 1:
         raise ValueError(f"threshold must be in [0, 1]; got {threshold!r}")
     check_is_fitted(forecaster, "layout_")
-    hist = history_from_panel(forecaster, history) if isinstance(history, Panel) else history
+    hist = start_windows(forecaster, data) if isinstance(data, Panel) else data
     n = len(hist.states)
     # both plans in one batch: rows 0..n-1 act now then never, rows n..2n-1 never act
-    both = History(
+    both = StartWindows(
         np.vstack([hist.states, hist.states]), np.vstack([hist.actions, hist.actions]),
         None if hist.features is None else np.vstack([hist.features, hist.features]),
         np.concatenate([hist.step, hist.step]), np.concatenate([hist.arms, hist.arms]),

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from policy.core import _whittle_kernels as kern
+from policy.core._typing import WhittleSolver
 from policy.core.exceptions import NonIndexableWarning
 
 __all__ = ["WhittleResults", "whittle_index"]
@@ -39,7 +39,8 @@ class WhittleResults:
         equally good. NaN for a state the sweep never turned passive (non-indexable arm).
     indexable : bool or numpy.ndarray of bool, shape (n_arms,)
         Whether each arm is indexable (its passive set grows with the subsidy).
-    method : str
+    solver : str
+        ``"exact"`` or ``"bisection"``.
     discount : float
 
     Examples
@@ -49,7 +50,7 @@ class WhittleResults:
 
     indices: np.ndarray
     indexable: np.ndarray | bool
-    method: str
+    solver: str
     discount: float
 
 
@@ -92,7 +93,7 @@ def whittle_index(
     P: np.ndarray,
     R: np.ndarray,
     discount: float = 0.95,
-    method: Literal["exact", "bisection"] = "exact",
+    solver: WhittleSolver = "exact",
     tol: float = 1e-10,
 ) -> WhittleResults:
     """Whittle indices of discounted restless arms with a reward on the current state.
@@ -109,7 +110,7 @@ def whittle_index(
         Reward of each state (for example the share of engaging observations in a bin).
     discount : float, default=0.95
         Discount factor in [0, 1).
-    method : {"exact", "bisection"}, default="exact"
+    solver : {"exact", "bisection"}, default="exact"
         ``"exact"``: a parametric sweep in m with Sherman–Morrison updates, O(n^3) per
         arm, numba-compiled; a large batch runs in parallel over arms (one arm or a
         small batch never enters a parallel region). ``"bisection"``: for each state,
@@ -126,7 +127,7 @@ def whittle_index(
     ------
     ValueError
         If the shapes are wrong, a row of P does not sum to 1 or has negative entries,
-        the discount is not in [0, 1), or the method is unknown.
+        the discount is not in [0, 1), or the solver is unknown.
 
     Warns
     -----
@@ -143,16 +144,16 @@ def whittle_index(
     >>> res.indices.round(6), res.indexable
     (array([0.883721, 0.306452]), True)
     """
-    if method not in ("exact", "bisection"):
-        raise ValueError(f"method must be 'exact' or 'bisection'; got {method!r}")
+    if solver not in ("exact", "bisection"):
+        raise ValueError(f"solver must be 'exact' or 'bisection'; got {solver!r}")
     P0, P1, Rb, single = _check_model(P, R, discount)
     out = np.empty(Rb.shape)
     ok = np.empty(Rb.shape[0], dtype=np.bool_)
     if _use_threads(*Rb.shape):
-        kernel = kern.exact_batch_parallel if method == "exact" else \
+        kernel = kern.exact_batch_parallel if solver == "exact" else \
             kern.bisection_batch_parallel
     else:
-        kernel = kern.exact_batch if method == "exact" else kern.bisection_batch
+        kernel = kern.exact_batch if solver == "exact" else kern.bisection_batch
     kernel(P0, P1, Rb, float(discount), float(tol), out, ok)
     if not ok.all():
         warnings.warn(
@@ -161,5 +162,5 @@ def whittle_index(
             NonIndexableWarning, stacklevel=2,
         )
     if single:
-        return WhittleResults(out[0], bool(ok[0]), method, float(discount))
-    return WhittleResults(out, ok, method, float(discount))
+        return WhittleResults(out[0], bool(ok[0]), solver, float(discount))
+    return WhittleResults(out, ok, solver, float(discount))

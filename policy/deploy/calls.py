@@ -12,7 +12,7 @@ import pandas as pd
 from sklearn.utils.validation import check_is_fitted
 
 from forecast import NextStateForecaster
-from forecast.rollout import History, window_rows
+from forecast.rollout import StartWindows, window_rows
 from forecast.windows import feature_matrix
 from markovtest import Panel
 from markovtest.files import atomic_write
@@ -156,7 +156,7 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
         rows = np.flatnonzero(ok)
         feats = feature_matrix(panel.subset(rows), model.layout_) if model.layout_.features \
             else None
-        hist = History(states[rows], actions[rows], feats, last[rows], arms[rows])
+        hist = StartWindows(states[rows], actions[rows], feats, last[rows], arms[rows])
         res = tari_index(model, hist, threshold=threshold, horizon=horizon)
         index[rows], u[rows], v[rows] = res.index, res.u, res.v
     out = pd.DataFrame({

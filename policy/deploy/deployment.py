@@ -17,6 +17,7 @@ from forecast import (
 )
 from markovtest import Panel
 from markovtest.tables import read_table
+from policy.core._typing import ForecasterKind
 
 __all__ = ["Columns", "Deployment", "fit_deployment", "load_deployment", "read_panel"]
 
@@ -117,7 +118,7 @@ class Deployment:
     threshold : float or None
         Engagement threshold in raw units, if given at fit time.
     missing_action : str
-    model : str
+    forecaster : str
         ``arx``, ``gbm`` or ``knn``.
     info : dict
         Training facts (file, arms, windows).
@@ -135,7 +136,7 @@ class Deployment:
     scale: StateScale
     threshold: float | None = None
     missing_action: str = "keep"
-    model: str = "arx"
+    forecaster: str = "arx"
     info: dict[str, Any] = field(default_factory=dict)
 
     def unit_threshold(self, raw: float | None = None) -> float:
@@ -161,7 +162,7 @@ class Deployment:
         cols = asdict(self.columns)
         cols["features"] = list(self.columns.features)
         return {"columns": cols, "scale": self.scale.to_dict(), "threshold": self.threshold,
-                "missing_action": self.missing_action, "model": self.model,
+                "missing_action": self.missing_action, "forecaster": self.forecaster,
                 "info": dict(self.info)}
 
     @classmethod
@@ -171,7 +172,7 @@ class Deployment:
         return cls(Columns(c["arm"], c["time"], c["state"], c["action"],
                            tuple(c.get("features", ()))),
                    StateScale.from_dict(d["scale"]), d.get("threshold"),
-                   d.get("missing_action", "keep"), d.get("model", "arx"), d.get("info", {}))
+                   d.get("missing_action", "keep"), d.get("forecaster", "arx"), d.get("info", {}))
 
     def read(self, source: Any) -> Panel:
         """Read a file with this deployment's columns and scale.
@@ -203,20 +204,23 @@ class Deployment:
                 f"{', '.join(map(repr, have))})")
 
 
-def fit_deployment(history: Any, columns: Columns, scale: StateScale, model: str = "arx",
-                   history_length: int = 8, threshold: float | None = None,
+def fit_deployment(data: Any, columns: Columns, scale: StateScale,
+                   forecaster: ForecasterKind = "arx",
+                   history: int = 8, threshold: float | None = None,
                    missing_action: str = "keep",
-                   random_state: int = 0) -> tuple[NextStateForecaster, Deployment]:
+                   random_state: int | np.random.Generator = 0
+                   ) -> tuple[NextStateForecaster, Deployment]:
     """Train a forecaster on a programme's history file and describe how it reads files.
 
     Parameters
     ----------
-    history : str, path-like or pandas.DataFrame
-        The long-format history.
+    data : str, path-like or pandas.DataFrame
+        The programme's long-format history: a file or a frame.
     columns : Columns
     scale : StateScale
-    model : {"arx", "gbm", "knn"}, default="arx"
-    history_length : int, default=8
+    forecaster : {"arx", "gbm", "knn"}, default="arx"
+        The forecaster kind (:data:`forecast.FORECASTERS`).
+    history : int, default=8
         Past states in a window (the paper uses 8 weeks on real data).
     threshold : float, optional
         Engagement threshold in raw units, stored for ``tari rank``.
@@ -244,21 +248,21 @@ def fit_deployment(history: Any, columns: Columns, scale: StateScale, model: str
     ...                    "secs": [120, 90, 60, 60, 30, 0, 100, 110, 90, 80, 70, 60],
     ...                    "called": [0, 0, 1, 0, 0, 0] * 2})
     >>> f, dep = fit_deployment(df, Columns("id", "week", "secs", "called"),
-    ...                         StateScale(0, 120), history_length=2, threshold=30)
+    ...                         StateScale(0, 120), history=2, threshold=30)
     >>> dep.info["windows"], dep.unit_threshold()
     (8, 0.25)
     """
-    forecaster = make_forecaster(model, history_length, columns.features, random_state)
-    panel = read_panel(history, columns, scale, missing_action)
-    forecaster.fit(panel)
-    info = {"arms": int(panel.n_arms), "windows": int(forecaster.n_train_),
-            "source": os.fspath(history) if isinstance(history, (str, os.PathLike))
+    model = make_forecaster(forecaster, history, columns.features, random_state)
+    panel = read_panel(data, columns, scale, missing_action)
+    model.fit(panel)
+    info = {"arms": int(panel.n_arms), "windows": int(model.n_train_),
+            "source": os.fspath(data) if isinstance(data, (str, os.PathLike))
             else "frame"}
     dep = Deployment(columns, scale, None if threshold is None else float(threshold),
-                     missing_action, model, info)
+                     missing_action, forecaster, info)
     if threshold is not None:
         dep.unit_threshold()
-    return forecaster, dep
+    return model, dep
 
 
 def save_deployment(forecaster: NextStateForecaster, deployment: Deployment,
@@ -286,7 +290,7 @@ def load_deployment(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, 
     >>> df = pd.DataFrame({"id": [1] * 4, "week": range(4), "secs": [120, 90, 60, 30],
     ...                    "called": [0, 1, 0, 0]})
     >>> f, dep = fit_deployment(df, Columns("id", "week", "secs", "called"),
-    ...                         StateScale(0, 120), history_length=2)
+    ...                         StateScale(0, 120), history=2)
     >>> path = os.path.join(tempfile.mkdtemp(), "m.skops")
     >>> save_deployment(f, dep, path)
     >>> load_deployment(path)[1].columns.state

@@ -15,10 +15,12 @@ import pandas as pd
 from forecast import FORECASTERS, NextStateForecaster, StateScale, make_forecaster, split_arms
 from markovtest import Panel
 from markovtest.files import atomic_write
+from policy.core._typing import Deviation, ForecasterKind, Gaps
 from policy.core.budget import resolve_budget
 from policy.core.policies import Policy, check_seed, make_policy
 from policy.core.report import markdown_table
-from policy.offline.replay import Gaps, ReplayTrace, check_replayable, replay
+from policy.core.runs import run_jobs
+from policy.offline.replay import DEVIATIONS, ReplayTrace, check_replayable, replay
 
 __all__ = ["CriticalRule", "EvaluationResults", "METRICS", "METRIC_UNITS", "evaluate"]
 
@@ -354,8 +356,9 @@ class EvaluationResults:
         s = self.settings
         final = tables["drops_prevented"]
         n = len(self.arms)
+        method = DEVIATIONS.get(str(s.get("deviation")), s.get("deviation"))
         lines = [
-            f"# Evaluation, Method {s.get('method')}: {n} test arms, budget "
+            f"# Evaluation, Method {method}: {n} test arms, budget "
             f"{s.get('budget')} a step, {len(self._steps())} steps after {self.start} of "
             f"input, {s.get('runs')} run(s), seed {s.get('seed')}",
             "",
@@ -401,22 +404,47 @@ class EvaluationResults:
 
 
 def _replay_run(pol: Policy, r: int, test: Panel, counterfactual: NextStateForecaster,
-                k: int, start: int, method: int, gaps: Gaps, seed: int) -> ReplayTrace:
+                k: int, start: int, deviation: Deviation, gaps: Gaps, seed: int) -> ReplayTrace:
     """One replay of a fresh copy of the fitted policy; run ``r`` has its own seed.
 
     The copy keeps runs independent: a policy with state (round-robin's turn) starts every
     run where ``fit`` left it, in this process or another.
     """
     rng = np.random.default_rng(np.random.SeedSequence([seed, r]))
-    return replay(copy.deepcopy(pol), test, counterfactual, k, start, method, gaps, rng)
+    return replay(copy.deepcopy(pol), test, counterfactual, k, start, deviation, gaps, rng)
+
+
+def _policy_names(policies: Sequence[str]) -> list[str]:
+    """The policies to replay: TARI first, each once, control always."""
+    names = [p.strip().lower() for p in policies]
+    if not names or names[0] != "tari":
+        raise ValueError("policies must start with 'tari' (the reference of the metrics)")
+    if len(set(names)) != len(names):
+        raise ValueError(f"a policy is listed twice: {names}")
+    if "tari-oracle" in names:
+        raise ValueError("tari-oracle needs the true simulator; it runs only in simulate")
+    return names if "control" in names else [*names, "control"]
+
+
+def _replayable(test: Panel, start: int, gaps: Gaps) -> tuple[Panel, pd.DataFrame]:
+    """The test arms a replay can follow, and the excluded ones with the reason."""
+    usable = check_replayable(test, start, gaps)
+    mask = np.zeros(test.n_arms, dtype=bool)
+    mask[usable] = True
+    excluded = pd.DataFrame({"arm": test.arms[~mask], "reason": "gap in the record" if
+                             gaps == "exclude" else f"gap in the first {start} steps"})
+    if usable.size == 0:
+        raise ValueError(f"none of the {test.n_arms} test arms has a complete record "
+                         "(use gaps='model' to fill gaps with the counterfactual model)")
+    return test.subset(usable), excluded
 
 
 def evaluate(
     panel: Panel,
     policies: Sequence[str] = ("tari", "whittle", "round-robin", "random", "control"),
     budget: Any = 0.02,
-    method: int = 1,
-    model: str = "arx",
+    deviation: Deviation = "fill",
+    forecaster: ForecasterKind = "arx",
     history: int = 8,
     features: Sequence[str] = (),
     threshold: float = 0.25,
@@ -424,7 +452,7 @@ def evaluate(
     test_fraction: float = 0.2,
     start: int | None = None,
     runs: int = 10,
-    random_state: int = 0,
+    random_state: int | np.random.Generator = 0,
     gaps: Gaps = "exclude",
     critical: CriticalRule | None = None,
     scale: StateScale | None = None,
@@ -437,7 +465,7 @@ def evaluate(
        The policies (TARI's forecaster, Whittle's transitions) learn from the training
        arms; a *separate* counterfactual forecaster of the same kind learns from all arms.
     2. Each policy schedules ``budget`` actions a step on the test arms from step
-       ``start - 1``, replayed by :func:`policy.offline.replay.replay` (Method 1 or 2); ``runs``
+       ``start - 1``, replayed by :func:`policy.offline.replay.replay` (``deviation``); ``runs``
        replays differ in tie-breaking (and the random policy).
     3. :class:`EvaluationResults` gives the paper's metrics, drops prevented and critical
        arms reached. Control always runs (drops are counted against it).
@@ -451,8 +479,12 @@ def evaluate(
         ``myopic``, ``round-robin``, ``random``, ``control``.
     budget : int, float or str, default=0.02
         Actions a step: a number, or a fraction of the test arms.
-    method : {1, 2}, default=1
-    model : {"arx", "gbm", "knn"}, default="arx"
+    deviation : {"fill", "exit"}, default="fill"
+        Once a policy deviates from an arm's record: the counterfactual forecaster fills
+        in its states (the paper's Method 1), or the arm exits after one counterfactual
+        step (Method 2).
+    forecaster : {"arx", "gbm", "knn"}, default="arx"
+        The kind of TARI's and the counterfactual forecaster.
     history : int, default=8
         Forecaster window (the paper: 8 weeks on real data).
     features : sequence of str, default=()
@@ -500,62 +532,39 @@ def evaluate(
     >>> res.engagement().mean().round(2).tolist()
     [29.41, 29.56, 29.56, 29.31, 29.38]
     """
-    names = [p.strip().lower() for p in policies]
-    if not names or names[0] != "tari":
-        raise ValueError("policies must start with 'tari' (the reference of the metrics)")
-    if len(set(names)) != len(names):
-        raise ValueError(f"a policy is listed twice: {names}")
-    if "tari-oracle" in names:
-        raise ValueError("tari-oracle needs the true simulator; it runs only in simulate")
-    if "control" not in names:
-        names.append("control")
-    if model not in FORECASTERS:
-        raise ValueError(f"unknown forecaster {model!r}; choose from {', '.join(FORECASTERS)}")
+    names = _policy_names(policies)
+    if forecaster not in FORECASTERS:
+        raise ValueError(f"unknown forecaster {forecaster!r}; choose from "
+                         f"{', '.join(FORECASTERS)}")
+    if deviation not in DEVIATIONS:
+        raise ValueError(f"deviation must be 'fill' (Method 1) or 'exit' (Method 2); got "
+                         f"{deviation!r}")
     if not 0 < test_fraction < 1:
         raise ValueError(f"test_fraction must be in (0, 1); got {test_fraction!r}")
     random_state = check_seed(random_state)
     start = history if start is None else start
     feats = (features,) if isinstance(features, str) else tuple(features)
-    built = [make_policy(n, model, history=history, features=feats, threshold=threshold,
+    built = [make_policy(n, forecaster, history=history, features=feats, threshold=threshold,
                          horizon=horizon, random_state=random_state) for n in names]
     train, test = split_arms(panel, (1 - test_fraction, test_fraction),
                              random_state=random_state)
     if start < history:
         raise ValueError(f"start ({start}) must be at least the history ({history})")
-    usable = check_replayable(test, start, gaps)
-    mask = np.zeros(test.n_arms, dtype=bool)
-    mask[usable] = True
-    excluded = pd.DataFrame({"arm": test.arms[~mask], "reason": "gap in the record" if
-                             gaps == "exclude" else f"gap in the first {start} steps"})
-    if usable.size == 0:
-        raise ValueError(f"none of the {test.n_arms} test arms has a complete record "
-                         "(use gaps='model' to fill gaps with the counterfactual model)")
-    test = test.subset(usable)
+    test, excluded = _replayable(test, start, gaps)
     k = resolve_budget(budget, test.n_arms)
-    counterfactual = make_forecaster(model, history, feats, random_state).fit(panel)
+    counterfactual = make_forecaster(forecaster, history, feats, random_state).fit(panel)
     for pol in built:
         pol.fit(train)
+    jobs = [(pol, r, test, counterfactual, k, start, deviation, gaps, random_state)
+            for r in range(runs) for pol in built]
+    done = run_jobs(_replay_run, jobs, n_jobs=n_jobs, progress=progress, unit="replay",
+                    desc=f"replays ({runs} runs x {len(built)} policies)")
     traces: dict[str, list[ReplayTrace]] = {pol.name: [] for pol in built}
-    jobs = [(r, pol) for r in range(runs) for pol in built]
-    iterator: Any = jobs
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(jobs, desc=f"replays ({runs} runs x {len(built)} policies)",
-                        unit="replay")
-    args = (test, counterfactual, k, start, method, gaps, random_state)
-    if n_jobs == 1:
-        done = [_replay_run(pol, r, *args) for r, pol in iterator]
-    else:
-        from joblib import Parallel, delayed
-
-        done = Parallel(n_jobs=n_jobs)(delayed(_replay_run)(pol, r, *args)
-                                       for r, pol in iterator)
-    for (_, pol), trace in zip(jobs, done, strict=True):
-        traces[pol.name].append(trace)
-    rule = critical or CriticalRule()
-    settings = {"method": method, "budget": k, "runs": runs, "seed": random_state,
-                "model": model, "history": history, "threshold": threshold,
+    for job, trace in zip(jobs, done, strict=True):
+        traces[job[0].name].append(trace)
+    settings = {"deviation": deviation, "budget": k, "runs": runs, "seed": random_state,
+                "forecaster": forecaster, "history": history, "threshold": threshold,
                 "train_arms": train.n_arms, "test_arms": test.n_arms, "gaps": gaps}
-    return EvaluationResults(traces, threshold, scale or StateScale(), rule.mask(test, threshold),
-                             test.arms, test.times, settings, excluded)
+    return EvaluationResults(traces, threshold, scale or StateScale(),
+                             (critical or CriticalRule()).mask(test, threshold), test.arms,
+                             test.times, settings, excluded)

@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
-from forecast import History, NextStateForecaster, rollout
+from forecast import NextStateForecaster, StartWindows, rollout
 from forecast.windows import feature_matrix
 from markovtest import Panel
+from policy.core._typing import Deviation, Gaps
 from policy.core.policies import Policy
+
+#: The paper's number of each deviation rule (its Methods 1 and 2).
+DEVIATIONS = {"fill": 1, "exit": 2}
 
 __all__ = ["ReplayTrace", "check_replayable", "record_end", "replay"]
 
-Gaps = Literal["exclude", "model"]
 
 
 @dataclass(frozen=True)
@@ -93,7 +95,7 @@ def _window(states: np.ndarray, actions: np.ndarray, rows: np.ndarray, t: int,
 
 
 def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, budget: int,
-           start: int, method: int = 1, gaps: Gaps = "exclude",
+           start: int, deviation: Deviation = "fill", gaps: Gaps = "exclude",
            rng: np.random.Generator | None = None) -> ReplayTrace:
     """Replay a fitted policy on recorded trajectories, with counterfactual states where needed.
 
@@ -101,10 +103,11 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
     replayed trajectories so far. An arm whose chosen action equals its recorded one, and
     that never deviated before, takes its recorded next state. Otherwise:
 
-    - ``method=1``: the counterfactual model supplies its next state from the replayed
-      window, and every later one (the arm stays deviated);
-    - ``method=2``: the model supplies one next state, then the arm leaves the replay
-      (its later states are NaN; the budget is capped at the arms left).
+    - ``deviation="fill"`` (the paper's Method 1): the counterfactual model supplies its
+      next state from the replayed window, and every later one (the arm stays deviated);
+    - ``deviation="exit"`` (the paper's Method 2): the model supplies one next state, then
+      the arm leaves the replay (its later states are NaN; the budget is capped at the arms
+      left).
 
     An arm leaves the replay when its record ends (its last row in the input).
 
@@ -129,7 +132,8 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
     start : int
         Steps of recorded input before the first decision (at least the history of the
         policy's and the counterfactual model's windows).
-    method : {1, 2}, default=1
+    deviation : {"fill", "exit"}, default="fill"
+        What happens to an arm once the policy deviates from its record (above).
     gaps : {"exclude", "model"}, default="exclude"
         How a gap in the record (a missing state or action) of an arm that follows it is
         treated: ``"model"`` fills it with the counterfactual model (marked in
@@ -145,7 +149,8 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
     Raises
     ------
     ValueError
-        If the method is not 1 or 2, ``start`` is too short for the models or the record,
+        If ``deviation`` is not "fill" or "exit", ``start`` is too short for the models or
+        the record,
         or an arm has a gap it may not have.
 
     Examples
@@ -162,8 +167,9 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
     >>> tr.deviated_at.tolist(), tr.modelled[1].tolist()
     ([-1, 1], [False, False, True, True])
     """
-    if method not in (1, 2):
-        raise ValueError(f"method must be 1 or 2; got {method!r}")
+    if deviation not in DEVIATIONS:
+        raise ValueError(f"deviation must be 'fill' (Method 1) or 'exit' (Method 2); got "
+                         f"{deviation!r}")
     if truth.actions is None:
         raise ValueError("the data have no actions; a replay compares them with the policy's")
     rng = rng if rng is not None else np.random.default_rng(0)
@@ -212,11 +218,11 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
         need = np.flatnonzero(inside & ((deviated_at >= 0) | gap))
         if need.size:
             S, A = _window(states, actions, need, t, h)
-            hist = History(S, A, None if feats is None else feats[need],
+            hist = StartWindows(S, A, None if feats is None else feats[need],
                            np.full(need.size, t), truth.arms[need])
             res = rollout(counterfactual, hist, acts[need, None].astype(float), horizon=1)
             states[need, t + 1] = res.paths[:, 0]
             modelled[need, t + 1] = True
-        if method == 2:
+        if deviation == "exit":
             inside &= deviated_at < 0
     return ReplayTrace(states, actions, deviated_at, modelled, start)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -13,8 +13,10 @@ from scipy import stats
 
 from forecast import NextStateForecaster, make_forecaster
 from markovtest import Panel
+from policy.core._typing import Warmup
 from policy.core.budget import check_budget
 from policy.core.policies import Policy, check_seed, make_policy
+from policy.core.runs import run_jobs
 from policy.synthetic.agents import SyntheticConfig, feature_columns, make_agents, simulate_agents
 
 __all__ = ["IMPROVEMENT_METRICS", "WARMUPS", "SimulationResults", "simulate", "simulate_grid",
@@ -24,7 +26,6 @@ __all__ = ["IMPROVEMENT_METRICS", "WARMUPS", "SimulationResults", "simulate", "s
 IMPROVEMENT_METRICS = ("steps", "run-steps", "runs")
 #: How the history before the first decision is made (:func:`~policy.simulate`).
 WARMUPS = ("passive", "pad")
-Warmup = Literal["passive", "pad"]
 
 
 def _t_interval(mean: float, se: float, n: int, level: float) -> tuple[float, float]:
@@ -525,22 +526,14 @@ def _simulate_cells(named: dict[str, Policy], cells: Sequence[Cell], runs: int, 
                     threshold: float, progress: bool, n_jobs: int, client: Any,
                     forecaster: Any) -> dict[tuple[int, int], SimulationResults]:
     seed = check_seed(seed)
-    iterator: Any = range(runs)
-    if progress:
-        from tqdm import tqdm
-
-        iterator = tqdm(iterator, desc="runs", unit="run")
     job = (named, seed, n_train, list(cells), train_config, test_config, warmup, pad,
            horizon, threshold)
     if client is not None:
         futures = client.map(partial(_one_run_of, job), range(runs), pure=False)
         per_run = client.gather(futures)
-    elif n_jobs == 1:
-        per_run = [_one_run(r, *job) for r in iterator]
     else:
-        from joblib import Parallel, delayed
-
-        per_run = Parallel(n_jobs=n_jobs)(delayed(_one_run)(r, *job) for r in iterator)
+        per_run = run_jobs(_one_run, [(r, *job) for r in range(runs)], n_jobs=n_jobs,
+                           progress=progress)
     out = {}
     for i, (n_arms, budget, _) in enumerate(cells):
         runs_i = [run[i] for run in per_run]

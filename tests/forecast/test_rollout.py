@@ -10,8 +10,8 @@ from forecast import (
     GBMForecaster,
     KNNForecaster,
     NextStateForecaster,
-    history_from_panel,
     rollout,
+    start_windows,
 )
 from markovtest import as_panel
 from policy.synthetic.agents import FEATURES
@@ -119,5 +119,5 @@ def test_rollout_bad_input(synthetic_train):
         rollout(f, synthetic_train, plan=np.full(3, 2), horizon=3)
     with pytest.raises(ValueError, match="not fitted"):
         rollout(ARXForecaster(), synthetic_train)
-    h = history_from_panel(f, synthetic_train)
+    h = start_windows(f, synthetic_train)
     assert h.states.shape == (synthetic_train.n_arms, 3)

@@ -90,9 +90,9 @@ def test_myopic_picks_the_largest_one_step_gain(training):
     pol = MyopicPolicy(f, refit=False)
     now = simulate_agents(make_agents(12, random_state=3), n_steps=10, random_state=3)
     chosen = pol.choose(now, 3, np.random.default_rng(0))
-    from forecast import history_from_panel
+    from forecast import start_windows
 
-    h = history_from_panel(f, now)
+    h = start_windows(f, now)
     gain = [f.predict_next(f.layout_.assemble(h.states, h.actions, np.full(12, a), h.features,
                                               h.step)) for a in (1.0, 0.0)]
     assert set(chosen.tolist()) == set(np.argsort(-(gain[0] - gain[1]))[:3].tolist())
@@ -100,7 +100,7 @@ def test_myopic_picks_the_largest_one_step_gain(training):
 
 @pytest.mark.parametrize(("bins", "history"), [(None, 1), (5, 1), (None, 3)])
 def test_whittle_policy_model(bins, history, training):
-    pol = WhittlePolicy(bins=bins, history=history, features=FEATURES).fit(training)
+    pol = WhittlePolicy(bins=bins, order=history, features=FEATURES).fit(training)
     k = 2 if bins is None else bins
     n = k**history
     P = pol.transitions_

@@ -54,7 +54,7 @@ def test_exact_matches_bisection_value_iteration(n):
     P = np.stack([random_arm(rng, n)[0] for _ in range(5)])
     R = rng.random((5, n))
     exact = whittle_index(P, R, discount=0.9)
-    bis = whittle_index(P, R, discount=0.9, method="bisection", tol=1e-9)
+    bis = whittle_index(P, R, discount=0.9, solver="bisection", tol=1e-9)
     both = exact.indexable & bis.indexable
     assert both.sum() >= 3
     np.testing.assert_allclose(exact.indices[both], bis.indices[both], atol=1e-6)
@@ -124,7 +124,7 @@ def passive_sets_nested(P, R, gamma, grid=2001):
         (np.stack([np.eye(2)] * 2), [0, 1, 2], {}, r"R must have shape \(2,\)"),
         (np.stack([np.eye(2)] * 2), [0, 1], {"discount": 1.0}, r"discount must be in \[0, 1\)"),
         (np.stack([np.eye(2)] * 2), [0, 1], {"discount": -0.1}, r"discount must be in \[0, 1\)"),
-        (np.stack([np.eye(2)] * 2), [0, 1], {"method": "vi"}, "method must be 'exact' or"),
+        (np.stack([np.eye(2)] * 2), [0, 1], {"solver": "vi"}, "solver must be 'exact' or"),
         (np.stack([[[1.5, -0.5], [0, 1]]] * 2), [0, 1], {}, "negative transition"),
     ],
 )
@@ -143,15 +143,15 @@ def test_parallel_batch_equals_serial_and_small_work_stays_serial(method, monkey
     R = rng.random((12, 3))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NonIndexableWarning)
-        serial = whittle_index(P, R, discount=0.9, method=method, tol=1e-8)
+        serial = whittle_index(P, R, discount=0.9, solver=method, tol=1e-8)
 
         def refuse(*args):
             raise AssertionError("a parallel region was entered")
 
         # one arm, and a small batch: never the parallel kernel, whatever the thread count
         monkeypatch.setattr(kern, f"{method}_batch_parallel", refuse)
-        whittle_index(P[0], R[0], discount=0.9, method=method, tol=1e-8)
-        whittle_index(P, R, discount=0.9, method=method, tol=1e-8)
+        whittle_index(P[0], R[0], discount=0.9, solver=method, tol=1e-8)
+        whittle_index(P, R, discount=0.9, solver=method, tol=1e-8)
         monkeypatch.undo()
         monkeypatch.setattr(wh, "PARALLEL_MIN_WORK", 0)
         monkeypatch.setattr("numba.get_num_threads", lambda: 2)
@@ -159,7 +159,7 @@ def test_parallel_batch_equals_serial_and_small_work_stays_serial(method, monkey
         real = getattr(kern, f"{method}_batch_parallel")
         monkeypatch.setattr(kern, f"{method}_batch_parallel",
                             lambda *a: called.append(1) or real(*a))
-        par = whittle_index(P, R, discount=0.9, method=method, tol=1e-8)
+        par = whittle_index(P, R, discount=0.9, solver=method, tol=1e-8)
     assert called == [1]
     np.testing.assert_array_equal(serial.indices, par.indices)
     np.testing.assert_array_equal(serial.indexable, par.indexable)

@@ -36,7 +36,7 @@ def data(tmp_path_factory):
     for j, rows in enumerate(np.array_split(np.arange(len(shuffled)), 3)):
         shuffled.iloc[rows].to_parquet(parts / f"part-{j}.parquet", index=False)
     assert main(["fit", str(d / "all.csv"), *COLS, "--threshold", "30", "--history", "4",
-                 "--model", "gbm", "--output", str(d / "m.skops")]) == 0
+                 "--forecaster", "gbm", "--output", str(d / "m.skops")]) == 0
     return d
 
 

@@ -19,7 +19,7 @@ def fitted(tmp_path_factory):
     history_frame().to_csv(d / "history.csv", index=False)
     cols = Columns("id", "week", "secs", "called")
     return d, {kind: fit_deployment(d / "history.csv", cols, StateScale(0, 120), kind,
-                                    history_length=4, threshold=30)
+                                    history=4, threshold=30)
                for kind in ("arx", "knn")}
 
 
@@ -57,9 +57,9 @@ def test_tari_fit_files_hold_only_trusted_types(model, capsys, tmp_path):
     df["age"] = df["id"].str[1:].astype(int) % 7
     df.to_csv(tmp_path / "h.csv", index=False)
     path = tmp_path / "m.skops"
-    assert main(["fit", str(tmp_path / "h.csv"), *COLS, "--features", "age", "--model", model,
+    assert main(["fit", str(tmp_path / "h.csv"), *COLS, "--features", "age", "--forecaster", model,
                  "--history", "3", "--threshold", "30", "--output", str(path)]) == 0
     nodes = set(persistence._node_types(persistence._read_schema(path.read_bytes())))
     assert nodes <= persistence.trusted_types()
     forecaster, dep = load_deployment(path)
-    assert dep.model == model and forecaster.layout_.features == ("age",)
+    assert dep.forecaster == model and forecaster.layout_.features == ("age",)

@@ -13,6 +13,8 @@ from policy import (
     simulate_agents,
 )
 from policy.offline.replay import ReplayTrace, check_replayable, replay
+
+DEV = {1: "fill", 2: "exit"}
 from policy.synthetic.agents import FEATURES
 
 from ..oracles import replay_loop
@@ -50,7 +52,7 @@ def cf(record):
 def test_replay_equals_arm_by_arm_loop(record, cf, method):
     rng = np.random.default_rng(1)
     schedule = {t: set(rng.choice(12, 2, replace=False).tolist()) for t in range(15)}
-    tr = replay(Scheduled(schedule), record, cf, budget=2, start=4, method=method)
+    tr = replay(Scheduled(schedule), record, cf, budget=2, start=4, deviation=DEV[method])
     want_s, want_dev = replay_loop(record, schedule, cf, 4, method)
     np.testing.assert_allclose(tr.states, want_s, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(tr.deviated_at, want_dev)
@@ -73,7 +75,7 @@ def test_replay_with_gaps_equals_arm_by_arm_loop(record, cf, method):
     assert (a[:, :-1] < 0).any() and np.isnan(s).any()
     assert check_replayable(gappy, 4, "model").size == 12
     schedule = {t: set(rng.choice(12, 2, replace=False).tolist()) for t in range(15)}
-    tr = replay(Scheduled(schedule), gappy, cf, budget=2, start=4, method=method,
+    tr = replay(Scheduled(schedule), gappy, cf, budget=2, start=4, deviation=DEV[method],
                 gaps="model")
     want_s, want_dev, want_mod = replay_loop(gappy, schedule, cf, 4, method,
                                              with_modelled=True)
@@ -109,8 +111,8 @@ def test_ragged_records_end_the_replay_and_gaps(cf):
 
 
 def test_bad_replay_arguments(record, cf):
-    with pytest.raises(ValueError, match="method must be 1 or 2"):
-        replay(ControlPolicy(), record, cf, 1, 4, method=3)
+    with pytest.raises(ValueError, match=r"deviation must be .fill. \(Method 1\) or .exit."):
+        replay(ControlPolicy(), record, cf, 1, 4, deviation=3)
     with pytest.raises(ValueError, match="at least the counterfactual model's history"):
         replay(ControlPolicy(), record, cf, 1, 2)
     with pytest.raises(ValueError, match="no step to replay"):
@@ -224,7 +226,7 @@ def test_evaluate_is_reproducible_and_checks_input():
 def test_method_2_arms_leave_after_one_modelled_step():
     rec = simulate_agents(make_agents(40, random_state=0), n_steps=14, random_state=0)
     res = evaluate(rec, budget=2, history=4, features=FEATURES, test_fraction=0.5,
-                   runs=1, horizon=8, method=2)
+                   runs=1, horizon=8, deviation="exit")
     for runs in res.traces.values():
         tr = runs[0]
         for i in np.flatnonzero(tr.deviated_at >= 0):

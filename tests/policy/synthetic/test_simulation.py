@@ -245,7 +245,7 @@ def test_one_policy_factory():
     f = ARXForecaster(history=3, features=FEATURES)
     a, b = make_policy("tari", f), make_policy("myopic", f)
     assert a.forecaster is not f and a.forecaster is not b.forecaster
-    assert make_policy("Whittle", bins=5, whittle_history=2, features=FEATURES).history == 2
+    assert make_policy("Whittle", bins=5, whittle_order=2, features=FEATURES).order == 2
     with pytest.raises(ValueError, match="unknown policy 'best'; choose from tari, tari-oracle"):
         make_policy("best")
     with pytest.raises(ValueError, match="unknown forecaster 'lstm'"):
@@ -274,8 +274,8 @@ def test_grid_cells_equal_separate_simulations():
     assert list(grid[(30, 4)].engagement) == ["TARI"]
 
 
-@pytest.mark.parametrize("bad", [np.random.default_rng(0), -1, 2.5, True, "0"])
-def test_random_state_must_be_an_integer_seed(bad):
+@pytest.mark.parametrize("bad", [-1, 2.5, True, "0", None])
+def test_random_state_must_be_an_integer_seed_or_a_generator(bad):
     from policy import evaluate, make_agents, simulate_agents
 
     with pytest.raises(TypeError, match="random_state must be a non-negative integer seed"):
@@ -284,6 +284,15 @@ def test_random_state_must_be_an_integer_seed(bad):
     rec = simulate_agents(make_agents(20, random_state=0), n_steps=12, random_state=0)
     with pytest.raises(TypeError, match="random_state must be a non-negative integer seed"):
         evaluate(rec, budget=1, history=4, runs=1, policies=["tari", "random"], random_state=bad)
+
+
+def test_a_generator_is_a_seed_too():
+    def run(seed):
+        return simulate(["random", "control"], n_arms=10, budget=1, horizon=3, runs=2,
+                        n_train=20, random_state=seed, progress=False).engagement["random"]
+
+    np.testing.assert_array_equal(run(np.random.default_rng(5)), run(np.random.default_rng(5)))
+    assert not np.array_equal(run(np.random.default_rng(5)), run(np.random.default_rng(6)))
 
 
 def test_tari_compare_ratio_or_difference():

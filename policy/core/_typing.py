@@ -1,0 +1,24 @@
+"""Literal aliases for every string option of :mod:`policy`."""
+
+from typing import Literal
+
+#: Names accepted by :func:`policy.make_policy` (``tari simulate --policies``).
+PolicyName = Literal["tari", "tari-oracle", "whittle", "myopic", "round-robin", "random",
+                     "control"]
+#: How TARI turns u and v into an index: u / v (the paper's) or u - v.
+TARICompare = Literal["ratio", "difference"]
+#: How :func:`policy.whittle_index` computes the indices.
+WhittleSolver = Literal["exact", "bisection"]
+#: Forecaster kinds by name (:data:`forecast.FORECASTERS`).
+ForecasterKind = Literal["arx", "gbm", "knn"]
+#: How the synthetic experiment starts each arm's first window.
+Warmup = Literal["passive", "pad"]
+#: What the synthetic experiment's improvement is measured over.
+ImprovementMetric = Literal["steps", "run-steps", "runs"]
+#: What a replay does once a policy deviates from the record: fill in counterfactual states
+#: (the paper's Method 1) or let the arm exit the replay after one counterfactual step (Method 2).
+Deviation = Literal["fill", "exit"]
+#: Test arms with gaps in a replay: excluded and listed, or their gaps filled by the model.
+Gaps = Literal["exclude", "model"]
+#: A missing action where the state was recorded: kept missing, or read as 0.
+MissingAction = Literal["keep", "0"]
