@@ -80,6 +80,19 @@ def discretize(
     obs = s[~np.isnan(s)]
     if obs.size == 0:
         raise ValueError("no observed states to discretise")
+    cuts = _cuts(obs, threshold, bins, quantiles, value_range)
+    codes = np.full(s.shape, np.nan)
+    ok = ~np.isnan(s)
+    codes[ok] = np.searchsorted(cuts, s[ok], side="right")
+    return Panel(
+        codes, panel.actions, arms=panel.arms, times=panel.times, features=panel.features,
+        categories=_labels(cuts), present=panel.present, names=panel.names,
+    )
+
+
+def _cuts(obs: np.ndarray, threshold: Any, bins: Any, quantiles: Any,
+          value_range: Any) -> np.ndarray:
+    """The inner bin edges of ``discretize``'s one rule, checked, for the observed states."""
     if threshold is not None:
         cuts = np.atleast_1d(np.asarray(threshold, dtype=float))
         if cuts.ndim != 1 or not np.all(np.isfinite(cuts)):
@@ -109,18 +122,16 @@ def discretize(
                 warnings.warn(
                     f"{len(cuts) - len(uniq)} of the {n - 1} quantile edges are tied "
                     f"(many equal states); using {len(uniq) + 1} bins instead of {n}",
-                    DiscretizationWarning, stacklevel=2,
+                    DiscretizationWarning, stacklevel=3,
                 )
             cuts = uniq
-    codes = np.full(s.shape, np.nan)
-    ok = ~np.isnan(s)
-    codes[ok] = np.searchsorted(cuts, s[ok], side="right")
+    return cuts
+
+
+def _labels(cuts: np.ndarray) -> tuple[str, ...]:
+    """The interval labels ``(-inf, c1)``, ``[c1, c2)``, ..., ``[cn, inf)`` of the bins."""
     edges = [-np.inf, *cuts.tolist(), np.inf]
-    labels = tuple(
+    return tuple(
         f"({_fmt(a)}, {_fmt(b)})" if a == -np.inf else f"[{_fmt(a)}, {_fmt(b)})"
         for a, b in zip(edges[:-1], edges[1:], strict=True)
-    )
-    return Panel(
-        codes, panel.actions, arms=panel.arms, times=panel.times, features=panel.features,
-        categories=labels, present=panel.present, names=panel.names,
     )
