@@ -75,6 +75,13 @@ def check_start(start: Any, minimum: int, what: str) -> int:
     return start
 
 
+def check_level(level: Any) -> Any:
+    """Validate a significance level in (0, 1)."""
+    if not 0 < level < 1:
+        raise ValueError(f"level must be in (0, 1); got {level!r}")
+    return level
+
+
 def context_width(k: int, order: int, mode: str) -> int:
     """Number of possible contexts of an order-``order`` chain."""
     if mode == "history":

@@ -17,7 +17,9 @@ from ._typing import (
 )
 from .chain import check_parameters
 from .counts import (
+    Encoded,
     TransitionCounts,
+    check_level,
     check_order,
     check_start,
     count,
@@ -417,27 +419,14 @@ def select_order(
     max_order = check_order(max_order, "max_order")
     parameters = check_parameters(parameters)
     start = check_start(start, max_order, "max_order")
-    if not 0 < level < 1:
-        raise ValueError(f"level must be in (0, 1); got {level!r}")
+    level = check_level(level)
     alpha = check_alpha(alpha)
     method = _check_method(method)
     n_boot = _check_n_boot(n_boot)
     level_rule = _check_level_rule(level_rule)
     rule = check_cv_rule(cv_rule)
-
-    def check_n_boot(test_level: float, n: int, methods: tuple[str, ...]) -> None:
-        if method in methods and 1 / (n_boot + 1) > test_level:
-            scaled = "" if test_level == level else (
-                f" (level_rule='sqrt_n' tests at {test_level:.3g} on {n} targets)")
-            raise ValueError(
-                f"n_boot={n_boot} (markovtest --n-boot) is too small for level={level}"
-                f"{scaled}: the smallest Monte-Carlo p-value is 1/(n_boot + 1) = "
-                f"{1 / (n_boot + 1):.3g}, so no test could reject; use n_boot >= "
-                f"{int(np.ceil(1 / test_level)) - 1}"
-            )
-
     # before reading the data (the level can only shrink), then at the level for n targets
-    check_n_boot(level, 0, ("auto", "conditional", "bootstrap"))
+    _check_mc_level(method, n_boot, level, level, 0, ("auto", "conditional", "bootstrap"))
     enc = encode(data, actions, action_context)
     top = count(enc, max_order, start)
     if top.n_targets == 0:
@@ -446,9 +435,43 @@ def select_order(
             f"after index {start}; lower max_order or start"
         )
     test_level = criterion_level(level, level_rule, top.n_targets)
-    check_n_boot(test_level, top.n_targets, ("conditional", "bootstrap"))
-    rng = mc_generator(random_state)
-    rows, sparse = [], []
+    _check_mc_level(method, n_boot, level, test_level, top.n_targets, ("conditional", "bootstrap"))
+    rows, sparse, criterion_methods = _order_rows(enc, top, start, parameters, method, n_boot,
+                                                  mc_generator(random_state))
+    if criterion_methods & {"conditional", "bootstrap"}:  # "auto" chose a Monte-Carlo test
+        _check_mc_level(method, n_boot, level, test_level, top.n_targets, ("auto",))
+    table = _order_table(rows, max_order)
+    selected = _selected(table, max_order, test_level)
+    notes = [sparse_message(sorted(set(sparse)), method)] if sparse else []
+    if sparse:
+        warnings.warn(notes[0], SparseTableWarning, stacklevel=2)
+    if cv is not None:
+        selected["cv"] = _add_cv(table, enc, max_order, start, cv, alpha, random_state, rule)
+    return OrderSelectionResults(table, selected, top, start, parameters, cv, level, method,
+                                 n_boot, notes, level_rule, test_level, rule)
+
+
+def _check_mc_level(method: str, n_boot: int, level: float, test_level: float, n: int,
+                    methods: tuple[str, ...]) -> None:
+    """Refuse an ``n_boot`` whose smallest Monte-Carlo p-value is above ``test_level``."""
+    if method in methods and 1 / (n_boot + 1) > test_level:
+        scaled = "" if test_level == level else (
+            f" (level_rule='sqrt_n' tests at {test_level:.3g} on {n} targets)")
+        raise ValueError(
+            f"n_boot={n_boot} (markovtest --n-boot) is too small for level={level}"
+            f"{scaled}: the smallest Monte-Carlo p-value is 1/(n_boot + 1) = "
+            f"{1 / (n_boot + 1):.3g}, so no test could reject; use n_boot >= "
+            f"{int(np.ceil(1 / test_level)) - 1}"
+        )
+
+
+def _order_rows(enc: Encoded, top: TransitionCounts, start: int, parameters: str, method: str,
+                n_boot: int, rng: np.random.Generator,
+                ) -> tuple[list[dict[str, Any]], list[str], set[str]]:
+    """The table rows of orders 0..max_order, the sparse tests and the criterion's methods."""
+    max_order = top.order
+    rows: list[dict[str, Any]] = []
+    sparse: list[str] = []
 
     def test(high: TransitionCounts, low_order: int) -> tuple[NestedStatistics, _Outcome]:
         st = nested_statistics(high, parameters, low_order)
@@ -479,8 +502,11 @@ def select_order(
     if max_order >= 1:
         rows[max_order - 1]["p_vs_max"] = rows[max_order]["pvalue"]
         criterion_methods.add(rows[max_order]["method"])
-    if criterion_methods & {"conditional", "bootstrap"}:  # "auto" chose a Monte-Carlo test
-        check_n_boot(test_level, top.n_targets, ("auto",))
+    return rows, sparse, criterion_methods
+
+
+def _order_table(rows: list[dict[str, Any]], max_order: int) -> pd.DataFrame:
+    """The frame of ``_order_rows``: every column, in order, with the in-sample improvement."""
     table = pd.DataFrame(rows, index=pd.RangeIndex(max_order + 1, name="order"))
     table["df"] = table["df"].astype("Int64") if "df" in table else pd.NA
     for col in ("g2", "x2", "p_g2", "p_x2", "small_expected", "pvalue", "p_vs_max"):
@@ -493,22 +519,28 @@ def select_order(
     if max_order >= 1:
         base = table.loc[1, "llf"]
         table["rel_nll_improvement"] = (table["llf"] - base) / -base if base else np.nan
+    return table
+
+
+def _selected(table: pd.DataFrame, max_order: int, test_level: float) -> dict[str, int]:
+    """The orders chosen by AIC, BIC and the test criterion at ``test_level``."""
     selected = {"aic": int(table["aic"].idxmin()), "bic": int(table["bic"].idxmin())}
     # the smallest order whose test against max_order is not rejected (Anderson & Goodman's
     # test of order h against order H): P(selected > true order) <= test_level
     kept = [h for h in range(max_order) if not table.loc[h, "p_vs_max"] <= test_level]
     selected["test"] = min(kept, default=max_order)
-    notes = [sparse_message(sorted(set(sparse)), method)] if sparse else []
-    if sparse:
-        warnings.warn(notes[0], SparseTableWarning, stacklevel=2)
-    if cv is not None:
-        by_arm, n_arm = cv_loglik_by_arm(enc, max_order, start, cv, alpha, random_state)
-        cv_llf = by_arm.sum(axis=0)
-        table["cv_llf"] = cv_llf
-        table["cv_nll_mean"] = -cv_llf / max(int(n_arm.sum()), 1)
-        if max_order >= 1:
-            with np.errstate(invalid="ignore"):  # -inf - -inf with alpha=0: NaN
-                table["cv_rel_nll_improvement"] = (cv_llf - cv_llf[1]) / -cv_llf[1]
-        selected["cv"], table["cv_se"] = cv_select(by_arm, n_arm, rule)
-    return OrderSelectionResults(table, selected, top, start, parameters, cv, level, method,
-                                 n_boot, notes, level_rule, test_level, rule)
+    return selected
+
+
+def _add_cv(table: pd.DataFrame, enc: Encoded, max_order: int, start: int, cv: int,
+            alpha: float, random_state: Any, rule: str) -> int:
+    """Add the held-out columns to ``table`` and return the order ``cv_rule`` selects."""
+    by_arm, n_arm = cv_loglik_by_arm(enc, max_order, start, cv, alpha, random_state)
+    cv_llf = by_arm.sum(axis=0)
+    table["cv_llf"] = cv_llf
+    table["cv_nll_mean"] = -cv_llf / max(int(n_arm.sum()), 1)
+    if max_order >= 1:
+        with np.errstate(invalid="ignore"):  # -inf - -inf with alpha=0: NaN
+            table["cv_rel_nll_improvement"] = (cv_llf - cv_llf[1]) / -cv_llf[1]
+    selected, table["cv_se"] = cv_select(by_arm, n_arm, rule)
+    return selected
