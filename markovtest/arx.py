@@ -9,7 +9,7 @@ import pandas as pd
 import statsmodels.api as sm
 from scipy import stats
 
-from .counts import check_order, check_start
+from .counts import check_level, check_order, check_start
 from .panel import as_panel
 
 __all__ = ["ARXOrderResults", "arx_order_test"]
@@ -174,12 +174,20 @@ def arx_order_test(
     if panel.categories is not None:
         raise ValueError("arx_order_test needs numeric states; got categorical labels")
     start = check_start(start, max_lag, "max_lag")
-    if not 0 < level < 1:
-        raise ValueError(f"level must be in (0, 1); got {level!r}")
+    level = check_level(level)
     if cov_type not in ("auto", "cluster", "nonrobust"):
         raise ValueError(f"cov_type must be 'auto', 'cluster' or 'nonrobust'; got {cov_type!r}")
-    acts = panel.actions
-    y, x, names, arm = _design(panel.states, acts, max_lag, start, interaction)
+    y, x, names, arm = _design(panel.states, panel.actions, max_lag, start, interaction)
+    cov_type, n_clusters, fit_kw = _covariance(cov_type, arm)
+    models, table = _fit_lags(y, x, names, max_lag, fit_kw)
+    rejected = [p for p in range(1, max_lag + 1) if table.loc[p, "p_f"] < level]
+    selected = {"aic": int(table["aic"].idxmin()), "bic": int(table["bic"].idxmin()),
+                "test": max(rejected, default=0)}
+    return ARXOrderResults(table, selected, models, cov_type, n_clusters)
+
+
+def _covariance(cov_type: str, arm: np.ndarray) -> tuple[str, int, dict[str, Any]]:
+    """The covariance of the fits (``"auto"`` resolved), the arms and the OLS fit keywords."""
     n_clusters = len(np.unique(arm))
     if cov_type == "auto":
         cov_type = "cluster" if n_clusters > 1 else "nonrobust"
@@ -189,6 +197,12 @@ def arx_order_test(
     fit_kw: dict[str, Any] = (
         {"cov_type": "cluster", "cov_kwds": {"groups": arm}, "use_t": True}
         if cov_type == "cluster" else {})
+    return cov_type, n_clusters, fit_kw
+
+
+def _fit_lags(y: np.ndarray, x: np.ndarray, names: list[str], max_lag: int,
+              fit_kw: dict[str, Any]) -> tuple[list[Any], pd.DataFrame]:
+    """The OLS fits of lags 0..max_lag and their table, with the test of p-1 against p."""
     n_exog = len(names) - max_lag
     if len(y) <= len(names) + 1:
         raise ValueError(
@@ -215,8 +229,4 @@ def arx_order_test(
                        p_lr=float(stats.chi2.sf(lr, 1)))
         models.append(fit)
         rows.append(row)
-    table = pd.DataFrame(rows, index=pd.RangeIndex(max_lag + 1, name="lag"))
-    rejected = [p for p in range(1, max_lag + 1) if table.loc[p, "p_f"] < level]
-    selected = {"aic": int(table["aic"].idxmin()), "bic": int(table["bic"].idxmin()),
-                "test": max(rejected, default=0)}
-    return ARXOrderResults(table, selected, models, cov_type, n_clusters)
+    return models, pd.DataFrame(rows, index=pd.RangeIndex(max_lag + 1, name="lag"))
