@@ -15,6 +15,7 @@ from ._typing import ActionContext
 from .counts import _MODES, Encoded, check_order, check_start, context_width, count, encode
 from .exceptions import SparseTableWarning
 from .nested import COCHRAN_MIN, COCHRAN_SHARE
+from .order import _check_n_boot, _check_statistic
 from .panel import as_panel
 from .parse import show
 
@@ -267,14 +268,7 @@ def homogeneity_test(
     0.005
     """
     order = check_order(order)
-    if method not in _METHODS:
-        raise ValueError(f"method must be one of {', '.join(map(repr, _METHODS))}; "
-                         f"got {method!r}")
-    if statistic not in ("g2", "pearson"):
-        raise ValueError(f"statistic must be 'g2' or 'pearson'; got {statistic!r}")
-    if parameters not in ("observed", "full"):
-        raise ValueError(f"parameters must be 'observed' or 'full' for the homogeneity test; "
-                         f"got {parameters!r}")
+    _check_arguments(method, statistic, parameters)
     start = check_start(start, order, "order")
     panel = as_panel(data, actions)
     arm_group, what = _group_codes(panel, groups)
@@ -283,6 +277,32 @@ def homogeneity_test(
                          "its own group and there is nothing to permute; use "
                          "method='bootstrap'")
     enc = encode(panel, None, action_context)
+    cells, target_arm, group, n_groups = _targets(enc, order, start, arm_group, what)
+    g2, x2, df_obs, small, e_min = _statistics(group, cells, enc.k, expected=True)
+    df = int(df_obs)
+    if parameters == "full":
+        df = (n_groups - 1) * context_width(enc.k, order, enc.mode) * (enc.k - 1)
+    if method in ("g2", "pearson"):
+        value = g2 if method == "g2" else x2
+        pval = float(stats.chi2.sf(value, df)) if df > 0 else float("nan")
+        if small > COCHRAN_SHARE or e_min < COCHRAN_MIN:
+            _warn_sparse(order, small, e_min, method, groups is not None)
+        return HomogeneityResults(value, df, pval, method, order, len(cells), n_groups,
+                                 parameters, method, 0, small, e_min)
+    _check_n_boot(n_boot)
+    pick = 0 if statistic == "g2" else 1
+    t_obs = (g2, x2)[pick]
+    boot = _replicates(enc, order, start, method, n_boot, np.random.default_rng(random_state),
+                       pick, arm_group, target_arm, group, cells)
+    # a relative tolerance keeps replicates equal to the observed value counted as >=
+    pval = (1 + int(np.sum(boot >= t_obs * (1 - 1e-10)))) / (n_boot + 1)
+    return HomogeneityResults(t_obs, df, pval, method, order, len(cells), n_groups, parameters,
+                             statistic, int(n_boot), small, e_min, boot)
+
+
+def _targets(enc: Encoded, order: int, start: int, arm_group: np.ndarray,
+             what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Every target's cell, arm and group, and the number of groups (at least two)."""
     cells, target_arm = _arm_cells(enc, order, start)
     if len(cells) == 0:
         raise ValueError(f"no targets: no trajectory has {order + 1} consecutive observed "
@@ -292,27 +312,34 @@ def homogeneity_test(
     if n_groups < 2:
         raise ValueError(f"only one group (of {what}) has targets at order {order}: "
                          "nothing to compare")
-    g2, x2, df_obs, small, e_min = _statistics(group, cells, enc.k, expected=True)
-    df = int(df_obs)
-    if parameters == "full":
-        df = (n_groups - 1) * context_width(enc.k, order, enc.mode) * (enc.k - 1)
-    if method in ("g2", "pearson"):
-        value = g2 if method == "g2" else x2
-        pval = float(stats.chi2.sf(value, df)) if df > 0 else float("nan")
-        if small > COCHRAN_SHARE or e_min < COCHRAN_MIN:
-            alternative = "'permutation'" if groups is not None else "'bootstrap'"
-            warnings.warn(
-                f"sparse tables in the homogeneity test at order {order}: {small:.0%} of the "
-                f"expected counts are below 5 (smallest {e_min:.2g}), failing Cochran's rule, "
-                f"so the asymptotic p-value of {method!r} is unreliable; use "
-                f"method={alternative}", SparseTableWarning, stacklevel=2)
-        return HomogeneityResults(value, df, pval, method, order, len(cells), n_groups,
-                                 parameters, method, 0, small, e_min)
-    if isinstance(n_boot, bool) or not isinstance(n_boot, (int, np.integer)) or n_boot < 1:
-        raise ValueError(f"n_boot must be a positive integer; got {n_boot!r}")
-    rng = np.random.default_rng(random_state)
-    pick = 0 if statistic == "g2" else 1
-    t_obs = (g2, x2)[pick]
+    return cells, target_arm, group, n_groups
+
+
+def _check_arguments(method: Any, statistic: Any, parameters: Any) -> None:
+    """Validate ``homogeneity_test``'s method, statistic and parameters, in that order."""
+    if method not in _METHODS:
+        raise ValueError(f"method must be one of {', '.join(map(repr, _METHODS))}; "
+                         f"got {method!r}")
+    _check_statistic(statistic)
+    if parameters not in ("observed", "full"):
+        raise ValueError(f"parameters must be 'observed' or 'full' for the homogeneity test; "
+                         f"got {parameters!r}")
+
+
+def _warn_sparse(order: int, small: float, e_min: float, method: str, grouped: bool) -> None:
+    """Warn that the tables fail Cochran's rule, naming the Monte-Carlo method to use."""
+    alternative = "'permutation'" if grouped else "'bootstrap'"
+    warnings.warn(
+        f"sparse tables in the homogeneity test at order {order}: {small:.0%} of the "
+        f"expected counts are below 5 (smallest {e_min:.2g}), failing Cochran's rule, "
+        f"so the asymptotic p-value of {method!r} is unreliable; use "
+        f"method={alternative}", SparseTableWarning, stacklevel=3)
+
+
+def _replicates(enc: Encoded, order: int, start: int, method: str, n_boot: int,
+                rng: np.random.Generator, pick: int, arm_group: np.ndarray,
+                target_arm: np.ndarray, group: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """The statistic of ``n_boot`` permutations of the groups or parametric bootstraps."""
     boot = np.empty(int(n_boot))
     if method == "permutation":
         for b in range(n_boot):
@@ -330,7 +357,4 @@ def homogeneity_test(
                                       ctx, cum, offsets, rng.random(len(cells)))
             n = kern.window_cells(sim, enc.acts, enc.k, order, mode, start, False, table, buf)
             boot[b] = _statistics(group, buf[:n], enc.k)[pick]
-    # a relative tolerance keeps replicates equal to the observed value counted as >=
-    pval = (1 + int(np.sum(boot >= t_obs * (1 - 1e-10)))) / (n_boot + 1)
-    return HomogeneityResults(t_obs, df, pval, method, order, len(cells), n_groups, parameters,
-                             statistic, int(n_boot), small, e_min, boot)
+    return boot

@@ -105,6 +105,13 @@ def _check_method(method: Any) -> TestMethod:
     return cast(TestMethod, method)
 
 
+def _check_statistic(statistic: Any) -> BootstrapStatistic:
+    """Validate the statistic of the Monte-Carlo methods: ``"g2"`` or ``"pearson"``."""
+    if statistic not in ("g2", "pearson"):
+        raise ValueError(f"statistic must be 'g2' or 'pearson'; got {statistic!r}")
+    return cast(BootstrapStatistic, statistic)
+
+
 def mc_generator(random_state: Any) -> np.random.Generator:
     """The generator of Monte-Carlo p-values: ``random_state`` itself if it is one,
     otherwise a stream of its seed independent of the fold assignment's."""
@@ -254,8 +261,7 @@ def markov_test(
     order = check_order(order)
     parameters = check_parameters(parameters)
     method = _check_method(method)
-    if statistic not in ("g2", "pearson"):
-        raise ValueError(f"statistic must be 'g2' or 'pearson'; got {statistic!r}")
+    statistic = _check_statistic(statistic)
     start = check_start(start, order + 1, "order + 1")
     n_boot = _check_n_boot(n_boot)
     enc = encode(data, actions, action_context)
