@@ -13,11 +13,12 @@ from ._typing import StateType
 from .parse import (
     ADVICE,
     MAX_INTEGER_SYMBOLS,
-    duplicate_message,
+    check_frame,
     is_missing,
     parse_actions,
     parse_states,
     show,
+    static_features,
     time_grid,
     where_first,
 )
@@ -228,27 +229,7 @@ class Panel:
         >>> Panel.from_frame(days, arm="arm", time="day", state="s", time_step="1D").states
         array([[ 0.,  1., nan,  1.]])
         """
-        if not isinstance(df, pd.DataFrame):
-            raise TypeError(f"df must be a pandas DataFrame; got {type(df).__name__}")
-        wanted = [arm, time, state] + ([action] if action else []) + list(features or [])
-        missing_cols = [c for c in wanted if c not in df.columns]
-        if missing_cols:
-            raise ValueError(
-                f"column(s) {', '.join(map(repr, missing_cols))} not found; the data has "
-                f"columns {', '.join(map(repr, map(str, df.columns)))}"
-            )
-        if len(df) == 0:
-            raise ValueError("the data are empty: no rows")
-        for col in (arm, time):
-            if df[col].isna().any():
-                row = int(np.flatnonzero(df[col].isna().to_numpy())[0])
-                raise ValueError(f"column {col!r} has a missing value (row {row})")
-        dup = df.duplicated([arm, time], keep=False).to_numpy()
-        if dup.any():
-            i = int(np.flatnonzero(dup)[0])
-            a, t = df[arm].iloc[i], df[time].iloc[i]
-            raise ValueError(duplicate_message(
-                arm, time, a, t, np.flatnonzero(((df[arm] == a) & (df[time] == t)).to_numpy())))
+        check_frame(df, arm, time, state, action, features)
         arm_codes, arm_ids = pd.factorize(df[arm], sort=True)
         step_codes, times = time_grid(df[time], time, time_step, df[arm])
         n_arms, n_steps = len(arm_ids), len(times)
@@ -274,21 +255,7 @@ class Panel:
             acts[arm_codes, step_codes] = a_values
         present = np.zeros((n_arms, n_steps), dtype=bool)
         present[arm_codes, step_codes] = True
-        feats = None
-        if features:
-            grouped = df[list(features)].groupby(arm_codes, sort=True)
-            n_values = grouped.nunique(dropna=False)    # one row per arm code, in order
-            bad = [c for c in features if n_values[c].max() > 1]
-            if bad:
-                g = int(np.flatnonzero(n_values[bad[0]].to_numpy() > 1)[0])
-                first, second = pd.unique(df[bad[0]].to_numpy()[arm_codes == g])[:2]
-                raise ValueError(
-                    f"feature column {bad[0]!r} varies within arm {show(arm_ids[g])!r} "
-                    f"({show(first)!r} and {show(second)!r}); features must be static "
-                    "per arm"
-                )
-            feats = grouped.first()
-            feats.index = pd.Index(arm_ids, name=arm)
+        feats = static_features(df, features, arm_codes, arm_ids, arm) if features else None
         return cls(
             states, acts, arms=np.asarray(arm_ids), times=times, features=feats,
             categories=categories, present=present,

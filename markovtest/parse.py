@@ -6,6 +6,7 @@ The rules every reader of a long-format table applies (:meth:`markovtest.Panel.f
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -197,3 +198,48 @@ def time_grid(tcol: pd.Series, name: str, time_step: Any,
     if (codes < 0).any():
         raise bad(codes < 0, f"dates every {time_step!r} from {str(lo)!r}")
     return codes.astype(np.int64), np.asarray(grid)
+
+
+def check_frame(df: Any, arm: str, time: str, state: str, action: str | None,
+                features: Sequence[str] | None) -> None:
+    """Refuse a long frame without the named columns, rows, arm or time, or with repeats."""
+    if not isinstance(df, pd.DataFrame):
+        raise TypeError(f"df must be a pandas DataFrame; got {type(df).__name__}")
+    wanted = [arm, time, state] + ([action] if action else []) + list(features or [])
+    missing_cols = [c for c in wanted if c not in df.columns]
+    if missing_cols:
+        raise ValueError(
+            f"column(s) {', '.join(map(repr, missing_cols))} not found; the data has "
+            f"columns {', '.join(map(repr, map(str, df.columns)))}"
+        )
+    if len(df) == 0:
+        raise ValueError("the data are empty: no rows")
+    for col in (arm, time):
+        if df[col].isna().any():
+            row = int(np.flatnonzero(df[col].isna().to_numpy())[0])
+            raise ValueError(f"column {col!r} has a missing value (row {row})")
+    dup = df.duplicated([arm, time], keep=False).to_numpy()
+    if dup.any():
+        i = int(np.flatnonzero(dup)[0])
+        a, t = df[arm].iloc[i], df[time].iloc[i]
+        raise ValueError(duplicate_message(
+            arm, time, a, t, np.flatnonzero(((df[arm] == a) & (df[time] == t)).to_numpy())))
+
+
+def static_features(df: pd.DataFrame, features: Sequence[str], arm_codes: np.ndarray,
+                    arm_ids: Any, arm: str) -> pd.DataFrame:
+    """One row of ``features`` per arm (indexed by ``arm``); each must be constant within it."""
+    grouped = df[list(features)].groupby(arm_codes, sort=True)
+    n_values = grouped.nunique(dropna=False)    # one row per arm code, in order
+    bad = [c for c in features if n_values[c].max() > 1]
+    if bad:
+        g = int(np.flatnonzero(n_values[bad[0]].to_numpy() > 1)[0])
+        first, second = pd.unique(df[bad[0]].to_numpy()[arm_codes == g])[:2]
+        raise ValueError(
+            f"feature column {bad[0]!r} varies within arm {show(arm_ids[g])!r} "
+            f"({show(first)!r} and {show(second)!r}); features must be static "
+            "per arm"
+        )
+    feats = grouped.first()
+    feats.index = pd.Index(arm_ids, name=arm)
+    return feats
