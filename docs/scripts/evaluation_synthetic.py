@@ -54,7 +54,8 @@ def main(out: Path) -> None:
     env_seed = SEED + 2
     record = simulate_agents(agents, n_steps=T, actions=record_actions, random_state=env_seed)
     record.features = record.features[list(FEATURES)]
-    est = {m: evaluate(record, POLICIES, deviation=d, **SETUP) for m, d in ((1, "fill"), (2, "exit"))}
+    est = {m: evaluate(record, POLICIES, deviation=d, **SETUP)
+           for m, d in ((1, "fill"), (2, "exit"))}
     # the same split, fits and seeds as evaluate()
     train, test = split_arms(record, (0.8, 0.2), random_state=SEED)
     test_rows = np.searchsorted(record.arms, test.arms)

@@ -13,11 +13,11 @@ from policy import (
     simulate_agents,
 )
 from policy.offline.replay import ReplayTrace, check_replayable, replay
-
-DEV = {1: "fill", 2: "exit"}
 from policy.synthetic.agents import FEATURES
 
 from ..oracles import replay_loop
+
+DEV = {1: "fill", 2: "exit"}  # the paper's Method numbers
 
 
 class Scheduled(Policy):
