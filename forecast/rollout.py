@@ -65,7 +65,30 @@ class StartWindows:
 
 def window_rows(forecaster: NextStateForecaster, panel: Panel
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Each arm's last window, its last observed step, and why it is unusable ("" if usable)."""
+    """Each arm's last window, its last observed step, and why it is unusable ("" if usable).
+
+    Returns
+    -------
+    states, actions : numpy.ndarray
+        The last ``history`` states (newest first) and the actions between them.
+    last : numpy.ndarray of int
+        Each arm's last observed step (-1 if none).
+    reason : numpy.ndarray of str
+        Why the arm's window cannot start a forecast; ``""`` where it can.
+    arms : numpy.ndarray
+        The arm identifiers.
+
+    Examples
+    --------
+    >>> from forecast import ARXForecaster
+    >>> from forecast.rollout import window_rows
+    >>> from markovtest import as_panel
+    >>> panel = as_panel([[0.9, 0.8, 0.7, 0.6], [0.5, 0.4, 0.3, 0.2]], [[0, 1, 0, 0]] * 2)
+    >>> f = ARXForecaster(history=2).fit(panel)
+    >>> states, actions, last, reason, arms = window_rows(f, as_panel([[0.5, 0.6]], [[1, 0]]))
+    >>> states.tolist(), actions.tolist(), last.tolist(), reason.tolist()
+    ([[0.6, 0.5]], [[1.0]], [1], [''])
+    """
     layout = forecaster.layout_
     check_unit_states(panel)
     acts = require_actions(panel)
