@@ -11,6 +11,7 @@ from scipy import stats
 
 from .counts import check_order, check_start
 from .panel import as_panel
+from .report import format_selected, format_table
 
 __all__ = ["ARXOrderResults", "arx_order_test"]
 
@@ -53,6 +54,59 @@ class ARXOrderResults:
 
     def __repr__(self) -> str:
         return f"ARXOrderResults(max_lag={len(self.models) - 1}, selected={self.selected})"
+
+    def summary(self) -> str:
+        """A printable report: the sample, the covariance of the F tests, the table of lags
+        and the lag each criterion selects.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from markovtest import arx_order_test
+        >>> s = np.random.default_rng(0).normal(0, 1, (10, 30)).cumsum(axis=1) * 0.1
+        >>> print(arx_order_test(s, max_lag=2).summary())   # a random walk: lag 1
+        ARX order test: nested autoregressions of lags 0..2 on 280 targets
+        F tests: cluster-robust by arm (10 arms)
+        lag  params     llf     AIC     BIC
+          0       1  -132.5   267.0   270.6
+          1       2   244.3  -484.7  -477.4
+          2       3   244.5  -483.1  -472.2
+        <BLANKLINE>
+        lag  targets      R2       F     p(F)     LR    p(LR)
+          0      280  0.0000
+          1      280  0.9322  7061.6  <0.0001  753.6  <0.0001
+          2      280  0.9323     0.5   0.4773    0.4   0.5244
+        selected lag: aic 1, bic 1, test 1
+        """
+        cov = (f"cluster-robust by arm ({self.n_clusters} arms)" if self.cov_type == "cluster"
+               else "ordinary OLS standard errors")
+        return "\n".join([
+            f"ARX order test: nested autoregressions of lags 0..{len(self.models) - 1} on "
+            f"{int(self.table['nobs'].iloc[0])} targets",
+            f"F tests: {cov}",
+            format_table(self.table),
+            format_selected(self.selected, "lag"),
+        ])
+
+    def to_frame(self) -> pd.DataFrame:
+        """The table of lags, one row per lag: :attr:`table` itself.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Examples
+        --------
+        >>> from markovtest import arx_order_test
+        >>> res = arx_order_test([[0.1, 0.3, 0.2, 0.4, 0.3, 0.5, 0.4, 0.6]] * 3, max_lag=1)
+        >>> res.to_frame().columns.tolist()
+        ['nobs', 'n_params', 'llf', 'aic', 'bic', 'r2', 'f', 'p_f', 'lr', 'p_lr']
+        """
+        return self.table
 
 
 def _design(states: np.ndarray, acts: np.ndarray | None, max_lag: int, start: int,

@@ -97,6 +97,24 @@ class MarkovChainResults:
         ]
         return "\n".join(lines)
 
+    def to_frame(self) -> pd.DataFrame:
+        """The transition probabilities, one row per observed context: :attr:`params`.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Examples
+        --------
+        >>> from markovtest import fit_chain
+        >>> fit_chain([0, 1, 1, 0, 1, 1, 0, 1], order=1).to_frame()
+        s[t+1]    0    1
+        s[t]
+        0       0.0  1.0
+        1       0.5  0.5
+        """
+        return self.params
+
     def __repr__(self) -> str:
         return (
             f"MarkovChainResults(order={self.order}, nobs={self.nobs}, llf={self.llf:.4f}, "

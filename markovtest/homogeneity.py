@@ -17,6 +17,7 @@ from .exceptions import SparseTableWarning
 from .nested import COCHRAN_MIN, COCHRAN_SHARE
 from .panel import as_panel
 from .parse import show
+from .report import format_test, result_frame
 
 __all__ = ["HomogeneityResults", "homogeneity_test"]
 
@@ -77,6 +78,48 @@ class HomogeneityResults:
     small_expected: float = 0.0
     min_expected: float = 0.0
     boot_statistics: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def summary(self) -> str:
+        """A printable report: the groups compared, the statistic and its p-value.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> from markovtest import homogeneity_test
+        >>> res = homogeneity_test([[0, 1] * 20, [0, 0, 1, 1] * 10], order=1)
+        >>> print(res.summary())
+        Homogeneity test: do 2 groups of arms share one order-1 chain? (method g2)
+        targets: 78   parameters: observed
+        G2: 34.7754   df: 2   p-value: <0.0001 (asymptotic chi-square)
+        expected counts below 5: 0.0 %, smallest 5 (Cochran's rule holds)
+        """
+        return "\n".join([
+            f"Homogeneity test: do {self.n_groups} groups of arms share one order-{self.order} "
+            f"chain? (method {self.method})",
+            *format_test(self, "G2" if self.statistic_name == "g2" else "X2"),
+        ])
+
+    def to_frame(self) -> pd.DataFrame:
+        """The test as a one-row table: ``statistic``, ``pvalue``, ``df``, then ``method``,
+        ``order``, ``nobs``, ``n_groups``, ``parameters``, ``statistic_name``, ``n_boot``,
+        ``small_expected`` and ``min_expected`` (the replicates are left out).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Examples
+        --------
+        >>> from markovtest import homogeneity_test
+        >>> res = homogeneity_test([[0, 1] * 20, [0, 0, 1, 1] * 10], order=1)
+        >>> res.to_frame()[["statistic", "pvalue", "df", "n_groups"]].round(4)
+           statistic  pvalue  df  n_groups
+        0    34.7754     0.0   2         2
+        """
+        return result_frame(self)
 
 
 def _arm_cells(enc: Encoded, order: int, start: int) -> tuple[np.ndarray, np.ndarray]:

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
+import pandas as pd
 
 from ._typing import (
     ActionContext,
@@ -32,6 +33,7 @@ from .nested import (
     run_test,
     sparse_message,
 )
+from .report import format_test, result_frame
 
 __all__ = ["MarkovTestResults", "markov_test"]
 
@@ -90,6 +92,48 @@ class MarkovTestResults:
     min_expected: float = float("inf")
     sparse: bool = False
     boot_statistics: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def summary(self) -> str:
+        """A printable report: the hypotheses, the sample, the statistic and its p-value.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> from markovtest import markov_test
+        >>> x = [0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 1, 0, 0, 1, 1, 1, 0]
+        >>> print(markov_test(x, order=1, random_state=0).summary())
+        Markov order test: order 1 against order 2 (method conditional)
+        targets: 18   parameters: observed
+        statistic: 9.9412   df: 2   p-value: 0.0360 (conditional Monte-Carlo, B=999)
+        expected counts below 5: 100.0 %, smallest 1.5 (Cochran's rule fails)
+        """
+        return "\n".join([
+            f"Markov order test: order {self.order} against order {self.order + 1} "
+            f"(method {self.method})",
+            *format_test(self, {"g2": "G2", "pearson": "X2"}.get(self.method, "statistic")),
+        ])
+
+    def to_frame(self) -> pd.DataFrame:
+        """The test as a one-row table: ``statistic``, ``pvalue``, ``df``, then ``method``,
+        ``order``, ``nobs``, ``parameters``, ``n_boot``, ``small_expected``,
+        ``min_expected`` and ``sparse`` (the replicates are left out).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Examples
+        --------
+        >>> from markovtest import markov_test
+        >>> res = markov_test([0, 1, 0, 1, 1, 0, 1, 0, 0, 1], order=0, random_state=0)
+        >>> res.to_frame()[["statistic", "pvalue", "df", "method", "nobs"]].round(3)
+           statistic  pvalue  df       method  nobs
+        0      2.863   0.199   1  conditional     9
+        """
+        return result_frame(self)
 
 
 def _check_n_boot(n_boot: Any) -> int:

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-__all__ = ["format_table"]
+from .nested import COCHRAN_MIN, COCHRAN_SHARE
+
+__all__ = ["format_selected", "format_table", "format_test", "result_frame"]
 
 
 #: Short headers of the summary table, and how each column is written (fixed point only).
@@ -17,6 +20,7 @@ _HEADERS = {
     "cv_rel_nll_improvement": "cv rel %", "g2": "G2", "x2": "X2", "df": "df",
     "p_g2": "p(G2)", "p_x2": "p(X2)", "small_expected": "E<5 %", "pvalue": "p",
     "p_vs_max": "p vs max", "n_groups": "groups", "p_mc": "p(MC)", "cv_se": "cv SE",
+    "nobs": "targets", "r2": "R2", "f": "F", "p_f": "p(F)", "lr": "LR", "p_lr": "p(LR)",
 }
 _PERCENT = ("rel_nll_improvement", "cv_rel_nll_improvement", "small_expected")
 #: The summary's first block: the fit of each order; the tests of h-1 against h follow.
@@ -37,7 +41,7 @@ def _cell(name: str, value: Any) -> str:
         return "<0.0001" if v < 1e-4 else f"{v:.4f}"
     if name in _PERCENT:
         return f"{100 * v:.2f}"
-    if name == "cv_nll_mean":
+    if name in ("cv_nll_mean", "r2"):
         return f"{v:.4f}"
     return f"{v:.1f}"
 
@@ -92,3 +96,68 @@ def format_table(table: pd.DataFrame, width: int = 100) -> str:
                  for r in range(len(index))]
         out.append("\n".join(lines))
     return "\n\n".join(out)
+
+
+#: How :func:`format_test` names the method that made a p-value.
+_METHOD_NAMES = {
+    "g2": "asymptotic chi-square", "pearson": "asymptotic chi-square",
+    "conditional": "conditional Monte-Carlo", "bootstrap": "parametric bootstrap",
+    "permutation": "permutation of the group labels",
+}
+
+
+def result_frame(result: Any) -> pd.DataFrame:
+    """One test result (a dataclass) as a one-row frame: ``statistic``, ``pvalue``, ``df``,
+    then its other fields in their order (the Monte-Carlo replicates left out).
+
+    Examples
+    --------
+    >>> from markovtest import markov_test
+    >>> from markovtest.report import result_frame
+    >>> res = markov_test([0, 1, 1, 0, 1, 0, 0, 1] * 20, order=1)
+    >>> result_frame(res).columns.tolist()[:5]
+    ['statistic', 'pvalue', 'df', 'method', 'order']
+    """
+    row = {f.name: getattr(result, f.name) for f in dataclasses.fields(result) if f.repr}
+    first = {k: row.pop(k) for k in ("statistic", "pvalue", "df")}
+    return pd.DataFrame([{**first, **row}])
+
+
+def format_test(result: Any, statistic: str = "G2") -> list[str]:
+    """The lines of a test's summary after its title: sample, statistic and p-value, and
+    Cochran's rule on the expected counts.
+
+    Examples
+    --------
+    >>> from markovtest import markov_test
+    >>> from markovtest.report import format_test
+    >>> res = markov_test([0, 1, 1, 0, 1, 0, 0, 1] * 20, order=1)
+    >>> for line in format_test(res):
+    ...     print(line)
+    targets: 158   parameters: observed
+    G2: 27.6635   df: 2   p-value: <0.0001 (asymptotic chi-square)
+    expected counts below 5: 0.0 %, smallest 5.063 (Cochran's rule holds)
+    """
+    how = _METHOD_NAMES.get(result.method, result.method)
+    if result.n_boot:
+        how += f", B={result.n_boot}"
+    sparse = result.small_expected > COCHRAN_SHARE or result.min_expected < COCHRAN_MIN
+    return [
+        f"targets: {result.nobs}   parameters: {result.parameters}",
+        f"{statistic}: {result.statistic:.4f}   df: {result.df}   p-value: "
+        f"{_cell('pvalue', result.pvalue)} ({how})",
+        f"expected counts below 5: {100 * result.small_expected:.1f} %, smallest "
+        f"{result.min_expected:.4g} (Cochran's rule {'fails' if sparse else 'holds'})",
+    ]
+
+
+def format_selected(selected: dict[str, int], what: str = "order") -> str:
+    """The line of the orders (or lags) chosen by each criterion.
+
+    Examples
+    --------
+    >>> from markovtest.report import format_selected
+    >>> format_selected({"aic": 2, "bic": 1}, "lag")
+    'selected lag: aic 2, bic 1'
+    """
+    return f"selected {what}: " + ", ".join(f"{k} {v}" for k, v in selected.items())

@@ -155,6 +155,26 @@ class OrderSelectionResults:
         sel = ", ".join(f"{k} {v}" for k, v in self.selected.items())
         return "\n".join([*head, format_table(t), f"selected order: {sel}"])
 
+    def to_frame(self) -> pd.DataFrame:
+        """The order table, one row per order 0..max_order: :attr:`table` itself.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Examples
+        --------
+        >>> from markovtest import select_order
+        >>> res = select_order([0, 0, 1, 1] * 10, max_order=2, random_state=0)
+        >>> res.to_frame()[["n_params", "bic", "df", "pvalue"]].round(3)
+               n_params     bic    df  pvalue
+        order
+        0             1  56.211  <NA>     NaN
+        1             2  59.849     1   1.000
+        2             4  14.550     2   0.001
+        """
+        return self.table
+
     def test_description(self) -> str:
         """One line: which method made the p-values of the ``pvalue`` and ``p_vs_max`` columns.
 
