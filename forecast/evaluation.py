@@ -50,6 +50,81 @@ class WalkForwardResults:
         return (f"WalkForwardResults(n_arms={len(self.table)}, mae_1={self.mae_1:.4f}, "
                 f"mae_end={self.mae_end:.4f})")
 
+    def headline(self) -> str:
+        """The two pooled errors in one phrase, as :meth:`summary` and ``tari demo`` print them.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import pandas as pd
+        >>> from forecast import WalkForwardResults
+        >>> res = WalkForwardResults(pd.DataFrame(), 0.12345, 0.25, np.empty((0, 0)), None)
+        >>> res.headline()
+        'MAE@1 0.1235, MAE@end 0.2500'
+        """
+        return f"MAE@1 {self.mae_1:.4f}, MAE@end {self.mae_end:.4f}"
+
+    def summary(self) -> str:
+        """A printable report: the pooled errors, how many forecasts they pool, the arms.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import pandas as pd
+        >>> from forecast import WalkForwardResults
+        >>> table = pd.DataFrame({"n_1": [5, 4], "mae_1": [0.1, 0.2], "start": [2, 3],
+        ...                       "n_end": [5, 4], "mae_end": [0.2, 0.3]},
+        ...                      index=pd.Index(["a", "b"], name="arm"))
+        >>> res = WalkForwardResults(table, 0.1444, 0.2444, np.empty((2, 8)), None)
+        >>> print(res.summary())
+        Walk-forward errors on 2 arms: MAE@1 0.1444, MAE@end 0.2444
+        one step ahead from the true history: 9 forecasts
+        recursive from each arm's first window under its real actions: 9 steps scored
+        MAE@end per arm: median 0.2500, largest 0.3000 (arm b)
+        """
+        t = self.table
+        worst = t["mae_end"].idxmax() if t["mae_end"].notna().any() else None
+        per_arm = ("" if worst is None else
+                   f"MAE@end per arm: median {t['mae_end'].median():.4f}, largest "
+                   f"{t['mae_end'].max():.4f} ({t.index.name or 'arm'} {worst})")
+        return "\n".join(line for line in [
+            f"Walk-forward errors on {len(t)} arms: {self.headline()}",
+            f"one step ahead from the true history: {int(t['n_1'].sum())} forecasts",
+            "recursive from each arm's first window under its real actions: "
+            f"{int(t['n_end'].sum())} steps scored",
+            per_arm,
+        ] if line)
+
+    def to_frame(self) -> pd.DataFrame:
+        """The errors of each arm, one row per arm: :attr:`table` itself.
+
+        Returns
+        -------
+        pandas.DataFrame
+            ``n_1``, ``mae_1``, ``start``, ``n_end``, ``mae_end``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import pandas as pd
+        >>> from forecast import WalkForwardResults
+        >>> table = pd.DataFrame({"n_1": [5], "mae_1": [0.1], "start": [2], "n_end": [5],
+        ...                       "mae_end": [0.2]}, index=pd.Index(["a"], name="arm"))
+        >>> WalkForwardResults(table, 0.1, 0.2, np.empty((1, 8)), None).to_frame()
+             n_1  mae_1  start  n_end  mae_end
+        arm
+        a      5    0.1      2      5      0.2
+        """
+        return self.table
+
     def plot(self, arms: Any = None, n_arms: int = 6, threshold: float | None = None,
              axes: Any = None) -> Any:
         """True against forecast trajectories, one panel per arm.

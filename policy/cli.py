@@ -255,19 +255,7 @@ def _simulate(args: argparse.Namespace) -> int:
         if imp is not None and diff is not None:
             imp.to_csv(tmps[2])
             diff.to_csv(tmps[3])
-    _say(f"mean engagement (% of non-random arms), N={args.arms}, k={args.budget}, "
-         f"{args.runs} runs, seed {args.seed}, warm-up {args.warmup}, feature "
-         f"{args.feature}, forecaster {args.forecaster}:")
-    _say(res.curves().mean().round(1).to_string())
-    _say("\nactions per run, and on random agents:")
-    _say(res.calls_on_random().round(1).to_string())
-    if imp is not None and diff is not None:
-        _say(f"\nrelative improvement of TARI (%, metric {args.metric!r}, 95 % t interval "
-             "over runs; 'steps' used, NaN interval where undefined):")
-        _say(imp.to_string())
-        _say("\nabsolute difference of TARI (percentage points of engaged arms, mean over "
-             "steps, paired 95 % t interval over runs):")
-        _say(diff.to_string())
+    _say(res.summary(args.metric))
     _say("\n" + _written(out, names))
     return 0
 
@@ -426,8 +414,7 @@ def _demo(args: argparse.Namespace) -> int:
     test = test.subset(types != "random")
     f = KNNForecaster(features=FEATURES).fit(train)
     wf = walk_forward(f, test)
-    _say(f"   MAE@1 {wf.mae_1:.4f}, MAE@end {wf.mae_end:.4f} (paper's best deep models: "
-         "0.0254 and 0.1473)")
+    _say(f"   {wf.headline()} (paper's best deep models: 0.0254 and 0.1473)")
     _save_plot(wf.plot(n_arms=6, threshold=0.25)[0], out / "forecasts.png", 100)
 
     _say("\n3. Whom to call: N = 60 synthetic arms, k = 6 calls a step, 20 steps, 2 runs:")

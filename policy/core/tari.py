@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 from sklearn.utils.validation import check_is_fitted
 
 from forecast import History, NextStateForecaster, history_from_panel, rollout
@@ -40,6 +41,64 @@ class TARIIndex:
     u: np.ndarray
     v: np.ndarray
     arms: np.ndarray
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per arm, in the arms' order: ``u``, ``v`` and ``index``.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Indexed by ``arm``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import TARIIndex
+        >>> res = TARIIndex(np.array([1.5, 0.5]), np.array([6, 2]), np.array([4, 4]),
+        ...                 np.array(["a", "b"]))
+        >>> res.to_frame()
+             u  v  index
+        arm
+        a    6  4    1.5
+        b    2  4    0.5
+        """
+        return pd.DataFrame({"u": self.u, "v": self.v, "index": self.index},
+                            index=pd.Index(self.arms, name="arm"))
+
+    def summary(self, max_rows: int = 10) -> str:
+        """A printable report: the arms ranked by index, best first (ties in the arms' order).
+
+        Parameters
+        ----------
+        max_rows : int, default=10
+            Arms shown; the rest are counted.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import TARIIndex
+        >>> res = TARIIndex(np.array([1.5, 0.5, 1.0]), np.array([6, 2, 3]),
+        ...                 np.array([4, 4, 3]), np.array(["a", "b", "c"]))
+        >>> print(res.summary(max_rows=2))
+        TARI index of 3 arms (u: steps engaged if acted on now, v: if never; index u / v)
+        highest first:
+             u  v  index
+        arm
+        a    6  4    1.5
+        c    3  3    1.0
+        ... and 1 more arm(s)
+        """
+        ranked = self.to_frame().sort_values("index", ascending=False, kind="stable")
+        lines = [f"TARI index of {len(ranked)} arms (u: steps engaged if acted on now, v: if "
+                 "never; index u / v)", "highest first:",
+                 ranked.head(max_rows).round(4).to_string()]
+        if len(ranked) > max_rows:
+            lines.append(f"... and {len(ranked) - max_rows} more arm(s)")
+        return "\n".join(lines)
 
 
 def tari_index(forecaster: NextStateForecaster, history: Panel | History,

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import pandas as pd
 
 from policy.core import _whittle_kernels as kern
 from policy.core.exceptions import NonIndexableWarning
@@ -51,6 +52,66 @@ class WhittleResults:
     indexable: np.ndarray | bool
     method: str
     discount: float
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per arm and state: ``arm``, ``state``, ``index`` and ``indexable`` (the
+        arm's flag); a single arm is arm 0.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import WhittleResults
+        >>> WhittleResults(np.array([0.88, 0.31]), True, "exact", 0.95).to_frame()
+           arm  state  index  indexable
+        0    0      0   0.88       True
+        1    0      1   0.31       True
+        """
+        idx = np.atleast_2d(self.indices)
+        n_arms, n_states = idx.shape
+        return pd.DataFrame({
+            "arm": np.repeat(np.arange(n_arms), n_states),
+            "state": np.tile(np.arange(n_states), n_arms),
+            "index": idx.ravel(),
+            "indexable": np.repeat(np.atleast_1d(self.indexable).astype(bool), n_states),
+        })
+
+    def summary(self) -> str:
+        """A printable report: the method, the discount and the index of every state of
+        every arm (one row per arm), with the arms that are not indexable.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import WhittleResults
+        >>> res = WhittleResults(np.array([[0.88, 0.31], [0.2, np.nan]]),
+        ...                      np.array([True, False]), "exact", 0.95)
+        >>> print(res.summary())
+        Whittle indices (method exact, discount 0.95): 2 arms, 2 states
+        not indexable: 1 of 2 arms (1)
+        state     0     1
+        arm
+        0      0.88  0.31
+        1      0.20   NaN
+        """
+        wide = self.to_frame().pivot(index="arm", columns="state", values="index")
+        n_arms, n_states = wide.shape
+        bad = [str(a) for a, ok in zip(wide.index, np.atleast_1d(self.indexable), strict=True)
+               if not ok]
+        return "\n".join([
+            f"Whittle indices (method {self.method}, discount {self.discount:g}): {n_arms} "
+            f"arms, {n_states} states",
+            f"not indexable: {len(bad)} of {n_arms} arms ({', '.join(bad)})" if bad
+            else "every arm indexable",
+            wide.round(6).to_string(),
+        ])
 
 
 def _check_model(P: np.ndarray, R: np.ndarray, discount: float) -> tuple[np.ndarray, ...]:

@@ -335,6 +335,117 @@ class EvaluationResults:
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
+        text, long = self._report(reference, state_unit, n_boot)
+        tables = {"engagement": self.engagement(), "drops_prevented":
+                  self.drops_prevented() if "control" in self.traces else None,
+                  "critical_reached": self.critical_reached(), "deviated": self.deviated()}
+        names = self.output_files()
+        axes = self.plot()
+        try:
+            with atomic_write(*(out / f for f in names)) as tmps:
+                tmp = dict(zip(names, tmps, strict=True))
+                tmp["report.md"].write_text(text)
+                long.to_csv(tmp["metrics.csv"], index=False)
+                for name, table in tables.items():
+                    if table is not None:
+                        table.to_csv(tmp[f"{name}.csv"])
+                self.excluded.to_csv(tmp["excluded.csv"], index=False)
+                axes[0].figure.savefig(tmp["evaluation.png"], dpi=100, format="png")
+        finally:
+            plt.close(axes[0].figure)
+        return text
+
+    def to_frame(self, reference: str = "TARI") -> pd.DataFrame:
+        """The paper's metric table, ``reference`` against every other policy: :meth:`metrics`.
+
+        Parameters
+        ----------
+        reference : str, default="TARI"
+
+        Returns
+        -------
+        pandas.DataFrame
+            Rows ``METRICS``, one column per other policy.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from forecast import StateScale
+        >>> from policy import EvaluationResults
+        >>> from policy.offline.replay import ReplayTrace
+        >>> def trace(states, acted):
+        ...     s = np.asarray(states, float)
+        ...     a = np.where(np.arange(s.shape[1]) < s.shape[1] - 1, acted, -1).astype(np.int8)
+        ...     return ReplayTrace(s, a, np.full(len(s), -1), np.zeros(s.shape, bool), 1)
+        >>> res = EvaluationResults(
+        ...     {"TARI": [trace([[1, .6, .6], [1, .6, .4]], [[0, 1, 0], [0, 0, 0]])],
+        ...      "control": [trace([[1, .6, .4], [1, .4, .4]], [[0, 0, 0], [0, 0, 0]])]},
+        ...     0.5, StateScale(0, 120), np.array([False, True]), np.arange(2), np.arange(3))
+        >>> res.to_frame().round(1)
+                                                            control
+        metric
+        Mean weekly engagement improvement                      1.0
+        Mean relative engagement improvement (%)              100.0
+        Cumulative additional engagement                        2.0
+        Cumulative additional duration                         48.0
+        Relative inc. cumulative additional engagement (%)    200.0
+        """
+        return self.metrics(reference)
+
+    def summary(self, reference: str = "TARI", state_unit: str = "state units",
+                n_boot: int = 1000) -> str:
+        """The Markdown report, as :meth:`write` writes it to ``report.md`` and ``tari
+        evaluate`` prints it: the metric table with bootstrap intervals, then engagement,
+        drops prevented, critical arms reached and arms off the record per policy.
+
+        Parameters
+        ----------
+        reference : str, default="TARI"
+        state_unit : str, default="state units"
+            The unit of the raw states (the duration metric's unit).
+        n_boot : int, default=1000
+            Bootstrap resamples of the test arms for the intervals (:meth:`metric_intervals`).
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from forecast import StateScale
+        >>> from policy import EvaluationResults
+        >>> from policy.offline.replay import ReplayTrace
+        >>> def trace(states, acted):
+        ...     s = np.asarray(states, float)
+        ...     a = np.where(np.arange(s.shape[1]) < s.shape[1] - 1, acted, -1).astype(np.int8)
+        ...     return ReplayTrace(s, a, np.full(len(s), -1), np.zeros(s.shape, bool), 1)
+        >>> res = EvaluationResults(
+        ...     {"TARI": [trace([[1, .6, .6], [1, .6, .4]], [[0, 1, 0], [0, 0, 0]])],
+        ...      "control": [trace([[1, .6, .4], [1, .4, .4]], [[0, 0, 0], [0, 0, 0]])]},
+        ...     0.5, StateScale(0, 120), np.array([False, True]), np.arange(2), np.arange(3),
+        ...     settings={"method": 1, "budget": 1, "runs": 1, "seed": 0})
+        >>> print(res.summary(n_boot=50))  # doctest: +ELLIPSIS
+        # Evaluation, Method 1: 2 test arms, budget 1 a step, 2 steps after 1 of input, ...
+        <BLANKLINE>
+        TARI against each policy (TARI minus the other; in brackets a 95 % bootstrap ...
+        <BLANKLINE>
+        | metric | unit | control |
+        |---|---|---|
+        | Mean weekly engagement improvement | engaged arms per step | 1.00 [...] |
+        ...
+        Mean engaged arms per step: TARI 1.50, control 0.50
+        Mean share engaged of the arms in the replay (%): TARI 75.0, control 25.0
+        Drops prevented vs control by the end (arm-steps): TARI 2.0
+        Critical arms: 1; reached by the end (%): TARI 0.0, control 0.0
+        Arms off the record by the end (%): TARI 0.0, control 0.0
+        <BLANKLINE>
+        """
+        return self._report(reference, state_unit, n_boot)[0]
+
+    def _report(self, reference: str, state_unit: str, n_boot: int
+                ) -> tuple[str, pd.DataFrame]:
+        """The Markdown report and the long metric table (``metrics.csv``)."""
         m = self.metrics(reference)
         lo, hi = self.metric_intervals(reference, n_boot=n_boot,
                                        random_state=self.settings.get("seed", 0))
@@ -344,15 +455,12 @@ class EvaluationResults:
                               "ci_high": hi.at[metric, name]}
                              for metric, unit in zip(METRICS, units, strict=True)
                              for name in m.columns])
-        tables = {"engagement": self.engagement(), "drops_prevented":
-                  self.drops_prevented() if "control" in self.traces else None,
-                  "critical_reached": self.critical_reached(), "deviated": self.deviated()}
         shown = pd.DataFrame({name: [f"{m.at[k, name]:.2f} [{lo.at[k, name]:.2f}, "
                                      f"{hi.at[k, name]:.2f}]" for k in METRICS]
                               for name in m.columns}, index=m.index)
         shown.insert(0, "unit", units)
         s = self.settings
-        final = tables["drops_prevented"]
+        final = self.drops_prevented() if "control" in self.traces else None
         n = len(self.arms)
         lines = [
             f"# Evaluation, Method {s.get('method')}: {n} test arms, budget "
@@ -381,21 +489,7 @@ class EvaluationResults:
         if len(self.excluded):
             lines.append(f"Excluded arms: {len(self.excluded)} (excluded.csv)")
         text = "\n".join(lines) + "\n"
-        names = self.output_files()
-        axes = self.plot()
-        try:
-            with atomic_write(*(out / f for f in names)) as tmps:
-                tmp = dict(zip(names, tmps, strict=True))
-                tmp["report.md"].write_text(text)
-                long.to_csv(tmp["metrics.csv"], index=False)
-                for name, table in tables.items():
-                    if table is not None:
-                        table.to_csv(tmp[f"{name}.csv"])
-                self.excluded.to_csv(tmp["excluded.csv"], index=False)
-                axes[0].figure.savefig(tmp["evaluation.png"], dpi=100, format="png")
-        finally:
-            plt.close(axes[0].figure)
-        return text
+        return text, long
 
 
 

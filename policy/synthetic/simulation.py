@@ -92,6 +92,92 @@ class SimulationResults:
         return pd.DataFrame({k: 100 * v.mean(axis=0) for k, v in self.engagement.items()},
                             index=pd.RangeIndex(1, self.settings["horizon"] + 1, name="step"))
 
+    def to_frame(self) -> pd.DataFrame:
+        """Mean engagement per step (rows) and policy (columns), in percent: :meth:`curves`.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import SimulationResults
+        >>> res = SimulationResults({"TARI": np.array([[0.5, 0.4]]),
+        ...                          "control": np.array([[0.25, 0.2]])}, {"horizon": 2})
+        >>> res.to_frame()
+              TARI  control
+        step
+        1     50.0     25.0
+        2     40.0     20.0
+        """
+        return self.curves()
+
+    def summary(self, metric: str = "steps") -> str:
+        """A printable report, as ``tari simulate`` prints it: mean engagement, actions on
+        random agents and, with TARI and another policy, TARI's lead relative and absolute.
+
+        Parameters
+        ----------
+        metric : {"steps", "run-steps", "runs"}, default="steps"
+            The reading of the relative improvement (:meth:`improvement`).
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import SimulationResults
+        >>> res = SimulationResults(
+        ...     {"TARI": np.array([[0.5, 0.4], [0.3, 0.5]]),
+        ...      "control": np.array([[0.2, 0.2], [0.2, 0.1]])},
+        ...     {"n_arms": 10, "budget": 1, "horizon": 2, "runs": 2, "seed": 0,
+        ...      "warmup": "passive", "feature": "type", "forecaster": "gbm"},
+        ...     calls={"TARI": np.array([2, 2]), "control": np.array([0, 0])},
+        ...     random_calls={"TARI": np.array([1, 0]), "control": np.array([0, 0])})
+        >>> print(res.summary())
+        mean engagement (% of non-random arms), N=10, k=1, 2 runs, seed 0, warm-up passive, ...
+        TARI       42.5
+        control    17.5
+        <BLANKLINE>
+        actions per run, and on random agents:
+                 calls  on random  share (%)
+        policy
+        TARI       2.0        0.5       25.0
+        control    0.0        0.0        0.0
+        <BLANKLINE>
+        relative improvement of TARI (%, metric 'steps', 95 % t interval over runs; ...):
+                  mean  ci_low  ci_high    max  steps
+        vs
+        control  150.0  -485.3    785.3  200.0      2
+        <BLANKLINE>
+        absolute difference of TARI (percentage points of engaged arms, mean over steps, ...):
+                 mean  ci_low  ci_high   max  steps
+        vs
+        control  25.0    25.0     25.0  30.0      2
+        """
+        s = self.settings
+        lines = [
+            f"mean engagement (% of non-random arms), N={s.get('n_arms')}, k={s.get('budget')}, "
+            f"{s.get('runs')} runs, seed {s.get('seed')}, warm-up {s.get('warmup')}, feature "
+            f"{s.get('feature')}, forecaster {s.get('forecaster')}:",
+            self.curves().mean().round(1).to_string(),
+            "\nactions per run, and on random agents:",
+            self.calls_on_random().round(1).to_string(),
+        ]
+        if "TARI" in self.engagement and len(self.engagement) > 1:
+            lines += [
+                f"\nrelative improvement of TARI (%, metric {metric!r}, 95 % t interval "
+                "over runs; 'steps' used, NaN interval where undefined):",
+                self.improvement(how=metric).round(1).to_string(),
+                "\nabsolute difference of TARI (percentage points of engaged arms, mean over "
+                "steps, paired 95 % t interval over runs):",
+                self.difference().round(1).to_string(),
+            ]
+        return "\n".join(lines)
+
     def improvement(self, reference: str = "TARI", how: str = "steps",
                     level: float = 0.95) -> pd.DataFrame:
         """Relative improvement of ``reference`` over every other policy, in percent.
