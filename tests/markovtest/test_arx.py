@@ -113,3 +113,28 @@ def test_one_arm_defaults_to_ordinary_standard_errors():
         arx_order_test(x, max_lag=2, cov_type="cluster")
     with pytest.raises(ValueError, match="cov_type must be 'auto', 'cluster' or 'nonrobust'"):
         arx_order_test(x, max_lag=2, cov_type="HC3")
+
+
+def test_summary_and_frame():
+    rng = np.random.default_rng(2)
+    s = np.zeros((20, 30))
+    for t in range(1, 30):
+        s[:, t] = 0.6 * s[:, t - 1] + rng.normal(0, 0.05, 20)
+    res = arx_order_test(s, max_lag=2)
+    assert res.to_frame() is res.table
+    assert res.to_frame().columns.tolist() == ["nobs", "n_params", "llf", "aic", "bic", "r2",
+                                               "f", "p_f", "lr", "p_lr"]
+    text = res.summary()
+    lines = text.splitlines()
+    assert lines[0] == ("ARX order test: nested autoregressions of lags 0..2 on "
+                        f"{res.table['nobs'].iloc[0]} targets")
+    assert lines[1] == "F tests: cluster-robust by arm (20 arms)"
+    assert lines[-1] == (f"selected lag: aic {res.selected['aic']}, bic "
+                         f"{res.selected['bic']}, test {res.selected['test']}")
+    fit = [line.split() for line in lines if line.startswith("  2       3")][0]
+    assert fit[2] == f"{res.table.loc[2, 'llf']:.1f}"
+    tests = [line.split() for line in lines if line.startswith("  2  ")][-1]
+    assert tests[2] == f"{res.table.loc[2, 'r2']:.4f}"
+    assert tests[4] == f"{res.table.loc[2, 'p_f']:.4f}"
+    one = arx_order_test(s[:1], max_lag=1)
+    assert "F tests: ordinary OLS standard errors" in one.summary()

@@ -142,3 +142,23 @@ def test_groups_from_a_feature_column_and_full_df():
 def test_bad_input(kwargs, match):
     with pytest.raises(ValueError, match=match):
         homogeneity_test([[0, 1, 1, 0], [1, 1, 0, 1], [0, 0, 1, 1]], order=1, **kwargs)
+
+
+def test_summary_and_frame():
+    arms, groups = _two_kinds(0.3)
+    res = homogeneity_test(arms, groups=groups, method="permutation", n_boot=99,
+                           random_state=3)
+    frame = res.to_frame()
+    assert frame.columns.tolist()[:3] == ["statistic", "pvalue", "df"]
+    assert "boot_statistics" not in frame and len(frame) == 1
+    for col in ("statistic", "pvalue", "df", "method", "order", "nobs", "n_groups",
+                "parameters", "statistic_name", "n_boot", "small_expected", "min_expected"):
+        assert frame.at[0, col] == getattr(res, col), col
+    text = res.summary()
+    assert text.startswith(f"Homogeneity test: do {res.n_groups} groups of arms share one "
+                           f"order-{res.order} chain? (method permutation)")
+    assert (f"G2: {res.statistic:.4f}   df: {res.df}   p-value: {res.pvalue:.4f} "
+            "(permutation of the group labels, B=99)") in text
+    assert f"targets: {res.nobs}" in text
+    pearson = homogeneity_test(arms, groups=groups, method="pearson")
+    assert f"X2: {pearson.statistic:.4f}" in pearson.summary()

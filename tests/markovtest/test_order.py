@@ -349,3 +349,27 @@ def test_n_boot_must_resolve_the_scaled_level():
     assert select_order(x, max_order=2, n_boot=49).table["method"].tolist()[1:] == ["g2"] * 2
     assert select_order(x, max_order=2, method="conditional", n_boot=49, random_state=0,
                         level_rule="fixed").n_boot == 49
+
+
+def test_markov_test_summary_and_frame():
+    y = np.random.default_rng(0).integers(0, 2, size=500)
+    res = markov_test(y, order=1)                          # dense: asymptotic G2
+    frame = res.to_frame()
+    assert frame.columns.tolist() == ["statistic", "pvalue", "df", "method", "order", "nobs",
+                                      "parameters", "n_boot", "small_expected",
+                                      "min_expected", "sparse"]
+    assert len(frame) == 1
+    for col in frame.columns:
+        assert frame.at[0, col] == getattr(res, col), col
+    text = res.summary()
+    assert text.splitlines()[0] == "Markov order test: order 1 against order 2 (method g2)"
+    assert (f"G2: {res.statistic:.4f}   df: {res.df}   p-value: {res.pvalue:.4f} "
+            "(asymptotic chi-square)") in text
+    assert f"targets: {res.nobs}   parameters: observed" in text
+    assert "(Cochran's rule holds)" in text
+    x = [0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0, 1, 0, 0, 1, 1, 1, 0]
+    sparse = markov_test(x, order=1, n_boot=199, random_state=0)   # the conditional test
+    text = sparse.summary()
+    assert f"p-value: {sparse.pvalue:.4f} (conditional Monte-Carlo, B=199)" in text
+    assert f"{100 * sparse.small_expected:.1f} %" in text and "rule fails" in text
+    assert sparse.to_frame().at[0, "n_boot"] == 199

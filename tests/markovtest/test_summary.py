@@ -4,6 +4,7 @@ import re
 
 import matplotlib
 import numpy as np
+import pandas as pd
 import pytest
 
 from markovtest import discretize, select_order
@@ -51,3 +52,19 @@ def test_plot_marks_every_criterion_where_it_chose(heartsteps):
         assert line.get_ydata()[0] == pytest.approx(100 * heartsteps.table.loc[h, column])
     assert heartsteps.selected["bic"] == 0 and 0 in list(ax.get_xticks())
     assert np.isfinite(lines["in-sample"].get_ydata()).all()
+
+
+def test_to_frame_is_the_order_table(heartsteps):
+    assert heartsteps.to_frame() is heartsteps.table
+    assert heartsteps.to_frame().index.name == "order"
+    assert list(heartsteps.to_frame().index) == list(range(8))
+
+
+def test_chain_to_frame_is_its_transition_table():
+    from markovtest import fit_chain
+
+    res = fit_chain([[0, 0, 1, 1, 0], [1, 1, 1, 0]], order=1)
+    frame = res.to_frame()
+    pd.testing.assert_frame_equal(frame, res.params)
+    assert frame.loc[1, 1] == pytest.approx(0.6)
+    assert "0.6" in res.summary()
