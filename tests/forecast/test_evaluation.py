@@ -57,3 +57,22 @@ def test_plot(synthetic_train, synthetic_test):
     f = ARXForecaster(history=3).fit(synthetic_train)
     axes = walk_forward(f, synthetic_test).plot(n_arms=4, threshold=0.25)
     assert len(axes) == 4 and len(axes[0].get_lines()) >= 3
+
+
+def test_summary_and_frame(synthetic_train, synthetic_test):
+    res = walk_forward(ARXForecaster(history=3, features=FEATURES).fit(synthetic_train),
+                       synthetic_test)
+    frame = res.to_frame()
+    assert frame is res.table
+    assert frame.columns.tolist() == ["n_1", "mae_1", "start", "n_end", "mae_end"]
+    assert len(frame) == synthetic_test.n_arms
+    text = res.summary()
+    lines = text.splitlines()
+    assert lines[0] == (f"Walk-forward errors on {synthetic_test.n_arms} arms: "
+                        f"MAE@1 {res.mae_1:.4f}, MAE@end {res.mae_end:.4f}")
+    assert f"{int(frame['n_1'].sum())} forecasts" in lines[1]
+    assert f"{int(frame['n_end'].sum())} steps scored" in lines[2]
+    worst = frame["mae_end"].idxmax()
+    assert lines[3] == (f"MAE@end per arm: median {frame['mae_end'].median():.4f}, largest "
+                        f"{frame['mae_end'].max():.4f} (arm {worst})")
+    assert res.headline() == f"MAE@1 {res.mae_1:.4f}, MAE@end {res.mae_end:.4f}"

@@ -138,3 +138,24 @@ def test_tari_index_bad_input(training):
         tari_index(f, now, threshold=25)
     with pytest.raises(ValueError, match="not fitted"):
         tari_index(ARXForecaster(), now)
+
+
+def test_index_summary_and_frame(training):
+    f = ARXForecaster(features=FEATURES).fit(training)
+    now = simulate_agents(make_agents(12, random_state=4), n_steps=12, random_state=4)
+    res = tari_index(f, now, threshold=0.25, horizon=15)
+    frame = res.to_frame()
+    assert frame.columns.tolist() == ["u", "v", "index"] and frame.index.name == "arm"
+    np.testing.assert_array_equal(frame.index, res.arms)
+    np.testing.assert_array_equal(frame["u"], res.u)
+    np.testing.assert_array_equal(frame["v"], res.v)
+    np.testing.assert_array_equal(frame["index"], res.index)
+    text = res.summary(max_rows=3)
+    lines = text.splitlines()
+    assert lines[0].startswith("TARI index of 12 arms")
+    best = int(np.argmax(res.index))     # the first of the largest, as the stable sort keeps
+    row = lines[4].split()
+    assert row[:3] == [str(res.arms[best]), str(res.u[best]), str(res.v[best])]
+    assert float(row[3]) == pytest.approx(round(res.index[best], 4))
+    assert lines[-1] == "... and 9 more arm(s)"
+    assert len(lines) == 2 + 2 + 3 + 1

@@ -163,3 +163,22 @@ def test_parallel_batch_equals_serial_and_small_work_stays_serial(method, monkey
     assert called == [1]
     np.testing.assert_array_equal(serial.indices, par.indices)
     np.testing.assert_array_equal(serial.indexable, par.indexable)
+
+
+def test_summary_and_frame():
+    rng = np.random.default_rng(3)
+    arms = [random_arm(rng, 3) for _ in range(2)]
+    res = whittle_index(np.stack([P for P, _ in arms]), np.stack([R for _, R in arms]))
+    frame = res.to_frame()
+    assert frame.columns.tolist() == ["arm", "state", "index", "indexable"]
+    assert len(frame) == 6
+    np.testing.assert_array_equal(frame["index"], res.indices.ravel())
+    np.testing.assert_array_equal(frame["indexable"], np.repeat(res.indexable, 3))
+    assert frame.loc[4, "arm"] == 1 and frame.loc[4, "state"] == 1
+    text = res.summary()
+    assert text.splitlines()[0] == "Whittle indices (method exact, discount 0.95): 2 arms, 3 states"
+    for value in res.indices.ravel():
+        assert f"{value:.6f}".rstrip("0") in text
+    one = whittle_index(*arms[0])
+    assert one.to_frame()["arm"].tolist() == [0, 0, 0]
+    assert "1 arms, 3 states" in one.summary()

@@ -230,3 +230,27 @@ def test_method_2_arms_leave_after_one_modelled_step():
         for i in np.flatnonzero(tr.deviated_at >= 0):
             t = tr.deviated_at[i]
             assert not np.isnan(tr.states[i, t + 1]) and np.isnan(tr.states[i, t + 2:]).all()
+
+
+def test_summary_is_the_report_and_to_frame_the_metrics(tmp_path):
+    tari = trace([[1, .6, .6, .6], [1, .6, .4, .6], [1, .2, .2, .2]],
+                 [[0, 1, 0, -1], [0, 0, 0, -1], [1, 0, 0, -1]], 1)
+    ctrl = trace([[1, .6, .4, .4], [1, .4, .4, .4], [1, .2, .2, .2]],
+                 [[0, 0, 0, -1]] * 3, 1)
+    res = EvaluationResults({"TARI": [tari], "control": [ctrl]}, 0.5, StateScale(0, 120),
+                            np.array([False, False, True]), np.arange(3), np.arange(4),
+                            settings={"method": 2, "budget": 1, "runs": 1, "seed": 7})
+    frame = res.to_frame()
+    assert frame.columns.tolist() == ["control"] and frame.index.name == "metric"
+    assert frame.loc["Cumulative additional engagement", "control"] == pytest.approx(4)
+    assert frame.equals(res.metrics())
+    text = res.summary(state_unit="secs", n_boot=30)
+    assert text.startswith("# Evaluation, Method 2: 3 test arms, budget 1 a step, 3 steps "
+                           "after 1 of input, 1 run(s), seed 7\n")
+    assert "| Cumulative additional engagement | engaged arm-steps | 4.00 [" in text
+    assert "| secs, summed over arms and steps |" in text
+    assert "Mean engaged arms per step: TARI 1.67, control 0.33" in text
+    assert "Drops prevented vs control by the end (arm-steps): TARI 4.0" in text
+    assert "Critical arms: 1; reached by the end (%): TARI 100.0, control 0.0" in text
+    written = res.write(tmp_path, state_unit="secs", n_boot=30)
+    assert written == text == (tmp_path / "report.md").read_text()

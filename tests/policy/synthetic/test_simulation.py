@@ -1,6 +1,7 @@
 """The synthetic experiment's readings: warm-up, metric, calls on random agents, oracle."""
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats
 
@@ -303,3 +304,26 @@ def test_tari_compare_ratio_or_difference():
         np.testing.assert_allclose(np.sort(score[chosen]), np.sort(score)[-5:])
     with pytest.raises(ValueError, match="compare must be 'ratio' or 'difference'; got 'sum'"):
         TARIPolicy(ARXForecaster(), compare="sum")
+
+
+def test_summary_and_frame():
+    res, ref, other = _results(np.random.default_rng(5))
+    res.settings.update(n_arms=20, budget=2, runs=6, seed=3, warmup="pad", feature="index",
+                        forecaster="knn")
+    res.calls.update(TARI=np.array([4, 6]), other=np.array([5, 5]))
+    res.random_calls.update(TARI=np.array([1, 1]), other=np.array([0, 2]))
+    frame = res.to_frame()
+    pd.testing.assert_frame_equal(frame, res.curves())
+    np.testing.assert_allclose(frame["TARI"], 100 * ref.mean(axis=0))
+    assert frame.columns.tolist() == ["TARI", "other"] and frame.index.name == "step"
+    text = res.summary(metric="runs")
+    assert text.startswith("mean engagement (% of non-random arms), N=20, k=2, 6 runs, seed 3, "
+                           "warm-up pad, feature index, forecaster knn:\n")
+    first = text.splitlines()[1].split()
+    assert first == ["TARI", f"{100 * ref.mean():.1f}"]
+    assert "metric 'runs'" in text
+    assert res.improvement(how="runs").round(1).to_string() in text
+    assert res.difference().round(1).to_string() in text
+    assert res.calls_on_random().round(1).to_string() in text
+    alone = SimulationResults({"other": other}, dict(res.settings))
+    assert "relative improvement" not in alone.summary()
