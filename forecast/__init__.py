@@ -1,7 +1,10 @@
 """forecast: next-state forecasters behind one interface, batched rollout, walk-forward tests."""
 
+from .arx import ARXForecaster
 from .evaluation import WalkForwardResults, walk_forward
-from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
+from .forecasters import NextStateForecaster
+from .gbm import GBMForecaster
+from .knn import KNNForecaster
 from .persistence import load_model, save_model
 from .registry import FORECASTERS, make_forecaster
 from .regressors import ARXRegressor, KNNRegressor

@@ -2,24 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 from sklearn.base import BaseEstimator, clone
-from sklearn.ensemble import HistGradientBoostingRegressor
 from sklearn.linear_model import LinearRegression
-from sklearn.pipeline import make_pipeline
-from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted
-from threadpoolctl import threadpool_limits
 
 from markovtest import Panel
 
-from ._trees import hgb_predict
-from .regressors import ARXRegressor, KNNRegressor, _check_positive_int
 from .windows import WindowLayout, sliding_windows
 
-__all__ = ["ARXForecaster", "GBMForecaster", "KNNForecaster", "NextStateForecaster"]
+__all__ = ["ForecasterKind", "NextStateForecaster", "Target"]
 
 Target = Literal["level", "change"]
 
@@ -192,159 +188,29 @@ class NextStateForecaster(BaseEstimator):
         return np.clip(out, 0.0, 1.0) if self.clip else out
 
 
-class ARXForecaster(NextStateForecaster):
-    """Linear autoregression with the action, features and state x action interactions.
+@dataclass(frozen=True)
+class ForecasterKind:
+    """What tari needs to know of a forecaster kind: one entry of :data:`forecast.FORECASTERS`.
 
-    The regressor is :class:`~forecast.ARXRegressor` with every state lag interacted with
-    the candidate action ``a[t]`` (``interactions=True``): the action's effect may depend
-    on the current level.
-
-    Parameters
+    Attributes
     ----------
-    history : int, default=7
-    action_history : bool, default=True
-    features : tuple of str, default=()
-    step_index : bool, default=False
-    target : {"level", "change"}, default="level"
-    interactions : bool, default=True
-        Add ``s[t-j] * a[t]`` for every state lag.
-    alpha : float, default=0.0
-        Ridge penalty.
-    clip : bool, default=True
+    forecaster : type
+        The :class:`NextStateForecaster` subclass.
+    compile_rollout : callable
+        ``compile_rollout(forecaster, regressor, width)``: the compiled rollout's kernel and
+        the fitted model's arrays, or None where this kind does not compile that regressor
+        (the rollout then loops on ``predict``).
+    fitted_checks : mapping
+        The checks of a model file's fitted estimators, by estimator type:
+        ``check(estimator, width)`` raises :class:`forecast.checks.NotTari`.
 
     Examples
     --------
-    >>> from forecast import ARXForecaster
-    >>> from policy.synthetic.agents import make_agents, simulate_agents
-    >>> panel = simulate_agents(make_agents(60, random_state=0), random_state=0)
-    >>> f = ARXForecaster(history=2).fit(panel)
-    >>> f.regressor_.coef_.shape   # 2 states, 1 past action, a[t], 2 interactions
-    (6,)
+    >>> from forecast import FORECASTERS
+    >>> FORECASTERS["knn"].forecaster.__name__
+    'KNNForecaster'
     """
 
-    def __init__(self, history: int = 7, action_history: bool = True,
-                 features: tuple[str, ...] = (), step_index: bool = False,
-                 target: Target = "level", interactions: bool = True, alpha: float = 0.0,
-                 clip: bool = True) -> None:
-        self._set_window(history, action_history, features, step_index, target, clip)
-        self.interactions = interactions
-        self.alpha = alpha
-
-    def _make_regressor(self, layout: WindowLayout) -> Any:
-        cols = tuple(range(layout.history)) if self.interactions else ()
-        return ARXRegressor(action_column=layout.action_column, interaction_columns=cols,
-                            alpha=self.alpha)
-
-
-class GBMForecaster(NextStateForecaster):
-    """Gradient-boosted trees (scikit-learn's HistGradientBoostingRegressor).
-
-    Parameters
-    ----------
-    history : int, default=7
-    action_history : bool, default=True
-    features : tuple of str, default=()
-    step_index : bool, default=False
-    target : {"level", "change"}, default="change"
-        Trees learn the action's effect far better as a change (see the user guide).
-    max_iter : int, default=300
-    learning_rate : float, default=0.1
-    max_leaf_nodes : int, default=31
-    random_state : int, default=0
-    clip : bool, default=True
-    n_threads : int or None, default=1
-        OpenMP threads scikit-learn may use while fitting (None: as many as it finds).
-        The fitter enters an OpenMP region at every tree node, so threads help only on a
-        machine with idle cores and hurt badly on a shared one: fitting the synthetic
-        experiment's model on 400 agents took 3.8 s on one thread and 178 s on two while
-        other work ran on the machine (``benchmarks/bench_gbm_fit.py``). Prediction is a
-        serial compiled loop either way.
-
-    Examples
-    --------
-    >>> from forecast import GBMForecaster
-    >>> from policy.synthetic.agents import make_agents, simulate_agents
-    >>> panel = simulate_agents(make_agents(30, random_state=0), random_state=0)
-    >>> GBMForecaster(history=3, max_iter=20).fit(panel).n_train_
-    1470
-    """
-
-    def __init__(self, history: int = 7, action_history: bool = True,
-                 features: tuple[str, ...] = (), step_index: bool = False,
-                 target: Target = "change", max_iter: int = 300, learning_rate: float = 0.1,
-                 max_leaf_nodes: int = 31, random_state: int = 0, clip: bool = True,
-                 n_threads: int | None = 1) -> None:
-        self._set_window(history, action_history, features, step_index, target, clip)
-        self.max_iter = max_iter
-        self.learning_rate = learning_rate
-        self.max_leaf_nodes = max_leaf_nodes
-        self.random_state = random_state
-        self.n_threads = n_threads
-
-    def _fit_regressor(self, regressor: Any, Xm: np.ndarray, target: np.ndarray) -> Any:
-        _check_positive_int(self.n_threads, "n_threads", allow_none=True)
-        if self.n_threads is None:
-            return regressor.fit(Xm, target)
-        with threadpool_limits(limits=int(self.n_threads), user_api="openmp"):
-            return regressor.fit(Xm, target)
-
-    def _regress(self, Xm: np.ndarray) -> np.ndarray:
-        # the trees walked in one serial compiled loop: scikit-learn's own predict makes a
-        # Python call and an OpenMP region per tree, which dominate on a rollout's small
-        # batches (same results; benchmarks/bench_gbm_predict.py)
-        return hgb_predict(self.regressor_, Xm)
-
-    def _make_regressor(self, layout: WindowLayout) -> Any:
-        return HistGradientBoostingRegressor(
-            max_iter=self.max_iter, learning_rate=self.learning_rate,
-            max_leaf_nodes=self.max_leaf_nodes, random_state=self.random_state,
-            early_stopping=False,
-        )
-
-
-class KNNForecaster(NextStateForecaster):
-    """k nearest neighbours on standardised windows (scaler + exact k-d tree search).
-
-    The regressor is ``make_pipeline(StandardScaler(), KNNRegressor(...))``: the same
-    neighbours and predictions as scikit-learn's ``KNeighborsRegressor`` on the scaled
-    windows, found by numba k-d trees (see :class:`~forecast.KNNRegressor`, which also
-    says how equally distant windows are chosen): one tree per pattern of the window's
-    actions (``grouped_columns``), in coordinates that fold the state lags, which move
-    together, into their level and the length of the rest (``correlated_columns``).
-
-    Parameters
-    ----------
-    history : int, default=7
-    action_history : bool, default=True
-    features : tuple of str, default=()
-    step_index : bool, default=False
-    target : {"level", "change"}, default="change"
-    n_neighbors : int, default=10
-    weights : {"uniform", "distance"}, default="distance"
-    clip : bool, default=True
-
-    Examples
-    --------
-    >>> from forecast import KNNForecaster
-    >>> from policy.synthetic.agents import make_agents, simulate_agents
-    >>> panel = simulate_agents(make_agents(30, random_state=0), random_state=0)
-    >>> KNNForecaster(history=3).fit(panel).predict_next([[0.5, 0.52, 0.54, 0, 0, 0]]).round(2)
-    array([0.48])
-    """
-
-    def __init__(self, history: int = 7, action_history: bool = True,
-                 features: tuple[str, ...] = (), step_index: bool = False,
-                 target: Target = "change", n_neighbors: int = 10, weights: str = "distance",
-                 clip: bool = True) -> None:
-        self._set_window(history, action_history, features, step_index, target, clip)
-        self.n_neighbors = n_neighbors
-        self.weights = weights
-
-    def _make_regressor(self, layout: WindowLayout) -> Any:
-        # speed only, never the result: the rows are grouped by their 0/1 actions (past and
-        # candidate), and the state lags, which move together, are indexed by their level
-        # and the length of the rest
-        return make_pipeline(StandardScaler(), KNNRegressor(
-            n_neighbors=self.n_neighbors, weights=self.weights, leaf_size=192,
-            correlated_columns=tuple(range(layout.history)) if layout.history > 1 else (),
-            grouped_columns=tuple(range(layout.history, layout.action_column + 1))))
+    forecaster: type[NextStateForecaster]
+    compile_rollout: Callable[[NextStateForecaster, Any, int], tuple[Any, ...] | None]
+    fitted_checks: Mapping[type, Callable[[Any, int], None]]

@@ -16,24 +16,19 @@ import io
 import json
 import math
 import os
-import reprlib
 import zipfile
 from typing import Any
 
 import numpy as np
 import sklearn
-from sklearn.ensemble import HistGradientBoostingRegressor
-from sklearn.ensemble._hist_gradient_boosting.binning import _BinMapper
-from sklearn.ensemble._hist_gradient_boosting.common import PREDICTOR_RECORD_DTYPE
-from sklearn.ensemble._hist_gradient_boosting.predictor import TreePredictor
 from sklearn.pipeline import Pipeline
-from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted
 
 from markovtest.files import write_file
 
-from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
-from .regressors import ARXRegressor, KNNRegressor, _group_separation
+from .checks import NotTari, expect, short
+from .forecasters import NextStateForecaster
+from .registry import FORECASTERS
 from .windows import WindowLayout
 
 __all__ = ["SHIPPED", "load_model", "save_model", "trusted_types"]
@@ -41,7 +36,10 @@ __all__ = ["SHIPPED", "load_model", "save_model", "trusted_types"]
 FORMAT = "tari-forecaster/1"
 
 #: The forecasters a model file may hold (exactly these classes, not subclasses).
-SHIPPED: tuple[type[NextStateForecaster], ...] = (ARXForecaster, GBMForecaster, KNNForecaster)
+SHIPPED: tuple[type[NextStateForecaster], ...] = tuple(k.forecaster for k in FORECASTERS.values())
+#: The checks of every shipped kind's fitted estimators, by type.
+_FITTED_CHECKS: dict[type, Any] = {t: check for k in FORECASTERS.values()
+                                   for t, check in k.fitted_checks.items()}
 
 # skops nodes that stand for a function (called when the model runs), never for data
 _CALLABLE_LOADERS = frozenset({"FunctionNode", "MethodNode", "PartialNode",
@@ -125,7 +123,7 @@ def trusted_types() -> frozenset[tuple[str, str]]:
     Examples
     --------
     >>> from forecast.persistence import trusted_types
-    >>> ("ObjectNode", "forecast.forecasters.ARXForecaster") in trusted_types()
+    >>> ("ObjectNode", "forecast.arx.ARXForecaster") in trusted_types()
     True
     >>> any(name.startswith("sklearn.preprocessing._function") for _, name in trusted_types())
     False
@@ -192,19 +190,6 @@ def _audit(data: bytes, where: str, verb: str) -> list[str]:
     return untrusted
 
 
-class _NotTari(Exception):
-    """A forecaster whose content disagrees with what its class and parameters imply."""
-
-
-def _short(value: Any) -> str:
-    return " ".join(reprlib.repr(value).split())
-
-
-def _expect(ok: Any, message: str) -> None:
-    if not ok:
-        raise _NotTari(message)
-
-
 def _describe(est: Any) -> str:
     steps = getattr(est, "steps", None) if isinstance(est, Pipeline) else None
     if isinstance(steps, list):
@@ -247,7 +232,7 @@ def _check_params(model: NextStateForecaster) -> WindowLayout:
     try:
         params = model.get_params(deep=False)
     except AttributeError as exc:
-        raise _NotTari(f"the {name} lacks a parameter ({exc})") from None
+        raise NotTari(f"the {name} lacks a parameter ({exc})") from None
     for key, default in defaults.items():
         value = params[key]
         if default is None or isinstance(default, (bool, str)):
@@ -259,183 +244,39 @@ def _check_params(model: NextStateForecaster) -> WindowLayout:
                   and not isinstance(value, bool) and math.isfinite(value))
         else:  # the features: a tuple of str
             ok = isinstance(value, tuple) and all(type(v) is str for v in value)
-        _expect(ok, f"the {name}'s parameter {key} is {_short(value)}")
+        expect(ok, f"the {name}'s parameter {key} is {short(value)}")
     try:
         layout = model._layout()
     except ValueError as exc:
-        raise _NotTari(f"the {name}'s parameters are invalid ({exc})") from None
+        raise NotTari(f"the {name}'s parameters are invalid ({exc})") from None
     held = model.__dict__.get("layout_")
-    _expect(type(held) is WindowLayout and held.__dict__ == layout.__dict__,
-            f"the {name}'s layout_ is {_short(held)}, but its parameters give {layout}")
+    expect(type(held) is WindowLayout and held.__dict__ == layout.__dict__,
+            f"the {name}'s layout_ is {short(held)}, but its parameters give {layout}")
     n_train = model.__dict__.get("n_train_")
-    _expect(isinstance(n_train, int) and not isinstance(n_train, bool) and n_train >= 1,
-            f"the {name}'s n_train_ is {_short(n_train)}")
+    expect(isinstance(n_train, int) and not isinstance(n_train, bool) and n_train >= 1,
+            f"the {name}'s n_train_ is {short(n_train)}")
     return layout
-
-
-def _array(est: Any, attr: str, shape: tuple[int | None, ...], dtype: Any = np.float64,
-           finite: bool = True) -> np.ndarray:
-    """A fitted array attribute of the given shape (None: any length) and dtype."""
-    a = est.__dict__.get(attr)
-    where = f"{type(est).__name__}.{attr}"
-    _expect(type(a) is np.ndarray, f"its {where} is not an array")
-    _expect(a.dtype == dtype and a.ndim == len(shape)
-            and all(n is None or n == m for n, m in zip(shape, a.shape, strict=True)),
-            f"its {where} has shape {a.shape} and dtype {a.dtype}, not "
-            f"{tuple('n' if n is None else n for n in shape)} and {np.dtype(dtype)}")
-    if finite:
-        _expect(np.isfinite(a).all(), f"its {where} is not finite")
-    return a
-
-
-def _check_arx(reg: ARXRegressor, n: int) -> None:
-    cols = reg.interaction_columns
-    _expect(all(isinstance(c, (int, np.integer)) and 0 <= c < n
-                for c in (*cols, reg.action_column))
-            and reg.alpha >= 0, "its ARXRegressor has columns outside the window")
-    _array(reg, "coef_", (n + len(cols),))
-    b = reg.__dict__.get("intercept_")
-    _expect(isinstance(b, float) and math.isfinite(b), "its ARXRegressor.intercept_ is "
-            f"{_short(b)}")
-
-
-def _check_gbm(reg: HistGradientBoostingRegressor, n: int) -> None:
-    d = reg.__dict__
-    _expect(type(d.get("_bin_mapper")) is _BinMapper
-            and type(d.get("_loss")) is type(reg._get_loss(sample_weight=None)),
-            "its HistGradientBoostingRegressor's binning or loss is not its own")
-    _expect(d.get("_preprocessor") is None and d.get("is_categorical_") is None
-            and d.get("n_trees_per_iteration_") == 1, "its HistGradientBoostingRegressor "
-            "has categorical features or several trees per iteration")
-    _array(reg, "_baseline_prediction", (1, 1))
-    _array(reg._bin_mapper, "is_categorical_", (n,), np.uint8)
-    _expect(not reg._bin_mapper.is_categorical_.any(), "its _BinMapper has categorical "
-            "features")
-    predictors = d.get("_predictors")
-    _expect(isinstance(predictors, list) and 1 <= len(predictors) <= reg.max_iter
-            and len(predictors) == d.get("n_iter_", len(predictors)),
-            "its HistGradientBoostingRegressor has no trees or more than max_iter")
-    for it, trees in enumerate(predictors):
-        _expect(isinstance(trees, list) and len(trees) == 1
-                and type(trees[0]) is TreePredictor, f"iteration {it} is not one tree")
-        nodes = _array(trees[0], "nodes", (None,), PREDICTOR_RECORD_DTYPE, finite=False)
-        inner = np.flatnonzero(nodes["is_leaf"] == 0)
-        # prediction (forecast._tree_kernels, or scikit-learn's) follows left/right from
-        # node 0 without bounds checks: children come after their parent (so every path
-        # ends) and inside the tree's own array
-        _expect(len(nodes) >= 1 and np.isin(nodes["is_leaf"], (0, 1)).all()
-                and not nodes["is_categorical"].any()
-                and (nodes["feature_idx"][inner] >= 0).all()
-                and (nodes["feature_idx"][inner] < n).all()
-                and (nodes["left"][inner] > inner).all() and (nodes["right"][inner] > inner).all()
-                and (nodes["left"][inner] < len(nodes)).all()
-                and (nodes["right"][inner] < len(nodes)).all(),
-                f"tree {it} of its HistGradientBoostingRegressor points outside itself")
-
-
-def _check_scaler(scaler: StandardScaler, n: int) -> None:
-    for attr in ("mean_", "var_", "scale_"):
-        _array(scaler, attr, (n,))
-    _expect((scaler.scale_ > 0).all(), "its StandardScaler.scale_ is not positive")
-
-
-def _check_knn(knn: KNNRegressor, n: int) -> None:
-    held = knn.__dict__.get("n_samples_fit_")
-    _expect(isinstance(held, int) and held >= knn.n_neighbors, "its KNNRegressor has "
-            f"{_short(held)} samples for {knn.n_neighbors} neighbours")
-    m = int(knn.n_samples_fit_)
-    _array(knn, "y_", (m,))
-    _array(knn, "tree_X_", (m, n))
-    # the search reads a query's grouped columns and other columns, folds coords_columns_
-    # of the latter and keeps as many tree coordinates as tree_lo_ has, without bounds
-    # checks: the columns must partition the window's as the parameters say
-    gcols = _array(knn, "group_columns_", (None,), np.int64)
-    other = _array(knn, "other_columns_", (None,), np.int64)
-    cols = _array(knn, "coords_columns_", (None,), np.int64)
-    rest = _array(knn, "coords_rest_", (None,), np.int64)
-    c, g, o = len(cols), len(gcols), len(other)
-    width = 2 + len(rest) if c else o
-    grouped = np.asarray(knn.grouped_columns, dtype=np.int64).reshape(-1)
-    _expect(np.array_equal(np.sort(np.concatenate([gcols, other])), np.arange(n))
-            and (g == 0 or np.array_equal(gcols, np.unique(grouped)))
-            and c != 1 and np.array_equal(np.sort(np.concatenate([cols, rest])), np.arange(o))
-            and (c == 0 or np.array_equal(other[cols], np.asarray(
-                knn.correlated_columns, dtype=np.int64).reshape(-1))),
-            "its KNNRegressor's columns do not partition the window's as its grouped_columns "
-            "and correlated_columns say")
-    _array(knn, "coords_mean_", (c,))
-    _array(knn, "coords_axes_", (c, c))
-    scale = knn.__dict__.get("coords_scale_")
-    _expect(isinstance(scale, float) and math.isfinite(scale) and scale >= 0,
-            f"its KNNRegressor.coords_scale_ is {_short(scale)}")
-    _array(knn, "tree_other_", (m, o))
-    rows = knn.__dict__.get("tree_rows_")
-    _expect(isinstance(rows, np.ndarray) and rows.dtype in (np.float32, np.float64)
-            and rows.shape == (o, m) and rows.flags.c_contiguous
-            and bool(np.isfinite(rows).all()),
-            "its KNNRegressor.tree_rows_ is not a finite float32 or float64 array of shape "
-            f"{(o, m)}")
-    idx = _array(knn, "tree_index_", (m,), np.int64)
-    nodes = _array(knn, "tree_nodes_", (None, 4), np.int64)
-    k = len(nodes)
-    _array(knn, "tree_lo_", (k, width), finite=False)
-    _array(knn, "tree_hi_", (k, width), finite=False)
-    n_groups = knn.__dict__.get("n_groups_")
-    _expect(type(n_groups) is int and n_groups >= 1 and (g == 0) == (n_groups == 1),
-            f"its KNNRegressor.n_groups_ is {_short(n_groups)}")
-    values = _array(knn, "group_values_", (n_groups, g))
-    sep = _array(knn, "group_separation_", (n_groups,), finite=False)
-    # the search skips the other groups when the nearest is farther than this
-    _expect(np.array_equal(sep, _group_separation(values)),
-            "its KNNRegressor.group_separation_ is not its groups' separation")
-    roots = _array(knn, "group_roots_", (n_groups,), np.int64)
-    start, end, left, right = nodes.T
-    inner = np.flatnonzero(left >= 0)
-    children = np.concatenate([left[inner], right[inner]])
-    # the numba search reads tree_rows_[:, start:end] and those rows of tree_X_ and
-    # tree_other_ at a leaf, visits left and right of an inner node from each group's root
-    # and keeps a stack of tree_depth_ + 2 nodes, all without bounds checks: children come
-    # after their parent (every path ends), each node but the roots has one parent, leaves
-    # stay inside the data, and the depth is the deepest tree's
-    _expect(k >= 1 and np.array_equal(np.sort(idx), np.arange(m))
-            and ((left >= 0) == (right >= 0)).all()
-            and (left[inner] > inner).all() and (right[inner] > inner).all()
-            and (left[inner] < k).all() and (right[inner] < k).all()
-            and np.array_equal(np.sort(np.concatenate([children, roots])), np.arange(k))
-            and (start >= 0).all() and (start <= end).all() and (end <= m).all(),
-            "its KNNRegressor's k-d trees point outside themselves or their data")
-    depth = np.zeros(k, dtype=np.int64)
-    for i in inner:  # parents before children
-        depth[left[i]] = depth[right[i]] = depth[i] + 1
-    _expect(type(knn.__dict__.get("tree_depth_")) is int
-            and knn.__dict__.get("tree_depth_") == int(depth.max()),
-            f"its KNNRegressor's tree_depth_ is {_short(knn.__dict__.get('tree_depth_'))}, "
-            f"but its deepest tree is {int(depth.max())} deep")
 
 
 # deeper checks of the fitted state, by estimator class (every estimator also gets the
 # generic ones: fitted, n_features_in_ equal to the window's width)
-_FITTED_CHECKS: dict[type, Any] = {ARXRegressor: _check_arx,
-                                   HistGradientBoostingRegressor: _check_gbm,
-                                   StandardScaler: _check_scaler,
-                                   KNNRegressor: _check_knn}
 
 
 def _check_structure(model: Any) -> None:
-    """Raise _NotTari unless ``model`` is a shipped forecaster as it would have fitted itself.
+    """Raise NotTari unless ``model`` is a shipped forecaster as it would have fitted itself.
 
     Its class is one of ``SHIPPED``; its parameters have their defaults' types and give
     its ``layout_``; its ``regressor_`` is exactly the kind (class, pipeline steps,
     parameters) the forecaster builds for that layout, fitted on as many columns, with
     fitted arrays of the implied shapes and trees that stay inside themselves.
     """
-    _expect(type(model) in SHIPPED, f"a {type(model).__module__}.{type(model).__qualname__}"
+    expect(type(model) in SHIPPED, f"a {type(model).__module__}.{type(model).__qualname__}"
             f" is not one of {', '.join(c.__name__ for c in SHIPPED)}")
     name = type(model).__name__
     layout = _check_params(model)
     template = model._make_regressor(layout)
     reg = model.__dict__.get("regressor_")
-    _expect(_same_kind(reg, template), f"the {name}'s regressor_ is {_describe(reg)} but "
+    expect(_same_kind(reg, template), f"the {name}'s regressor_ is {_describe(reg)} but "
             f"{name} fits {_describe(template)}")
     n = len(layout.names)
     for obj in (model, *_estimators(reg)):
@@ -443,27 +284,27 @@ def _check_structure(model: Any) -> None:
         shadow = [k for k in obj.__dict__
                   if callable(getattr(type(obj), k, None))
                   or isinstance(getattr(type(obj), k, None), property)]
-        _expect(not shadow, f"the {name}'s {type(obj).__name__} holds its own "
+        expect(not shadow, f"the {name}'s {type(obj).__name__} holds its own "
                 f"{', '.join(shadow)}, in place of its class's")
     for est, tmpl in zip(_estimators(reg), _estimators(template), strict=True):
         width = est.__dict__.get("n_features_in_", getattr(est, "n_features_in_", None))
-        _expect(width == n, f"the {name}'s regressor_ takes {_short(width)} columns but its "
+        expect(width == n, f"the {name}'s regressor_ takes {short(width)} columns but its "
                 f"layout has {n}")
         for key, want in tmpl.get_params(deep=False).items():
             have = est.__dict__.get(key)
-            _expect(key == "steps" or _same_param(have, want),
-                    f"the {name}'s {type(est).__name__} has {key}={_short(have)} where its "
-                    f"parameters give {_short(want)}")
+            expect(key == "steps" or _same_param(have, want),
+                    f"the {name}'s {type(est).__name__} has {key}={short(have)} where its "
+                    f"parameters give {short(want)}")
         try:
             check_is_fitted(est)
         except Exception:
-            raise _NotTari(f"the {name}'s {type(est).__name__} is not fitted") from None
+            raise NotTari(f"the {name}'s {type(est).__name__} is not fitted") from None
         check = _FITTED_CHECKS.get(type(est))
         if check is not None:
             try:
                 check(est, n)
-            except _NotTari as exc:
-                raise _NotTari(f"the {name}'s regressor_ does not fit its layout: {exc}") \
+            except NotTari as exc:
+                raise NotTari(f"the {name}'s regressor_ does not fit its layout: {exc}") \
                     from None
 
 
@@ -471,12 +312,12 @@ def _check(model: Any, prefix: str) -> None:
     """:func:`_check_structure`, any failure as one ValueError beginning with ``prefix``."""
     try:
         _check_structure(model)
-    except _NotTari as exc:
+    except NotTari as exc:
         raise ValueError(f"{prefix}: {exc}") from None
     except Exception as exc:  # a crafted object without the attributes the checks read
         raise ValueError(f"{prefix}: its content does not have the form a "
                          f"{type(model).__name__} fits ({type(exc).__name__}: "
-                         f"{_short(str(exc))})") from None
+                         f"{short(str(exc))})") from None
 
 
 def save_model(model: NextStateForecaster, path: str | os.PathLike[str],

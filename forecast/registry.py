@@ -2,7 +2,8 @@
 
 Every command, policy and experiment that takes a forecaster by name (``tari fit
 --forecaster``, :func:`policy.make_policy`, the synthetic experiment) builds it here.
-A new kind is its class plus one entry in :data:`FORECASTERS`.
+A new kind is one module (its class, its compiled rollout, the checks of its model files:
+a :class:`~forecast.forecasters.ForecasterKind`) plus one entry in :data:`FORECASTERS`.
 """
 
 from __future__ import annotations
@@ -11,14 +12,14 @@ from typing import Any
 
 import numpy as np
 
-from .forecasters import ARXForecaster, GBMForecaster, KNNForecaster, NextStateForecaster
+from . import arx, gbm, knn
+from .forecasters import ForecasterKind, NextStateForecaster
 
 __all__ = ["FORECASTERS", "make_forecaster"]
 
-#: The forecaster classes by their command-line name.
-FORECASTERS: dict[str, type[NextStateForecaster]] = {
-    "arx": ARXForecaster, "gbm": GBMForecaster, "knn": KNNForecaster,
-}
+#: The forecaster kinds by their command-line name: each kind's class, its compiled
+#: rollout and the checks of its model files (:class:`~forecast.forecasters.ForecasterKind`).
+FORECASTERS: dict[str, ForecasterKind] = {"arx": arx.KIND, "gbm": gbm.KIND, "knn": knn.KIND}
 
 
 def make_forecaster(kind: str, history: int = 7, features: tuple[str, ...] = (),
@@ -61,7 +62,7 @@ def make_forecaster(kind: str, history: int = 7, features: tuple[str, ...] = (),
     """
     if kind not in FORECASTERS:
         raise ValueError(f"unknown forecaster {kind!r}; choose from {', '.join(FORECASTERS)}")
-    cls = FORECASTERS[kind]
+    cls = FORECASTERS[kind].forecaster
     kwargs: dict[str, Any] = {"history": history, "features": tuple(features), **params}
     if "random_state" in cls().get_params():
         kwargs["random_state"] = (int(random_state.integers(2**31 - 1))

@@ -3,27 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
 from typing import Any
 
-import numba
 import numpy as np
-from sklearn.pipeline import Pipeline
-from sklearn.preprocessing import StandardScaler
 from sklearn.utils.validation import check_is_fitted
 
 from markovtest import Panel
 
-from ._rollout_kernels import (
-    MAX_TERMS,
-    rollout_knn,
-    rollout_knn_serial,
-    rollout_linear,
-    rollout_trees,
-)
-from ._trees import packed_trees
-from .forecasters import GBMForecaster, NextStateForecaster
-from .regressors import PARALLEL_MIN_WORK, ARXRegressor, KNNRegressor
+from .forecasters import NextStateForecaster
 from .windows import check_unit_states, feature_matrix, require_actions
 
 __all__ = ["StartWindows", "RolloutResults", "start_windows", "window_status", "rollout"]
@@ -333,57 +320,20 @@ def rollout(
 def _compiled(forecaster: NextStateForecaster) -> tuple[Any, ...] | None:
     """The kernel and the model's arrays for the compiled rollout, or None where it cannot serve.
 
-    The kernels serve the stock ``_predict`` with an :class:`ARXRegressor` (at most
-    ``MAX_TERMS`` terms), a fitted ``HistGradientBoostingRegressor`` that
-    :func:`forecast._trees.pack_hgb` packs (numeric splits, one output, identity link), or
-    a ``StandardScaler`` then :class:`KNNRegressor` pipeline (at most ``MAX_TERMS``
-    neighbours); anything else (a subclass with its own prediction) takes the loop on
-    ``predict``.
+    Each forecaster kind (:data:`forecast.FORECASTERS`) compiles the fitted regressors it
+    knows (its ``compile_rollout``); a forecaster with its own prediction (a subclass that
+    overrides ``_predict``), or a regressor no kind compiles, takes the loop on ``predict``.
     """
-    regress = type(forecaster)._regress
-    if type(forecaster)._predict is not NextStateForecaster._predict or regress not in (
-            NextStateForecaster._regress, GBMForecaster._regress):
+    from .registry import FORECASTERS
+
+    if type(forecaster)._predict is not NextStateForecaster._predict:
         return None
     reg, width = getattr(forecaster, "regressor_", None), len(forecaster.layout_.names)
-    if isinstance(reg, ARXRegressor):
-        inter = np.asarray([c % width for c in reg.interaction_columns], dtype=np.int64)
-        if width + len(inter) > MAX_TERMS or regress is not NextStateForecaster._regress:
-            return None
-        return (rollout_linear, np.ascontiguousarray(reg.coef_, dtype=float),
-                float(reg.intercept_), inter, int(reg.action_column or 0) % width)
-    if isinstance(reg, Pipeline):
-        return _compiled_knn(reg, width) if regress is NextStateForecaster._regress else None
-    packed = packed_trees(reg)
-    if packed is None or packed[0].shape[0] != width:
-        return None
-    return (rollout_trees, *packed)
-
-
-def _compiled_knn(pipe: Pipeline, width: int) -> tuple[Any, ...] | None:
-    """The kNN rollout's kernel and arrays for a fitted StandardScaler + KNNRegressor."""
-    if len(pipe.steps) != 2:
-        return None
-    scaler, knn = pipe.steps[0][1], pipe.steps[1][1]
-    if (type(scaler) is not StandardScaler or type(knn) is not KNNRegressor
-            or not (scaler.with_mean and scaler.with_std) or knn.n_neighbors > MAX_TERMS
-            or knn.n_neighbors > knn.n_samples_fit_          # the loop says why not
-            or getattr(knn, "n_features_in_", None) != width):
-        return None
-    position = np.empty(knn.n_samples_fit_, dtype=np.int64)
-    position[knn.tree_index_] = np.arange(knn.n_samples_fit_)
-    return (partial(_knn_kernel, n_train=int(knn.n_samples_fit_)),
-            np.ascontiguousarray(scaler.mean_, dtype=float),
-            np.ascontiguousarray(scaler.scale_, dtype=float), knn._model(), knn.y_,
-            int(knn.n_neighbors), knn.weights == "distance", position)
-
-
-def _knn_kernel(states: np.ndarray, *args: Any, n_train: int) -> None:
-    """rollout_knn on numba's threads for a large batch (queries x ``n_train`` training rows),
-    its serial twin for a small one."""
-    if states.shape[0] * n_train >= PARALLEL_MIN_WORK and states.shape[0] > 1:
-        rollout_knn(states, *args, 32 * numba.get_num_threads())  # small parts: no long tail
-    else:
-        rollout_knn_serial(states, *args)
+    for kind in FORECASTERS.values():
+        model = kind.compile_rollout(forecaster, reg, width)
+        if model is not None:
+            return model
+    return None
 
 
 def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], hist: StartWindows,

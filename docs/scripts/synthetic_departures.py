@@ -23,7 +23,8 @@ import pandas as pd
 from markovtest import Panel
 from policy import Policy, SimulationResults
 from policy.core.exceptions import NonIndexableWarning
-from policy.core.policies import TARIOraclePolicy, TARIPolicy, WhittlePolicy
+from policy.core.forecasting import TARIOraclePolicy, TARIPolicy
+from policy.core.whittle_policy import WhittlePolicy
 from policy.synthetic.agents import FEATURES
 from policy.synthetic.reproduce import policies
 from policy.synthetic.simulation import simulate_grid

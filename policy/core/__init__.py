@@ -6,23 +6,16 @@ factory, budgets and the Markdown report writer. Imports ``forecast`` and ``mark
 only; every other room of ``policy`` imports this one and never a sibling.
 """
 
+from .base import Policy
+from .baselines import ControlPolicy, RandomPolicy, RoundRobinPolicy
 from .budget import check_budget, resolve_budget
 from .exceptions import NonIndexableWarning
-from .policies import (
-    POLICY_NAMES,
-    ControlPolicy,
-    MyopicPolicy,
-    Policy,
-    RandomPolicy,
-    RoundRobinPolicy,
-    TARIOraclePolicy,
-    TARIPolicy,
-    WhittlePolicy,
-    make_policy,
-)
+from .forecasting import MyopicPolicy, TARIOraclePolicy, TARIPolicy
+from .policies import POLICY_NAMES, make_policy
 from .report import markdown_table
 from .tari import TARIIndex, select_top, tari_index
 from .whittle import WhittleResults, whittle_index
+from .whittle_policy import WhittlePolicy
 
 __all__ = [
     "POLICY_NAMES",

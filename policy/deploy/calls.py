@@ -16,8 +16,8 @@ from forecast.rollout import StartWindows, window_rows
 from forecast.windows import feature_matrix
 from markovtest import Panel
 from markovtest.files import atomic_write
+from policy.core.base import acted_within
 from policy.core.budget import resolve_budget
-from policy.core.policies import acted_within
 from policy.core.tari import tari_index
 
 __all__ = ["CallList", "TopCalls", "rank_arms", "resolve_budget", "score_arms", "select_calls"]

@@ -5,8 +5,9 @@ evaluation report with the paper's metrics. Imports ``policy.core`` and the pack
 only.
 """
 
-from .evaluation import CriticalRule, EvaluationResults, evaluate
+from .evaluation import evaluate
 from .replay import ReplayTrace, check_replayable, replay
+from .results import CriticalRule, EvaluationResults
 
 __all__ = ["CriticalRule", "EvaluationResults", "ReplayTrace", "check_replayable", "evaluate",
            "replay"]

@@ -10,7 +10,7 @@ from forecast import NextStateForecaster, StartWindows, rollout
 from forecast.windows import feature_matrix
 from markovtest import Panel
 from policy.core._typing import Deviation, Gaps
-from policy.core.policies import Policy
+from policy.core.base import Policy
 
 #: The paper's number of each deviation rule (its Methods 1 and 2).
 DEVIATIONS = {"fill": 1, "exit": 2}

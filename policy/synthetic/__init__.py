@@ -14,7 +14,8 @@ from .agents import (
     make_agents,
     simulate_agents,
 )
-from .simulation import SimulationResults, simulate, simulate_grid, synthetic_forecaster
+from .results import SimulationResults
+from .simulation import simulate, simulate_grid, synthetic_forecaster
 
 __all__ = [
     "AGENT_TYPES",

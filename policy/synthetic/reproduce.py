@@ -10,7 +10,9 @@ import numpy as np
 import pandas as pd
 
 from markovtest.files import write_file
-from policy.core.policies import MyopicPolicy, Policy, make_policy
+from policy.core.base import Policy
+from policy.core.forecasting import MyopicPolicy
+from policy.core.policies import make_policy
 from policy.core.report import markdown_table
 from policy.synthetic.agents import FEATURES, SyntheticConfig, feature_columns
 from policy.synthetic.simulation import (

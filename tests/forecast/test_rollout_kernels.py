@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 
 from forecast import ARXForecaster, GBMForecaster, KNNForecaster, rollout, sliding_windows
+from forecast import knn as knn_kind
 from forecast._rollout_kernels import _pairwise_columns
 from markovtest.jit import njit
 from policy.synthetic.agents import make_agents, simulate_agents
@@ -117,7 +118,7 @@ def test_knn_kernel_equals_the_numpy_loop(kw, stop, parallel, monkeypatch):
     now = _panel(400, 1, feats)
     plan = (np.random.default_rng(3).random((400, 20)) < 0.2).astype(float)
     if parallel:
-        monkeypatch.setattr(ro, "PARALLEL_MIN_WORK", 0)
+        monkeypatch.setattr(knn_kind, "PARALLEL_MIN_WORK", 0)
     _compiled_equals_loop(f, now, plan, stop, monkeypatch)
     if not feats:                                   # windows on training windows
         dist, _ = f.regressor_[-1].kneighbors(
@@ -145,7 +146,7 @@ def test_a_forecast_that_is_not_a_number_is_an_error_naming_the_arm(path, stop, 
     now = _panel(40, 1, True)
     now.features.iloc[[7, 30], 0] = [1e200, -1e200]
     if path == "parallel":
-        monkeypatch.setattr(ro, "PARALLEL_MIN_WORK", 0)
+        monkeypatch.setattr(knn_kind, "PARALLEL_MIN_WORK", 0)
     if path == "loop":
         monkeypatch.setattr(ro, "_compiled", lambda forecaster: None)
     for keep in (True, False):
