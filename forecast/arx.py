@@ -60,7 +60,7 @@ class ARXForecaster(NextStateForecaster):
                             alpha=self.alpha)
 
 
-def check_arx(reg: ARXRegressor, n: int) -> None:
+def _check_arx(reg: ARXRegressor, n: int) -> None:
     cols = reg.interaction_columns
     expect(all(isinstance(c, (int, np.integer)) and 0 <= c < n
                 for c in (*cols, reg.action_column))
@@ -71,7 +71,7 @@ def check_arx(reg: ARXRegressor, n: int) -> None:
             f"{short(b)}")
 
 
-def compile_rollout(forecaster: NextStateForecaster, reg: Any,
+def _compile_rollout(forecaster: NextStateForecaster, reg: Any,
                     width: int) -> tuple[Any, ...] | None:
     """The linear rollout kernel and the coefficients of a fitted :class:`ARXRegressor`
     (at most ``MAX_TERMS`` terms, the stock prediction), or None."""
@@ -86,4 +86,4 @@ def compile_rollout(forecaster: NextStateForecaster, reg: Any,
 
 
 #: The ARX kind (:data:`forecast.FORECASTERS`).
-KIND = ForecasterKind(ARXForecaster, compile_rollout, {ARXRegressor: check_arx})
+KIND = ForecasterKind(ARXForecaster, _compile_rollout, {ARXRegressor: _check_arx})

@@ -104,7 +104,7 @@ class WalkForwardResults:
         ] if line)
 
     def to_frame(self) -> pd.DataFrame:
-        """The errors of each arm, one row per arm: :attr:`table` itself.
+        """The errors of each arm, one row per arm: ``table`` itself.
 
         Returns
         -------

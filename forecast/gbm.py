@@ -89,7 +89,7 @@ class GBMForecaster(NextStateForecaster):
         )
 
 
-def check_gbm(reg: HistGradientBoostingRegressor, n: int) -> None:
+def _check_gbm(reg: HistGradientBoostingRegressor, n: int) -> None:
     d = reg.__dict__
     expect(type(d.get("_bin_mapper")) is _BinMapper
             and type(d.get("_loss")) is type(reg._get_loss(sample_weight=None)),
@@ -123,7 +123,7 @@ def check_gbm(reg: HistGradientBoostingRegressor, n: int) -> None:
                 f"tree {it} of its HistGradientBoostingRegressor points outside itself")
 
 
-def compile_rollout(forecaster: NextStateForecaster, reg: Any,
+def _compile_rollout(forecaster: NextStateForecaster, reg: Any,
                     width: int) -> tuple[Any, ...] | None:
     """The tree rollout kernel and the packed trees of a fitted
     ``HistGradientBoostingRegressor`` that :func:`forecast._trees.pack_hgb` packs (numeric
@@ -138,4 +138,4 @@ def compile_rollout(forecaster: NextStateForecaster, reg: Any,
 
 
 #: The gradient-boosted kind (:data:`forecast.FORECASTERS`).
-KIND = ForecasterKind(GBMForecaster, compile_rollout, {HistGradientBoostingRegressor: check_gbm})
+KIND = ForecasterKind(GBMForecaster, _compile_rollout, {HistGradientBoostingRegressor: _check_gbm})

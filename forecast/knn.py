@@ -69,13 +69,13 @@ class KNNForecaster(NextStateForecaster):
             grouped_columns=tuple(range(layout.history, layout.action_column + 1))))
 
 
-def check_scaler(scaler: StandardScaler, n: int) -> None:
+def _check_scaler(scaler: StandardScaler, n: int) -> None:
     for attr in ("mean_", "var_", "scale_"):
         fitted_array(scaler, attr, (n,))
     expect((scaler.scale_ > 0).all(), "its StandardScaler.scale_ is not positive")
 
 
-def check_knn(knn: KNNRegressor, n: int) -> None:
+def _check_knn(knn: KNNRegressor, n: int) -> None:
     held = knn.__dict__.get("n_samples_fit_")
     expect(isinstance(held, int) and held >= knn.n_neighbors, "its KNNRegressor has "
             f"{short(held)} samples for {knn.n_neighbors} neighbours")
@@ -149,7 +149,7 @@ def check_knn(knn: KNNRegressor, n: int) -> None:
             f"but its deepest tree is {int(depth.max())} deep")
 
 
-def compile_rollout(forecaster: NextStateForecaster, reg: Any,
+def _compile_rollout(forecaster: NextStateForecaster, reg: Any,
                     width: int) -> tuple[Any, ...] | None:
     """The kNN rollout kernel and the arrays of a fitted ``StandardScaler`` then
     :class:`KNNRegressor` pipeline (at most ``MAX_TERMS`` neighbours), or None."""
@@ -180,5 +180,5 @@ def _knn_kernel(states: np.ndarray, *args: Any, n_train: int) -> None:
 
 
 #: The nearest-neighbour kind (:data:`forecast.FORECASTERS`).
-KIND = ForecasterKind(KNNForecaster, compile_rollout,
-                      {StandardScaler: check_scaler, KNNRegressor: check_knn})
+KIND = ForecasterKind(KNNForecaster, _compile_rollout,
+                      {StandardScaler: _check_scaler, KNNRegressor: _check_knn})

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from markovtest.seeds import RandomState
+
 from . import arx, gbm, knn
 from .forecasters import ForecasterKind, NextStateForecaster
 
@@ -23,7 +25,7 @@ FORECASTERS: dict[str, ForecasterKind] = {"arx": arx.KIND, "gbm": gbm.KIND, "knn
 
 
 def make_forecaster(kind: str, history: int = 7, features: tuple[str, ...] = (),
-                    random_state: int | np.random.Generator = 0,
+                    random_state: RandomState = 0,
                     **params: Any) -> NextStateForecaster:
     """An unfitted forecaster of a kind given by name.
 
@@ -35,7 +37,7 @@ def make_forecaster(kind: str, history: int = 7, features: tuple[str, ...] = (),
         Past states in a window.
     features : tuple of str, default=()
         Static feature columns.
-    random_state : int or numpy.random.Generator, default=0
+    random_state : int, numpy.random.Generator or None, default=0
         The seed, for the kinds that draw random numbers (``gbm``; a Generator gives the
         seed by drawing it); the others take none.
     **params

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from markovtest import Panel
+from markovtest.seeds import RandomState
 
 __all__ = ["WindowLayout", "Windows", "sliding_windows", "split_arms"]
 
@@ -240,7 +240,7 @@ def check_unit_states(panel: Panel) -> None:
 
 
 def split_arms(panel: Panel, fractions: tuple[float, ...] = (0.64, 0.16, 0.20),
-               random_state: Any = None) -> tuple[Panel, ...]:
+               random_state: RandomState = 0) -> tuple[Panel, ...]:
     """Split the arms at random into parts, by default train, validation and test (64/16/20).
 
     Parameters
@@ -249,7 +249,7 @@ def split_arms(panel: Panel, fractions: tuple[float, ...] = (0.64, 0.16, 0.20),
     fractions : tuple of float, default=(0.64, 0.16, 0.20)
         Positive shares of the arms, two or more, summing to 1; the first part takes the
         arms left over by rounding down.
-    random_state : int or numpy.random.Generator, optional
+    random_state : int, numpy.random.Generator or None, default=0
         Seed.
 
     Returns

@@ -93,7 +93,7 @@ class ARXOrderResults:
         ])
 
     def to_frame(self) -> pd.DataFrame:
-        """The table of lags, one row per lag: :attr:`table` itself.
+        """The table of lags, one row per lag: ``table`` itself.
 
         Returns
         -------

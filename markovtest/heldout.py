@@ -18,6 +18,7 @@ from .counts import (
     encode,
     target_cells,
 )
+from .seeds import RandomState
 
 __all__ = ["heldout_loglik"]
 
@@ -172,7 +173,7 @@ def heldout_loglik(
     action_context: ActionContext = "auto",
     start: int | None = None,
     alpha: float = 0.5,
-    random_state: Any = None,
+    random_state: RandomState = 0,
 ) -> pd.DataFrame:
     """Held-out log-likelihood of orders 0..max_order, by K-fold cross-validation over arms.
 
@@ -203,7 +204,7 @@ def heldout_loglik(
         First target index of every trajectory; default ``max_order``.
     alpha : float, default=0.5
         Additive smoothing constant.
-    random_state : int or numpy.random.Generator, optional
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of the fold assignment.
 
     Returns

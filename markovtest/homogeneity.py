@@ -19,6 +19,7 @@ from .order import _check_n_boot, _check_statistic
 from .panel import as_panel
 from .parse import show
 from .report import format_test, result_frame
+from .seeds import RandomState
 
 __all__ = ["HomogeneityResults", "homogeneity_test"]
 
@@ -210,7 +211,7 @@ def homogeneity_test(
     start: int | None = None,
     n_boot: int = 999,
     statistic: str = "g2",
-    random_state: Any = None,
+    random_state: RandomState = 0,
 ) -> HomogeneityResults:
     """Test that groups of arms follow one order-h Markov chain (Anderson & Goodman 1957).
 
@@ -257,7 +258,7 @@ def homogeneity_test(
         Monte-Carlo replicates.
     statistic : {"g2", "pearson"}, default="g2"
         Statistic of the Monte-Carlo methods.
-    random_state : int or numpy.random.Generator, optional
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of the Monte-Carlo methods.
 
     Returns

@@ -34,6 +34,7 @@ from .nested import (
     sparse_message,
 )
 from .report import format_test, result_frame
+from .seeds import RandomState
 
 __all__ = ["MarkovTestResults", "markov_test"]
 
@@ -204,7 +205,7 @@ def markov_test(
     start: int | None = None,
     n_boot: int = 999,
     statistic: BootstrapStatistic = "g2",
-    random_state: Any = None,
+    random_state: RandomState = 0,
 ) -> MarkovTestResults:
     """Test a Markov chain of order h against order h+1 (Anderson & Goodman 1957).
 
@@ -252,7 +253,7 @@ def markov_test(
         Monte-Carlo replicates of ``"conditional"`` and ``"bootstrap"``.
     statistic : {"g2", "pearson"}, default="g2"
         Statistic of the Monte-Carlo methods.
-    random_state : int or numpy.random.Generator, optional
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of the Monte-Carlo methods.
 
     Returns

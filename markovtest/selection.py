@@ -45,6 +45,7 @@ from .order import (
     mc_generator,
 )
 from .report import format_table
+from .seeds import RandomState
 
 __all__ = ["OrderSelectionResults", "select_order"]
 
@@ -158,7 +159,7 @@ class OrderSelectionResults:
         return "\n".join([*head, format_table(t), f"selected order: {sel}"])
 
     def to_frame(self) -> pd.DataFrame:
-        """The order table, one row per order 0..max_order: :attr:`table` itself.
+        """The order table, one row per order 0..max_order: ``table`` itself.
 
         Returns
         -------
@@ -302,7 +303,7 @@ def select_order(
     level: float = 0.05,
     method: TestMethod = "auto",
     n_boot: int = 999,
-    random_state: Any = None,
+    random_state: RandomState = 0,
     level_rule: LevelRule = "sqrt_n",
     cv_rule: CVRule = "1se",
 ) -> OrderSelectionResults:
@@ -371,7 +372,7 @@ def select_order(
         Monte-Carlo replicates per test of the conditional and bootstrap methods. When a
         Monte-Carlo test enters the test criterion, ``1 / (n_boot + 1)`` must not exceed
         its level (999 resolves ``level_rule="sqrt_n"`` up to 250,000 targets).
-    random_state : int or numpy.random.Generator, optional
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of the fold assignment and of the Monte-Carlo tests (separate streams).
     level_rule : {"sqrt_n", "fixed"}, default="sqrt_n"
         How the test criterion's level follows from ``level`` and the number of targets

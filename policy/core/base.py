@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from markovtest import Panel
+from markovtest.seeds import as_seed
 
 __all__ = ["Policy", "acted_within", "check_seed", "cooldown_eligible"]
 
@@ -78,10 +79,8 @@ def cooldown_eligible(panel: Panel, cooldown: int) -> np.ndarray | None:
 
 
 def check_seed(value: Any, name: str = "random_state") -> int:
-    """An integer seed from an int or a ``numpy.random.Generator``, or a clear error.
-
-    Runs derive one stream each from the seed; a Generator gives the seed by drawing it
-    (so it advances), which keeps the runs reproducible from the Generator's own seed.
+    """An integer seed from a ``random_state`` (:func:`markovtest.seeds.as_seed`): runs
+    derive one stream each from it.
 
     Examples
     --------
@@ -92,10 +91,4 @@ def check_seed(value: Any, name: str = "random_state") -> int:
     >>> check_seed(np.random.default_rng(0)) == check_seed(np.random.default_rng(0))
     True
     """
-    if isinstance(value, np.random.Generator):
-        return int(value.integers(2**63 - 1))
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
-        raise TypeError(f"{name} must be a non-negative integer seed or a "
-                        f"numpy.random.Generator (each run draws its own stream from it); "
-                        f"got {type(value).__name__} {value!r}")
-    return int(value)
+    return as_seed(value, name)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from forecast import NextStateForecaster, make_forecaster
+from markovtest.seeds import RandomState
 from policy.core._typing import PolicyName
 from policy.core.base import Policy
 from policy.core.baselines import ControlPolicy, RandomPolicy, RoundRobinPolicy
@@ -21,7 +22,7 @@ POLICY_NAMES = ("tari", "tari-oracle", "whittle", "myopic", "round-robin", "rand
 def make_policy(name: PolicyName | str, forecaster: Any = "knn", *, history: int = 7,
                 features: tuple[str, ...] = (), threshold: float = 0.25, horizon: int = 52,
                 bins: int | None = None, whittle_order: int = 1, cooldown: int = 0,
-                random_state: int = 0) -> Policy:
+                random_state: RandomState = 0) -> Policy:
     """A policy by name: the one factory of the command line, the evaluation and the
     reproduction.
 
@@ -41,7 +42,7 @@ def make_policy(name: PolicyName | str, forecaster: Any = "knn", *, history: int
     bins, whittle_order : int
         The Whittle baseline's state space (binary at ``threshold`` when ``bins`` is None).
     cooldown : int, default=0
-    random_state : int, default=0
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of the gbm model and of the Whittle k-means.
 
     Returns

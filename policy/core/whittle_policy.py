@@ -9,6 +9,7 @@ from sklearn.cluster import KMeans
 from sklearn.preprocessing import StandardScaler
 
 from markovtest import Panel, discretize, transition_counts
+from markovtest.seeds import RandomState, as_seed
 from policy.core.base import Policy, cooldown_eligible
 from policy.core.budget import check_budget
 from policy.core.exceptions import NonIndexableWarning
@@ -48,7 +49,7 @@ class WhittlePolicy(Policy):
     discount : float, default=0.95
     alpha : float, default=1.0
     cooldown : int, default=0
-    random_state : int, default=0
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of k-means.
 
     Examples
@@ -68,7 +69,7 @@ class WhittlePolicy(Policy):
 
     def __init__(self, threshold: float = 0.25, bins: int | None = None, order: int = 1,
                  features: tuple[str, ...] = (), n_clusters: int = 3, discount: float = 0.95,
-                 alpha: float = 1.0, cooldown: int = 0, random_state: int = 0) -> None:
+                 alpha: float = 1.0, cooldown: int = 0, random_state: RandomState = 0) -> None:
         self.threshold = threshold
         self.bins = bins
         self.order = order
@@ -105,7 +106,8 @@ class WhittlePolicy(Policy):
         n_clusters = min(self.n_clusters, data.n_arms) if self.features else 1
         self.scaler_ = StandardScaler().fit(X)
         self.kmeans_ = KMeans(n_clusters=n_clusters, n_init=10,
-                              random_state=self.random_state).fit(self.scaler_.transform(X))
+                              random_state=as_seed(self.random_state)
+                              ).fit(self.scaler_.transform(X))
         labels = self.kmeans_.labels_
         n_states = k**h
 

@@ -16,6 +16,7 @@ from forecast.rollout import StartWindows, window_rows
 from forecast.windows import feature_matrix
 from markovtest import Panel
 from markovtest.files import atomic_write
+from markovtest.seeds import RandomState
 from policy.core.base import acted_within
 from policy.core.budget import resolve_budget
 from policy.core.tari import tari_index
@@ -176,7 +177,7 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
 
 
 def select_calls(scores: pd.DataFrame, budget: Any,
-                 random_state: int | np.random.Generator | None = 0) -> CallList:
+                 random_state: RandomState = 0) -> CallList:
     """Pick the ``budget`` arms with the largest TARI index from :func:`score_arms`' table.
 
     Parameters
@@ -187,7 +188,7 @@ def select_calls(scores: pd.DataFrame, budget: Any,
         depend on the partitioning).
     budget : int, float or str
         Calls, or a fraction of all arms in ``scores`` (see :func:`resolve_budget`).
-    random_state : int or numpy.random.Generator, default=0
+    random_state : int, numpy.random.Generator or None, default=0
         Breaks ties.
 
     Returns
@@ -247,7 +248,7 @@ class TopCalls:
     """
 
     def __init__(self, n_arms: int, budget: int,
-                 random_state: int | np.random.Generator | None = 0) -> None:
+                 random_state: RandomState = 0) -> None:
         self.n_arms, self.budget = n_arms, budget
         order = np.random.default_rng(random_state).permutation(n_arms)
         self._tie = np.empty(n_arms, dtype=np.int64)
@@ -303,7 +304,7 @@ class TopCalls:
 def rank_arms(model: NextStateForecaster, current: Panel, budget: Any,
               threshold: float = 0.25, horizon: int = 52, cooldown: int = 0,
               max_age: int | None = None,
-              random_state: int | np.random.Generator | None = 0) -> CallList:
+              random_state: RandomState = 0) -> CallList:
     """The weekly job: whom to call now, by the TARI index of each arm's forecast.
 
     Parameters
@@ -316,7 +317,7 @@ def rank_arms(model: NextStateForecaster, current: Panel, budget: Any,
         Calls to make, or a fraction of the arms (``0.02``).
     threshold, horizon, cooldown, max_age
         See :func:`score_arms`.
-    random_state : int or numpy.random.Generator, default=0
+    random_state : int, numpy.random.Generator or None, default=0
         Breaks ties between equal indices.
 
     Returns

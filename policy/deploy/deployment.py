@@ -16,6 +16,7 @@ from forecast import (
     save_model,
 )
 from markovtest import Panel
+from markovtest.seeds import RandomState
 from markovtest.tables import read_table
 from policy.core._typing import ForecasterKind
 
@@ -208,7 +209,7 @@ def fit_deployment(data: Any, columns: Columns, scale: StateScale,
                    forecaster: ForecasterKind = "arx",
                    history: int = 8, threshold: float | None = None,
                    missing_action: str = "keep",
-                   random_state: int | np.random.Generator = 0
+                   random_state: RandomState = 0
                    ) -> tuple[NextStateForecaster, Deployment]:
     """Train a forecaster on a programme's history file and describe how it reads files.
 
@@ -226,7 +227,7 @@ def fit_deployment(data: Any, columns: Columns, scale: StateScale,
         Engagement threshold in raw units, stored for ``tari rank``.
     missing_action : {"keep", "0"}, default="keep"
         See :func:`read_panel`.
-    random_state : int, default=0
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of the gradient-boosted model.
 
     Returns
@@ -272,7 +273,8 @@ def save_deployment(forecaster: NextStateForecaster, deployment: Deployment,
 
 
 def load_deployment(path: str | os.PathLike[str]) -> tuple[NextStateForecaster, Deployment]:
-    """Read a model file written by ``tari fit`` (or :func:`save_deployment`).
+    """Read a model file written by ``tari fit`` (or
+    :func:`~policy.deploy.deployment.save_deployment`).
 
     Raises
     ------

@@ -34,6 +34,7 @@ import pandas as pd
 from forecast import NextStateForecaster
 from markovtest import Panel
 from markovtest.parse import duplicate_message, time_grid
+from markovtest.seeds import RandomState
 from markovtest.tables import is_parquet, read_blocks, read_columns
 from policy.deploy.calls import CallList, TopCalls, resolve_budget, score_arms
 from policy.deploy.deployment import Deployment
@@ -183,7 +184,8 @@ def _common_dtype(kinds: set[Any]) -> Any:
 
 def index_file(source: str | os.PathLike[str], deployment: Deployment,
                block_rows: int = BLOCK_ROWS) -> FileIndex:
-    """The first pass of :func:`rank_file`: arms, their last blocks and the time grid.
+    """The first pass of :func:`~policy.deploy.stream.rank_file`: arms, their last blocks and
+    the time grid.
 
     Parameters
     ----------
@@ -281,7 +283,7 @@ def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:
 def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
               deployment: Deployment, budget: Any, threshold: float, horizon: int = 52,
               cooldown: int = 0, max_age: int | None = None,
-              random_state: int | np.random.Generator | None = 0,
+              random_state: RandomState = 0,
               block_rows: int = BLOCK_ROWS, n_threads: int | None = None) -> CallList:
     """:func:`policy.rank_arms` on a file, read and scored block by block.
 
@@ -302,7 +304,7 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
         On [0, 1].
     horizon, cooldown, max_age
         See :func:`policy.score_arms`.
-    random_state : int or numpy.random.Generator, default=0
+    random_state : int, numpy.random.Generator or None, default=0
         Breaks ties.
     block_rows : int, default=500000
         Rows per block.

@@ -11,6 +11,7 @@ import pandas as pd
 
 from forecast import FORECASTERS, NextStateForecaster, StateScale, make_forecaster, split_arms
 from markovtest import Panel
+from markovtest.seeds import RandomState
 from policy.core._typing import Deviation, ForecasterKind, Gaps
 from policy.core.base import Policy, check_seed
 from policy.core.budget import resolve_budget
@@ -71,7 +72,7 @@ def evaluate(
     test_fraction: float = 0.2,
     start: int | None = None,
     runs: int = 10,
-    random_state: int | np.random.Generator = 0,
+    random_state: RandomState = 0,
     gaps: Gaps = "exclude",
     critical: CriticalRule | None = None,
     scale: StateScale | None = None,
@@ -117,7 +118,7 @@ def evaluate(
         Recorded steps given as input (default ``history``).
     runs : int
         Independent replays.
-    random_state : int, default=0
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of the split, the forecasters and the replays.
     gaps : {"exclude", "model"}, default="exclude"
         Test arms with a gap in their record are left out (listed in ``excluded``), or

@@ -14,6 +14,7 @@ import pandas as pd
 from forecast import StateScale
 from markovtest import Panel
 from markovtest.files import atomic_write
+from markovtest.seeds import RandomState
 from policy.core.report import markdown_table
 from policy.offline.replay import DEVIATIONS, ReplayTrace
 
@@ -209,7 +210,7 @@ class EvaluationResults:
         return self._frame(self._metric_values(ones, eng, raw, reference)[0], reference)
 
     def metric_intervals(self, reference: str = "TARI", level: float = 0.95,
-                         n_boot: int = 1000, random_state: int = 0
+                         n_boot: int = 1000, random_state: RandomState = 0
                          ) -> tuple[pd.DataFrame, pd.DataFrame]:
         """Percentile bootstrap intervals of :meth:`metrics` over the test arms.
 
@@ -225,7 +226,7 @@ class EvaluationResults:
         reference : str, default="TARI"
         level : float, default=0.95
         n_boot : int, default=1000
-        random_state : int, default=0
+        random_state : int, numpy.random.Generator or None, default=0
             Seed of the resampling.
 
         Returns

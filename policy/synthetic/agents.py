@@ -39,6 +39,7 @@ import numpy as np
 import pandas as pd
 
 from markovtest import Panel
+from markovtest.seeds import RandomState
 
 __all__ = ["AGENT_TYPES", "FEATURES", "SyntheticAgents", "SyntheticConfig", "feature_columns",
            "make_agents", "simulate_agents"]
@@ -245,7 +246,7 @@ def _noisy(rng: np.random.Generator, centre: float, width: float, n: int,
 
 
 def make_agents(n_agents: int, config: SyntheticConfig | None = None,
-                random_state: Any = None) -> SyntheticAgents:
+                random_state: RandomState = 0) -> SyntheticAgents:
     """Draw ``n_agents`` agents, the three types in equal numbers (habit, motivation, random).
 
     Parameters
@@ -254,7 +255,7 @@ def make_agents(n_agents: int, config: SyntheticConfig | None = None,
         Number of agents (positive).
     config : SyntheticConfig, optional
         Parameters; default the training noise, ``SyntheticConfig.test()`` for test agents.
-    random_state : int or numpy.random.Generator, optional
+    random_state : int, numpy.random.Generator or None, default=0
         Seed.
 
     Returns
@@ -334,7 +335,7 @@ def schedule_actions(n_agents: int, n_steps: int, rng: np.random.Generator,
 
 
 def simulate_agents(agents: SyntheticAgents, n_steps: int = 52, actions: np.ndarray | None = None,
-             random_state: Any = None) -> Panel:
+             random_state: RandomState = 0) -> Panel:
     """Trajectories of the agents under a historical schedule (or given actions).
 
     Parameters
@@ -346,7 +347,7 @@ def simulate_agents(agents: SyntheticAgents, n_steps: int = 52, actions: np.ndar
     actions : numpy.ndarray of int, shape (n_agents, n_steps), optional
         Actions to take; default the paper's simple schedules (act ``i ∈ [6, 24]`` times every
         ``j ∈ [1, 14]`` steps, drawn per agent).
-    random_state : int or numpy.random.Generator, optional
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of the schedules and the random agents.
 
     Returns

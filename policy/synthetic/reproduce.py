@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from markovtest.files import write_file
+from markovtest.seeds import RandomState
 from policy.core.base import Policy
 from policy.core.forecasting import MyopicPolicy
 from policy.core.policies import make_policy
@@ -109,7 +110,8 @@ def policies(features: tuple[str, ...] = FEATURES, horizon: int = 52,
     return out
 
 
-def main_comparison(runs: int = 10, random_state: int = 0, n_arms: int = 90, budget: int = 9,
+def main_comparison(runs: int = 10, random_state: RandomState = 0, n_arms: int = 90,
+                    budget: int = 9,
                     progress: bool = False, n_jobs: int = 1, forecaster: Any = "gbm",
                     **kwargs: Any) -> SimulationResults:
     """The N = 90, k = 9 experiment with every baseline and Whittle variant in one run.
@@ -126,7 +128,8 @@ def main_comparison(runs: int = 10, random_state: int = 0, n_arms: int = 90, bud
     return main
 
 
-def reproduction(runs: int = 10, random_state: int = 0, progress: bool = False, n_jobs: int = 1,
+def reproduction(runs: int = 10, random_state: RandomState = 0, progress: bool = False,
+                 n_jobs: int = 1,
                  grid: bool = True, main_cell: tuple[int, int] = (90, 9),
                  forecaster: Any = "gbm", **kwargs: Any
                  ) -> tuple[SimulationResults, dict[str, pd.DataFrame]]:
@@ -170,7 +173,8 @@ def reproduction(runs: int = 10, random_state: int = 0, progress: bool = False, 
     return main, tables
 
 
-def grid_comparison(runs: int = 10, random_state: int = 0, progress: bool = False, n_jobs: int = 1,
+def grid_comparison(runs: int = 10, random_state: RandomState = 0, progress: bool = False,
+                    n_jobs: int = 1,
                     main: SimulationResults | None = None,
                     cells: dict[tuple[int, int], SimulationResults] | None = None,
                     **kwargs: Any) -> dict[str, pd.DataFrame]:
@@ -226,7 +230,7 @@ SENSITIVITY: dict[str, dict[str, Any]] = {
 SENSITIVITY_POLICIES = ("TARI", "Whittle", "myopic", "round-robin", "random", "control")
 
 
-def sensitivity(runs: int = 10, random_state: int = 0, n_arms: int = 90, budget: int = 9,
+def sensitivity(runs: int = 10, random_state: RandomState = 0, n_arms: int = 90, budget: int = 9,
                 progress: bool = False, n_jobs: int = 1, readings: dict[str, dict[str, Any]]
                 | None = None, **kwargs: Any) -> pd.DataFrame:
     """The main table under each reading of ``SENSITIVITY`` toggled one at a time.
@@ -322,8 +326,12 @@ def forecast_protocol(config: SyntheticConfig | None = None) -> dict[str, Any]:
     return {"train": train, "val": val, "test": test, "test_agents": agents}
 
 
+#: The seed of the effect errors in the forecaster table (the documented protocol's).
+EFFECT_SEED = 4
+
+
 def effect_error(forecaster: Any, agents: Any, panel: Any, t: int = 20,
-                 horizon: int = 10, random_state: int = 4) -> float:
+                 horizon: int = 10, random_state: RandomState = 0) -> float:
     """Mean absolute error of the forecast effect of acting once at step t (act-once minus never).
 
     For every non-random agent the forecaster's two rollouts from its history up to t are
@@ -364,7 +372,7 @@ def effect_error(forecaster: Any, agents: Any, panel: Any, t: int = 20,
 
 
 def forecaster_table(models: dict[str, Any] | None = None, runs: int = 3,
-                     random_state: int = 0,
+                     random_state: RandomState = 0,
                      n_jobs: int = 1, simulate_calls: bool = True) -> pd.DataFrame:
     """Accuracy and decision quality of each forecaster on the paper's protocol.
 
@@ -396,7 +404,8 @@ def forecaster_table(models: dict[str, Any] | None = None, runs: int = 3,
             walk_forward(f, not_random(data["test"]))
         row = {"val MAE@1": r_val.mae_1, "val MAE@end": r_val.mae_end,
                "test MAE@1": r_test.mae_1, "test MAE@end": r_test.mae_end,
-               "effect error": effect_error(f, data["test_agents"], data["test"])}
+               "effect error": effect_error(f, data["test_agents"], data["test"],
+                                            random_state=EFFECT_SEED)}
         if simulate_calls:
             res = simulate({"TARI": make_policy("tari", f)}, runs=runs,
                            random_state=random_state,

@@ -10,6 +10,7 @@ import numpy as np
 
 from forecast import NextStateForecaster, make_forecaster
 from markovtest import Panel
+from markovtest.seeds import RandomState
 from policy.core._typing import Warmup
 from policy.core.base import Policy, check_seed
 from policy.core.budget import check_budget
@@ -135,7 +136,7 @@ def simulate(
     budget: int = 9,
     horizon: int = 52,
     runs: int = 10,
-    random_state: int = 0,
+    random_state: RandomState = 0,
     n_train: int = 1000,
     pad: int = 7,
     threshold: float = 0.25,
@@ -165,7 +166,7 @@ def simulate(
         feature columns) or ready policies (refitted every run).
     n_arms, budget, horizon, runs : int
         Population, actions per step, steps, independent runs.
-    random_state : int, default=0
+    random_state : int, numpy.random.Generator or None, default=0
         Seed of every run's populations, histories and policies.
     n_train : int, default=1000
         Agents in the training population.
@@ -237,7 +238,7 @@ def simulate(
                            label)[(cell[0], cell[1])]
 
 
-def _simulate_cells(named: dict[str, Policy], cells: Sequence[Cell], runs: int, seed: int,
+def _simulate_cells(named: dict[str, Policy], cells: Sequence[Cell], runs: int, seed: Any,
                     n_train: int, train_config: SyntheticConfig,
                     test_config: SyntheticConfig, warmup: str, pad: int, horizon: int,
                     threshold: float, progress: bool, n_jobs: int, client: Any,
@@ -269,7 +270,7 @@ def _simulate_cells(named: dict[str, Policy], cells: Sequence[Cell], runs: int, 
 
 
 def simulate_grid(policies: dict[str, Policy], cells: Sequence[Cell], runs: int = 10,
-                  random_state: int = 0, n_train: int = 1000, pad: int = 7,
+                  random_state: RandomState = 0, n_train: int = 1000, pad: int = 7,
                   threshold: float = 0.25,
                   horizon: int = 52, train_config: SyntheticConfig | None = None,
                   test_config: SyntheticConfig | None = None, warmup: Warmup = "passive",

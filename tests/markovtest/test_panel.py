@@ -148,6 +148,7 @@ def test_numeric_state_type_refuses_text():
                          state="secs", state_type="numeric")
 
 
+@pytest.mark.slow
 def test_one_text_value_in_a_large_csv_is_an_error_not_a_warning(tmp_path):
     # pandas reads a large file in pieces and warns (DtypeWarning) when one piece of a
     # column holds text; the reader must leave that to the error (one line on stderr)

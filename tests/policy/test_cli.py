@@ -4,6 +4,7 @@ import pytest
 from policy.cli import main
 
 
+@pytest.mark.slow
 def test_simulate_writes_outputs(tmp_path, capsys):
     code = main(["simulate", "--arms", "12", "--budget", "2", "--horizon", "5", "--runs", "2",
                  "--train", "120", "--policies", "tari,random,control", "--no-progress",
@@ -54,6 +55,7 @@ def test_errors_one_line_exit_2(args, message, capsys, tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_reproduce_report_roundtrip(tmp_path):
     import warnings
 

@@ -3,7 +3,7 @@
 each cell's numbers equal those of a joint run, ``tests/policy/test_simulation.py``
 checks it. The (90, 1) run with 3,000 training agents is
 ``simulate({...}, n_arms=90, budget=1, runs=10, random_state=0, n_train=3000)`` with
-TARI, TARI-oracle and the two Whittle policies of ``policy.reproduce.policies()``.)
+TARI, TARI-oracle and the two Whittle policies of ``policy.synthetic.reproduce.policies()``.)
 
 **The 9-bin Whittle policy is ahead of Algorithm 1 itself, not only of our forecaster.**
 With the true simulator in place of the forecaster (TARI-oracle) Algorithm 1 keeps

@@ -116,6 +116,7 @@ def test_whittle_policy_model(bins, history, training):
     assert len(pol.choose(now, 3, np.random.default_rng(0))) == 3
 
 
+@pytest.mark.slow
 def test_compare_policies_is_reproducible():
     kw = {"n_arms": 12, "budget": 2, "horizon": 6, "runs": 2, "n_train": 120, "random_state": 3}
     a = simulate(["tari", "round-robin", "control"], **kw)

@@ -86,6 +86,7 @@ def test_unreachable_scheduler(data, tmp_path, capsys):
     assert code == 2 and "cannot reach the Dask scheduler" in err and err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_simulation_runs_on_dask_equal_one_process(cluster):
     _, client = cluster
     kw = dict(policies=["tari", "random", "control"], n_arms=12, budget=2, horizon=4,

@@ -275,7 +275,7 @@ def test_grid_cells_equal_separate_simulations():
     assert list(grid[(30, 4)].engagement) == ["TARI"]
 
 
-@pytest.mark.parametrize("bad", [-1, 2.5, True, "0", None])
+@pytest.mark.parametrize("bad", [-1, 2.5, True, "0"])
 def test_random_state_must_be_an_integer_seed_or_a_generator(bad):
     from policy import evaluate, make_agents, simulate_agents
 
