@@ -22,7 +22,7 @@ from .heldout import CV_RULES
 from .homogeneity import homogeneity_test
 from .nested import LEVEL_RULES, METHODS
 from .panel import Panel
-from .parse import ADVICE
+from .parse import ACTION_SPELLINGS, ADVICE
 from .report import format_table
 from .selection import OrderSelectionResults, select_order
 
@@ -183,7 +183,8 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--arm", help="column of arm identifiers")
     src.add_argument("--time", help="column of time steps (integers: gaps are missing steps)")
     src.add_argument("--state", help="column of states (numbers or labels)")
-    src.add_argument("--action", help="column of actions 0/1 (True/False); optional")
+    src.add_argument("--action", help="column of actions, optional: 1 = acted, 0 = not "
+                     f"({ACTION_SPELLINGS}); an empty cell is a missing action")
     src.add_argument("--time-step", metavar="STEP",
                      help="step between consecutive times when --time holds dates (a pandas "
                           "frequency: 1D, 7D, W-MON, MS); integer times need none")

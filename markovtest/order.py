@@ -241,7 +241,7 @@ def markov_test(
     parameters : {"full", "observed", "nonzero"}, default="observed"
         Degrees of freedom: ``"observed"`` sums ``(r_c - 1)(s_c - 1)`` over the order-h
         contexts, with ``r_c`` the observed extensions and ``s_c`` the observed next
-        states of ``c`` (as R markovchain 0.11 ``verifyMarkovProperty`` and PyDTMC);
+        states of ``c`` (as R markovchain 0.11 ``verifyMarkovProperty``);
         ``"full"`` is ``(n_ctx(h+1) - n_ctx(h)) (k - 1)`` (every context possible);
         ``"nonzero"`` is the difference in non-zero estimated probabilities minus
         contexts (Berchtold & Raftery 2002); when that difference is below 1 (the larger

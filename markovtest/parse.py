@@ -14,11 +14,14 @@ import pandas as pd
 
 from ._typing import StateType
 
-__all__ = ["ADVICE", "MAX_INTEGER_SYMBOLS", "duplicate_message", "parse_actions",
+__all__ = ["ACTION_SPELLINGS", "ADVICE", "MAX_INTEGER_SYMBOLS", "duplicate_message",
+           "parse_actions",
            "parse_states", "show", "time_grid"]
 
 _TRUE = {"1", "true", "t", "yes"}
 _FALSE = {"0", "false", "f", "no"}
+#: The action spellings every reader accepts, for messages and --help.
+ACTION_SPELLINGS = "1/0, true/false, t/f, yes/no (any case), or booleans"
 #: Whole-number states with more distinct values than this are refused as symbols: they are
 #: counts or measurements (seconds, steps) to discretise, not the alphabet of a chain.
 MAX_INTEGER_SYMBOLS = 20
@@ -69,9 +72,8 @@ def parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarr
         if bad.any():
             first = show(values[bad].flat[0])
             where = f" ({locate(bad)})" if locate else ""
-            raise ValueError(
-                f"{name} must be 0 or 1 (or True/False); found {first!r}{where}"
-            )
+            raise ValueError(f"{name} must be 0 or 1 (accepted: {ACTION_SPELLINGS}); found "
+                             f"{first!r}{where}")
         out[~missing] = values[~missing].astype(np.int8)
         return out
     flat = values.ravel()
@@ -91,7 +93,8 @@ def parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarr
             bad = np.zeros(values.shape, dtype=bool)
             bad.ravel()[idx] = True
             where = f" ({locate(bad)})" if locate else ""
-            raise ValueError(f"{name} must be 0 or 1 (or True/False); found {v!r}{where}")
+            raise ValueError(f"{name} must be 0 or 1 (accepted: {ACTION_SPELLINGS}); found "
+                             f"{v!r}{where}")
     return res.reshape(values.shape)
 
 

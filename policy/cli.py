@@ -15,6 +15,7 @@ import pandas as pd
 from forecast import FORECASTERS, StateScale
 from markovtest.cli import OneLineParser, at_least, command_message
 from markovtest.files import atomic_write, check_output, write_file
+from markovtest.parse import ACTION_SPELLINGS
 from policy.offline.replay import DEVIATIONS
 
 __all__ = ["build_parser", "main"]
@@ -39,7 +40,8 @@ def _columns_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--arm", required=True, help="column of the arm (person) identifier")
     p.add_argument("--time", required=True, help="column of the time step (week)")
     p.add_argument("--state", required=True, help="column of the state (engagement)")
-    p.add_argument("--action", required=True, help="column of the action (0/1: called)")
+    p.add_argument("--action", required=True,
+                   help=f"column of the action: 1 = called, 0 = not ({ACTION_SPELLINGS})")
     p.add_argument("--features", default="", metavar="COLS",
                    help="comma-separated static per-arm feature columns")
     p.add_argument("--state-scale", nargs=2, type=float, default=(0.0, 1.0),
