@@ -14,6 +14,7 @@ from typing import Any, NoReturn
 
 import pandas as pd
 
+from . import __version__
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
@@ -176,6 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     """
     p = OneLineParser(prog="markovtest", description=DESCRIPTION, epilog=EPILOG,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"markovtest (tari) {__version__}")
     src = p.add_argument_group("input")
     src.add_argument("file", nargs="?", help="long-format .csv or .parquet file")
     src.add_argument("--dataset", choices=["heartsteps"],

@@ -13,6 +13,7 @@ from typing import Any
 import pandas as pd
 
 from forecast import FORECASTERS, StateScale
+from markovtest import __version__
 from markovtest.cli import OneLineParser, at_least, command_message
 from markovtest.files import atomic_write, check_output, write_file
 from markovtest.parse import ACTION_SPELLINGS
@@ -106,6 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     """
     p = OneLineParser(prog="tari", description=DESCRIPTION,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"tari {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     sim = sub.add_parser("simulate", help="compare policies on synthetic agents",
                          description="Simulate scheduling policies on the paper's synthetic "
@@ -130,11 +132,16 @@ def build_parser() -> argparse.ArgumentParser:
                          description="N = 90, k = 9: TARI against Whittle (2, 5, 9 bins; "
                          "history 1, 2, 3, 5), myopic, round-robin, random and control, with "
                          "the paper's numbers beside ours, as Markdown + CSV + PNG.")
-    rep.add_argument("which", choices=["synthetic"])
-    rep.add_argument("--runs", type=_positive, default=10)
-    rep.add_argument("--seed", type=int, default=0)
-    rep.add_argument("--output-dir", default="tari-report", metavar="DIR")
-    rep.add_argument("--no-progress", action="store_true")
+    rep.add_argument("which", choices=["synthetic"],
+                     help="the experiment to reproduce (the paper's synthetic one)")
+    rep.add_argument("--runs", type=_positive, default=10,
+                     help="independent runs per policy (default 10)")
+    rep.add_argument("--seed", type=int, default=0,
+                     help="seed of every run (default 0: the report is reproducible)")
+    rep.add_argument("--output-dir", default="tari-report", metavar="DIR",
+                     help="folder of the report, tables and plots (default tari-report)")
+    rep.add_argument("--no-progress", action="store_true",
+                     help="no progress bar on stderr")
     rep.add_argument("--n-jobs", type=_positive, default=2,
                      help="runs in parallel processes (default 2; results do not depend on it)")
     rep.add_argument("--no-grid", action="store_true",
@@ -169,7 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "or called are written beside it (*_skipped.csv) with the reason.")
     rank.add_argument("current", metavar="CURRENT",
                       help="CSV or Parquet file, or directory of Parquet files")
-    rank.add_argument("--model", required=True, metavar="MODEL")
+    rank.add_argument("--model", required=True, metavar="MODEL",
+                      help="the model file tari fit wrote (.skops); it names the columns CURRENT "
+                           "must have")
     rank.add_argument("--budget", required=True, metavar="K|FRACTION",
                       help="calls to make, or a fraction of the arms (0.02)")
     rank.add_argument("--threshold", type=float,
@@ -182,7 +191,11 @@ def build_parser() -> argparse.ArgumentParser:
                       help="skip arms whose last state is over N steps older than the "
                            "latest (default: no limit)")
     rank.add_argument("--seed", type=int, default=0, help="breaks ties (default 0)")
-    rank.add_argument("--output", required=True, metavar="CALLS.csv")
+    rank.add_argument("--output", required=True, metavar="CALLS.csv",
+                      help="the call list: rank, arm, time, state, tari_index (= "
+                           "steps_if_called / steps_if_not, forecast steps above the threshold "
+                           "if called once now / never, at most horizon + 1); the arms not "
+                           "ranked and why go to CALLS_skipped.csv")
     rank.add_argument("--block-rows", type=_positive, default=500_000, metavar="N",
                       help="local engine: read and score the file N rows at a time "
                            "(default 500000)")
@@ -212,12 +225,14 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--forecaster", choices=list(FORECASTERS), default="arx",
                     help="kind of TARI's and the counterfactual forecaster (default arx)")
     ev.add_argument("--history", type=_positive, default=8,
-                    metavar="H", help="past states in a window and steps of input (default 8)")
+                    metavar="H", help="past states in a forecaster's window; the replay starts "
+                                      "after the first H steps of each record (default 8)")
     ev.add_argument("--horizon", type=_positive, default=52, help="TARI's horizon (default 52)")
     ev.add_argument("--test-fraction", type=float, default=0.2,
                     help="share of arms evaluated; the rest train the policies (default 0.2)")
     ev.add_argument("--runs", type=_positive, default=10, help="replays (default 10)")
-    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--seed", type=int, default=0,
+                    help="seed of the split, the forecasters and the replays (default 0)")
     ev.add_argument("--gaps", choices=["exclude", "model"], default="exclude",
                     help="test arms with a gap in the record: leave out (default, listed in "
                          "excluded.csv) or fill by the counterfactual model")
@@ -230,10 +245,16 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--n-jobs", type=_positive, default=1,
                     help="replays in parallel processes (default 1; results do not depend "
                          "on it)")
-    ev.add_argument("--output-dir", default="tari-evaluation", metavar="DIR")
-    ev.add_argument("--no-progress", action="store_true")
-    demo = sub.add_parser("demo", help="a one-minute tour on built-in data")
-    demo.add_argument("--output-dir", default="tari-demo", metavar="DIR")
+    ev.add_argument("--output-dir", default="tari-evaluation", metavar="DIR",
+                    help="folder of report.md, the metric tables and the plot "
+                         "(default tari-evaluation)")
+    ev.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    demo = sub.add_parser("demo", help="a one-minute tour on built-in data",
+                          description="The Markov test on the bundled HeartSteps data, a "
+                                      "forecaster's walk-forward errors on the paper's agents, "
+                                      "and TARI against its baselines on 60 arms, with plots.")
+    demo.add_argument("--output-dir", default="tari-demo", metavar="DIR",
+                      help="folder of the three plots (default tari-demo)")
     return p
 
 
@@ -364,14 +385,14 @@ def _rank(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from policy.deploy.deployment import Columns, Deployment
+    from policy.deploy.deployment import Columns, Deployment, read_panel
     from policy.offline.evaluation import CriticalRule, evaluate
 
     cols = Columns(args.arm, args.time, args.state, args.action,
                    tuple(c.strip() for c in args.features.split(",") if c.strip()))
     dep = Deployment(cols, _scale(args), args.threshold, args.missing_action)
     s_star = dep.unit_threshold()
-    panel = dep.read(args.data)
+    panel = read_panel(args.data, cols, dep.scale, args.missing_action)  # no model here
     t0 = time.perf_counter()
     res = evaluate(panel, [p for p in args.policies.split(",") if p.strip()], args.budget,
                    args.deviation, args.forecaster, args.history, cols.features, s_star,
@@ -454,6 +475,25 @@ TARI_ADVICE = {
 }
 
 
+#: Flags renamed in 0.4.0, by command: the new name and what the old one meant.
+RENAMED = {
+    ("fit", "--model"): "--forecaster (the forecaster kind: arx, gbm, knn); --model is the "
+                        "model file of tari rank",
+    ("evaluate", "--model"): "--forecaster (the forecaster kind: arx, gbm, knn)",
+    ("evaluate", "--method"): "--deviation fill|exit (the paper's Method 1|2)",
+}
+
+
+def _renamed_flag(argv: list[str]) -> str | None:
+    """The message for a flag renamed in 0.4.0, or None."""
+    command = next((a for a in argv if not a.startswith("-")), None)
+    for arg in argv:
+        new = RENAMED.get((command or "", arg.split("=")[0]))
+        if new:
+            return f"{arg.split('=')[0]} was renamed in tari 0.4.0: use {new}"
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``tari`` command.
 
@@ -472,6 +512,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     >>> main(["simulate", "--arms", "5", "--budget", "9"])
     2
     """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    renamed = _renamed_flag(argv)
+    if renamed:
+        sys.stderr.write(f"tari: error: {renamed}\n")
+        return 2
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:

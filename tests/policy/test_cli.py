@@ -82,3 +82,35 @@ def test_reproduce_report_roundtrip(tmp_path):
     side = pd.read_csv(tmp_path / "paper_comparison.csv", index_col=0)
     assert side.loc["random", "paper mean"] == 128.6
     assert side.loc["Whittle h=5", "paper max"] == 467.3
+
+
+@pytest.mark.parametrize("argv, new", [
+    (["fit", "h.csv", "--model", "arx"], "use --forecaster"),
+    (["evaluate", "h.csv", "--model=gbm"], "use --forecaster"),
+    (["evaluate", "h.csv", "--method", "1"], "use --deviation fill|exit"),
+])
+def test_flags_renamed_in_0_4_say_their_new_name(argv, new, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "renamed in tari 0.4.0" in err and new in err
+
+
+def test_version(capsys):
+    from markovtest import __version__
+    from markovtest.cli import main as markovtest_main
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"tari {__version__}"
+    assert markovtest_main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"markovtest (tari) {__version__}"
+
+
+def test_evaluate_names_a_misspelt_column_without_speaking_of_a_model(tmp_path, capsys):
+    from .programme import COLS, history_frame
+
+    history_frame(6, 10).to_csv(tmp_path / "h.csv", index=False)
+    cols = [c if c != "secs" else "sec" for c in COLS]
+    assert main(["evaluate", str(tmp_path / "h.csv"), *cols, "--threshold", "30",
+                 "--budget", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "column(s) 'sec' not found" in err and "model" not in err
