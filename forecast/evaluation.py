@@ -154,28 +154,39 @@ class WalkForwardResults:
         (2,)
         """
         import matplotlib.pyplot as plt
+        from matplotlib.ticker import MaxNLocator
 
         rows = list(range(min(n_arms, self.panel.n_arms))) if arms is None else list(arms)
-        if axes is None:
+        own = axes is None
+        if own:
             ncol = min(3, len(rows))
             nrow = int(np.ceil(len(rows) / ncol))
-            fig, ax = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.6 * nrow),
+            fig, ax = plt.subplots(nrow, ncol, figsize=(3.6 * ncol, 2.6 * nrow + 0.4),
                                    squeeze=False, sharey=True, layout="constrained")
             axes = ax.ravel()[: len(rows)]
             for extra in ax.ravel()[len(rows):]:
                 extra.remove()
         t = np.arange(self.panel.n_steps)
         for a, i in zip(axes, rows, strict=True):
-            a.plot(t, self.panel.states[i], "-", color="0.2", lw=1.2, label="observed")
-            a.plot(t, self.paths[i], "--", color="C1", lw=1.2, label="forecast")
+            a.plot(t, self.panel.states[i], "-", color="0.2", lw=1.2, label="observed state")
+            a.plot(t, self.paths[i], "--", color="C1", lw=1.2,
+                   label="forecast (fed back, under the recorded actions)")
             acts = np.flatnonzero(require_actions(self.panel)[i] == 1)
-            a.plot(acts, np.full(acts.size, 1.02), "v", color="C2", ms=4, label="action")
+            a.plot(acts, np.full(acts.size, 1.02), "v", color="C2", ms=4, label="action (a call)")
             if threshold is not None:
-                a.axhline(threshold, color="C3", lw=0.8, ls=":")
+                a.axhline(threshold, color="C3", lw=0.8, ls=":",
+                          label=f"engagement threshold {threshold:g}")
             a.set_title(f"arm {self.panel.arms[i]}: MAE@end "
                         f"{self.table['mae_end'].iloc[i]:.3f}", fontsize="small")
             a.set_ylim(-0.05, 1.08)
-        axes[0].legend(fontsize="x-small", loc="lower left")
+            a.xaxis.set_major_locator(MaxNLocator(integer=True))
+            a.set_xlabel("step", fontsize="small")
+            a.set_ylabel("state (0 to 1)", fontsize="small")
+        if own:   # below the panels: no trajectory under the legend
+            axes[0].figure.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center",
+                                  ncol=4, fontsize="x-small", frameon=False)
+        else:
+            axes[0].legend(fontsize="x-small", loc="best")
         return np.asarray(axes)
 
 

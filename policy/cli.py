@@ -374,7 +374,8 @@ def _rank(args: argparse.Namespace) -> int:
                        dep.scale.to_raw(calls.calls["state"].to_numpy(dtype=float)))
     calls.write(out)
     _say(f"{calls.n_arms} arms, {calls.budget} calls, {len(calls.skipped)} not rankable or "
-         f"in cool-down; {time.perf_counter() - t0:.1f} s ({args.engine})")
+         f"in cool-down; read, scored and ranked in {time.perf_counter() - t0:.1f} s "
+         f"({args.engine} engine; start-up and loading the model not counted)")
     with pd.option_context("display.width", 100):
         _say(calls.calls.head(10).to_string(index=False))
     if len(calls.skipped):
@@ -458,7 +459,7 @@ def _demo(args: argparse.Namespace) -> int:
     _say(sim.improvement().round(1).to_string())
     _save_plot(sim.plot(), out / "engagement.png", 110)
     _say(f"\nplots in {out}/ (markov_order.png, forecasts.png, engagement.png); "
-         f"{time.perf_counter() - t0:.0f} s")
+         f"{time.perf_counter() - t0:.0f} s after start-up")
     return 0
 
 

@@ -376,8 +376,13 @@ class SimulationResults:
         for name, col in self.curves().items():
             ax.plot(col.index, col.to_numpy(), label=name, lw=2 if name == "TARI" else 1.2)
         s = self.settings
+        from matplotlib.ticker import MaxNLocator
+
         ax.set_xlabel("step")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_ylabel("engaging arms, random agents excluded (%)")
         ax.set_title(f"N = {s['n_arms']}, k = {s['budget']}, {s['runs']} runs", fontsize="medium")
-        ax.legend(fontsize="small")
+        # beside the axes, so that no curve (control's falls to 0) is hidden under it
+        ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                  borderaxespad=0.0)
         return ax

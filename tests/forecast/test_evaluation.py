@@ -76,3 +76,22 @@ def test_summary_and_frame(synthetic_train, synthetic_test):
     assert lines[3] == (f"MAE@end per arm: median {frame['mae_end'].median():.4f}, largest "
                         f"{frame['mae_end'].max():.4f} (arm {worst})")
     assert res.headline() == f"MAE@1 {res.mae_1:.4f}, MAE@end {res.mae_end:.4f}"
+
+
+def test_the_forecast_plot_labels_its_axes_and_explains_every_line():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from forecast import ARXForecaster, walk_forward
+    from policy.synthetic.agents import make_agents, simulate_agents
+
+    panel = simulate_agents(make_agents(20, random_state=0), n_steps=20, random_state=0)
+    axes = walk_forward(ARXForecaster(history=3).fit(panel), panel).plot(n_arms=3,
+                                                                         threshold=0.25)
+    for a in axes:
+        assert a.get_xlabel() == "step" and a.get_ylabel().startswith("state")
+        assert all(float(t).is_integer() for t in a.get_xticks())
+        assert a.get_legend() is None           # the legend is the figure's, below the panels
+    labels = [t.get_text() for t in axes[0].figure.legends[0].get_texts()]
+    assert labels == ["observed state", "forecast (fed back, under the recorded actions)",
+                      "action (a call)", "engagement threshold 0.25"]

@@ -336,3 +336,17 @@ def test_summary_and_frame():
     assert res.calls_on_random().round(1).to_string() in text
     alone = SimulationResults({"other": other}, dict(res.settings))
     assert "relative improvement" not in alone.summary()
+
+
+def test_the_engagement_plot_has_integer_steps_and_its_legend_beside_the_curves():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    res = simulate(["random", "control"], n_arms=10, budget=1, horizon=6, runs=1, n_train=20,
+                   progress=False)
+    ax = res.plot()
+    ax.figure.canvas.draw()
+    assert ax.get_xlabel() == "step"
+    assert all(float(t).is_integer() for t in ax.get_xticks())
+    legend = ax.get_legend().get_window_extent()
+    assert legend.x0 >= ax.get_window_extent().x1      # covers no curve
