@@ -80,6 +80,7 @@ def test_summary_and_frame(synthetic_train, synthetic_test):
 
 def test_the_forecast_plot_labels_its_axes_and_explains_every_line():
     import matplotlib
+    import matplotlib.pyplot
 
     matplotlib.use("Agg")
     from forecast import ARXForecaster, walk_forward
@@ -93,5 +94,6 @@ def test_the_forecast_plot_labels_its_axes_and_explains_every_line():
         assert all(float(t).is_integer() for t in a.get_xticks())
         assert a.get_legend() is None           # the legend is the figure's, below the panels
     labels = [t.get_text() for t in axes[0].figure.legends[0].get_texts()]
+    matplotlib.pyplot.close(axes[0].figure)
     assert labels == ["observed state", "forecast (fed back, under the recorded actions)",
                       "action (a call)", "engagement threshold 0.25"]

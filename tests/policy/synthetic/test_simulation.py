@@ -340,6 +340,7 @@ def test_summary_and_frame():
 
 def test_the_engagement_plot_has_integer_steps_and_its_legend_beside_the_curves():
     import matplotlib
+    import matplotlib.pyplot
 
     matplotlib.use("Agg")
     res = simulate(["random", "control"], n_arms=10, budget=1, horizon=6, runs=1, n_train=20,
@@ -348,5 +349,6 @@ def test_the_engagement_plot_has_integer_steps_and_its_legend_beside_the_curves(
     ax.figure.canvas.draw()
     assert ax.get_xlabel() == "step"
     assert all(float(t).is_integer() for t in ax.get_xticks())
-    legend = ax.get_legend().get_window_extent()
-    assert legend.x0 >= ax.get_window_extent().x1      # covers no curve
+    legend, axes_box = ax.get_legend().get_window_extent(), ax.get_window_extent()
+    matplotlib.pyplot.close(ax.figure)
+    assert legend.x0 >= axes_box.x1      # covers no curve
