@@ -66,11 +66,12 @@ def make_forecaster(kind: str, history: int = 7, features: tuple[str, ...] = (),
         raise ValueError(f"unknown forecaster {kind!r}; choose from {', '.join(FORECASTERS)}")
     cls = FORECASTERS[kind].forecaster
     kwargs: dict[str, Any] = {"history": history, "features": tuple(features), **params}
-    if "random_state" in cls().get_params():
+    known = cls().get_params()
+    if "random_state" in known:
         kwargs["random_state"] = (int(random_state.integers(2**31 - 1))
                                   if isinstance(random_state, np.random.Generator)
                                   else random_state)
-    unknown = sorted(set(kwargs) - set(cls().get_params()))
+    unknown = sorted(set(kwargs) - set(known))
     if unknown:
         raise TypeError(f"{cls.__name__} has no parameter {', '.join(unknown)}")
     return cls(**kwargs)

@@ -11,6 +11,7 @@ from sklearn.utils.validation import check_is_fitted
 from markovtest import Panel
 
 from .forecasters import NextStateForecaster
+from .registry import FORECASTERS
 from .windows import check_unit_states, feature_matrix, require_actions
 
 __all__ = ["StartWindows", "RolloutResults", "start_windows", "window_status", "rollout"]
@@ -324,8 +325,6 @@ def _compiled(forecaster: NextStateForecaster) -> tuple[Any, ...] | None:
     knows (its ``compile_rollout``); a forecaster with its own prediction (a subclass that
     overrides ``_predict``), or a regressor no kind compiles, takes the loop on ``predict``.
     """
-    from .registry import FORECASTERS
-
     if type(forecaster)._predict is not NextStateForecaster._predict:
         return None
     reg, width = getattr(forecaster, "regressor_", None), len(forecaster.layout_.names)

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from markovtest import Panel
-from markovtest.seeds import as_seed
 
-__all__ = ["Policy", "acted_within", "check_seed", "cooldown_eligible"]
+__all__ = ["Policy", "acted_within", "cooldown_eligible"]
 
 
 class Policy:
@@ -76,19 +73,3 @@ def cooldown_eligible(panel: Panel, cooldown: int) -> np.ndarray | None:
     if cooldown <= 0 or panel.actions is None:
         return None
     return ~acted_within(panel.actions, np.full(panel.n_arms, panel.n_steps - 1), cooldown)
-
-
-def check_seed(value: Any, name: str = "random_state") -> int:
-    """An integer seed from a ``random_state`` (:func:`markovtest.seeds.as_seed`): runs
-    derive one stream each from it.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from policy.core.base import check_seed
-    >>> check_seed(3)
-    3
-    >>> check_seed(np.random.default_rng(0)) == check_seed(np.random.default_rng(0))
-    True
-    """
-    return as_seed(value, name)

@@ -9,15 +9,15 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from forecast import FORECASTERS, NextStateForecaster, StateScale, make_forecaster, split_arms
+from forecast import NextStateForecaster, StateScale, make_forecaster, split_arms
 from markovtest import Panel
-from markovtest.seeds import RandomState
+from markovtest.seeds import RandomState, as_seed
 from policy.core._typing import Deviation, ForecasterKind, Gaps
-from policy.core.base import Policy, check_seed
+from policy.core.base import Policy
 from policy.core.budget import resolve_budget
 from policy.core.policies import make_policy
 from policy.core.runs import run_jobs
-from policy.offline.replay import DEVIATIONS, ReplayTrace, check_replayable, replay
+from policy.offline.replay import ReplayTrace, check_deviation, check_replayable, replay
 from policy.offline.results import CriticalRule, EvaluationResults
 
 __all__ = ["evaluate"]
@@ -153,15 +153,10 @@ def evaluate(
     [29.41, 29.56, 29.56, 29.31, 29.38]
     """
     names = _policy_names(policies)
-    if forecaster not in FORECASTERS:
-        raise ValueError(f"unknown forecaster {forecaster!r}; choose from "
-                         f"{', '.join(FORECASTERS)}")
-    if deviation not in DEVIATIONS:
-        raise ValueError(f"deviation must be 'fill' (Method 1) or 'exit' (Method 2); got "
-                         f"{deviation!r}")
+    check_deviation(deviation)   # before any fitting; make_policy checks the forecaster
     if not 0 < test_fraction < 1:
         raise ValueError(f"test_fraction must be in (0, 1); got {test_fraction!r}")
-    random_state = check_seed(random_state)
+    random_state = as_seed(random_state)
     start = history if start is None else start
     feats = (features,) if isinstance(features, str) else tuple(features)
     built = [make_policy(n, forecaster, history=history, features=feats, threshold=threshold,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -15,7 +16,25 @@ from policy.core.base import Policy
 #: The paper's number of each deviation rule (its Methods 1 and 2).
 DEVIATIONS = {"fill": 1, "exit": 2}
 
-__all__ = ["ReplayTrace", "check_replayable", "record_end", "replay"]
+__all__ = ["DEVIATIONS", "ReplayTrace", "check_deviation", "check_replayable", "record_end",
+           "replay"]
+
+
+def check_deviation(deviation: Any) -> None:
+    """Refuse a ``deviation`` that is neither ``"fill"`` (Method 1) nor ``"exit"`` (Method 2).
+
+    Examples
+    --------
+    >>> from policy.offline.replay import check_deviation
+    >>> check_deviation("exit")
+    >>> check_deviation(2)
+    Traceback (most recent call last):
+    ...
+    ValueError: deviation must be 'fill' (Method 1) or 'exit' (Method 2); got 2
+    """
+    if deviation not in DEVIATIONS:
+        raise ValueError(f"deviation must be 'fill' (Method 1) or 'exit' (Method 2); got "
+                         f"{deviation!r}")
 
 
 
@@ -167,9 +186,7 @@ def replay(policy: Policy, truth: Panel, counterfactual: NextStateForecaster, bu
     >>> tr.deviated_at.tolist(), tr.modelled[1].tolist()
     ([-1, 1], [False, False, True, True])
     """
-    if deviation not in DEVIATIONS:
-        raise ValueError(f"deviation must be 'fill' (Method 1) or 'exit' (Method 2); got "
-                         f"{deviation!r}")
+    check_deviation(deviation)
     if truth.actions is None:
         raise ValueError("the data have no actions; a replay compares them with the policy's")
     rng = rng if rng is not None else np.random.default_rng(0)

@@ -10,9 +10,9 @@ import numpy as np
 
 from forecast import NextStateForecaster, make_forecaster
 from markovtest import Panel
-from markovtest.seeds import RandomState
+from markovtest.seeds import RandomState, as_seed
 from policy.core._typing import Warmup
-from policy.core.base import Policy, check_seed
+from policy.core.base import Policy
 from policy.core.budget import check_budget
 from policy.core.policies import make_policy
 from policy.core.runs import run_jobs
@@ -233,7 +233,7 @@ def _simulate_cells(named: dict[str, Policy], cells: Sequence[Cell], runs: int, 
                     test_config: SyntheticConfig, warmup: str, pad: int, horizon: int,
                     threshold: float, progress: bool, n_jobs: int, client: Any,
                     forecaster: Any) -> dict[tuple[int, int], SimulationResults]:
-    seed = check_seed(seed)
+    seed = as_seed(seed)
     job = (named, seed, n_train, list(cells), train_config, test_config, warmup, pad,
            horizon, threshold)
     if client is not None:

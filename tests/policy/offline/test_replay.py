@@ -256,3 +256,12 @@ def test_summary_is_the_report_and_to_frame_the_metrics(tmp_path):
     assert "Critical arms: 1; reached by the end (%): TARI 100.0, control 0.0" in text
     written = res.write(tmp_path, state_unit="secs", n_boot=30)
     assert written == text == (tmp_path / "report.md").read_text()
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"forecaster": "lstm"}, "unknown forecaster 'lstm'; choose from arx, gbm, knn"),
+    ({"deviation": 1}, r"deviation must be 'fill' \(Method 1\) or 'exit' \(Method 2\); got 1"),
+])
+def test_evaluate_names_an_unknown_forecaster_or_deviation(record, kw, message):
+    with pytest.raises(ValueError, match=message):
+        evaluate(record, budget=1, history=4, runs=1, policies=["tari", "random"], **kw)
