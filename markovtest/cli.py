@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import re
@@ -14,7 +15,7 @@ from typing import Any, NoReturn
 
 import pandas as pd
 
-from . import __version__
+from . import __version__, explain
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
@@ -338,11 +339,24 @@ def _render(res: OrderSelectionResults, fmt: str,
         "criterion": res.criterion_description(),
         "cv": res.cv, "cv_rule": res.cv_rule, "cv_criterion": res.cv_description() or None,
         "warnings": res.warnings, "table": table,
+        "sample": dataclasses.asdict(res.facts) if res.facts else None,
+        "notes": explain.notes(res) if res.facts else [],
+        "verdict": explain.verdict(res),
+        "chains": {str(h): _chain_records(res, h) for h in sorted(set(res.selected.values()))},
     }
     if hom is not None:
         doc["homogeneity"] = {**hom[1], "table": json.loads(
             hom[0].reset_index().to_json(orient="records"))}
     return json.dumps(doc, indent=2) + "\n"
+
+
+def _chain_records(res: OrderSelectionResults, h: int) -> list[dict[str, Any]]:
+    """The fitted order-h chain of the common sample: one record per observed context."""
+    probs = res.counts.marginalize(h).probabilities
+    probs.columns = [f"p({lab})" for lab in probs.columns]
+    frame = probs.reset_index()
+    return json.loads(frame.astype({c: str for c in frame.columns[:probs.index.nlevels]})
+                      .to_json(orient="records"))
 
 
 PLOT_FORMATS = (".png", ".pdf", ".svg")

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from . import explain
 from ._typing import (
     ActionContext,
     CVRule,
@@ -26,6 +27,7 @@ from .counts import (
     encode,
 )
 from .exceptions import SparseTableWarning
+from .explain import SampleFacts
 from .heldout import check_alpha, check_cv_rule, cv_loglik_by_arm, cv_select
 from .nested import (
     GOOD_N,
@@ -92,6 +94,8 @@ class OrderSelectionResults:
         Parameter-counting convention.
     counts : TransitionCounts
         Counts at ``max_order``; lower orders are its margins.
+    facts : markovtest.explain.SampleFacts
+        What the data held and the common sample kept: transitions, gaps, idle arms.
 
     Examples
     --------
@@ -105,7 +109,8 @@ class OrderSelectionResults:
                  start: int, parameters: str, cv: int | None, level: float,
                  method: str = "auto", n_boot: int = 0,
                  warnings: list[str] | None = None, level_rule: str = "fixed",
-                 test_level: float | None = None, cv_rule: str | None = None) -> None:
+                 test_level: float | None = None, cv_rule: str | None = None,
+                 facts: SampleFacts | None = None) -> None:
         self.table = table
         self.selected = selected
         self.counts = counts
@@ -120,13 +125,20 @@ class OrderSelectionResults:
         self.method = method
         self.n_boot = n_boot
         self.warnings = list(warnings or [])
+        self.facts = facts
 
     def __repr__(self) -> str:
         return (f"OrderSelectionResults(max_order={self.counts.order}, nobs={self.nobs}, "
                 f"selected={self.selected})")
 
     def summary(self) -> str:
-        """A printable report: the sample, the table and the selected orders.
+        """A printable report: the sample, the table, the selected orders and a verdict.
+
+        After the sample's description come notes on what the common sample dropped, gaps,
+        sparse tables and orders fitted from few targets; under the table a legend of its
+        columns (each test row's hypotheses in words), the selected orders, the fitted
+        transition probabilities of each chosen order and a verdict that reconciles the
+        criteria (:func:`markovtest.explain.verdict`).
 
         Examples
         --------
@@ -134,18 +146,22 @@ class OrderSelectionResults:
         >>> x = [0, 0, 1, 1] * 10
         >>> print(select_order(x, max_order=2).summary())  # doctest: +ELLIPSIS
         Markov order selection: 2 states, actions none, orders 0..2
-        common sample: 38 targets from 1 arms, after the first 2 observations of each
+        common sample: 38 targets from 1 arm, after the first 2 observations of each
         parameters: observed
         ...
         selected order: aic 2, bic 2, test 2
+        ...
+        verdict: every criterion chooses order 2: the next state depends on the last 2 states: not
+        first-order Markov.
         """
         c = self.counts
         t = self.table
         head = [
             f"Markov order selection: {c.k} states, actions {c.action_context}, "
             f"orders 0..{c.order}",
-            f"common sample: {self.nobs} targets from {c.n_arms} arms, after the first "
-            f"{self.start} observations of each",
+            f"common sample: {self.nobs} targets from {c.n_arms} "
+            f"arm{'s' if c.n_arms != 1 else ''}, after the first {self.start} observations of "
+            "each",
             f"parameters: {self.parameters}",
         ]
         if self.cv:
@@ -155,8 +171,12 @@ class OrderSelectionResults:
         if self.cv:
             head.append(self.cv_description())
         head += [f"warning: {w}" for w in self.warnings]
+        if self.facts is not None:
+            head += [line for note in explain.notes(self) for line in explain.wrap(note)]
         sel = ", ".join(f"{k} {v}" for k, v in self.selected.items())
-        return "\n".join([*head, format_table(t), f"selected order: {sel}"])
+        return "\n".join([*head, format_table(t), "", *explain.legend(self), "",
+                          f"selected order: {sel}", *explain.probability_blocks(self), "",
+                          *explain.wrap(explain.verdict(self), indent="")])
 
     def to_frame(self) -> pd.DataFrame:
         """The order table, one row per order 0..max_order: ``table`` itself.
@@ -469,7 +489,8 @@ def select_order(
     if cv is not None:
         selected["cv"] = _add_cv(table, enc, max_order, start, cv, alpha, random_state, rule)
     return OrderSelectionResults(table, selected, top, start, parameters, cv, level, method,
-                                 n_boot, notes, level_rule, test_level, rule)
+                                 n_boot, notes, level_rule, test_level, rule,
+                                 explain.sample_facts(enc, top, start))
 
 
 def _check_mc_level(method: str, n_boot: int, level: float, test_level: float, n: int,
