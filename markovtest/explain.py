@@ -94,9 +94,15 @@ def _plural(n: int, word: str) -> str:
     return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
 
-def wrap(text: str, width: int = 100, indent: str = "  ") -> list[str]:
+def wrap(text: str, width: int = 100, indent: str = "  ", first: str = "") -> list[str]:
     """``text`` in lines of at most ``width`` characters, continuation lines indented."""
-    return textwrap.wrap(text, width=width, subsequent_indent=indent, break_on_hyphens=False)
+    return textwrap.wrap(text, width=width, initial_indent=first, subsequent_indent=indent,
+                         break_on_hyphens=False)
+
+
+def _p(value: float) -> str:
+    """``p = 0.0123`` or ``p < 0.0001``, as the summary tables print p-values."""
+    return "p < 0.0001" if value < 1e-4 else f"p = {value:.4f}"
 
 
 def kept_line(facts: SampleFacts, start: int) -> str:
@@ -270,14 +276,14 @@ def verdict(res: Any) -> str:
     elif t == top:
         pv = res.table.loc[top - 1, "p_vs_max"]
         markov = (f"the test rejects every order below {top} (order {top - 1} against {top}: "
-                  f"p = {pv:.4g} <= {res.test_level:.3g}): the dependence may reach beyond "
+                  f"{_p(pv)}, level {res.test_level:.3g}): the dependence may reach beyond "
                   f"order {top}; raise max_order")
     else:
         pv = res.table.loc[t, "p_vs_max"]
-        markov = (f"the test keeps order {t} (order {t} against {top}: p = {pv:.4g} > "
-                  f"{res.test_level:.3g}"
-                  + (f"; order {t - 1} is rejected, p = "
-                     f"{res.table.loc[t - 1, 'p_vs_max']:.4g}" if t else "")
+        markov = (f"the test keeps order {t} (order {t} against {top}: {_p(pv)}, above "
+                  f"the level {res.test_level:.3g}"
+                  + (f"; order {t - 1} is rejected, "
+                     f"{_p(res.table.loc[t - 1, 'p_vs_max'])}" if t else "")
                   + f"): {_meaning(t, acts)}")
     who = ("the held-out likelihood (cv) of new arms" if pred_name == "cv" else
            "BIC, which charges log(targets) a parameter,")

@@ -421,6 +421,7 @@ def _demo(args: argparse.Namespace) -> int:
     from forecast import KNNForecaster, split_arms, walk_forward
     from markovtest import discretize, select_order
     from markovtest.datasets import load_heartsteps
+    from markovtest.explain import verdict, wrap
     from policy.synthetic.agents import FEATURES, SyntheticConfig, make_agents, simulate_agents
     from policy.synthetic.simulation import simulate
 
@@ -431,11 +432,19 @@ def _demo(args: argparse.Namespace) -> int:
          "100 steps in 30 minutes, the suggestion as context:")
     res = select_order(discretize(load_heartsteps(), threshold=100), max_order=5, cv=5,
                        random_state=0)
-    _say(res.table[["llf", "bic", "p_g2", "rel_nll_improvement",
-                    "cv_rel_nll_improvement"]].round(4).to_string())
+    t = res.table
+    _say(pd.DataFrame({"llf": t["llf"].round(1), "BIC": t["bic"].round(1),
+                       "p(G2)": t["p_g2"].map(lambda v: "" if pd.isna(v) else
+                                              "<0.0001" if v < 1e-4 else f"{v:.4f}"),
+                       "rel NLL %": (100 * t["rel_nll_improvement"]).round(2),
+                       "cv rel %": (100 * t["cv_rel_nll_improvement"]).round(2)}).to_string())
+    _say("\n".join(wrap("p(G2): order h-1 against h; rel NLL %: improvement of the "
+                        "log-likelihood over order 1, in-sample and (cv) on held-out people",
+                        100, "   ", "   ")))
     names = {"aic": "AIC", "bic": "BIC", "test": "LR tests", "cv": "held-out"}
     _say("   selected order: " + ", ".join(f"{names.get(k, k)} {v}"
                                              for k, v in res.selected.items()))
+    _say("\n".join(wrap(verdict(res), 100, "   ", "   ")))
     _save_plot(res.plot(), out / "markov_order.png", 110)
 
     _say("\n2. Forecasting engagement: kNN forecaster on synthetic agents, h = 7, test agents "
@@ -456,7 +465,16 @@ def _demo(args: argparse.Namespace) -> int:
                            n_arms=60, budget=6, horizon=20, runs=2, n_train=400)
     _say(sim.curves().mean().round(1).to_frame("mean engagement (%)").to_string())
     _say("   relative improvement of TARI (%):")
-    _say(sim.improvement().round(1).to_string())
+    gain = sim.improvement()
+    _say(gain.round(1).to_string())
+    short = [f"{name} at {int(n)} of {sim.settings['horizon']}" for name, n in
+             gain["steps"].items() if n < sim.settings["horizon"]]
+    if short:
+        _say("\n".join(wrap("steps: the steps where the other policy engaged anyone, the "
+                            "only ones where a relative improvement exists "
+                            f"({', '.join(short)}); in percentage points of engaged arms, "
+                            "TARI minus each:", 100, "   ", "   ")))
+        _say(sim.difference()[["mean", "ci_low", "ci_high"]].round(1).to_string())
     _save_plot(sim.plot(), out / "engagement.png", 110)
     _say(f"\nplots in {out}/ (markov_order.png, forecasts.png, engagement.png); "
          f"{time.perf_counter() - t0:.0f} s after start-up")

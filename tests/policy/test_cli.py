@@ -114,3 +114,21 @@ def test_evaluate_names_a_misspelt_column_without_speaking_of_a_model(tmp_path, 
                  "--budget", "1"]) == 2
     err = capsys.readouterr().err
     assert "column(s) 'sec' not found" in err and "model" not in err
+
+
+@pytest.mark.slow
+def test_demo_explains_its_tables(tmp_path, capsys):
+    assert main(["demo", "--output-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    markov = out.split("\n2.")[0]
+    assert "rel NLL %" in markov and "cv rel %" in markov and "verdict: " in markov
+    assert "-0.0011" not in markov   # percentages, as markovtest prints them
+    gain = out.split("relative improvement of TARI (%):")[1]
+    rows = [line.split() for line in gain.splitlines()]
+    steps = [int(r[5]) for r in rows if len(r) == 6 and r[0] in ("Whittle", "round-robin",
+                                                               "random", "control")]
+    assert len(steps) == 4
+    words = " ".join(gain.split())
+    assert ("the only ones where a relative improvement exists" in words) == (min(steps) < 20)
+    assert {p.name for p in tmp_path.glob("*.png")} == {"markov_order.png", "forecasts.png",
+                                                       "engagement.png"}
