@@ -14,6 +14,7 @@ from .discretize import discretize
 from .exceptions import SparseTableWarning
 from .heldout import heldout_loglik
 from .homogeneity import HomogeneityResults, homogeneity_test
+from .mtd import MTDResults, fit_mtd, mtd_table
 from .order import MarkovTestResults, markov_test
 from .panel import Panel, as_panel
 from .selection import OrderSelectionResults, select_order
@@ -27,6 +28,7 @@ __all__ = [
     "ARXOrderResults",
     "HomogeneityResults",
     "MarkovChainResults",
+    "MTDResults",
     "MarkovTestResults",
     "OrderSelectionResults",
     "SparseTableWarning",
@@ -36,9 +38,11 @@ __all__ = [
     "as_panel",
     "discretize",
     "fit_chain",
+    "fit_mtd",
     "heldout_loglik",
     "homogeneity_test",
     "markov_test",
+    "mtd_table",
     "select_order",
     "transition_counts",
 ]

@@ -23,3 +23,16 @@ class SparseTableWarning(UserWarning):
     >>> any(issubclass(w.category, SparseTableWarning) for w in caught)
     True
     """
+
+
+class ConvergenceWarning(UserWarning):
+    """An iterative fit stopped at its iteration limit before meeting its tolerance.
+
+    Raised by :func:`markovtest.fit_mtd` when the EM of the best start did not converge.
+
+    Examples
+    --------
+    >>> from markovtest.exceptions import ConvergenceWarning
+    >>> issubclass(ConvergenceWarning, UserWarning)
+    True
+    """
