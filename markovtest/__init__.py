@@ -10,6 +10,12 @@ from importlib.metadata import PackageNotFoundError, version
 from .arx import ARXOrderResults, arx_order_test
 from .chain import MarkovChainResults, fit_chain
 from .counts import TransitionCounts, transition_counts
+from .covariates import (
+    CovariateOrderResult,
+    CovariateSelectionResults,
+    covariate_order_test,
+    covariate_select_order,
+)
 from .discretize import discretize
 from .exceptions import SparseTableWarning
 from .heldout import heldout_loglik
@@ -26,6 +32,8 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 
 __all__ = [
     "ARXOrderResults",
+    "CovariateOrderResult",
+    "CovariateSelectionResults",
     "HomogeneityResults",
     "MarkovChainResults",
     "MTDResults",
@@ -36,6 +44,8 @@ __all__ = [
     "TransitionCounts",
     "arx_order_test",
     "as_panel",
+    "covariate_order_test",
+    "covariate_select_order",
     "discretize",
     "fit_chain",
     "fit_mtd",

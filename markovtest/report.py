@@ -21,6 +21,7 @@ _HEADERS = {
     "p_g2": "p(G2)", "p_x2": "p(X2)", "small_expected": "E<5 %", "pvalue": "p",
     "p_vs_max": "p vs max", "n_groups": "groups", "p_mc": "p(MC)", "cv_se": "cv SE",
     "nobs": "targets", "r2": "R2", "f": "F", "p_f": "p(F)", "lr": "LR", "p_lr": "p(LR)",
+    "wald": "Wald", "wald_df": "Wald df", "p_wald": "p(Wald)",
 }
 _PERCENT = ("rel_nll_improvement", "cv_rel_nll_improvement", "small_expected")
 #: The summary's first block: the fit of each order; the tests of h-1 against h follow.
