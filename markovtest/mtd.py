@@ -131,12 +131,12 @@ class MTDResults:
         targets: 58 from 1 arms, after the first 2 observations of each
         log-likelihood: -26.7851   parameters: 3   AIC: 59.5701   BIC: 65.7515
         EM: 3 starts, best converged in ... iterations
-                        lambda       0       1
+                        lambda      0      1
         lag s[t+1-lag]
-        1   0           0.4861  0.0000  1.0000
-            1           0.4861  0.9059  0.0941
-        2   0           0.5139  0.0000  1.0000
-            1           0.5139  0.9059  0.0941
+        1   0           0.4861  0.000  1.000
+            1           0.4861  0.906  0.094
+        2   0           0.5139  0.000  1.000
+            1           0.5139  0.906  0.094
         """
         what = ("one transition matrix for every lag" if self.kind == "mtd"
                 else "one transition matrix per lag")
@@ -184,32 +184,62 @@ def mtd_loglik(lags: np.ndarray, nxt: np.ndarray, n: np.ndarray, lambdas: np.nda
         return float(n @ np.log(probs))
 
 
+def _em_step(lags: np.ndarray, nxt: np.ndarray, n: np.ndarray, lambdas: np.ndarray,
+             q: np.ndarray, tied: bool) -> tuple[float, np.ndarray, np.ndarray]:
+    """The log-likelihood at (lambdas, q) and one EM update of them."""
+    h, k = q.shape[0], q.shape[1]
+    comp = q[np.arange(h), lags, nxt[:, None]] * lambdas      # (cells, h)
+    probs = comp.sum(axis=1)
+    with np.errstate(divide="ignore"):
+        llf = float(n @ np.log(probs))
+    if not np.isfinite(llf):
+        return llf, lambdas, q
+    weight = comp * (n / probs)[:, None]                       # expected lag memberships
+    num = np.zeros((h, k, k))
+    for g in range(h):
+        np.add.at(num[g], (lags[:, g], nxt), weight[:, g])
+    if tied:
+        num[:] = num.sum(axis=0)
+    rows = num.sum(axis=2, keepdims=True)
+    return llf, weight.sum(axis=0) / n.sum(), np.where(rows > 0, num / np.where(rows > 0,
+                                                                            rows, 1), q)
+
+
+def _simplex(x: np.ndarray) -> np.ndarray:
+    """Clip to non-negative and renormalise the last axis."""
+    x = np.clip(x, 0, None)
+    return x / x.sum(axis=-1, keepdims=True)
+
+
 def _em(lags: np.ndarray, nxt: np.ndarray, n: np.ndarray, lambdas: np.ndarray,
         q: np.ndarray, tied: bool, tol: float, max_iter: int,
         ) -> tuple[np.ndarray, np.ndarray, float, int, bool]:
-    """EM from (lambdas, q): the fit, its log-likelihood, iterations and convergence."""
-    h, k = q.shape[0], q.shape[1]
-    g_idx = np.arange(h)
-    total = n.sum()
-    llf = -np.inf
-    for it in range(1, max_iter + 1):
-        comp = q[g_idx, lags, nxt[:, None]] * lambdas      # (cells, h)
-        probs = comp.sum(axis=1)
-        new = float(n @ np.log(probs))
+    """EM from (lambdas, q), accelerated by SQUAREM (Varadhan & Roland 2008, scheme S3):
+    two EM steps, a squared extrapolation projected back on the simplices, kept only if
+    its likelihood is at least the second EM step's, so the likelihood never decreases.
+    Returns the fit, its log-likelihood, the iterations (EM steps) and convergence."""
+    llf, lam1, q1 = _em_step(lags, nxt, n, lambdas, q, tied)
+    it = 1
+    while it < max_iter:
+        llf1, lam2, q2 = _em_step(lags, nxt, n, lam1, q1, tied)
+        r = np.concatenate([(lam1 - lambdas).ravel(), (q1 - q).ravel()])
+        v = np.concatenate([(lam2 - 2 * lam1 + lambdas).ravel(), (q2 - 2 * q1 + q).ravel()])
+        it += 2
+        best = (lam2, q2)
+        if np.linalg.norm(v) > 0:
+            alpha = min(-np.linalg.norm(r) / np.linalg.norm(v), -1.0)
+            lam_x = _simplex(lambdas - 2 * alpha * (lam1 - lambdas)
+                             + alpha**2 * (lam2 - 2 * lam1 + lambdas))
+            q_x = _simplex(q - 2 * alpha * (q1 - q) + alpha**2 * (q2 - 2 * q1 + q))
+            llf2 = _em_step(lags, nxt, n, lam2, q2, tied)[0]
+            if _em_step(lags, nxt, n, lam_x, q_x, tied)[0] >= llf2:
+                best = (lam_x, q_x)
+        lambdas, q = best
+        new, lam1, q1 = _em_step(lags, nxt, n, lambdas, q, tied)
         if new - llf <= tol * (1 + abs(new)):
             return lambdas, q, new, it, True
         llf = new
-        weight = comp * (n / probs)[:, None]                # expected lag memberships
-        lambdas = weight.sum(axis=0) / total
-        num = np.zeros((h, k, k))
-        for g in range(h):
-            np.add.at(num[g], (lags[:, g], nxt), weight[:, g])
-        if tied:
-            num[:] = num.sum(axis=0)
-        rows = num.sum(axis=2, keepdims=True)
-        q = np.where(rows > 0, num / np.where(rows > 0, rows, 1), q)
-    comp = q[g_idx, lags, nxt[:, None]] * lambdas
-    return lambdas, q, float(n @ np.log(comp.sum(axis=1))), max_iter, False
+    return lambdas, q, llf, it, False
 
 
 def _starts(lags: np.ndarray, nxt: np.ndarray, n: np.ndarray, k: int, tied: bool,
@@ -256,8 +286,9 @@ def fit_mtd(
     (Lèbre & Bourguignon 2008): the E-step shares every target among the lags in
     proportion to ``lambda_g Q_g[s[t+1-g], s[t+1]]``, the M-step sets the weights to
     the shares and the matrices to the shared transition counts. It works on the
-    order-h transition counts (one term per non-empty cell, not per target) and never
-    decreases the likelihood; the likelihood can have local maxima, so the best of
+    order-h transition counts (one term per non-empty cell, not per target), is
+    accelerated by SQUAREM (Varadhan & Roland 2008; EM alone crawls when a lag weight
+    tends to 0) and never decreases the likelihood; the likelihood can have local maxima, so the best of
     ``n_starts`` starts is kept. The lag weights are kept in the simplex; Raftery's
     original model and R ``march`` also allow some negative weights, a larger model.
 

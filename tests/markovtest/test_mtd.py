@@ -78,7 +78,7 @@ def test_em_matches_direct_maximisation(kind):
     # the EM's own parameters give its llf when scored target by target
     assert brute_llf(lags, nxt, res.lambdas, res.transitions) == pytest.approx(res.llf, abs=1e-9)
     ref = brute_fit(lags, nxt, 3, tied=kind == "mtd")
-    assert abs(res.llf - ref) < 1e-6
+    assert abs(res.llf - ref) < 1e-8   # measured: 5e-13 (mtd), 9e-13 (mtdg)
     assert res.lambdas.sum() == pytest.approx(1) and (res.lambdas >= 0).all()
     assert np.allclose(res.transitions.sum(axis=2), 1)
 
