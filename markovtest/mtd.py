@@ -227,7 +227,7 @@ def _em(lags: np.ndarray, nxt: np.ndarray, n: np.ndarray, lambdas: np.ndarray,
         it += 2
         best = (lam2, q2)
         if np.linalg.norm(v) > 0:
-            alpha = min(-np.linalg.norm(r) / np.linalg.norm(v), -1.0)
+            alpha = min(-float(np.linalg.norm(r) / np.linalg.norm(v)), -1.0)
             lam_x = _simplex(lambdas - 2 * alpha * (lam1 - lambdas)
                              + alpha**2 * (lam2 - 2 * lam1 + lambdas))
             q_x = _simplex(q - 2 * alpha * (q1 - q) + alpha**2 * (q2 - 2 * q1 + q))
@@ -288,8 +288,8 @@ def fit_mtd(
     the shares and the matrices to the shared transition counts. It works on the
     order-h transition counts (one term per non-empty cell, not per target), is
     accelerated by SQUAREM (Varadhan & Roland 2008; EM alone crawls when a lag weight
-    tends to 0) and never decreases the likelihood; the likelihood can have local maxima, so the best of
-    ``n_starts`` starts is kept. The lag weights are kept in the simplex; Raftery's
+    tends to 0) and never decreases the likelihood; the likelihood can have local
+    maxima, so the best of ``n_starts`` starts is kept. The lag weights are kept in the simplex; Raftery's
     original model and R ``march`` also allow some negative weights, a larger model.
 
     Parameters
