@@ -289,8 +289,9 @@ def fit_mtd(
     order-h transition counts (one term per non-empty cell, not per target), is
     accelerated by SQUAREM (Varadhan & Roland 2008; EM alone crawls when a lag weight
     tends to 0) and never decreases the likelihood; the likelihood can have local
-    maxima, so the best of ``n_starts`` starts is kept. The lag weights are kept in the simplex; Raftery's
-    original model and R ``march`` also allow some negative weights, a larger model.
+    maxima, so the best of ``n_starts`` starts is kept. The lag weights are kept in the
+    simplex; Raftery's original model and R ``march`` also allow some negative weights,
+    a larger model.
 
     Parameters
     ----------
