@@ -9,7 +9,10 @@ import sys
 import warnings
 from pathlib import Path
 
+import numpy as np
+
 from markovtest import (
+    Panel,
     SparseTableWarning,
     covariate_order_test,
     covariate_select_order,
@@ -25,9 +28,27 @@ THRESHOLD = 100  # as docs/scripts/markov_heartsteps.py: steps in the 30 minutes
 MAX_ORDER = 5    # the order AIC and the test criterion choose there (5 decision points a day)
 
 
+def slot_indicators(panel: Panel) -> dict[str, np.ndarray]:
+    """Indicators of the decision slot (1..5 in the day) of the target s[t+1], at index t.
+
+    Slots outside 1..5 (23 decisions) and unrecorded slots are missing.
+    """
+    frame = load_heartsteps(as_frame=True)
+    slot = frame.pivot(index="user.index", columns="decision.index",
+                       values="sugg.decision.slot").reindex(index=panel.arms,
+                                                           columns=panel.times)
+    s = slot.to_numpy(dtype=float)
+    s[~np.isin(s, [1, 2, 3, 4, 5])] = np.nan
+    target = np.full_like(s, np.nan)
+    target[:, :-1] = s[:, 1:]
+    return {f"slot={j}": np.where(np.isnan(target), np.nan, (target == j).astype(float))
+            for j in (2, 3, 4, 5)}
+
+
 def main(out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    binary = discretize(load_heartsteps(), threshold=THRESHOLD)
+    panel = load_heartsteps()
+    binary = discretize(panel, threshold=THRESHOLD)
 
     counts = markov_test(binary, order=1, method="g2")          # action a[t] in the context
     plain = covariate_order_test(binary, order=1)
@@ -50,6 +71,11 @@ def main(out: Path) -> None:
     sel = covariate_select_order(binary, max_order=MAX_ORDER, action_context="none",
                                  covariates=["a[t]", "trend"])
     (out / "covmtd_select.txt").write_text(sel.summary() + "\n")
+    slots = slot_indicators(panel)
+    by_slot = covariate_select_order(binary, max_order=MAX_ORDER, action_context="none",
+                                     covariates=["a[t]", "trend", *slots],
+                                     covariate_data=slots)
+    (out / "covmtd_select_slot.txt").write_text(by_slot.summary() + "\n")
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SparseTableWarning)   # only llf and BIC are read
