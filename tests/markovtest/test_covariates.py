@@ -118,12 +118,13 @@ def test_trend_explains_spurious_memory():
 
 def test_static_features_numeric_and_categorical():
     x = chain_panel(2, 24, 20, seed=3)
-    df = Panel(x).to_frame()
     feats = pd.DataFrame({"age": np.arange(24.0), "site": list("abc") * 8})
     panel = Panel(x, features=feats)
     res = covariate_order_test(panel, order=1, covariates=["age", "site"])
     assert res.covariates == ("age", "site=b", "site=c")
-    assert res.df == 2 and len(df) == x.size
+    assert res.df == 2
+    plain = covariate_order_test(x, order=1)
+    assert res.llf_null > plain.llf_null   # the features explain something in sample
 
 
 def test_missing_covariate_is_counted_not_hidden():
