@@ -19,8 +19,9 @@ Run from the repository root (small defaults; a few minutes on one core)::
 
     OMP_NUM_THREADS=1 PYTHONPATH=. nice -n 10 python benchmarks/covariates_mtd.py --reps 50
 
-It prints both tables and writes ``benchmarks/results/covariates_calibration.csv`` and
-``benchmarks/results/mtd_selection.csv``.
+It prints both tables (the user guide's page "Covariates and smaller models of order h"
+shows ``benchmarks/results/covariates_mtd.txt``, this run's printout) and writes
+``benchmarks/results/covariates_calibration.csv`` and ``benchmarks/results/mtd_selection.csv``.
 """
 
 from __future__ import annotations
