@@ -176,14 +176,6 @@ def lag_cells(counts: TransitionCounts) -> tuple[np.ndarray, np.ndarray, np.ndar
     return digits, nxt, counts.counts[row, nxt].astype(float)
 
 
-def mtd_loglik(lags: np.ndarray, nxt: np.ndarray, n: np.ndarray, lambdas: np.ndarray,
-               transitions: np.ndarray) -> float:
-    """Log-likelihood of the cells under lag weights and (order, k, k) matrices."""
-    probs = transitions[np.arange(lags.shape[1]), lags, nxt[:, None]] @ lambdas
-    with np.errstate(divide="ignore"):
-        return float(n @ np.log(probs))
-
-
 def _em_step(lags: np.ndarray, nxt: np.ndarray, n: np.ndarray, lambdas: np.ndarray,
              q: np.ndarray, tied: bool) -> tuple[float, np.ndarray, np.ndarray]:
     """The log-likelihood at (lambdas, q) and one EM update of them."""
