@@ -70,6 +70,20 @@ def test_selection_without_covariates_is_select_order():
     assert np.allclose(res.table["lr"].iloc[1:], counts.table["g2"].iloc[1:], atol=1e-6)
 
 
+@pytest.mark.parametrize("mode", ["current", "history"])
+def test_actions_in_the_context_with_gaps_is_the_chain(mode):
+    rng = np.random.default_rng(8)
+    x = chain_panel(2, 40, 30, seed=12, missing=0.03)
+    a = rng.integers(0, 2, size=x.shape).astype(float)
+    a[rng.random(a.shape) < 0.03] = np.nan
+    res = covariate_order_test(x, order=1, actions=a, action_context=mode,
+                               cov_type="nonrobust")
+    high = transition_counts(x, order=2, actions=a, action_context=mode, start=2)
+    assert res.nobs == high.n_targets
+    assert res.llf_alt == pytest.approx(high.loglik(), abs=1e-8)
+    assert res.llf_null == pytest.approx(high.marginalize(1).loglik(), abs=1e-8)
+
+
 def test_action_context_and_additive_action():
     rng = np.random.default_rng(2)
     x = chain_panel(2, 40, 30, seed=9)
