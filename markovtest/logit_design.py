@@ -134,9 +134,10 @@ def _target_positions(enc: Encoded, order: int, start: int) -> np.ndarray:
     return np.nonzero(need)[1]
 
 
-def _design(s: Sample, h: int, nested: bool = True) -> tuple[np.ndarray, int, str]:
-    """Design of order h: context indicators (those of h-1 then the extensions to h when
-    ``nested``), the covariates; the number of extension columns; an empty-cell note."""
+def _design(s: Sample, h: int) -> tuple[np.ndarray, int, str]:
+    """Design of order h: context indicators (those of order h-1, then one per further
+    extension to order h), the covariates; the number of extension columns; an empty-cell
+    note (then no design)."""
     k, mode = s.enc.k, s.enc.mode
     ctx = s.context % context_width(k, h, mode)
     levels, inv = np.unique(ctx, return_inverse=True)
@@ -148,7 +149,7 @@ def _design(s: Sample, h: int, nested: bool = True) -> tuple[np.ndarray, int, st
             f"{len(empty)} of {len(levels)} order-{h} contexts never move to some state "
             "(an empty cell): the logistic MLE does not exist (its coefficients diverge); "
             "use a lower order, fewer states, or markov_test on the counts")
-    if not nested or h == 0:
+    if h == 0:
         return np.hstack([np.eye(len(levels))[inv], s.x]), 0, ""
     low = ctx % context_width(k, h - 1, mode)
     low_levels, low_inv = np.unique(low, return_inverse=True)
@@ -162,7 +163,7 @@ def _design(s: Sample, h: int, nested: bool = True) -> tuple[np.ndarray, int, st
 
 def fit_order(s: Sample, h: int, cov_type: str) -> Fit:
     """Fit order h (nested parameterisation); Wald test of its extension columns."""
-    x, n_ext, note = _design(s, h, nested=True)
+    x, n_ext, note = _design(s, h)
     if note:
         return Fit(np.nan, 0, np.nan, 0, note)
     rank = np.linalg.matrix_rank(x)
