@@ -15,17 +15,25 @@ COLS = ["--arm", "user.index", "--time", "decision.index", "--state", "jbsteps30
         "--missing-action", "0"]
 
 
-def tari(args: list[str], cwd: Path) -> str:
-    res = subprocess.run([sys.executable, "-m", "policy.cli", *args], capture_output=True,
+def run(args: list[str], cwd: Path, prog: str = "tari") -> str:
+    """Run ``tari`` (or ``markovtest``) as a user does; its output, or an error."""
+    module = {"tari": "policy.cli", "markovtest": "markovtest.cli"}[prog]
+    res = subprocess.run([sys.executable, "-m", module, *args], capture_output=True,
                          text=True, cwd=cwd)
     if res.returncode:
-        raise RuntimeError(f"tari {' '.join(args)}: {res.stderr}")
+        raise RuntimeError(f"{prog} {' '.join(args)}: {res.stderr}")
     return res.stdout
 
 
-def show(args: list[str]) -> str:
-    shown = ["$HS" if a == str(heartsteps_path()) else a for a in args]
-    lines, line = [], "$ tari"
+def tari(args: list[str], cwd: Path) -> str:
+    return run(args, cwd)
+
+
+def show(args: list[str], prog: str = "tari", names: dict[str, str] | None = None) -> str:
+    """The command line as typed, wrapped at 84 characters; paths shown by ``names``."""
+    names = {str(heartsteps_path()): "$HS"} if names is None else names
+    shown = [names.get(a, a) for a in args]
+    lines, line = [], f"$ {prog}"
     for a in shown:
         if len(line) + len(a) > 84:
             lines.append(line + " \\")
