@@ -42,7 +42,7 @@ html_theme = "pydata_sphinx_theme"
 html_title = "tari"
 html_static_path = ["_static"]
 html_css_files = ["custom.css"]
-html_sidebars = {"**": []}  # pages are short; the "on this page" column is enough
+html_sidebars = {"**": ["sidebar-nav-bs"], "index": []}  # the section's pages
 html_theme_options = {
     "navigation_depth": 2,
     "show_toc_level": 2,

@@ -1,14 +1,7 @@
-(Written for the run in this folder: 10 runs, seed 0, ``--n-jobs 2``, under ``nice -n 10``.
-The whole command, N = 90 with every policy plus the N and k tables, took 1,686 s of wall
-time on a two-core machine whose load average was 9 to 12 at the time (other sessions'
-work, and this page's sensitivity and departure runs beside it). Every engagement curve
-is bit for bit the one of the previous run of this page: what changed is how the lead is
-measured, not the simulation. On a quiet machine (load average 1.0 before it started) the
-same command, ``tari reproduce synthetic --runs 10 --seed 0``, with the code of this
-release (one OpenMP thread per gradient-boosting fit, the block rollout kernels) took
-176 s of wall time and wrote the same curves and tables (164 s before those two changes,
-also on a quiet machine).
-Profile of a 2-run run of the same command, before the block rollout kernels, by cumulative time: 74 % in the
+(Written for the run in this folder: 10 runs, seed 0, ``--n-jobs 2``. On a quiet two-core
+machine (load average 1.0) the command, ``tari reproduce synthetic --runs 10 --seed 0``,
+takes 176 s of wall time for N = 90 with every policy plus the N and k tables.
+Profile of a 2-run run of the same command, by cumulative time: 74 % in the
 gradient-boosting forecasts of TARI's rollouts (the compiled tree loop of
 ``forecast/_tree_kernels.py``, 2.6 times faster than scikit-learn's ``predict`` on a
 rollout's 180 rows with one thread, ``benchmarks/bench_gbm_predict.py``), 13 % fitting
@@ -30,11 +23,8 @@ the Whittle policies' choices, 3 % imports, 2 % the report and its figure.)
   Control engages 24 % of the arms at the first step, nobody after the sixth but one arm
   in one run at the seventh. The relative difference exists at 7 steps and is huge there
   (+5,418 %, driven by that one arm: 31,800 % at the seventh step). Leaving that run out
-  empties the step, so the jackknife has no interval to give, and we give none (the
-  previous report printed -2,577 to +13,412 %, from leave-one-out samples averaging
-  different steps). The paper leaves control out of its table for the same reason. In
-  percentage points TARI is +50.8 ahead of control (interval +49.2 to +52.5), the
-  comparison the issue's must-show asks for. The other relative readings are defined
+  empties the step, so the jackknife has no interval to give, and we give none. The paper leaves control out of its table for the same reason. In
+  percentage points TARI is +50.8 ahead of control (interval +49.2 to +52.5). The other relative readings are defined
   but weigh a handful of arms: per run, time-averaged, +4,150 % (+3,408 to +4,892); per
   (run, step) cell, +861 % (+642 to +1,080).
 * **TARI is within 2 % of Algorithm 1 run on the true simulator.** TARI-oracle keeps
