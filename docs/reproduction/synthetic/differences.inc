@@ -54,11 +54,11 @@ the Whittle policies' choices, 3 % imports, 2 % the report and its figure.)
   N (+17 to +19 %, k = 0.1 N; paper +44 to +48 %) and more with more calls (k = 18:
   +34.9 %, paper +88.7 %), as in the paper. With a single call a step (k = 1) TARI
   *loses* (-14.0 %, -27.1 to -0.9; -1.7 points, -3.4 to -0.1; paper +37.8 %). Measured
-  (section "Two departures"): Algorithm 1 on the true simulator wins there by +33.9 %
+  (:doc:`/user_guide/departures`): Algorithm 1 on the true simulator wins there by +33.9 %
   (+30.5 to +37.3), close to the paper's figure, so the loss is our forecaster's. TARI's
   one call a step goes to a random agent 13 % of the time and to a habit former 11 %;
-  the oracle's always goes to a motivation-based agent. The earlier guess on this page
-  (the ratio u / v is a poor use of one call) is refuted: ``u - v`` does worse.
+  the oracle's always goes to a motivation-based agent. Ranking by ``u - v`` instead of
+  the ratio ``u / v`` does worse, so the ratio is not what loses.
 * **The readings** (each a parameter, toggled in the sensitivity table): ``±`` as
   symmetric noise, additive drops, states clipped to [0, 1], 7 real passive steps before
   the first decision, the per-type feature with noise sd 0.25, a habit held for d steps,
