@@ -2,7 +2,7 @@
 
     python docs/scripts/check_history.py [ROOT]
 
-Scans the sources of the documentation (every .rst and .py under docs/, but not the built
+Scans the sources of the documentation (every .rst, .inc and .py under docs/, but not the built
 site, the generated files or the changelog) and README.md for an issue number ("issue 10",
 "issues 3 and 8", "#23") or a commit hash (7 to 40 hex digits with at least one digit and
 one letter, "8a2d026"). Prints one line per hit (file:line: the text) and exits 1 if there
@@ -26,7 +26,7 @@ SKIP_FILES = {"changelog.rst", "check_history.py"}  # this file names examples
 def sources(root: Path) -> list[Path]:
     """The files a reader reads: docs/ sources and the README."""
     docs = root / "docs"
-    found = [p for p in sorted(docs.rglob("*")) if p.suffix in (".rst", ".py")
+    found = [p for p in sorted(docs.rglob("*")) if p.suffix in (".rst", ".inc", ".py")
              and p.name not in SKIP_FILES
              and not SKIP_DIRS.intersection(p.relative_to(docs).parts)]
     return [*found, root / "README.md"]
