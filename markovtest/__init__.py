@@ -11,7 +11,7 @@ from .arx import ARXOrderResults, arx_order_test
 from .chain import MarkovChainResults, fit_chain
 from .counts import TransitionCounts, transition_counts
 from .discretize import discretize
-from .exceptions import SparseTableWarning
+from .exceptions import ReducibleChainWarning, SparseTableWarning
 from .heldout import heldout_loglik
 from .homogeneity import HomogeneityResults, homogeneity_test
 from .order import MarkovTestResults, markov_test
@@ -29,6 +29,7 @@ __all__ = [
     "MarkovChainResults",
     "MarkovTestResults",
     "OrderSelectionResults",
+    "ReducibleChainWarning",
     "SparseTableWarning",
     "Panel",
     "TransitionCounts",

@@ -7,8 +7,11 @@ from typing import Any, cast
 import numpy as np
 import pandas as pd
 
+from . import dynamics
 from ._typing import ActionContext, Parameters
-from .counts import TransitionCounts, check_order, check_start, count, encode
+from .counts import Encoded, TransitionCounts, check_order, check_start, count, encode
+from .intervals import IntervalMethod, chain_intervals
+from .panel import Panel
 
 __all__ = ["MarkovChainResults", "fit_chain"]
 
@@ -52,8 +55,11 @@ class MarkovChainResults:
     (4, 2, 6.773)
     """
 
-    def __init__(self, counts: TransitionCounts, parameters: str) -> None:
+    def __init__(self, counts: TransitionCounts, parameters: str, data: Encoded,
+                 start: int) -> None:
         self.counts = counts
+        self._data = data
+        self._start = start
         self.order = counts.order
         self.parameters = parameters
         self.llf = counts.loglik()
@@ -67,8 +73,80 @@ class MarkovChainResults:
         """Transition probabilities, one row per observed context."""
         return self.counts.probabilities
 
-    def summary(self) -> str:
+    def conf_int(
+        self,
+        level: float = 0.95,
+        method: IntervalMethod = "sison-glaz",
+        n_boot: int = 999,
+        random_state: Any = 0,
+    ) -> pd.DataFrame:
+        """Simultaneous confidence intervals for the transition probabilities of each context.
+
+        Parameters
+        ----------
+        level : float, default=0.95
+            Confidence level, simultaneous over the next states of one context.
+        method : {"sison-glaz", "goodman", "bootstrap"}, default="sison-glaz"
+            ``"sison-glaz"``: Sison & Glaz (1995), the intervals of R markovchain's
+            ``multinomialConfidenceIntervals``; short and close to nominal even with small
+            counts in many cells. ``"goodman"``: Goodman (1965) score intervals at the
+            Bonferroni level, conservative, asymptotic. Both treat a context's transitions as
+            independent multinomial draws. ``"bootstrap"``: resample whole arms with
+            replacement ``n_boot`` times, refit, and take percentile intervals, widened
+            together until ``level`` of the replicates lie inside all the intervals of the
+            context; honest when arms differ or an arm's transitions are dependent.
+        n_boot : int, default=999
+            Bootstrap replicates (``"bootstrap"`` only).
+        random_state : int, numpy.random.Generator or None, default=0
+            Seed of the bootstrap (see :mod:`markovtest.seeds`).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per (observed context, next state): the context's columns (as in
+            :meth:`TransitionCounts.context_frame`), ``s[t+1]``, ``n`` (the context's
+            transitions), ``count``, ``estimate``, ``lower``, ``upper``; with the bootstrap
+            also ``n_boot``, the replicates in which the context occurs (its interval is
+            computed from those).
+
+        Raises
+        ------
+        ValueError
+            If ``level`` is not in (0, 1), ``method`` is unknown or ``n_boot`` is not a
+            positive integer.
+
+        References
+        ----------
+        Sison, C. P. and Glaz, J. (1995), JASA 90, 366-369. Goodman, L. A. (1965),
+        Technometrics 7, 247-254.
+
+        Examples
+        --------
+        >>> from markovtest import fit_chain
+        >>> res = fit_chain([[0, 1, 1, 0, 1, 1, 0, 1], [1, 1, 0, 0, 1, 0]], order=1)
+        >>> res.conf_int().round(3)
+           s[t]  s[t+1]  n  count  estimate  lower  upper
+        0     0       0  5      1     0.200  0.000  0.526
+        1     0       1  5      4     0.800  0.600  1.000
+        2     1       0  7      4     0.571  0.286  0.918
+        3     1       1  7      3     0.429  0.143  0.775
+        >>> res.conf_int(method="bootstrap", n_boot=99)["n_boot"].tolist()
+        [99, 99, 99, 99]
+        """
+        return chain_intervals(self.counts, self._data, self._start, level, method, n_boot,
+                               random_state)
+
+    def summary(self, level: float | None = None, method: IntervalMethod = "sison-glaz",
+                n_boot: int = 999, random_state: Any = 0) -> str:
         """A printable summary: fit statistics and the transition table.
+
+        Parameters
+        ----------
+        level : float, optional
+            With a confidence level, every probability is shown with its interval,
+            ``0.50 [0.31, 0.69]``, from :meth:`conf_int`.
+        method, n_boot, random_state
+            Passed to :meth:`conf_int`.
 
         Examples
         --------
@@ -83,6 +161,16 @@ class MarkovChainResults:
         s[t]
         0       0.0  1.0
         1       0.5  0.5
+        >>> print(fit_chain([0, 1, 1, 0, 1, 1, 0, 1], order=1).summary(level=0.95))
+        Order-1 Markov chain (2 states: 0, 1; actions: none)
+        arms: 1   transitions: 7   contexts observed: 2 of 2
+        log-likelihood: -2.7726   parameters (observed): 2
+        AIC: 9.5452   BIC: 9.4370
+        Transition probabilities [95% sison-glaz intervals]:
+        s[t+1]                  0                  1
+        s[t]
+        0       0.00 [0.00, 0.56]  1.00 [1.00, 1.00]
+        1       0.50 [0.25, 1.00]  0.50 [0.25, 1.00]
         """
         c = self.counts
         lines = [
@@ -92,13 +180,29 @@ class MarkovChainResults:
             f"{len(c.contexts)} of {c.n_possible_contexts}",
             f"log-likelihood: {self.llf:.4f}   parameters ({self.parameters}): {self.n_params}",
             f"AIC: {self.aic:.4f}   BIC: {self.bic:.4f}",
-            "Transition probabilities:",
-            self.params.round(4).to_string(),
         ]
-        return "\n".join(lines)
+        if level is None:
+            return "\n".join([*lines, "Transition probabilities:",
+                              self.params.round(4).to_string()])
+        wide = self.to_frame(level, method, n_boot, random_state)
+        cells = self.params.copy().astype(object)
+        for j in self.params.columns:
+            cells[j] = [f"{e:.2f} [{lo:.2f}, {up:.2f}]" for e, lo, up in
+                        wide[j][["estimate", "lower", "upper"]].to_numpy()]
+        return "\n".join([*lines, f"Transition probabilities [{level:.0%} {method} intervals]:",
+                          cells.to_string()])
 
-    def to_frame(self) -> pd.DataFrame:
+    def to_frame(self, level: float | None = None, method: IntervalMethod = "sison-glaz",
+                 n_boot: int = 999, random_state: Any = 0) -> pd.DataFrame:
         """The transition probabilities, one row per observed context: :attr:`params`.
+
+        Parameters
+        ----------
+        level : float, optional
+            With a confidence level, the columns become (next state, ``estimate`` /
+            ``lower`` / ``upper``), the intervals of :meth:`conf_int`.
+        method, n_boot, random_state
+            Passed to :meth:`conf_int`.
 
         Returns
         -------
@@ -107,13 +211,155 @@ class MarkovChainResults:
         Examples
         --------
         >>> from markovtest import fit_chain
-        >>> fit_chain([0, 1, 1, 0, 1, 1, 0, 1], order=1).to_frame()
+        >>> res = fit_chain([0, 1, 1, 0, 1, 1, 0, 1], order=1)
+        >>> res.to_frame()
         s[t+1]    0    1
         s[t]
         0       0.0  1.0
         1       0.5  0.5
+        >>> res.to_frame(level=0.9, method="goodman").round(2)
+        s[t+1]        0                    1
+               estimate lower upper estimate lower upper
+        s[t]
+        0           0.0  0.00  0.56      1.0  0.44  1.00
+        1           0.5  0.15  0.85      0.5  0.15  0.85
         """
-        return self.params
+        if level is None:
+            return self.params
+        ci = self.conf_int(level, method, n_boot, random_state)
+        values = ci[["estimate", "lower", "upper"]].to_numpy().reshape(len(self.params), -1)
+        columns = pd.MultiIndex.from_product(
+            [self.params.columns, ["estimate", "lower", "upper"]], names=["s[t+1]", None])
+        return pd.DataFrame(values, index=self.params.index, columns=columns)
+
+    def simulate(self, n_arms: int, n_steps: int, random_state: Any = 0,
+                 initial: Any = "empirical", actions: Any = None) -> Panel:
+        """Draw trajectories from the fitted chain.
+
+        Parameters
+        ----------
+        n_arms, n_steps : int
+            Shape of the simulated panel; ``n_steps`` counts the ``order`` initial states.
+        random_state : int, numpy.random.Generator or None, default=0
+            Seed (see :mod:`markovtest.seeds`).
+        initial : "empirical" or array-like, default="empirical"
+            The first ``order`` states of every arm. ``"empirical"`` draws, for each arm,
+            the first context of an arm of the data (uniformly over the arms with a
+            target); a sequence of ``order`` states starts every arm there; an array of
+            shape (n_arms, order) gives each arm its own.
+        actions : 0, 1 or array-like of shape (n_arms, n_steps), optional
+            Required when the chain conditions on actions, refused otherwise:
+            ``actions[i, t]`` is the action taken at step t, before the state at t + 1.
+
+        Returns
+        -------
+        Panel
+            States with the chain's labels as categories (so its alphabet is kept), and
+            the actions; ``.to_frame()`` gives the long layout.
+
+        Raises
+        ------
+        ValueError
+            If an argument is invalid, or a trajectory reaches a context that never
+            occurs in the data (no estimated probabilities); the message names it.
+
+        Examples
+        --------
+        >>> from markovtest import fit_chain
+        >>> res = fit_chain([[0, 1, 1, 0, 1, 1, 0, 1], [1, 1, 0, 0, 1, 0]], order=1)
+        >>> sim = res.simulate(n_arms=2, n_steps=5)
+        >>> sim.to_frame().head(3)
+           arm  time state
+        0    0     0     1
+        1    0     1     0
+        2    0     2     0
+        >>> fit_chain(sim, order=1).nobs
+        8
+        """
+        return dynamics.simulate(self.counts, self._data, self._start, n_arms, n_steps,
+                                 random_state, initial, actions)
+
+    def predict(self, data: Any, steps: int = 1, actions: Any = None) -> pd.DataFrame:
+        """k-step-ahead state distributions of every arm, from its last ``order`` states.
+
+        Computed exactly, by summing over every path of the chain (no simulation).
+
+        Parameters
+        ----------
+        data : Panel, sequence, list of sequences or 2-D array
+            Trajectories in the chain's states; each arm needs ``order`` consecutive observed
+            states ending at its last observed state (with history actions, also the
+            actions of those steps but the last).
+        steps : int, default=1
+            Horizon: distributions of the states 1, ..., ``steps`` steps after the last.
+        actions : 0, 1 or array-like of shape (n_arms, steps), optional
+            Required when the chain conditions on actions, refused otherwise:
+            ``actions[i, j]`` is the action taken j steps after arm i's last observed state
+            (``j = 0``: at it; the action recorded there in ``data`` is not read).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index (arm, step), one column per state; every row sums to 1.
+
+        Raises
+        ------
+        ValueError
+            If an arm lacks its last ``order`` states, a state is not one of the chain's,
+            or a path with positive probability reaches a context that never occurs in
+            the data; the message names it.
+
+        Examples
+        --------
+        >>> from markovtest import fit_chain
+        >>> res = fit_chain([[0, 1, 1, 0, 1, 1, 0, 1], [1, 1, 0, 0, 1, 0]], order=1)
+        >>> res.predict([[0, 0], [1]], steps=2).round(3)
+        s[t+step]      0      1
+        arm step
+        0   1      0.200  0.800
+            2      0.497  0.503
+        1   1      0.571  0.429
+            2      0.359  0.641
+        """
+        return dynamics.predict(self.counts, data, steps, actions)
+
+    def stationary_distribution(self, action: int | None = None) -> pd.DataFrame:
+        """Long-run share of time in each state, where the fitted chain has one.
+
+        For order 1 the left eigenvector of the transition matrix; for order h the
+        stationary distribution of the chain on contexts (windows of h states), marginal
+        over the most recent state. Computed on each closed class of the observed
+        contexts; a periodic chain has one too (a long-run share, not a limit).
+
+        Parameters
+        ----------
+        action : {0, 1}, optional
+            Required when the chain conditions on actions, refused otherwise: the action
+            taken at every step (never act, always act).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per closed class (``class`` 0, 1, ...), one column per state. With more
+            than one closed class the distribution is not unique and a
+            :class:`~markovtest.exceptions.ReducibleChainWarning` is raised.
+
+        Raises
+        ------
+        ValueError
+            If the chain moves with positive probability to a context that never occurs in
+            the data (the message names it), or ``action`` is missing or invalid.
+
+        Examples
+        --------
+        >>> from markovtest import fit_chain
+        >>> res = fit_chain([[0, 1, 1, 0, 1, 1, 0, 1], [1, 1, 0, 0, 1, 0]], order=1)
+        >>> res.stationary_distribution().round(4)
+        s[t]        0       1
+        class
+        0      0.4167  0.5833
+        """
+        return dynamics.stationary(self.counts, action)
 
     def __repr__(self) -> str:
         return (
@@ -178,10 +424,11 @@ def fit_chain(
     order = check_order(order)
     parameters = check_parameters(parameters)
     start = check_start(start, order, "order")
-    counts = count(encode(data, actions, action_context), order, start)
+    enc = encode(data, actions, action_context)
+    counts = count(enc, order, start)
     if counts.n_targets == 0:
         raise ValueError(
             f"no transitions to fit: no trajectory has {order + 1} consecutive observed "
             f"states at or after index {start}"
         )
-    return MarkovChainResults(counts, parameters)
+    return MarkovChainResults(counts, parameters, enc, start)

@@ -23,3 +23,21 @@ class SparseTableWarning(UserWarning):
     >>> any(issubclass(w.category, SparseTableWarning) for w in caught)
     True
     """
+
+
+class ReducibleChainWarning(UserWarning):
+    """The fitted chain has several closed classes: no unique stationary distribution.
+
+    Raised by :meth:`markovtest.MarkovChainResults.stationary_distribution`, which then
+    returns one stationary distribution per closed class.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> from markovtest import ReducibleChainWarning, fit_chain
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     _ = fit_chain([[0, 0, 0], [1, 1, 1]], order=1).stationary_distribution()
+    >>> [w.category is ReducibleChainWarning for w in caught]
+    [True]
+    """
