@@ -76,7 +76,7 @@ class MarkovChainResults:
     def conf_int(
         self,
         level: float = 0.95,
-        method: IntervalMethod = "sison-glaz",
+        method: IntervalMethod = "goodman",
         n_boot: int = 999,
         random_state: Any = 0,
     ) -> pd.DataFrame:
@@ -86,15 +86,19 @@ class MarkovChainResults:
         ----------
         level : float, default=0.95
             Confidence level, simultaneous over the next states of one context.
-        method : {"sison-glaz", "goodman", "bootstrap"}, default="sison-glaz"
-            ``"sison-glaz"``: Sison & Glaz (1995), the intervals of R markovchain's
-            ``multinomialConfidenceIntervals``; short and close to nominal even with small
-            counts in many cells. ``"goodman"``: Goodman (1965) score intervals at the
-            Bonferroni level, conservative, asymptotic. Both treat a context's transitions as
-            independent multinomial draws. ``"bootstrap"``: resample whole arms with
-            replacement ``n_boot`` times, refit, and take percentile intervals, widened
-            together until ``level`` of the replicates lie inside all the intervals of the
-            context; honest when arms differ or an arm's transitions are dependent.
+        method : {"goodman", "sison-glaz", "bootstrap"}, default="goodman"
+            ``"goodman"``: Goodman (1965) score intervals at the Bonferroni level
+            ``(1 - level) / k``; the default because their exact coverage stays near or
+            above ``level`` down to a handful of transitions per context (see the user
+            guide's table). ``"sison-glaz"``: Sison & Glaz (1995), the intervals of R
+            markovchain's ``multinomialConfidenceIntervals`` (the same numbers); shorter,
+            but far below ``level`` with small counts or a rare next state (exact coverage
+            0.63 for 20 transitions with probabilities 0.95 / 0.05). Both treat a
+            context's transitions as independent multinomial draws. ``"bootstrap"``:
+            resample whole arms with replacement ``n_boot`` times, refit, and take
+            percentile intervals, widened together until ``level`` of the replicates lie
+            inside all the intervals of the context; it does not assume that the arms
+            share one chain or that an arm's transitions are independent.
         n_boot : int, default=999
             Bootstrap replicates (``"bootstrap"`` only).
         random_state : int, numpy.random.Generator or None, default=0
@@ -126,17 +130,17 @@ class MarkovChainResults:
         >>> res = fit_chain([[0, 1, 1, 0, 1, 1, 0, 1], [1, 1, 0, 0, 1, 0]], order=1)
         >>> res.conf_int().round(3)
            s[t]  s[t+1]  n  count  estimate  lower  upper
-        0     0       0  5      1     0.200  0.000  0.526
-        1     0       1  5      4     0.800  0.600  1.000
-        2     1       0  7      4     0.571  0.286  0.918
-        3     1       1  7      3     0.429  0.143  0.775
+        0     0       0  5      1     0.200  0.030  0.671
+        1     0       1  5      4     0.800  0.329  0.970
+        2     1       0  7      4     0.571  0.220  0.863
+        3     1       1  7      3     0.429  0.137  0.780
         >>> res.conf_int(method="bootstrap", n_boot=99)["n_boot"].tolist()
         [99, 99, 99, 99]
         """
         return chain_intervals(self.counts, self._data, self._start, level, method, n_boot,
                                random_state)
 
-    def summary(self, level: float | None = None, method: IntervalMethod = "sison-glaz",
+    def summary(self, level: float | None = None, method: IntervalMethod = "goodman",
                 n_boot: int = 999, random_state: Any = 0) -> str:
         """A printable summary: fit statistics and the transition table.
 
@@ -166,11 +170,11 @@ class MarkovChainResults:
         arms: 1   transitions: 7   contexts observed: 2 of 2
         log-likelihood: -2.7726   parameters (observed): 2
         AIC: 9.5452   BIC: 9.4370
-        Transition probabilities [95% sison-glaz intervals]:
+        Transition probabilities [95% goodman intervals]:
         s[t+1]                  0                  1
         s[t]
-        0       0.00 [0.00, 0.56]  1.00 [1.00, 1.00]
-        1       0.50 [0.25, 1.00]  0.50 [0.25, 1.00]
+        0       0.00 [0.00, 0.63]  1.00 [0.37, 1.00]
+        1       0.50 [0.13, 0.87]  0.50 [0.13, 0.87]
         """
         c = self.counts
         lines = [
@@ -192,7 +196,7 @@ class MarkovChainResults:
         return "\n".join([*lines, f"Transition probabilities [{level:.0%} {method} intervals]:",
                           cells.to_string()])
 
-    def to_frame(self, level: float | None = None, method: IntervalMethod = "sison-glaz",
+    def to_frame(self, level: float | None = None, method: IntervalMethod = "goodman",
                  n_boot: int = 999, random_state: Any = 0) -> pd.DataFrame:
         """The transition probabilities, one row per observed context: :attr:`params`.
 
@@ -217,12 +221,12 @@ class MarkovChainResults:
         s[t]
         0       0.0  1.0
         1       0.5  0.5
-        >>> res.to_frame(level=0.9, method="goodman").round(2)
+        >>> res.to_frame(level=0.9, method="sison-glaz").round(2)
         s[t+1]        0                    1
                estimate lower upper estimate lower upper
         s[t]
-        0           0.0  0.00  0.56      1.0  0.44  1.00
-        1           0.5  0.15  0.85      0.5  0.15  0.85
+        0           0.0  0.00  0.53      1.0  1.00  1.00
+        1           0.5  0.25  0.92      0.5  0.25  0.92
         """
         if level is None:
             return self.params

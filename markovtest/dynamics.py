@@ -23,6 +23,7 @@ from scipy.sparse import linalg as splinalg
 from .counts import Encoded, TransitionCounts, check_order, target_cells
 from .exceptions import ReducibleChainWarning
 from .panel import Panel, as_panel
+from .parse import show
 from .seeds import as_generator
 
 
@@ -110,8 +111,8 @@ def window_of(counts: TransitionCounts, ctx: np.ndarray) -> np.ndarray:
 
 def window_digits(window: np.ndarray, k: int, h: int) -> np.ndarray:
     """State codes of windows, shape (n, h), oldest first."""
-    return np.stack([(window // k ** (h - 1 - i)) % k for i in range(h)], axis=1).reshape(
-        len(window), h).astype(np.int64)
+    powers = k ** np.arange(h - 1, -1, -1, dtype=np.int64)
+    return (window[:, None] // powers[None, :]) % k
 
 
 def _initial(counts: TransitionCounts, enc: Encoded, start: int, initial: Any, n_arms: int,
@@ -178,14 +179,16 @@ def _last_windows(counts: TransitionCounts, data: Any) -> tuple[Panel, np.ndarra
         last = int(obs[-1]) if len(obs) else -1
         span = np.arange(last - h + 1, last + 1)
         if last < h - 1 or (h and (mapped[i, span] < 0).any()):
-            raise ValueError(f"arm {panel.arms[i]!r} has no {h} consecutive observed states "
+            raise ValueError(f"arm {show(panel.arms[i])!r} has no {h} consecutive observed states "
                              "ending at its last observed state: nothing to predict from")
         window[i] = mapped[i, span] @ (k ** np.arange(h)[::-1]) if h else 0
         if counts.action_context == "history" and h > 1:
             a = panel.actions[i, span[:-1]] if panel.actions is not None else np.full(h - 1, -1)
             if (a < 0).any():
-                raise ValueError(f"arm {panel.arms[i]!r}: the chain conditions on the actions "
-                                 f"of its last {h} steps and one before the last is missing")
+                raise ValueError(f"arm {show(panel.arms[i])!r}: the chain conditions on the "
+                                 f"actions of the last {h} steps (action_context='history') "
+                                 f"and data lack an action of the {h - 1} before its last "
+                                 "observed state")
             past[i, 1:] = a[::-1]
     return panel, window, past
 
@@ -205,7 +208,8 @@ def predict(counts: TransitionCounts, data: Any, steps: Any, actions: Any) -> pd
         lags = np.column_stack([future[arm, step], past[:, 1:]]) if h > 1 else \
             future[arm, step:step + 1]
         row = rows_of(counts, context_of(counts, window, lags),
-                      lambda i, s=step, a=arm: f" from arm {panel.arms[a[i]]!r} at step {s + 1}")
+                      lambda i, s=step, a=arm:
+                      f" from arm {show(panel.arms[a[i]])!r} at step {s + 1}")
         p = mass[:, None] * probs[row]
         np.add.at(out[:, step], arm, p)
         keep = p.ravel() > 0
@@ -228,12 +232,14 @@ def stationary(counts: TransitionCounts, action: Any) -> pd.DataFrame:
     """The frame of :meth:`markovtest.MarkovChainResults.stationary_distribution`."""
     h, k = counts.order, counts.k
     probs = counts.counts / counts.counts.sum(axis=1, keepdims=True)
-    if h == 0 and counts.action_context == "none":
-        return pd.DataFrame(probs, index=pd.Index([0], name="class"),
-                            columns=pd.Index(list(counts.labels), name="s[t]"))
+    acts = _actions(counts, action, (1, 1))[0, 0]
+    columns = pd.Index(list(counts.labels), name="s[t]")
+    if h == 0:  # independent draws: the one row of probabilities
+        row = rows_of(counts, context_of(counts, np.zeros(1, np.int64), np.full((1, 1), acts)),
+                      lambda i: "")
+        return pd.DataFrame(probs[row], index=pd.Index([0], name="class"), columns=columns)
     width = k**h
     windows = np.arange(width)
-    acts = _actions(counts, action, (1, 1))[0, 0] if counts.action_context != "none" else 0
     ctx = context_of(counts, windows, np.full((width, max(h, 1)), acts))
     pos = np.minimum(np.searchsorted(counts.contexts, ctx), len(counts.contexts) - 1)
     have = np.flatnonzero(counts.contexts[pos] == ctx)
@@ -266,7 +272,7 @@ def stationary(counts: TransitionCounts, action: Any) -> pd.DataFrame:
                       "stationary distribution is not unique (one row per closed class)",
                       ReducibleChainWarning, stacklevel=3)
     return pd.DataFrame(out, index=pd.Index(np.arange(len(closed)), name="class"),
-                        columns=pd.Index(list(counts.labels), name="s[t]"))
+                        columns=columns)
 
 
 def _stationary_of(p: sparse.csr_matrix) -> np.ndarray:

@@ -2,11 +2,12 @@
 
 Three methods, each simultaneous over the next states of one context:
 
+* ``"goodman"`` (Goodman 1965, the default): score intervals at the Bonferroni level
+  ``alpha / k``;
 * ``"sison-glaz"`` (Sison & Glaz 1995, the method of R's MultinomialCI and markovchain's
   ``multinomialConfidenceIntervals``): a truncated-Poisson approximation of the multinomial
   with an Edgeworth correction; intervals ``[p - c/n, p + (c + 2 delta)/n]`` clipped to
   [0, 1];
-* ``"goodman"`` (Goodman 1965): score intervals at the Bonferroni level ``alpha / k``;
 * ``"bootstrap"``: resample whole arms with replacement, refit, and take percentile
   intervals, widened together until the given share of replicates lies inside all the
   intervals of the context. It does not assume that an arm's transitions are
@@ -19,7 +20,7 @@ from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
-from scipy import sparse, stats
+from scipy import sparse, special, stats
 
 from .counts import Encoded, TransitionCounts, check_order, target_cells
 from .seeds import as_generator
@@ -27,8 +28,8 @@ from .seeds import as_generator
 __all__ = ["IntervalMethod", "chain_intervals", "goodman", "sison_glaz"]
 
 #: Methods of :meth:`markovtest.MarkovChainResults.conf_int`.
-IntervalMethod = Literal["sison-glaz", "goodman", "bootstrap"]
-_METHODS = ("sison-glaz", "goodman", "bootstrap")
+IntervalMethod = Literal["goodman", "sison-glaz", "bootstrap"]
+_METHODS = ("goodman", "sison-glaz", "bootstrap")
 # Bytes of replicate counts held at once by the bootstrap.
 _BLOCK_BYTES = 1 << 25
 
@@ -41,37 +42,32 @@ def check_confidence(level: Any) -> float:
     return float(level)
 
 
-def _moments(c: int, lam: float) -> tuple[float, float, float, float, float]:
-    """Mean, variance, third and fourth central moments and mass of Poisson(lam) on
-    [lam - c, lam + c] (May & Johnson 2000)."""
-    a, b = lam + c, max(lam - c, 0.0)
-    cdf = stats.poisson(lam).cdf if lam > 0 else (lambda v: 1.0 if v >= 0 else 0.0)
-    den = cdf(a) - (cdf(b - 1) if b > 0 else 0.0)
-    mu = np.empty(4)
-    for r in range(1, 5):
-        pois_a = cdf(a) - cdf(a - r) if a - r >= 0 else cdf(a)
-        pois_b = cdf(b - 1) - cdf(b - r - 1) if b - r - 1 >= 0 else (
-            cdf(b - 1) if b - 1 >= 0 else 0.0)
-        mu[r - 1] = lam**r * (1 - (pois_a - pois_b) / den)
+def _poisson_cdf(v: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """P(Poisson(lam) <= v), 0 for v < 0."""
+    return np.where(v >= 0, special.pdtr(np.maximum(np.floor(v), 0), lam), 0.0)
+
+
+def _truncated_poisson(c: int, x: np.ndarray, n: int) -> float:
+    """Sison & Glaz's approximation of P(|X_j - x_j| <= c for all j), X ~ Mult(n, x / n):
+    moments of Poisson(x_j) truncated to [x_j - c, x_j + c] and an Edgeworth expansion
+    (May & Johnson 2000)."""
+    a, b = x + c, np.maximum(x - c, 0.0)
+    den = _poisson_cdf(a, x) - _poisson_cdf(b - 1, x)
+    mu = [x**r * (1 - (_poisson_cdf(a, x) - _poisson_cdf(a - r, x) - _poisson_cdf(b - 1, x)
+                       + _poisson_cdf(b - r - 1, x)) / den) for r in range(1, 5)]
     m1, m2, m3, m4 = mu
     var = m2 + m1 - m1**2
     third = m3 + m2 * (3 - 3 * m1) + (m1 - 3 * m1**2 + 2 * m1**3)
     fourth = (m4 + m3 * (6 - 4 * m1) + m2 * (7 - 12 * m1 + 6 * m1**2) + m1 - 4 * m1**2
               + 6 * m1**3 - 3 * m1**4)
-    return m1, var, third, fourth, den
-
-
-def _truncated_poisson(c: int, x: np.ndarray, n: int) -> float:
-    """Sison & Glaz's approximation of P(|X_j - x_j| <= c for all j), X ~ Mult(n, x / n)."""
-    mom = np.array([_moments(c, float(v)) for v in x])
-    s1, s2, s3 = mom[:, 0].sum(), mom[:, 1].sum(), mom[:, 2].sum()
-    s4 = float(np.sum(mom[:, 3] - 3 * mom[:, 1] ** 2))
+    s1, s2, s3 = m1.sum(), var.sum(), third.sum()
+    s4 = float(np.sum(fourth - 3 * var**2))
     z = (n - s1) / np.sqrt(s2)
     g1, g2 = s3 / s2**1.5, s4 / s2**2
     poly = (1 + g1 * (z**3 - 3 * z) / 6 + g2 * (z**4 - 6 * z**2 + 3) / 24
             + g1**2 * (z**6 - 15 * z**4 + 45 * z**2 - 15) / 72)
     density = poly * np.exp(-z**2 / 2) / np.sqrt(2 * np.pi)
-    return float(np.prod(mom[:, 4]) * density / np.sqrt(s2) / stats.poisson(n).pmf(n))
+    return float(np.prod(den) * density / np.sqrt(s2) / stats.poisson.pmf(n, n))
 
 
 def sison_glaz(x: Any, level: float = 0.95) -> np.ndarray:
