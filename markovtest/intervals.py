@@ -25,7 +25,7 @@ from scipy import sparse, special, stats
 from .counts import Encoded, TransitionCounts, check_order, target_cells
 from .seeds import as_generator
 
-__all__ = ["IntervalMethod", "chain_intervals", "goodman", "sison_glaz"]
+__all__ = ["IntervalMethod", "goodman", "sison_glaz"]
 
 #: Methods of :meth:`markovtest.MarkovChainResults.conf_int`.
 IntervalMethod = Literal["goodman", "sison-glaz", "bootstrap"]
