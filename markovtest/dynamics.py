@@ -73,26 +73,26 @@ def _codes_of(counts: TransitionCounts, values: Any, name: str) -> np.ndarray:
     return np.array([lookup[v] for v in flat], dtype=np.int64).reshape(np.shape(values))
 
 
-def _actions(counts: TransitionCounts, actions: Any, shape: tuple[int, int]) -> np.ndarray:
+def _actions(counts: TransitionCounts, actions: Any, shape: tuple[int, int],
+             name: str = "actions") -> np.ndarray:
     """Actions of shape ``shape`` in {0, 1}: given for a chain with an action context
     (one 0/1 for all, or the full array), refused for one without."""
+    expected = "0 or 1" if shape == (1, 1) else f"0, 1 or an array of shape {shape}"
     if counts.action_context == "none":
         if actions is not None:
-            raise ValueError("actions were given but the chain has no action context "
+            raise ValueError(f"{name} was given but the chain has no action context "
                              "(it was fitted with action_context='none')")
         return np.zeros(shape, dtype=np.int64)
     if actions is None:
         raise ValueError(f"the chain conditions on actions (action_context="
-                         f"{counts.action_context!r}): give actions, 0/1 or an array of "
-                         f"shape {shape}")
+                         f"{counts.action_context!r}): give {name}, {expected}")
     arr = np.asarray(actions)
     if arr.ndim == 0:
         arr = np.full(shape, arr)
     if arr.shape != shape:
-        raise ValueError(f"actions must be 0, 1 or an array of shape {shape}; got shape "
-                         f"{arr.shape}")
+        raise ValueError(f"{name} must be {expected}; got shape {arr.shape}")
     if arr.dtype.kind not in "biuf" or not np.isin(arr, (0, 1)).all():
-        raise ValueError("actions must be 0 or 1 (no missing values)")
+        raise ValueError(f"{name} must be 0 or 1 (no missing values)")
     return arr.astype(np.int64)
 
 
@@ -232,7 +232,7 @@ def stationary(counts: TransitionCounts, action: Any) -> pd.DataFrame:
     """The frame of :meth:`markovtest.MarkovChainResults.stationary_distribution`."""
     h, k = counts.order, counts.k
     probs = counts.counts / counts.counts.sum(axis=1, keepdims=True)
-    acts = _actions(counts, action, (1, 1))[0, 0]
+    acts = _actions(counts, action, (1, 1), "action")[0, 0]
     columns = pd.Index(list(counts.labels), name="s[t]")
     if h == 0:  # independent draws: the one row of probabilities
         row = rows_of(counts, context_of(counts, np.zeros(1, np.int64), np.full((1, 1), acts)),

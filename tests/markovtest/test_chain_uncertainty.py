@@ -188,8 +188,10 @@ def test_stationary_distribution_with_a_fixed_action():
         p = res.params.xs(action, level="a[t]").to_numpy()
         pi = res.stationary_distribution(action=action).iloc[0].to_numpy()
         np.testing.assert_allclose(pi @ p, pi, atol=1e-12)
-    with pytest.raises(ValueError, match="give actions"):
+    with pytest.raises(ValueError, match=r"action_context='current'\): give action, 0 or 1$"):
         res.stationary_distribution()
+    with pytest.raises(ValueError, match="action was given but the chain has no action"):
+        fit_chain(x, order=1).stationary_distribution(action=1)
 
 
 def _boot_by_hand(x, n_boot, seed, k):
@@ -241,6 +243,18 @@ def test_conf_int_layout_with_actions_and_a_rare_context():
     assert len(ci) == len(res.params) * 3
     np.testing.assert_allclose(ci["estimate"], res.params.to_numpy().ravel())
     assert ci.attrs == {"level": 0.95, "method": "goodman"}
+
+
+def test_order_zero_chain():
+    res = fit_chain([[0, 1, 1, 2], [1, 1, 0]], order=0)
+    ci = res.conf_int()
+    assert ci["context"].tolist() == ["(none)"] * 3 and ci["n"].tolist() == [7] * 3
+    np.testing.assert_allclose(ci[["lower", "upper"]], goodman([2, 4, 1]))
+    assert "(none)" in res.summary(level=0.95)
+    np.testing.assert_allclose(res.stationary_distribution().iloc[0], [2 / 7, 4 / 7, 1 / 7])
+    pred = res.predict([[2], [0, 1]], steps=2)
+    np.testing.assert_allclose(pred.to_numpy(), [[2 / 7, 4 / 7, 1 / 7]] * 4)
+    assert res.simulate(3, 4).n_steps == 4
 
 
 def test_summary_and_to_frame_show_the_intervals():
@@ -308,7 +322,7 @@ def test_conf_int_errors(kwargs, message):
 def test_action_errors():
     x, a = _panel(9)
     plain, acting = fit_chain(x, order=1), fit_chain(x, order=1, actions=a)
-    with pytest.raises(ValueError, match="actions were given but the chain has no action"):
+    with pytest.raises(ValueError, match="actions was given but the chain has no action"):
         plain.simulate(2, 5, actions=1)
     with pytest.raises(ValueError, match=r"action_context='current'\): give actions"):
         acting.predict(x[:2])
