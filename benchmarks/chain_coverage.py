@@ -127,7 +127,7 @@ def run_cell(k: int, p: int, design: str, act: bool, kind: str, args: argparse.N
 
 EXACT_PROBS = ((0.5, 0.5), (0.8, 0.2), (0.95, 0.05), (1 / 3, 1 / 3, 1 / 3), (0.5, 0.3, 0.2),
                (0.7, 0.2, 0.1))
-EXACT_N = (5, 10, 20, 50, 100)
+EXACT_N = (5, 10, 20, 50)
 
 
 def exact_coverage(n: int, p: tuple[float, ...], rule) -> float:  # noqa: ANN001
@@ -167,8 +167,8 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     ap.add_argument("--designs", nargs="+", default=list(DESIGNS), choices=list(DESIGNS))
     ap.add_argument("--concentration", type=float, default=5.0,
                     help="Dirichlet concentration of the heterogeneous arms (5)")
-    ap.add_argument("--truth-arms", type=int, default=20000,
-                    help="arms of the panel that computes the heterogeneous truth (20000)")
+    ap.add_argument("--truth-arms", type=int, default=5000,
+                    help="arms of the panel that computes the heterogeneous truth (5000)")
     ap.add_argument("--exact", action="store_true",
                     help="only the exact coverage of one context's multinomial intervals")
     args = ap.parse_args(argv)

@@ -102,13 +102,13 @@ class MarkovChainResults:
         n_boot : int, default=999
             Bootstrap replicates (``"bootstrap"`` only).
         random_state : int, numpy.random.Generator or None, default=0
-            Seed of the bootstrap (see :mod:`markovtest.seeds`).
+            Seed of the bootstrap.
 
         Returns
         -------
         pandas.DataFrame
             One row per (observed context, next state): the context's columns (as in
-            :meth:`TransitionCounts.context_frame`), ``s[t+1]``, ``n`` (the context's
+            :meth:`markovtest.TransitionCounts.context_frame`), ``s[t+1]``, ``n`` (the context's
             transitions), ``count``, ``estimate``, ``lower``, ``upper``; with the bootstrap
             also ``n_boot``, the replicates in which the context occurs (its interval is
             computed from those).
@@ -245,7 +245,7 @@ class MarkovChainResults:
         n_arms, n_steps : int
             Shape of the simulated panel; ``n_steps`` counts the ``order`` initial states.
         random_state : int, numpy.random.Generator or None, default=0
-            Seed (see :mod:`markovtest.seeds`).
+            Seed of the draws.
         initial : "empirical" or array-like, default="empirical"
             The first ``order`` states of every arm. ``"empirical"`` draws, for each arm,
             the first context of an arm of the data (uniformly over the arms with a
@@ -346,7 +346,7 @@ class MarkovChainResults:
         pandas.DataFrame
             One row per closed class (``class`` 0, 1, ...), one column per state. With more
             than one closed class the distribution is not unique and a
-            :class:`~markovtest.exceptions.ReducibleChainWarning` is raised.
+            :class:`~markovtest.ReducibleChainWarning` is raised.
 
         Raises
         ------
