@@ -107,17 +107,22 @@ def coverage_tables(out: Path) -> None:
                          values=["per_probability", "per_context"], sort=False)
     wide = wide.reindex(columns=pd.MultiIndex.from_product(
         [["per_probability", "per_context"], list(METHODS)]))
-    wide.columns = [f"{'prob' if a == 'per_probability' else 'ctx'} {m}" for a, m in wide.columns]
+    short = {"goodman": "gm", "sison-glaz": "sg", "bootstrap": "boot"}
+    wide.columns = [f"{'prob' if a == 'per_probability' else 'ctx'} {short[m]}"
+                    for a, m in wide.columns]
     n = int(t["n_panels"].min())
     (out / "chain_coverage.txt").write_text(
         f"{header}\n(at least {n} panels per row; prob: share of probabilities covered, "
-        "ctx: share of contexts with all covered)\n"
+        "ctx: share of contexts with all covered;\n gm: Goodman, sg: Sison-Glaz, boot: arm "
+        "bootstrap)\n"
         + wide.round(3).to_string() + "\n", encoding="utf-8")
     path = RESULTS / "chain_coverage_exact.csv"
-    exact = pd.read_csv(path, comment="#").pivot(index="n", columns="p")
-    exact = exact.reindex(columns=["goodman", "sison-glaz"], level=0)
+    table = pd.read_csv(path, comment="#")
+    exact = table.pivot(index="p", columns="n", values=["goodman", "sison-glaz"])
+    exact = exact.reindex(index=table["p"].unique())
+    exact.columns = [f"{'goodman' if m == 'goodman' else 'sg'} n={n}" for m, n in exact.columns]
     (out / "chain_coverage_exact.txt").write_text(
-        "exact coverage of one context's 95 % intervals, Multinomial(n, p)\n"
+        "exact coverage of one context's 95 % intervals, Multinomial(n, p) (sg: Sison-Glaz)\n"
         + exact.round(3).to_string() + "\n", encoding="utf-8")
 
 
