@@ -97,9 +97,9 @@ def check_lines(res, binary, n_sim: int = 20) -> str:
 
 
 def coverage_tables(out: Path) -> None:
-    """The benchmark's coverage (chain_coverage_default.csv, chain_coverage_exact.csv) as
-    text tables."""
-    path = RESULTS / "chain_coverage_default.csv"
+    """The benchmark's coverage (chain_coverage_r40.csv: 40 panels per cell, 499 bootstrap
+    replicates; chain_coverage_exact.csv) as text tables."""
+    path = RESULTS / "chain_coverage_r40.csv"
     with path.open(encoding="utf-8") as f:
         header = f.readline().lstrip("# ").strip()
     t = pd.read_csv(path, comment="#")
