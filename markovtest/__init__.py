@@ -17,7 +17,7 @@ from .covariates import (
     covariate_select_order,
 )
 from .discretize import discretize
-from .exceptions import SparseTableWarning
+from .exceptions import ReducibleChainWarning, SparseTableWarning
 from .heldout import heldout_loglik
 from .homogeneity import HomogeneityResults, homogeneity_test
 from .mtd import MTDResults, fit_mtd, mtd_table
@@ -39,6 +39,7 @@ __all__ = [
     "MTDResults",
     "MarkovTestResults",
     "OrderSelectionResults",
+    "ReducibleChainWarning",
     "SparseTableWarning",
     "Panel",
     "TransitionCounts",
