@@ -5,6 +5,7 @@ from .evaluation import WalkForwardResults, walk_forward
 from .forecasters import NextStateForecaster
 from .gbm import GBMForecaster
 from .knn import KNNForecaster
+from .model_selection import ArmKFold, ForecasterSelection, RolloutScorer, select_forecaster
 from .persistence import load_model, save_model
 from .registry import FORECASTERS, make_forecaster
 from .regressors import ARXRegressor, KNNRegressor
@@ -14,14 +15,17 @@ from .windows import WindowLayout, Windows, sliding_windows, split_arms
 
 __all__ = [
     "ARXForecaster",
+    "ArmKFold",
     "FORECASTERS",
     "ARXRegressor",
+    "ForecasterSelection",
     "GBMForecaster",
     "StartWindows",
     "KNNForecaster",
     "KNNRegressor",
     "NextStateForecaster",
     "RolloutResults",
+    "RolloutScorer",
     "StateScale",
     "WalkForwardResults",
     "WindowLayout",
@@ -32,6 +36,7 @@ __all__ = [
     "make_forecaster",
     "rollout",
     "save_model",
+    "select_forecaster",
     "sliding_windows",
     "split_arms",
     "walk_forward",

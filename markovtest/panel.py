@@ -155,6 +155,58 @@ class Panel:
         """Number of steps on the time grid (columns)."""
         return int(self.states.shape[1])
 
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(n_arms, n_steps)``: the arms are the panel's samples.
+
+        With :meth:`__len__` and :meth:`__getitem__` this lets scikit-learn's model
+        selection (``GridSearchCV``, ``cross_validate``, ``train_test_split``) index a
+        panel by arm, so that a split never cuts an arm's trajectory.
+
+        Examples
+        --------
+        >>> from markovtest import as_panel
+        >>> as_panel([[0, 1, 1], [1, 0]]).shape
+        (2, 3)
+        """
+        return self.n_arms, self.n_steps
+
+    def __len__(self) -> int:
+        """Number of arms (the samples scikit-learn counts)."""
+        return self.n_arms
+
+    def __getitem__(self, key: Any) -> Panel:
+        """The arms at positions ``key`` (integers, a boolean mask or a slice): :meth:`subset`.
+
+        ``panel[rows, ...]``, the form scikit-learn uses, is the same. A single integer is
+        refused (a panel of one arm is ``panel[[i]]``), so that a panel never passes for a
+        sequence of arms.
+
+        Raises
+        ------
+        TypeError
+            If ``key`` is an integer or indexes the time axis.
+
+        Examples
+        --------
+        >>> from markovtest import as_panel
+        >>> as_panel([[0, 1], [1, 1], [0, 0]])[[0, 2]].arms
+        array([0, 2])
+        >>> as_panel([[0, 1], [1, 1], [0, 0]])[1:].arms
+        array([1, 2])
+        """
+        if isinstance(key, tuple):
+            if len(key) != 2 or key[1] is not Ellipsis:
+                raise TypeError("a panel is indexed by its arms only: panel[rows] or "
+                                f"panel[rows, ...]; got {key!r}")
+            key = key[0]
+        if isinstance(key, slice):
+            key = np.arange(self.n_arms)[key]
+        if isinstance(key, (int, np.integer)):
+            raise TypeError(f"a panel is indexed by a sequence of arm positions; got the "
+                            f"integer {key!r} (one arm is panel[[{key}]])")
+        return self.subset(key)
+
     def __repr__(self) -> str:
         feats = "none" if self.features is None else ", ".join(map(str, self.features.columns))
         return (

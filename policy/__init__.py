@@ -32,6 +32,7 @@ from policy.deploy import (
     read_panel,
     score_arms,
     select_calls,
+    select_deployment,
 )
 from policy.offline import CriticalRule, EvaluationResults, evaluate
 from policy.synthetic import (
@@ -78,6 +79,7 @@ __all__ = [
     "resolve_budget",
     "score_arms",
     "select_calls",
+    "select_deployment",
     "select_top",
     "simulate",
     "simulate_agents",

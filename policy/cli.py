@@ -160,14 +160,27 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("data", metavar="HISTORY",
                      help="the programme's history: CSV or Parquet file, or directory")
     _columns_args(fit)
-    fit.add_argument("--forecaster", choices=list(FORECASTERS), default="arx",
+    fit.add_argument("--forecaster", choices=[*FORECASTERS, "auto"], default="arx",
                      help="forecaster kind: arx (linear), gbm (gradient boosting), knn "
-                          "(nearest neighbours) (default arx)")
-    fit.add_argument("--history", type=_positive, default=8,
-                     metavar="H", help="past states in a window (default 8)")
+                          "(nearest neighbours), or auto: the kind and history whose "
+                          "rollouts err least on arms held out of the fit (the smallest "
+                          "history within one standard error of the best; the table is "
+                          "printed) (default arx)")
+    fit.add_argument("--history", type=_positive, metavar="H",
+                     help="past states in a window (default 8; not with auto)")
+    fit.add_argument("--histories", metavar="LIST",
+                     help="auto: comma-separated histories compared (default 2,4,8)")
+    fit.add_argument("--forecasters", metavar="LIST",
+                     help=f"auto: comma-separated kinds compared (default {','.join(FORECASTERS)})")
+    fit.add_argument("--folds", type=at_least(int, 2), metavar="K",
+                     help="auto: folds of whole arms, each held out once (default 3)")
+    fit.add_argument("--horizon", type=_positive,
+                     help="auto: steps of each scored rollout, from every complete window of "
+                          "a held-out arm under its recorded actions (default 52, rank's)")
     fit.add_argument("--threshold", type=float,
                      help="engagement threshold in the state's own units, stored for rank")
-    fit.add_argument("--seed", type=int, default=0, help="seed of the gbm model (default 0)")
+    fit.add_argument("--seed", type=int, default=0,
+                     help="seed of the gbm model and of auto's folds (default 0)")
     fit.add_argument("--output", required=True, metavar="MODEL", help="model file (.skops)")
     rank = sub.add_parser("rank", help="the weekly call list",
                           description="Rank every arm of CURRENT by its TARI index under a "
@@ -333,16 +346,55 @@ def _scale(args: argparse.Namespace) -> StateScale:
     return StateScale(args.state_scale[0], args.state_scale[1], args.log_scale)
 
 
+def _list_arg(text: str | None, flag: str, kind: type) -> list[Any] | None:
+    """A comma-separated flag's values (None if not given); one line naming a bad one."""
+    if text is None:
+        return None
+    items = [x.strip() for x in text.split(",")]
+    if len(set(items)) != len(items):
+        raise ValueError(f"{flag} names a value twice; got {text!r}")
+    if kind is int:
+        bad = [x for x in items if not x.isdigit() or int(x) < 1]
+        if bad or not items:
+            raise ValueError(f"{flag} must be comma-separated positive integers; got {text!r}")
+        return [int(x) for x in items]
+    bad = [x for x in items if x not in FORECASTERS]
+    if bad:
+        raise ValueError(f"{flag}: unknown forecaster {bad[0]!r}; choose from "
+                         f"{', '.join(FORECASTERS)}")
+    return items
+
+
 def _fit(args: argparse.Namespace) -> int:
-    from policy.deploy.deployment import Columns, fit_deployment, save_deployment
+    from policy.deploy.deployment import (
+        Columns,
+        fit_deployment,
+        save_deployment,
+        select_deployment,
+    )
 
     check_output(args.output)
     cols = Columns(args.arm, args.time, args.state, args.action,
                    tuple(c.strip() for c in args.features.split(",") if c.strip()))
-    f, dep = fit_deployment(args.data, cols, _scale(args), args.forecaster, args.history,
-                            args.threshold, args.missing_action, args.seed)
+    if args.forecaster == "auto":
+        if args.history is not None:
+            raise ValueError("--history is chosen by --forecaster auto; give the candidates "
+                             "with --histories")
+        f, dep, sel = select_deployment(
+            args.data, cols, _scale(args), _list_arg(args.forecasters, "--forecasters", str),
+            _list_arg(args.histories, "--histories", int) or (2, 4, 8), args.folds or 3,
+            args.horizon or 52, args.threshold, args.missing_action, args.seed)
+        _say(sel.summary() + "\n")
+    else:
+        given = [flag for flag in ("histories", "forecasters", "folds", "horizon")
+                 if getattr(args, flag) is not None]
+        if given:
+            raise ValueError(f"--{given[0]} is for --forecaster auto only")
+        f, dep = fit_deployment(args.data, cols, _scale(args), args.forecaster,
+                                args.history or 8, args.threshold, args.missing_action,
+                                args.seed)
     save_deployment(f, dep, args.output)
-    _say(f"fitted {args.forecaster} (history {args.history}) on {dep.info['windows']} "
+    _say(f"fitted {dep.forecaster} (history {f.history}) on {dep.info['windows']} "
          f"windows of {dep.info['arms']} arms; states {dep.scale} -> [0, 1]"
          + ("" if dep.threshold is None else f", threshold {dep.threshold:g}"))
     _say(f"written: {args.output}")

@@ -13,6 +13,7 @@ from .deployment import (
     load_deployment,
     read_panel,
     save_deployment,
+    select_deployment,
 )
 
 __all__ = [
@@ -27,4 +28,5 @@ __all__ = [
     "save_deployment",
     "score_arms",
     "select_calls",
+    "select_deployment",
 ]

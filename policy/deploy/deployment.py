@@ -3,24 +3,28 @@
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass, field
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from forecast import (
+    ForecasterSelection,
     NextStateForecaster,
     StateScale,
     load_model,
     make_forecaster,
     save_model,
+    select_forecaster,
 )
 from markovtest import Panel
-from markovtest.seeds import RandomState
+from markovtest.seeds import RandomState, as_seed
 from markovtest.tables import read_table
 from policy.core._typing import ForecasterKind
 
-__all__ = ["Columns", "Deployment", "fit_deployment", "load_deployment", "read_panel"]
+__all__ = ["Columns", "Deployment", "fit_deployment", "load_deployment", "read_panel",
+           "save_deployment", "select_deployment"]
 
 #: Forecasters by the names the command line uses.
 
@@ -253,17 +257,89 @@ def fit_deployment(data: Any, columns: Columns, scale: StateScale,
     >>> dep.info["windows"], dep.unit_threshold()
     (8, 0.25)
     """
-    model = make_forecaster(forecaster, history, columns.features, random_state)
+    dep = Deployment(columns, scale, None if threshold is None else float(threshold),
+                     missing_action, forecaster)
+    if threshold is not None:
+        dep.unit_threshold()
     panel = read_panel(data, columns, scale, missing_action)
+    return _fitted(panel, data, dep, history, random_state)
+
+
+def _fitted(panel: Panel, data: Any, dep: Deployment, history: int,
+            random_state: RandomState) -> tuple[NextStateForecaster, Deployment]:
+    """The deployment's forecaster kind fitted on all of ``panel``, and the training facts."""
+    model = make_forecaster(dep.forecaster, history, dep.columns.features, random_state)
     model.fit(panel)
     info = {"arms": int(panel.n_arms), "windows": int(model.n_train_),
             "source": os.fspath(data) if isinstance(data, (str, os.PathLike))
             else "frame"}
+    return model, replace(dep, info=info)
+
+
+def select_deployment(data: Any, columns: Columns, scale: StateScale,
+                      kinds: Sequence[ForecasterKind] | None = None,
+                      histories: Sequence[int] = (2, 4, 8), cv: int = 3, horizon: int = 52,
+                      threshold: float | None = None, missing_action: str = "keep",
+                      random_state: RandomState = 0
+                      ) -> tuple[NextStateForecaster, Deployment, ForecasterSelection]:
+    """Choose the forecaster kind and history on a history file, then fit the chosen one.
+
+    :func:`forecast.select_forecaster` compares every kind and history by the error of
+    ``horizon``-step rollouts on arm-held-out folds; the chosen one is fitted on all arms
+    as :func:`fit_deployment` fits (``tari fit --forecaster auto``).
+
+    Parameters
+    ----------
+    data, columns, scale, threshold, missing_action
+        As :func:`fit_deployment`.
+    kinds : sequence of {"arx", "gbm", "knn"}, optional
+        Default all of :data:`forecast.FORECASTERS`.
+    histories : sequence of int, default=(2, 4, 8)
+    cv : int, default=3
+        Folds of arms.
+    horizon : int, default=52
+        Steps of each scored rollout (TARI's default horizon).
+    random_state : int, numpy.random.Generator or None, default=0
+        Seed of the folds and of the gradient-boosted model.
+
+    Returns
+    -------
+    forecaster : NextStateForecaster
+    deployment : Deployment
+    selection : forecast.ForecasterSelection
+
+    Raises
+    ------
+    ValueError
+        As :func:`fit_deployment` and :func:`forecast.select_forecaster`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> from forecast import StateScale
+    >>> from policy import Columns
+    >>> from policy.deploy.deployment import select_deployment
+    >>> rng = np.random.default_rng(0)
+    >>> df = pd.DataFrame({"id": np.repeat(np.arange(8), 12), "week": np.tile(np.arange(12), 8),
+    ...                    "secs": rng.uniform(0, 120, 96).round(),
+    ...                    "called": rng.integers(0, 2, 96)})
+    >>> f, dep, sel = select_deployment(df, Columns("id", "week", "secs", "called"),
+    ...                                 StateScale(0, 120), kinds=["arx", "knn"],
+    ...                                 histories=[1, 2], cv=4, horizon=3)
+    >>> (dep.forecaster, f.history) == sel.chosen
+    True
+    """
     dep = Deployment(columns, scale, None if threshold is None else float(threshold),
-                     missing_action, forecaster, info)
+                     missing_action)
     if threshold is not None:
         dep.unit_threshold()
-    return model, dep
+    panel = read_panel(data, columns, scale, missing_action)
+    seed = as_seed(random_state)
+    sel = select_forecaster(panel, kinds, histories, cv, horizon, columns.features, seed)
+    model, dep = _fitted(panel, data, replace(dep, forecaster=sel.chosen[0]), sel.chosen[1],
+                         seed)
+    return model, dep, sel
 
 
 def save_deployment(forecaster: NextStateForecaster, deployment: Deployment,
