@@ -70,9 +70,9 @@ class ArmKFold:
     >>> from markovtest import as_panel
     >>> panel = as_panel(np.full((6, 4), 0.5), actions=np.zeros((6, 4)))
     >>> [test.tolist() for _, test in ArmKFold(3).split(panel)]
-    [[0, 4], [2, 5], [1, 3]]
+    [[2, 3], [4, 5], [0, 1]]
     >>> [test.tolist() for _, test in ArmKFold(2).split(panel, groups=[0, 0, 1, 1, 2, 2])]
-    [[2, 3, 4, 5], [0, 1]]
+    [[0, 1, 4, 5], [2, 3]]
     """
 
     def __init__(self, n_splits: int = 5, random_state: RandomState = 0) -> None:
@@ -345,7 +345,9 @@ class ForecasterSelection:
         ...                         random_state=0)
         >>> sel = select_forecaster(panel, kinds=["arx"], histories=[1, 3], cv=4, horizon=3)
         >>> print(sel.summary())       # doctest: +ELLIPSIS
-        Held-out rollout errors: 4 folds of whole arms (20 arms), 3 steps ahead ...
+        Held-out rollout errors: 4 folds of whole arms (20 arms), 3 steps ahead
+        from every complete window under the recorded actions (960 forecasts a candidate); ...
+        se: its standard error over arms; gap: above the lowest, gap_se: its paired standard error
                       error      se     gap  gap_se  fit_s
         kind history
         arx  1       0.1... 0.0...
@@ -355,10 +357,11 @@ class ForecasterSelection:
         table = self.table.to_string(float_format=lambda v: f"{v:.4f}")
         return "\n".join([
             f"Held-out rollout errors: {self.cv} folds of whole arms ({self.n_arms} arms), "
-            f"{self.horizon} steps ahead from every complete window under the recorded "
-            f"actions ({self.n_forecasts} forecasts a candidate); mean absolute error "
-            "(se: standard error over arms)",
-            table, self.reason()])
+            f"{self.horizon} steps ahead",
+            "from every complete window under the recorded actions "
+            f"({self.n_forecasts} forecasts a candidate); error: mean absolute error,",
+            "se: its standard error over arms; gap: above the lowest, gap_se: its paired "
+            "standard error", table, self.reason()])
 
 
 def select_forecaster(panel: Panel, kinds: Sequence[str] | None = None,
@@ -421,6 +424,9 @@ def select_forecaster(panel: Panel, kinds: Sequence[str] | None = None,
             raise ValueError(f"{name} must be non-empty without repeats; got {list(values)!r}")
     cv = _check_int(cv, "cv", 2)
     horizon = check_horizon(horizon)
+    if cv > panel.n_arms:
+        raise ValueError(f"cv={cv} folds need at least {cv} arms (each fold holds out whole "
+                         f"arms); the data have {panel.n_arms}")
     seed = as_seed(random_state)
     folds = list(ArmKFold(cv, seed).split(panel))
     candidates = [(h, i, k) for i, k in enumerate(kinds) for h in hs]

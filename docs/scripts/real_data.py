@@ -42,6 +42,8 @@ def main(out: Path) -> None:
         steps = {
             "fit": ["fit", hs, *COLS, "--threshold", "100", "--forecaster", "arx", "--history",
                     "7", "--output", "hs.skops"],
+            "fit_auto": ["fit", hs, *COLS, "--threshold", "100", "--forecaster", "auto",
+                         "--output", "hs_auto.skops"],
             "rank": ["rank", hs, "--model", "hs.skops", "--budget", "3",
                      "--output", "calls.csv"],
         }

@@ -227,6 +227,8 @@ def test_selection_errors_and_se_match_statsmodels_cluster_se():
     (lambda p: select_forecaster(p, histories=[]), r"histories must be non-empty"),
     (lambda p: select_forecaster(p, histories=[0]), r"each history must be an integer >= 1"),
     (lambda p: select_forecaster(p, cv=1), r"cv must be an integer >= 2; got 1"),
+    (lambda p: select_forecaster(p, cv=41), r"cv=41 folds need at least 41 arms \(each fold "
+                                            r"holds out whole arms\); the data have 40"),
     (lambda p: select_forecaster(p, horizon=0), r"horizon must be a positive integer"),
     (lambda p: RolloutScorer(3, origin_history=2)(ARXForecaster(history=3).fit(p), p),
      r"origin_history must be at least the forecaster's history 3; got 2"),
