@@ -366,8 +366,8 @@ class ForecasterSelection:
 
 def select_forecaster(panel: Panel, kinds: Sequence[str] | None = None,
                       histories: Sequence[int] = (2, 4, 8), cv: int = 3, horizon: int = 52,
-                      features: Sequence[str] = (),
-                      random_state: RandomState = 0) -> ForecasterSelection:
+                      features: Sequence[str] = (), random_state: RandomState = 0,
+                      progress: bool = False) -> ForecasterSelection:
     """Choose a forecaster kind and history by the rollout error on arm-held-out folds.
 
     Every candidate is fitted on the training arms of each :class:`ArmKFold` fold and
@@ -394,6 +394,8 @@ def select_forecaster(panel: Panel, kinds: Sequence[str] | None = None,
         Static feature columns for every candidate.
     random_state : int, numpy.random.Generator or None, default=0
         Seed of the folds and of the candidates that draw random numbers (``gbm``).
+    progress : bool, default=False
+        Show a progress bar (tqdm) on stderr.
 
     Returns
     -------
@@ -433,16 +435,19 @@ def select_forecaster(panel: Panel, kinds: Sequence[str] | None = None,
     sums = np.zeros((panel.n_arms, len(candidates)))
     counts = np.zeros(panel.n_arms)
     fit_s = np.zeros(len(candidates))
-    for train, test in folds:
-        held = panel[test]
-        for j, (h, _, kind) in enumerate(candidates):
-            model = make_forecaster(kind, h, tuple(features), seed)
-            t0 = time.perf_counter()
-            model.fit(panel[train])
-            fit_s[j] += (time.perf_counter() - t0) / cv
-            s, n = rollout_errors(model, held, horizon, max(hs))
-            sums[test, j] = s
-        counts[test] = n
+    jobs: Any = [(f, j) for f in range(cv) for j in range(len(candidates))]
+    if progress:
+        from tqdm import tqdm
+
+        jobs = tqdm(jobs, desc="folds x candidates", unit="fit")
+    for f, j in jobs:
+        train, test = folds[f]
+        h, _, kind = candidates[j]
+        model = make_forecaster(kind, h, tuple(features), seed)
+        t0 = time.perf_counter()
+        model.fit(panel[train])
+        fit_s[j] += (time.perf_counter() - t0) / cv
+        sums[test, j], counts[test] = rollout_errors(model, panel[test], horizon, max(hs))
     return _selection(candidates, sums, counts, fit_s, horizon, cv)
 
 

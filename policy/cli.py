@@ -179,6 +179,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "a held-out arm under its recorded actions (default 52, rank's)")
     fit.add_argument("--threshold", type=float,
                      help="engagement threshold in the state's own units, stored for rank")
+    fit.add_argument("--no-progress", action="store_true",
+                     help="auto: no progress bar on stderr")
     fit.add_argument("--seed", type=int, default=0,
                      help="seed of the gbm model and of auto's folds (default 0)")
     fit.add_argument("--output", required=True, metavar="MODEL", help="model file (.skops)")
@@ -383,7 +385,8 @@ def _fit(args: argparse.Namespace) -> int:
         f, dep, sel = select_deployment(
             args.data, cols, _scale(args), _list_arg(args.forecasters, "--forecasters", str),
             _list_arg(args.histories, "--histories", int) or (2, 4, 8), args.folds or 3,
-            args.horizon or 52, args.threshold, args.missing_action, args.seed)
+            args.horizon or 52, args.threshold, args.missing_action, args.seed,
+            not args.no_progress)
         _say(sel.summary() + "\n")
     else:
         given = [flag for flag in ("histories", "forecasters", "folds", "horizon")

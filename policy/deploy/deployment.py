@@ -280,7 +280,7 @@ def select_deployment(data: Any, columns: Columns, scale: StateScale,
                       kinds: Sequence[ForecasterKind] | None = None,
                       histories: Sequence[int] = (2, 4, 8), cv: int = 3, horizon: int = 52,
                       threshold: float | None = None, missing_action: str = "keep",
-                      random_state: RandomState = 0
+                      random_state: RandomState = 0, progress: bool = False
                       ) -> tuple[NextStateForecaster, Deployment, ForecasterSelection]:
     """Choose the forecaster kind and history on a history file, then fit the chosen one.
 
@@ -301,6 +301,8 @@ def select_deployment(data: Any, columns: Columns, scale: StateScale,
         Steps of each scored rollout (TARI's default horizon).
     random_state : int, numpy.random.Generator or None, default=0
         Seed of the folds and of the gradient-boosted model.
+    progress : bool, default=False
+        Show a progress bar (tqdm) on stderr.
 
     Returns
     -------
@@ -336,7 +338,8 @@ def select_deployment(data: Any, columns: Columns, scale: StateScale,
         dep.unit_threshold()
     panel = read_panel(data, columns, scale, missing_action)
     seed = as_seed(random_state)
-    sel = select_forecaster(panel, kinds, histories, cv, horizon, columns.features, seed)
+    sel = select_forecaster(panel, kinds, histories, cv, horizon, columns.features, seed,
+                            progress)
     model, dep = _fitted(panel, data, replace(dep, forecaster=sel.chosen[0]), sel.chosen[1],
                          seed)
     return model, dep, sel
