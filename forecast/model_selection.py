@@ -27,7 +27,8 @@ from .registry import FORECASTERS, make_forecaster
 from .rollout import StartWindows, check_horizon, rollout
 from .windows import WindowLayout, feature_matrix, require_actions, sliding_windows
 
-__all__ = ["ArmKFold", "ForecasterSelection", "RolloutScorer", "select_forecaster"]
+__all__ = ["ArmKFold", "ForecasterSelection", "RolloutScorer", "rollout_errors",
+           "select_forecaster"]
 
 # origins rolled out in one batch: bounds the memory of a large panel's rollouts
 _BLOCK = 20_000
@@ -319,20 +320,60 @@ class ForecasterSelection:
                 f"candidates={len(self.table)})")
 
     def to_frame(self) -> pd.DataFrame:
-        """The candidates' errors: ``table`` itself."""
+        """The candidates' errors: ``table`` itself.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> from forecast import ForecasterSelection
+        >>> index = pd.MultiIndex.from_tuples([("arx", 2), ("arx", 4)],
+        ...                                   names=["kind", "history"])
+        >>> table = pd.DataFrame({"error": [0.21, 0.20], "se": [0.01, 0.01],
+        ...                       "gap": [0.01, 0.0], "gap_se": [0.02, 0.0],
+        ...                       "fit_s": [0.1, 0.1]}, index=index)
+        >>> ForecasterSelection(table, ("arx", 4), ("arx", 2), 30, 900, 52, 3).to_frame().shape
+        (2, 5)
+        """
         return self.table
 
     def reason(self) -> str:
-        """Why :attr:`chosen` was chosen, in one sentence."""
+        """Why :attr:`chosen` was chosen, in one sentence.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import pandas as pd
+        >>> from forecast import ForecasterSelection
+        >>> index = pd.MultiIndex.from_tuples([("arx", 2), ("arx", 4)],
+        ...                                   names=["kind", "history"])
+        >>> table = pd.DataFrame({"error": [0.21, 0.20], "se": [0.01, 0.01],
+        ...                       "gap": [0.01, 0.0], "gap_se": [0.02, 0.0],
+        ...                       "fit_s": [0.1, 0.1]}, index=index)
+        >>> print(ForecasterSelection(table, ("arx", 4), ("arx", 2), 30, 900, 52, 3).reason())
+        chose arx, history 2: the smallest history within one standard error of the best
+        (arx, history 4, 0.2000); its error is 0.0100 higher, the gap's standard error 0.0200
+        """
         kind, h = self.chosen
         row = self.table.loc[self.chosen]
         if self.chosen == self.best:
-            return (f"chose {kind}, history {h}: the lowest error ({row['error']:.4f}), and "
+            text = (f"chose {kind}, history {h}: the lowest error ({row['error']:.4f}), and "
                     "no smaller history within one standard error of it")
-        return (f"chose {kind}, history {h}: the smallest history within one standard error "
-                f"of the best ({self.best[0]}, history {self.best[1]}, "
-                f"{self.table.loc[self.best, 'error']:.4f}); its error is "
-                f"{row['gap']:.4f} higher, the gap's standard error {row['gap_se']:.4f}")
+        else:
+            text = (f"chose {kind}, history {h}: the smallest history within one standard "
+                    f"error of the best ({self.best[0]}, history {self.best[1]}, "
+                    f"{self.table.loc[self.best, 'error']:.4f}); its error is "
+                    f"{row['gap']:.4f} higher, the gap's standard error {row['gap_se']:.4f}")
+        tried = self.table.index.get_level_values("history")
+        if h == tried.max() and tried.nunique() > 1:
+            text += "; it is the longest history tried, and a longer one may do better"
+        return text
 
     def summary(self) -> str:
         """The table and the choice, as ``tari fit --forecaster auto`` prints them.

@@ -174,7 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"auto: comma-separated kinds compared (default {','.join(FORECASTERS)})")
     fit.add_argument("--folds", type=at_least(int, 2), metavar="K",
                      help="auto: folds of whole arms, each held out once (default 3)")
-    fit.add_argument("--horizon", type=_positive,
+    fit.add_argument("--horizon", type=_positive, metavar="N",
                      help="auto: steps of each scored rollout, from every complete window of "
                           "a held-out arm under its recorded actions (default 52, rank's)")
     fit.add_argument("--threshold", type=float,

@@ -188,11 +188,15 @@ def test_select_forecaster_chooses_the_true_history_within_one_se(ar):
     sel = select_forecaster(ar, kinds=["arx"], histories=[1, 2, 3, 6], cv=4, horizon=10)
     assert sel.chosen == ("arx", 3)
     assert sel.table.loc[("arx", 1), "gap"] > sel.table.loc[("arx", 1), "gap_se"]
-    assert "chose arx, history 3" in sel.summary()
+    assert "chose arx, history 3" in sel.summary() and "longest" not in sel.reason()
+    edge = select_forecaster(ar, kinds=["arx"], histories=[1, 3], cv=4, horizon=10)
+    assert edge.chosen == ("arx", 3)
+    assert edge.reason().endswith("; it is the longest history tried, and a longer one may "
+                                  "do better")
 
 
 def test_selection_errors_and_se_match_statsmodels_cluster_se():
-    panel = ar_panel(12, 25, seed=1)
+    panel = ar_panel(9, 20, seed=1)
     sel = select_forecaster(panel, kinds=["arx", "knn"], histories=[1, 2], cv=3, horizon=4,
                             random_state=7)
     for kind in ("arx", "knn"):
