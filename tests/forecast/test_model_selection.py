@@ -25,7 +25,7 @@ from forecast import (
     walk_forward,
 )
 from forecast.model_selection import rollout_errors
-from markovtest import Panel, as_panel
+from markovtest import as_panel
 
 PHI = (0.3, 0.2, 0.35)      # AR(3) on the deviation from 0.5; stationary (sum < 1)
 
@@ -249,14 +249,3 @@ def test_scorer_refuses_an_array():
     with pytest.raises(TypeError, match="X must be a markovtest.Panel of held-out arms; got "
                                         "ndarray"):
         RolloutScorer(2)(f, np.zeros((3, 3)))
-
-
-def test_panel_is_indexed_by_arm(ar):
-    assert ar.shape == (40, 40) and len(ar) == 40
-    assert isinstance(ar[[1, 3]], Panel)
-    np.testing.assert_array_equal(ar[[1, 3], ...].states, ar.states[[1, 3]])
-    np.testing.assert_array_equal(ar[ar.arms > 37].arms, [38, 39])
-    with pytest.raises(TypeError, match=r"got the integer 2 \(one arm is panel\[\[2\]\]\)"):
-        ar[2]
-    with pytest.raises(TypeError, match=r"indexed by its arms only"):
-        ar[:, 3]

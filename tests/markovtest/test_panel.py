@@ -223,3 +223,22 @@ def test_heartsteps_panel_facts():
     assert p.n_arms == 37 and int(p.present.sum()) == len(df) == 8274
     assert int(np.isnan(p.states[p.present]).sum()) == int(df["jbsteps30"].isna().sum())
     assert int((p.actions[p.present] < 0).sum()) == int(df["send"].isna().sum()) == 735
+
+
+def test_panel_is_indexed_by_arm_for_scikit_learn():
+    from sklearn.model_selection import train_test_split
+
+    p = as_panel(np.arange(24, dtype=float).reshape(6, 4) / 24, actions=np.zeros((6, 4)))
+    assert p.shape == (6, 4) and len(p) == 6
+    assert isinstance(p[[1, 3]], Panel)
+    np.testing.assert_array_equal(p[[1, 3], ...].states, p.states[[1, 3]])
+    np.testing.assert_array_equal(p[p.arms > 3].arms, [4, 5])
+    np.testing.assert_array_equal(p[1:3].arms, [1, 2])
+    train, test = train_test_split(p, test_size=2, random_state=0)
+    assert isinstance(test, Panel) and test.n_arms == 2
+    assert sorted([*train.arms, *test.arms]) == list(range(6))
+    np.testing.assert_array_equal(test.states, p.states[test.arms])
+    with pytest.raises(TypeError, match=r"got the integer 2 \(one arm is panel\[\[2\]\]\)"):
+        p[2]
+    with pytest.raises(TypeError, match=r"indexed by its arms only"):
+        p[:, 3]
