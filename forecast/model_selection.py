@@ -194,6 +194,7 @@ def rollout_errors(forecaster: NextStateForecaster, panel: Panel, horizon: int =
     s, acts, T = panel.states, require_actions(panel), panel.n_steps
     feats = feature_matrix(panel, layout)
     sums, counts = np.zeros(panel.n_arms), np.zeros(panel.n_arms)
+    horizon = min(horizon, T - 1)       # no state after the panel's last step to score
     for lo in range(0, len(arm), _BLOCK):
         a, t0 = arm[lo: lo + _BLOCK], t[lo: lo + _BLOCK]
         lags = t0[:, None] - np.arange(layout.history)[None, :]

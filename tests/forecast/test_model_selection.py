@@ -103,6 +103,15 @@ def test_rollout_errors_match_a_per_origin_loop(model, origin_history):
     assert score == pytest.approx(-ref[:, 1].mean(), abs=1e-12)
 
 
+def test_a_horizon_past_the_panel_scores_to_its_end():
+    panel = gappy_panel()
+    f = ARXForecaster(history=2).fit(ar_panel(10, 20))
+    ref = brute_errors(f, panel, 100)
+    sums, counts = rollout_errors(f, panel, horizon=100)
+    assert counts.sum() == len(ref)
+    assert sums.sum() == pytest.approx(ref[:, 1].sum(), abs=1e-12)
+
+
 def test_one_step_score_is_walk_forwards_mae_1(ar):
     f = ARXForecaster(history=3).fit(ar[np.arange(20)])
     held = ar[np.arange(20, 40)]
