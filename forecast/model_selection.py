@@ -46,7 +46,8 @@ class ArmKFold:
     Each arm (a sample of a :class:`markovtest.Panel`) is in exactly one test fold, and
     all its windows go with it; with ``groups`` the arms of one group (a site, a
     household) stay together. The folds are those of :func:`markovtest.heldout_loglik`
-    for the same seed, so an order test and a forecaster's tuning hold out the same arms.
+    on the same panel with the same seed (without groups), so an order test and a
+    forecaster's tuning hold out the same arms.
 
     Parameters
     ----------

@@ -26,6 +26,7 @@ from forecast import (
 )
 from forecast.model_selection import rollout_errors
 from markovtest import as_panel
+from markovtest.heldout import folds_by_arm
 
 PHI = (0.3, 0.2, 0.35)      # AR(3) on the deviation from 0.5; stationary (sum < 1)
 
@@ -168,6 +169,9 @@ def test_arm_folds_partition_the_arms_and_follow_the_seed(ar):
     other = list(ArmKFold(4, random_state=4).split(ar))
     assert not all(np.array_equal(t, u) for (_, t), (_, u) in zip(folds, other, strict=True))
     assert ArmKFold(4).get_n_splits() == 4
+    # the folds of markovtest's held-out log-likelihood for the same seed
+    same = [np.sort(f) for f in folds_by_arm(ar.n_arms, 4, 3)]
+    assert all(np.array_equal(t, u) for (_, t), u in zip(folds, same, strict=True))
 
 
 def test_cross_validate_takes_a_panel(ar):
