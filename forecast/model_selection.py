@@ -10,6 +10,7 @@ rollouts from each held-out arm's own past under its recorded actions, as TARI f
 
 from __future__ import annotations
 
+import textwrap
 import time
 from collections.abc import Iterator, Sequence
 from typing import Any
@@ -388,9 +389,10 @@ class ForecasterSelection:
         ...                         random_state=0)
         >>> sel = select_forecaster(panel, kinds=["arx"], histories=[1, 3], cv=4, horizon=3)
         >>> print(sel.summary())       # doctest: +ELLIPSIS
-        Held-out rollout errors: 4 folds of whole arms (20 arms), 3 steps ahead
-        from every complete window under the recorded actions (960 forecasts a candidate); ...
-        se: its standard error over arms; gap: above the lowest, gap_se: its paired standard error
+        Held-out rollout errors: 4 folds of whole arms (20 arms), 3 steps ahead from every
+        complete window under the recorded actions (960 forecasts a candidate). error: mean
+        absolute error; se: its standard error over arms; gap: above the lowest; gap_se: the
+        gap's paired standard error; fit_s: seconds to fit one fold
                       error      se     gap  gap_se  fit_s
         kind history
         arx  1       0.1... 0.0...
@@ -398,13 +400,12 @@ class ForecasterSelection:
         chose arx, history ...
         """
         table = self.table.to_string(float_format=lambda v: f"{v:.4f}")
-        return "\n".join([
-            f"Held-out rollout errors: {self.cv} folds of whole arms ({self.n_arms} arms), "
-            f"{self.horizon} steps ahead",
-            "from every complete window under the recorded actions "
-            f"({self.n_forecasts} forecasts a candidate); error: mean absolute error,",
-            "se: its standard error over arms; gap: above the lowest, gap_se: its paired "
-            "standard error", table, self.reason()])
+        head = (f"Held-out rollout errors: {self.cv} folds of whole arms ({self.n_arms} "
+                f"arms), {self.horizon} steps ahead from every complete window under the "
+                f"recorded actions ({self.n_forecasts} forecasts a candidate). error: mean "
+                "absolute error; se: its standard error over arms; gap: above the lowest; "
+                "gap_se: the gap's paired standard error; fit_s: seconds to fit one fold")
+        return "\n".join([textwrap.fill(head, 88), table, textwrap.fill(self.reason(), 88)])
 
 
 def select_forecaster(panel: Panel, kinds: Sequence[str] | None = None,

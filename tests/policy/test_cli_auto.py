@@ -20,6 +20,12 @@ def history(tmp_path_factory):
     return path
 
 
+def table_start(lines):
+    """The line of the table's column names."""
+    return next(i for i, ln in enumerate(lines)
+                if ln.split() == ["error", "se", "gap", "gap_se", "fit_s"])
+
+
 def run(args, capsys):
     code = main(args)
     out, err = capsys.readouterr()
@@ -31,8 +37,10 @@ def test_auto_prints_its_table_and_saves_the_chosen_model(history, capsys, tmp_p
                           str(tmp_path / "m.skops")], capsys)
     assert code == 0, err
     lines = out.splitlines()
-    assert lines[0] == "Held-out rollout errors: 3 folds of whole arms (12 arms), 4 steps ahead"
-    lines = lines[2:]
+    assert lines[0].startswith("Held-out rollout errors: 3 folds of whole arms (12 arms), 4 "
+                               "steps ahead")
+    assert all(len(ln) <= 100 for ln in lines)
+    lines = lines[table_start(lines) - 1:]
     assert lines[1].split() == ["error", "se", "gap", "gap_se", "fit_s"]
     assert lines[2].split() == ["kind", "history"]
     assert [ln.split()[0] for ln in lines[3:7]] == ["arx", "3", "knn", "3"]
@@ -55,7 +63,9 @@ def test_auto_folds_follow_the_seed(history, capsys, tmp_path):
                               "--seed", seed, "--output", str(tmp_path / f"m{seed}.skops")],
                              capsys)
         assert code == 0, err
-        tables.append([ln.split()[2:4] for ln in out.splitlines()[5:7]])   # error, se
+        lines = out.splitlines()
+        rows = lines[table_start(lines) + 2: table_start(lines) + 4]
+        tables.append([ln.split()[2:4] for ln in rows])   # error, se
     assert tables[0] == tables[1] != tables[2]
 
 
