@@ -344,7 +344,7 @@ class ForecasterSelection:
         return self.table
 
     def reason(self) -> str:
-        """Why :attr:`chosen` was chosen, in one sentence.
+        """Why ``chosen`` was chosen, in one sentence.
 
         Returns
         -------
@@ -415,8 +415,9 @@ def select_forecaster(panel: Panel, kinds: Sequence[str] | None = None,
     """Choose a forecaster kind and history by the rollout error on arm-held-out folds.
 
     Every candidate is fitted on the training arms of each :class:`ArmKFold` fold and
-    scored on the held-out arms by :func:`rollout_errors` from the origins where the
-    largest history fits, so that all are scored on the same forecasts. The choice is the
+    scored on the held-out arms by :func:`~forecast.model_selection.rollout_errors` from
+    the origins where the largest history fits, so that all are scored on the same
+    forecasts. The choice is the
     smallest history (then the lowest error) whose error is within one paired standard
     error (over arms) of the lowest: a shorter window lets ``tari rank`` rank an arm sooner
     and has fewer inputs to overfit. The fitted model is not returned: fit the chosen one

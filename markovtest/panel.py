@@ -159,7 +159,7 @@ class Panel:
     def shape(self) -> tuple[int, int]:
         """``(n_arms, n_steps)``: the arms are the panel's samples.
 
-        With :meth:`__len__` and :meth:`__getitem__` this lets scikit-learn's model
+        With ``len(panel)`` and ``panel[rows]`` this lets scikit-learn's model
         selection (``GridSearchCV``, ``cross_validate``, ``train_test_split``) index a
         panel by arm, so that a split never cuts an arm's trajectory.
 
