@@ -42,7 +42,7 @@ html_theme = "pydata_sphinx_theme"
 html_title = "tari"
 html_static_path = ["_static"]
 html_css_files = ["custom.css"]
-html_sidebars = {"**": []}  # pages are short; the "on this page" column is enough
+html_sidebars = {"**": ["sidebar-nav-bs"], "index": []}  # the section's pages
 html_theme_options = {
     "navigation_depth": 2,
     "show_toc_level": 2,
@@ -69,8 +69,8 @@ def _generate(app) -> None:  # noqa: ANN001 - sphinx hook
     """Run the scripts whose output the user guide shows: every number is from this build."""
     if os.environ.get("TARI_DOCS_REUSE") == "1" and (HERE / "_generated" / "real_fit.txt").exists():
         return  # local iteration on the pages' layout only; CI always regenerates
-    for script in ("markov_heartsteps.py", "forecast_experiments.py", "scheduling.py",
-                   "real_data.py", "tuning.py"):
+    for script in ("markov_heartsteps.py", "covariates_mtd.py", "forecast_experiments.py",
+                   "scheduling.py", "real_data.py", "own_data.py", "tuning.py"):
         runpy.run_path(str(HERE / "scripts" / script), run_name="docs")["main"](
             HERE / "_generated"
         )

@@ -10,10 +10,17 @@ from importlib.metadata import PackageNotFoundError, version
 from .arx import ARXOrderResults, arx_order_test
 from .chain import MarkovChainResults, fit_chain
 from .counts import TransitionCounts, transition_counts
+from .covariates import (
+    CovariateOrderResult,
+    CovariateSelectionResults,
+    covariate_order_test,
+    covariate_select_order,
+)
 from .discretize import discretize
 from .exceptions import SparseTableWarning
 from .heldout import heldout_loglik
 from .homogeneity import HomogeneityResults, homogeneity_test
+from .mtd import MTDResults, fit_mtd, mtd_table
 from .order import MarkovTestResults, markov_test
 from .panel import Panel, as_panel
 from .selection import OrderSelectionResults, select_order
@@ -25,8 +32,11 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 
 __all__ = [
     "ARXOrderResults",
+    "CovariateOrderResult",
+    "CovariateSelectionResults",
     "HomogeneityResults",
     "MarkovChainResults",
+    "MTDResults",
     "MarkovTestResults",
     "OrderSelectionResults",
     "SparseTableWarning",
@@ -34,11 +44,15 @@ __all__ = [
     "TransitionCounts",
     "arx_order_test",
     "as_panel",
+    "covariate_order_test",
+    "covariate_select_order",
     "discretize",
     "fit_chain",
+    "fit_mtd",
     "heldout_loglik",
     "homogeneity_test",
     "markov_test",
+    "mtd_table",
     "select_order",
     "transition_counts",
 ]
