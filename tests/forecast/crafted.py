@@ -58,7 +58,8 @@ CASES = {
     "builtin function": ("knn", lambda m: _predict_with(m, builtins.abs),
                          r"holds builtins.abs \(a type or function\), which tari never writes"),
     "numpy function": ("arx", lambda m: _predict_with(m, np.exp),
-                       r"holds numpy.exp \(a function\), which tari never writes"),
+                       r"holds numpy(\.core\._multiarray_umath)?\.exp \(a function\), "
+                       r"which tari never writes"),
     "unknown estimator": ("arx", lambda m: _refit(m, Ridge(alpha=1.0)),
                           "holds sklearn.linear_model._ridge.Ridge, which tari never writes"),
     "FunctionTransformer": (

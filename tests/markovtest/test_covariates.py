@@ -8,7 +8,9 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
+import statsmodels
 import statsmodels.api as sm
+from packaging.version import Version
 from scipy.special import expit
 
 from markovtest import (
@@ -115,8 +117,14 @@ def test_wald_matches_statsmodels_cluster_wald():
     r = np.zeros((4, 8))
     for row, col in enumerate([1, 2, 5, 6]):   # equation-major: eq 0 cols 0..3, eq 1 4..7
         r[row, col] = 1
-    wald = fit.wald_test(r, scalar=True, use_f=False)
-    assert res.wald == pytest.approx(float(wald.statistic), rel=1e-6)
+    beta = r @ np.ravel(np.asarray(fit.params).T)
+    textbook = beta @ np.linalg.solve(r @ np.asarray(fit.cov_params()) @ r.T, beta)
+    assert res.wald == pytest.approx(textbook, rel=1e-6)
+    # statsmodels' own wald_test agrees from 0.15; 0.14.0's MNLogit.wald_test pairs the
+    # restriction matrix with another order of the parameters (3.07 here, not 12.21)
+    if Version(statsmodels.__version__) >= Version("0.15"):
+        wald = fit.wald_test(r, scalar=True, use_f=False)
+        assert res.wald == pytest.approx(float(wald.statistic), rel=1e-6)
     assert res.wald_df == 4 and res.llf_alt == pytest.approx(fit.llf, abs=1e-8)
 
 
