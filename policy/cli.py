@@ -33,6 +33,25 @@ TARI: whom to call when calls are scarce and behaviour is not Markovian.
 """
 
 
+RANK_EPILOG = """\
+CALLS.csv, one row per call, best first, in the model's own column names:
+  rank             1 = call first
+  ARM, TIME        the arm and the time of its last recorded state (your --arm, --time)
+  STATE            that state, in your units (your --state)
+  tari_index       steps_if_called / steps_if_not: how many times longer a call now keeps
+                   the arm engaged (1: the call changes nothing in the forecast)
+  steps_if_called  forecast step at which the arm drops below the threshold if called
+                   once now (horizon + 1: engaged throughout the horizon)
+  steps_if_not     the same if never called
+  reason           the above in words, with the rank among the ranked arms and any ties
+CALLS_skipped.csv: ARM, reason (too short a history, a missing action, a stale last
+state, or cool-down).
+
+exit status: 0 the call list is complete; 2 a usage or data error (one line on stderr,
+nothing written); 3 fewer arms can be called than --budget: CALLS.csv holds those that
+can (possibly none), CALLS_skipped.csv why the others cannot, one line on stderr.
+"""
+
 _positive = at_least(int, 1)
 _nonnegative = at_least(int, 0)
 
@@ -173,7 +192,8 @@ def build_parser() -> argparse.ArgumentParser:
                           description="Rank every arm of CURRENT by its TARI index under a "
                           "model from `tari fit` and write the calls, best first, with the "
                           "index and the two forecasts behind it. Arms that cannot be ranked "
-                          "or called are written beside it (*_skipped.csv) with the reason.")
+                          "or called are written beside it (*_skipped.csv) with the reason.",
+                          epilog=RANK_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     rank.add_argument("current", metavar="CURRENT",
                       help="CSV or Parquet file, or directory of Parquet files")
     rank.add_argument("--model", required=True, metavar="MODEL",
@@ -192,10 +212,8 @@ def build_parser() -> argparse.ArgumentParser:
                            "latest (default: no limit)")
     rank.add_argument("--seed", type=int, default=0, help="breaks ties (default 0)")
     rank.add_argument("--output", required=True, metavar="CALLS.csv",
-                      help="the call list: rank, arm, time, state, tari_index (= "
-                           "steps_if_called / steps_if_not, forecast steps above the threshold "
-                           "if called once now / never, at most horizon + 1); the arms not "
-                           "ranked and why go to CALLS_skipped.csv")
+                      help="the call list (columns below); the arms not ranked and why go "
+                           "to CALLS_skipped.csv")
     rank.add_argument("--block-rows", type=_positive, default=500_000, metavar="N",
                       help="local engine: read and score the file N rows at a time "
                            "(default 500000)")
@@ -350,7 +368,7 @@ def _fit(args: argparse.Namespace) -> int:
 
 
 def _rank(args: argparse.Namespace) -> int:
-    from policy.deploy.calls import select_calls, skipped_path
+    from policy.deploy.calls import TooFewCallable, reason_counts, select_calls, skipped_path
     from policy.deploy.deployment import load_deployment
     from policy.deploy.stream import rank_file
 
@@ -359,29 +377,39 @@ def _rank(args: argparse.Namespace) -> int:
     model, dep = load_deployment(args.model)
     s_star = dep.unit_threshold(args.threshold)
     t0 = time.perf_counter()
-    if args.engine == "dask":
-        from policy.deploy.engine import dask_client, score_arms_dask
+    short = None
+    try:
+        if args.engine == "dask":
+            from policy.deploy.engine import dask_client, score_arms_dask
 
-        with dask_client(args.scheduler) as client:
-            scores = score_arms_dask(args.current, model, dep, client, s_star, args.horizon,
-                                     args.cooldown, args.max_age)
-        calls = select_calls(scores, args.budget, args.seed)
-    else:
-        calls = rank_file(args.current, model, dep, args.budget, s_star, args.horizon,
-                          args.cooldown, args.max_age, args.seed, args.block_rows)
-    raw = dep.columns.state if dep.columns.state not in calls.calls else "state_raw"
-    calls.calls.insert(calls.calls.columns.get_loc("state") + 1, raw,
-                       dep.scale.to_raw(calls.calls["state"].to_numpy(dtype=float)))
+            with dask_client(args.scheduler) as client:
+                scores = score_arms_dask(args.current, model, dep, client, s_star,
+                                         args.horizon, args.cooldown, args.max_age)
+            calls = select_calls(scores, args.budget, args.seed)
+        else:
+            calls = rank_file(args.current, model, dep, args.budget, s_star, args.horizon,
+                              args.cooldown, args.max_age, args.seed, args.block_rows)
+    except TooFewCallable as exc:
+        short, calls = exc, exc.calls
+    calls = dep.in_own_terms(calls, args.horizon)
     calls.write(out)
     _say(f"{calls.n_arms} arms, {calls.budget} calls, {len(calls.skipped)} not rankable or "
          f"in cool-down; read, scored and ranked in {time.perf_counter() - t0:.1f} s "
          f"({args.engine} engine; start-up and loading the model not counted)")
-    with pd.option_context("display.width", 100):
-        _say(calls.calls.head(10).to_string(index=False))
+    if len(calls.calls):
+        with pd.option_context("display.width", 100, "display.max_colwidth", 60):
+            _say(calls.calls.drop(columns="reason").head(10).to_string(index=False))
+        _say(f"reason of rank 1: {calls.calls['reason'].iloc[0]}")
     if len(calls.skipped):
-        _say("not ranked: " + "; ".join(
-            f"{n} x {r}" for r, n in calls.skipped["reason"].value_counts().head(3).items()))
+        _say("not ranked: " + "; ".join(f"{n} x {r}"
+                                        for r, n in reason_counts(calls.skipped).head(3).items()))
     _say(f"written: {out}, {skipped_path(out)}")
+    if short is not None:
+        held = (f"{out} holds the {calls.budget} that can be made" if calls.budget
+                else f"{out} is empty (its header only)")
+        sys.stderr.write(f"tari: error: {short}; {held}, {skipped_path(out)} says why each "
+                         "other arm cannot be called\n")
+        return 3
     return 0
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +21,8 @@ from policy.core.base import acted_within
 from policy.core.budget import resolve_budget
 from policy.core.tari import tari_index
 
-__all__ = ["CallList", "TopCalls", "rank_arms", "resolve_budget", "score_arms", "select_calls"]
+__all__ = ["CallList", "TooFewCallable", "TopCalls", "rank_arms", "reason_counts",
+           "resolve_budget", "score_arms", "select_calls"]
 
 #: Columns of :func:`score_arms`' table, in order.
 SCORE_COLUMNS = ["arm", "time", "state", "tari_index", "steps_if_called", "steps_if_not",
@@ -47,6 +48,9 @@ class CallList:
         Number of calls.
     n_arms : int
         Arms in the input.
+    ranked : numpy.ndarray
+        The TARI index of every arm that was ranked (could be called), in no order: what
+        :meth:`reasons` counts ranks and ties in.
 
     Examples
     --------
@@ -57,6 +61,60 @@ class CallList:
     skipped: pd.DataFrame
     budget: int
     n_arms: int
+    ranked: np.ndarray = field(default_factory=lambda: np.empty(0))
+
+    def reasons(self, horizon: int) -> pd.Series:
+        """Why each arm is called, in plain words: its two forecasts, index, rank and ties.
+
+        Parameters
+        ----------
+        horizon : int
+            The forecast horizon the index was computed with (``steps_if_called`` or
+            ``steps_if_not`` of ``horizon + 1`` means engaged throughout).
+
+        Returns
+        -------
+        pandas.Series of str
+            One sentence per row of :attr:`calls`, e.g. ``forecast engaged for 2 more
+            steps if called now, 0 if not; index 3 (3/1), rank 1 of 40 ranked arms``.
+
+        Examples
+        --------
+        >>> import numpy as np, pandas as pd
+        >>> from policy import CallList
+        >>> calls = pd.DataFrame({"rank": [1, 2], "arm": ["a", "b"], "tari_index": [3.0, 1.0],
+        ...                       "steps_if_called": [3, 11], "steps_if_not": [1, 11]})
+        >>> cl = CallList(calls, pd.DataFrame(columns=["arm", "reason"]), 2, 4,
+        ...               ranked=np.array([3.0, 1.0, 1.0, 0.5]))
+        >>> for r in cl.reasons(horizon=10):
+        ...     print(r)
+        forecast engaged for 2 more steps if called now, 0 if not; index 3 (3/1),
+        rank 1 of 4 ranked arms
+        forecast engaged for all 10 steps of the horizon if called now, all 10 if not;
+        index 1 (11/11), rank 2 of 4 ranked arms, tied with 1 other (ties broken at
+        random by the seed)
+        """
+        ranked = np.sort(np.asarray(self.ranked, dtype=float))
+
+        def engaged(steps: int, unit: bool) -> str:
+            if steps > horizon:
+                return f"all {horizon} steps of the horizon"
+            return f"{steps - 1} more step{'' if steps == 2 else 's'}" if unit \
+                else str(steps - 1)
+
+        out = []
+        for rank, index, u, v in self.calls[["rank", "tari_index", "steps_if_called",
+                                             "steps_if_not"]].itertuples(index=False):
+            ties = int(np.searchsorted(ranked, index, "right")
+                       - np.searchsorted(ranked, index, "left")) - 1
+            text = (f"forecast engaged for {engaged(int(u), True)} if called now, "
+                    f"{engaged(int(v), False)} if not; index {index:.3g} ({u}/{v}), rank "
+                    f"{rank} of {len(ranked):,} ranked arms")
+            if ties > 0:
+                text += (f", tied with {ties:,} other{'s' if ties > 1 else ''} (ties broken "
+                         "at random by the seed)")
+            out.append(text)
+        return pd.Series(out, index=self.calls.index, dtype=object, name="reason")
 
     def write(self, path: str | os.PathLike[str]) -> tuple[Path, Path]:
         """Write the calls to ``path`` and the skipped arms beside it (``*_skipped.csv``).
@@ -145,8 +203,8 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
                          - np.argmax((~np.isnan(panel.states)).any(axis=0)[::-1]))
         stale = (reason == "") & (latest - last > max_age)
         for i in np.flatnonzero(stale):
-            reason[i] = (f"last state at time {panel.times[last[i]]!r}, more than {max_age} "
-                         f"steps before the latest time {panel.times[latest]!r}")
+            reason[i] = (f"last state more than {max_age} steps before the latest time "
+                         f"{panel.times[latest]!r} (at time {panel.times[last[i]]!r})")
     ok = reason == ""
     times: Any = panel.times[np.clip(last, 0, None)]
     if (last < 0).any():
@@ -198,8 +256,9 @@ def select_calls(scores: pd.DataFrame, budget: Any,
     Raises
     ------
     ValueError
-        If the budget is invalid, larger than the population, or larger than the
-        number of arms that may be called.
+        If the budget is invalid or larger than the population; a
+        :class:`TooFewCallable` (holding the calls that can be made) if it is larger
+        than the number of arms that may be called.
 
     Examples
     --------
@@ -255,6 +314,7 @@ class TopCalls:
         self._tie[order] = np.arange(n_arms)
         self._best: pd.DataFrame | None = None
         self._skipped: list[pd.DataFrame] = []
+        self._ranked: list[np.ndarray] = []
         self.n_ok = 0
 
     def add(self, scores: pd.DataFrame, codes: np.ndarray) -> None:
@@ -267,6 +327,7 @@ class TopCalls:
         # total: the tie-breaking positions are distinct)
         pos = np.flatnonzero(ok)
         index, tie = scores["tari_index"].to_numpy(float)[pos], self._tie[codes[pos]]
+        self._ranked.append(index)
         if len(pos) > self.budget:
             best = np.lexsort((tie, -index))[:self.budget]
             pos, tie = pos[best], tie[best]
@@ -281,24 +342,84 @@ class TopCalls:
 
         Raises
         ------
-        ValueError
-            If fewer arms may be called than the budget.
+        TooFewCallable
+            If fewer arms may be called than the budget (it holds the call list of those
+            that may).
         """
         skipped = pd.concat(self._skipped, ignore_index=True).sort_values("_code",
                                                                           kind="stable")
-        k, n = self.budget, self.n_arms
-        if k > self.n_ok:
-            counts = skipped["reason"].str.split(r" \(|,", regex=True).str[0]
-            top = counts.value_counts().head(2)
-            why = "; ".join(f"{v}: {r}" for r, v in top.items())
-            raise ValueError(f"budget {k} is more than the {self.n_ok} of {n} arms that can "
-                             f"be called ({n - self.n_ok} not: {why})")
-        assert self._best is not None
-        calls = self._best.drop(columns=["_code", "_tie"])
+        skipped = skipped.drop(columns="_code").reset_index(drop=True)
+        k, n = min(self.budget, self.n_ok), self.n_arms
+        if self._best is None:
+            calls = pd.DataFrame({c: pd.Series(dtype=float if c == "tari_index" else object)
+                                  for c in SCORE_COLUMNS[:-1]})
+        else:
+            calls = self._best.drop(columns=["_code", "_tie"])
         calls["time"] = calls["time"].infer_objects()  # one dtype, however the arms were cut
         calls.insert(0, "rank", np.arange(1, k + 1))
-        skipped = skipped.drop(columns="_code").reset_index(drop=True)
-        return CallList(calls, skipped, k, n)
+        ranked = np.concatenate(self._ranked) if self._ranked else np.empty(0)
+        out = CallList(calls, skipped, k, n, ranked)
+        if self.budget > self.n_ok:
+            why = "; ".join(f"{v:,} arm{'s' if v > 1 else ''}: {r}"
+                            for r, v in reason_counts(skipped).head(3).items())
+            some = (f"only {self.n_ok:,} of the {n:,} arms" if self.n_ok
+                    else f"none of the {n:,} arms")
+            raise TooFewCallable(f"budget {self.budget:,} but {some} can be called ({why})",
+                                 out)
+        return out
+
+
+class TooFewCallable(ValueError):
+    """Fewer arms may be called than the budget: the error, with the calls that can be made.
+
+    Parameters
+    ----------
+    message : str
+    calls : CallList
+        The arms that may be called (fewer than the budget, possibly none), ranked, and
+        every skipped arm with its reason.
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from policy.deploy.calls import TooFewCallable, TopCalls
+    >>> top = TopCalls(2, 1)
+    >>> top.add(pd.DataFrame({"arm": ["a", "b"], "time": [5, None], "state": [0.5, None],
+    ...                       "tari_index": [np.nan, np.nan], "steps_if_called": [0, 0],
+    ...                       "steps_if_not": [0, 0],
+    ...                       "reason": ["no observed state", "no observed state"]}),
+    ...         np.array([0, 1]))
+    >>> try:
+    ...     top.result()
+    ... except TooFewCallable as exc:
+    ...     print(exc); print(exc.calls.skipped)
+    budget 1 but none of the 2 arms can be called (2 arms: no observed state)
+      arm             reason
+    0   a  no observed state
+    1   b  no observed state
+    """
+
+    def __init__(self, message: str, calls: CallList) -> None:
+        super().__init__(message)
+        self.calls = calls
+
+
+def reason_counts(skipped: pd.DataFrame) -> pd.Series:
+    """How many skipped arms share each kind of reason, commonest first.
+
+    The kind is the reason up to its first bracket: the arm's own details (a time) are
+    given in brackets, so arms skipped for the same cause count together.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from policy.deploy.calls import reason_counts
+    >>> reason_counts(pd.DataFrame({"arm": [1, 2, 3], "reason": [
+    ...     "no observed state", "stale (last at 3)", "stale (last at 4)"]})).to_dict()
+    {'stale': 2, 'no observed state': 1}
+    """
+    kinds = skipped["reason"].astype(str).str.split(" (", n=1, regex=False).str[0]
+    return kinds.value_counts(sort=True).rename("arms")
 
 
 def rank_arms(model: NextStateForecaster, current: Panel, budget: Any,
@@ -327,8 +448,9 @@ def rank_arms(model: NextStateForecaster, current: Panel, budget: Any,
     Raises
     ------
     ValueError
-        If the states are outside [0, 1] or the budget is invalid or larger than the
-        number of arms that can be called.
+        If the states are outside [0, 1] or the budget is invalid; a
+        :class:`TooFewCallable` if it is larger than the number of arms that can be
+        called.
 
     Examples
     --------

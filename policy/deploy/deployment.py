@@ -19,6 +19,7 @@ from markovtest import Panel
 from markovtest.seeds import RandomState
 from markovtest.tables import read_table
 from policy.core._typing import ForecasterKind
+from policy.deploy.calls import CallList
 
 __all__ = ["Columns", "Deployment", "fit_deployment", "load_deployment", "read_panel"]
 
@@ -187,6 +188,62 @@ class Deployment:
         df = source if hasattr(source, "columns") else read_table(source)
         self.check_columns(df.columns)
         return read_panel(df, self.columns, self.scale, self.missing_action)
+
+    def in_own_terms(self, calls: CallList, horizon: int) -> CallList:
+        """The call list as ``tari rank`` writes it: in the file's own column names and units.
+
+        ``calls`` becomes ``rank``, then the arm, time and state columns under this
+        deployment's names (the state back on its declared scale, to 12 significant
+        digits: the arm's last recorded state), then ``tari_index``,
+        ``steps_if_called``, ``steps_if_not`` and ``reason`` (:meth:`CallList.reasons`);
+        ``skipped`` becomes the arm column under its own name and ``reason``.
+
+        Parameters
+        ----------
+        calls : CallList
+            From :func:`policy.rank_arms` (or ``rank_file``) on this deployment's data.
+        horizon : int
+            The horizon the indices were computed with.
+
+        Returns
+        -------
+        CallList
+
+        Raises
+        ------
+        ValueError
+            If a column of the file has the name of one of the columns tari adds.
+
+        Examples
+        --------
+        >>> import numpy as np, pandas as pd
+        >>> from forecast import StateScale
+        >>> from policy import CallList, Columns, Deployment
+        >>> d = Deployment(Columns("id", "week", "secs", "called"), StateScale(0, 120), 30.0)
+        >>> calls = pd.DataFrame({"rank": [1], "arm": ["m7"], "time": [12], "state": [0.5],
+        ...                       "tari_index": [3.0], "steps_if_called": [3],
+        ...                       "steps_if_not": [1]})
+        >>> cl = CallList(calls, pd.DataFrame({"arm": ["m8"], "reason": ["no observed state"]}),
+        ...               1, 2, ranked=np.array([3.0]))
+        >>> own = d.in_own_terms(cl, horizon=52)
+        >>> own.calls.columns.tolist()
+        ['rank', 'id', 'week', 'secs', 'tari_index', 'steps_if_called', 'steps_if_not', 'reason']
+        >>> own.calls.secs.tolist(), own.skipped.columns.tolist()
+        ([60.0], ['id', 'reason'])
+        """
+        c = self.columns
+        ours = ("rank", "tari_index", "steps_if_called", "steps_if_not", "reason")
+        clash = [name for name in (c.arm, c.time, c.state) if name in ours]
+        if clash:
+            raise ValueError(f"column {clash[0]!r} of the data has the name of a column tari "
+                             f"rank writes ({', '.join(ours)}); rename it in the data and "
+                             "fit again")
+        raw = self.scale.to_raw(calls.calls["state"].to_numpy(dtype=float))
+        out = calls.calls.assign(state=[float(f"{x:.12g}") for x in raw],
+                                 reason=calls.reasons(horizon))
+        out = out.rename(columns={"arm": c.arm, "time": c.time, "state": c.state})
+        skipped = calls.skipped.rename(columns={"arm": c.arm})
+        return CallList(out, skipped, calls.budget, calls.n_arms, calls.ranked)
 
     def check_columns(self, present: Any) -> None:
         """Refuse data that lack a column the model was fitted on.

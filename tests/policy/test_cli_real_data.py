@@ -32,11 +32,19 @@ def test_fit_rank_evaluate(files, capsys, tmp_path):
     assert code == 0, err
     calls = pd.read_csv(tmp_path / "calls.csv")
     assert len(calls) == 3 and calls["rank"].tolist() == [1, 2, 3]
-    assert calls.columns.tolist()[:5] == ["rank", "arm", "time", "state", "secs"]
-    assert calls.secs.to_numpy() == pytest.approx(calls.state.to_numpy() * 120)
-    last = df.sort_values("week").groupby("id").secs.last()
-    assert calls.secs.to_numpy() == pytest.approx(last.loc[calls.arm].to_numpy())
+    assert calls.columns.tolist() == ["rank", "id", "week", "secs", "tari_index",
+                                      "steps_if_called", "steps_if_not", "reason"]
+    last = df.sort_values("week").groupby("id")[["week", "secs"]].last()
+    assert calls.secs.to_numpy() == pytest.approx(last.secs.loc[calls.id].to_numpy(),
+                                                  rel=1e-11)   # the recorded values
+    assert calls.week.tolist() == last.week.loc[calls.id].tolist()
+    assert (calls.tari_index == calls.steps_if_called / calls.steps_if_not).all()
+    for row in calls.itertuples():
+        assert row.reason.startswith("forecast engaged for ")
+        assert f"rank {row.rank} of 30 ranked arms" in row.reason
+    assert pd.read_csv(tmp_path / "calls_skipped.csv").columns.tolist() == ["id", "reason"]
     assert pd.read_csv(tmp_path / "calls_skipped.csv").empty
+    assert "reason of rank 1: forecast engaged for" in out
     code, out, err = run(["evaluate", str(d / "history.csv"), *COLS, "--threshold", "30",
                           "--budget", "2", "--history", "4", "--runs", "2", "--horizon", "8",
                           "--test-fraction", "0.5", "--no-progress",
@@ -65,8 +73,35 @@ def test_short_histories_are_listed_not_dropped(files, capsys, tmp_path):
                           "--budget", "2", "--output", str(tmp_path / "c.csv")], capsys)
     assert code == 0, err
     sk = pd.read_csv(tmp_path / "c_skipped.csv")
-    assert sk.arm.tolist() == ["m003"] and "fewer than 4" in sk.reason[0]
-    assert "m003" not in pd.read_csv(tmp_path / "c.csv").arm.tolist()
+    assert sk.id.tolist() == ["m003"] and "fewer than 4" in sk.reason[0]
+    assert "m003" not in pd.read_csv(tmp_path / "c.csv").id.tolist()
+
+
+def test_nothing_rankable_writes_the_skipped_list_and_exits_3(files, capsys, tmp_path):
+    d, df = files
+    df[df.week >= df.week.max() - 1].to_csv(tmp_path / "cur.csv", index=False)  # 2 weeks
+    code, out, err = run(["rank", str(tmp_path / "cur.csv"), "--model", str(d / "m.skops"),
+                          "--budget", "2", "--output", str(tmp_path / "c.csv")], capsys)
+    n = df.id.nunique()
+    assert code == 3 and err.count("\n") == 1
+    assert err == (f"tari: error: budget 2 but none of the {n} arms can be called ({n} arms: "
+                   f"fewer than 4 consecutive observed states ending at the last one); "
+                   f"{tmp_path / 'c.csv'} is empty (its header only), "
+                   f"{tmp_path / 'c_skipped.csv'} says why each other arm cannot be called\n")
+    calls, sk = pd.read_csv(tmp_path / "c.csv"), pd.read_csv(tmp_path / "c_skipped.csv")
+    assert calls.empty and calls.columns.tolist()[:4] == ["rank", "id", "week", "secs"]
+    assert sorted(sk.id) == sorted(df.id.unique()) and len(sk) == n
+    assert f"{n} arms, 0 calls, {n} not rankable" in out
+
+
+def test_fewer_callable_than_the_budget_writes_those_that_are(files, capsys, tmp_path):
+    d, df = files
+    keep = df.id.isin(sorted(df.id.unique())[:3]) | (df.week >= df.week.max() - 1)
+    df[keep].to_csv(tmp_path / "cur.csv", index=False)
+    code, out, err = run(["rank", str(tmp_path / "cur.csv"), "--model", str(d / "m.skops"),
+                          "--budget", "5", "--output", str(tmp_path / "c.csv")], capsys)
+    assert code == 3 and "budget 5 but only 3 of the" in err and "holds the 3 that can" in err
+    assert sorted(pd.read_csv(tmp_path / "c.csv").id) == sorted(df.id.unique())[:3]
 
 
 def bad_files(d, df):

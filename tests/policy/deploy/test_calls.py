@@ -5,6 +5,7 @@ import pytest
 from forecast import ARXForecaster, GBMForecaster
 from markovtest import Panel, as_panel
 from policy import make_agents, rank_arms, resolve_budget, score_arms, select_calls, simulate_agents
+from policy.deploy.calls import TooFewCallable, reason_counts
 
 from ..oracles import algorithm1
 
@@ -87,8 +88,14 @@ def test_skipped_arms_are_listed_with_reasons(model):
     out = select_calls(sc, 1)
     assert out.calls.arm.tolist() == [0]
     assert out.skipped.arm.tolist() == [1, 2, 3, 4, 5, 6]
-    with pytest.raises(ValueError, match="more than the 1 of 7 arms that can be called"):
+    with pytest.raises(TooFewCallable, match=r"^budget 2 but only 1 of the 7 arms can be "
+                       r"called \(2 arms: fewer than 3 consecutive observed states ending at "
+                       r"the last one; 1 arm: a missing action among .*; 1 arm: no observed "
+                       r"state\)$") as info:
         select_calls(sc, 2)
+    short = info.value.calls    # the one call that can be made, and every skipped arm
+    assert short.calls.arm.tolist() == [0] and short.budget == 1
+    assert short.skipped.arm.tolist() == [1, 2, 3, 4, 5, 6]
 
 
 def test_cooldown_counts_only_steps_before_the_last_state(model):
@@ -147,3 +154,56 @@ def test_top_calls_in_blocks_is_the_brute_force_pick_with_ties(budget):
         res = top.result()
         assert res.calls.arm.tolist() == want
         assert res.skipped.arm.tolist() == np.flatnonzero(~ok).tolist()
+
+
+def test_reasons_count_rank_and_ties_among_the_ranked_arms():
+    # indices with ties, cut into blocks; the expected sentence is counted by hand here
+    from policy.deploy.calls import TopCalls
+
+    index = np.array([2.0, 1.0, 2.0, 0.5, 2.0, 1.0, np.nan])
+    u = np.array([5, 3, 5, 2, 11, 3, 0])
+    v = np.array([3, 3, 3, 4, 6, 3, 0])
+    scores = pd.DataFrame({"arm": list("abcdefg"), "time": 9, "state": 0.5,
+                           "tari_index": index, "steps_if_called": u, "steps_if_not": v,
+                           "reason": [""] * 6 + ["no observed state"]})
+    top = TopCalls(7, 4, random_state=0)
+    for rows in (np.arange(3), np.arange(3, 7)):
+        top.add(scores.iloc[rows], rows)
+    out = top.result()
+    assert sorted(out.ranked.tolist()) == [0.5, 1.0, 1.0, 2.0, 2.0, 2.0]
+    text = dict(zip(out.calls.arm, out.reasons(horizon=10), strict=True))
+    assert text["e"] == ("forecast engaged for all 10 steps of the horizon if called now, "
+                         "5 if not; index 2 (11/6), rank "
+                         f"{out.calls.set_index('arm').at['e', 'rank']} of 6 ranked arms, "
+                         "tied with 2 others (ties broken at random by the seed)")
+    called_b_or_f = [a for a in out.calls.arm if a in "bf"][0]
+    assert text[called_b_or_f] == ("forecast engaged for 2 more steps if called now, 2 if "
+                                   "not; index 1 (3/3), rank 4 of 6 ranked arms, tied with "
+                                   "1 other (ties broken at random by the seed)")
+    solo = TopCalls(2, 1)
+    solo.add(scores.iloc[[3, 6]], np.array([0, 1]))
+    assert solo.result().reasons(horizon=10).tolist() == [
+        "forecast engaged for 1 more step if called now, 3 if not; index 0.5 (2/4), rank 1 "
+        "of 1 ranked arms"]
+
+
+def test_reason_counts_group_arms_by_the_cause_not_their_times():
+    sk = pd.DataFrame({"arm": [1, 2, 3, 4], "reason": [
+        "last state more than 2 steps before the latest time 9 (at time 3)",
+        "no observed state",
+        "last state more than 2 steps before the latest time 9 (at time 5)",
+        "called within the 1 step(s) before its last state (cool-down)"]})
+    assert reason_counts(sk).to_dict() == {
+        "last state more than 2 steps before the latest time 9": 2, "no observed state": 1,
+        "called within the 1 step(s) before its last state": 1}
+
+
+def test_nothing_callable_is_an_empty_call_list_with_every_arm_skipped(model):
+    p = as_panel([[None, None, 0.6, 0.5], [None] * 4], actions=[[0] * 4, [0] * 4])
+    with pytest.raises(TooFewCallable, match=r"^budget 1 but none of the 2 arms can be "
+                       r"called \(1 arm: fewer than 3 .*; 1 arm: no observed state\)$") as info:
+        rank_arms(model, p, budget=1, horizon=5)
+    got = info.value.calls
+    assert got.calls.empty and got.budget == 0 and got.n_arms == 2
+    assert got.calls.columns.tolist()[:3] == ["rank", "arm", "time"]
+    assert got.skipped.arm.tolist() == [0, 1]

@@ -84,3 +84,15 @@ def test_threshold_outside_scale_and_unknown_model():
 def test_fit_uses_every_complete_window():
     f, dep = fit_deployment(frame(4, 10), COLS, StateScale(0, 120), "arx", 3)
     assert dep.info["windows"] == 4 * (10 - 3) and isinstance(f, ARXForecaster)
+
+
+def test_call_list_in_own_terms_refuses_a_column_named_like_one_of_tari_s():
+    from policy import CallList, Deployment
+
+    dep = Deployment(Columns("id", "reason", "secs", "called"), StateScale(0, 120))
+    empty = CallList(pd.DataFrame(columns=["rank", "arm", "time", "state", "tari_index",
+                                           "steps_if_called", "steps_if_not"]),
+                     pd.DataFrame(columns=["arm", "reason"]), 0, 0)
+    with pytest.raises(ValueError, match=r"column 'reason' of the data has the name of a "
+                                         r"column tari rank writes"):
+        dep.in_own_terms(empty, 52)

@@ -54,6 +54,12 @@ def files(tmp_path_factory):
     return d, stale
 
 
+def dep_of(d):
+    from policy.deploy.deployment import load_deployment
+
+    return load_deployment(d / "m.skops")[1]
+
+
 def one_process(d):
     """The reference: the whole file in one panel, scored and ranked in memory."""
     from policy.deploy.deployment import load_deployment
@@ -99,6 +105,6 @@ def test_call_and_skipped_lists_equal_one_process(files, tmp_path, capsys, reque
     capsys.readouterr()
     calls = pd.read_csv(out)
     skipped = pd.read_csv(tmp_path / "calls_skipped.csv")
-    pd.testing.assert_frame_equal(calls.drop(columns="secs"),
-                                  ref.calls.astype({"time": int}), check_dtype=False)
+    ref = dep_of(d).in_own_terms(ref, 15)
+    pd.testing.assert_frame_equal(calls, ref.calls.astype({"week": int}), check_dtype=False)
     pd.testing.assert_frame_equal(skipped, ref.skipped, check_dtype=False)
