@@ -14,9 +14,9 @@ import pandas as pd
 
 from ._typing import StateType
 
-__all__ = ["ACTION_SPELLINGS", "ADVICE", "MAX_INTEGER_SYMBOLS", "duplicate_message",
-           "parse_actions",
-           "parse_states", "show", "time_grid"]
+__all__ = ["ACTION_SPELLINGS", "ADVICE", "MAX_INTEGER_SYMBOLS", "check_keys",
+           "duplicate_message", "parse_actions", "parse_states", "rows_text", "show",
+           "time_grid"]
 
 _TRUE = {"1", "true", "t", "yes"}
 _FALSE = {"0", "false", "f", "no"}
@@ -47,11 +47,39 @@ def show(value: Any) -> Any:
     return value.item() if isinstance(value, np.generic) else value
 
 
+def rows_text(rows: Sequence[int] | np.ndarray, most: int = 3) -> str:
+    """0-based row positions as a user counts them: data rows from 1, and CSV lines.
+
+    Examples
+    --------
+    >>> from markovtest.parse import rows_text
+    >>> rows_text([4])
+    'row 5 of the data (line 6 of a CSV file, its header being line 1)'
+    >>> print(rows_text([4, 8274, 9000, 9001]))
+    rows 5, 8275, 9001, ... of the data (lines 6, 8276, 9002, ... of a CSV file, its header
+    being line 1)
+    """
+    more = ", ..." if len(rows) > most else ""
+    data = ", ".join(str(int(r) + 1) for r in rows[:most]) + more
+    lines = ", ".join(str(int(r) + 2) for r in rows[:most]) + more
+    s = "s" if len(rows) > 1 else ""
+    return f"row{s} {data} of the data (line{s} {lines} of a CSV file, its header being line 1)"
+
+
 def duplicate_message(arm: str, time: str, a: Any, t: Any, rows: np.ndarray) -> str:
     """The error of repeated (arm, time) rows: the pair, how often, and its first rows."""
-    shown = ", ".join(map(str, rows[:3])) + (", ..." if len(rows) > 3 else "")
     return (f"duplicate (arm, time) rows: {arm}={show(a)!r}, {time}={show(t)!r} appears "
-            f"{len(rows)} times (rows {shown})")
+            f"{len(rows)} times: {rows_text(rows)}")
+
+
+def check_keys(df: pd.DataFrame, columns: Sequence[str], start: int = 0) -> None:
+    """Refuse a missing value in the arm or time column, naming its row (``start``: the
+    position of ``df``'s first row in the whole table)."""
+    for col in columns:
+        missing = df[col].isna().to_numpy()
+        if missing.any():
+            row = start + int(np.flatnonzero(missing)[0])
+            raise ValueError(f"column {col!r} has a missing value at {rows_text([row])}")
 
 
 def where_first(arms: np.ndarray, steps: np.ndarray, mask: np.ndarray) -> str:
@@ -141,17 +169,19 @@ def parse_states(
 
 
 def time_grid(tcol: pd.Series, name: str, time_step: Any,
-               arms: pd.Series) -> tuple[np.ndarray, np.ndarray]:
+               arms: pd.Series, start: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Step codes of every row and the time grid: integers, or dates with a stated step.
 
     Integer times span every integer from the smallest to the largest (a skipped week is a
     missing step); dates span every ``time_step`` from the earliest. Anything else (text,
-    fractional numbers, booleans, dates off the grid) is an error naming the first bad row.
+    fractional numbers, booleans, dates off the grid) is an error naming the first bad row
+    (``start``: the position of ``tcol``'s first row in the whole table).
     """
     def bad(mask: Any, what: str) -> ValueError:
         row = int(np.flatnonzero(np.asarray(mask))[0])
-        return ValueError(f"time column {name!r} must hold {what}; row {row} (arm "
-                          f"{show(arms.iloc[row])!r}) has {show(tcol.iloc[row])!r}")
+        return ValueError(f"time column {name!r} must hold {what}; arm "
+                          f"{show(arms.iloc[row])!r} has {show(tcol.iloc[row])!r} at "
+                          f"{rows_text([start + row])}")
 
     if pd.api.types.is_bool_dtype(tcol):
         raise bad(np.ones(len(tcol), dtype=bool), "integers or dates")
@@ -217,10 +247,7 @@ def check_frame(df: Any, arm: str, time: str, state: str, action: str | None,
         )
     if len(df) == 0:
         raise ValueError("the data are empty: no rows")
-    for col in (arm, time):
-        if df[col].isna().any():
-            row = int(np.flatnonzero(df[col].isna().to_numpy())[0])
-            raise ValueError(f"column {col!r} has a missing value (row {row})")
+    check_keys(df, (arm, time))
     dup = df.duplicated([arm, time], keep=False).to_numpy()
     if dup.any():
         i = int(np.flatnonzero(dup)[0])

@@ -98,7 +98,7 @@ class CallList:
 
         def engaged(steps: int, unit: bool) -> str:
             if steps > horizon:
-                return f"all {horizon} steps of the horizon"
+                return f"all {horizon} steps of the horizon" if unit else f"all {horizon}"
             return f"{steps - 1} more step{'' if steps == 2 else 's'}" if unit \
                 else str(steps - 1)
 

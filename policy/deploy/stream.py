@@ -21,7 +21,6 @@ it whole, never a different answer.
 from __future__ import annotations
 
 import os
-import re
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -33,7 +32,7 @@ import pandas as pd
 
 from forecast import NextStateForecaster
 from markovtest import Panel
-from markovtest.parse import duplicate_message, time_grid
+from markovtest.parse import check_keys, duplicate_message, time_grid
 from markovtest.seeds import RandomState
 from markovtest.tables import is_parquet, read_blocks, read_columns
 from policy.deploy.calls import CallList, TopCalls, resolve_budget, score_arms
@@ -235,10 +234,8 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
                                            dtype or None)):
             for col in (c.arm, c.time):
                 kinds[col].add(df[col].dtype)
-                if df[col].isna().any():
-                    row = n_rows + int(np.flatnonzero(df[col].isna().to_numpy())[0])
-                    raise ValueError(f"column {col!r} has a missing value (row {row})")
-            _check_times(df, c.arm, c.time, n_rows)
+            check_keys(df, (c.arm, c.time), n_rows)
+            time_grid(df[c.time], c.time, None, df[c.arm], n_rows)
             uniq = pd.unique(df[c.arm])
             arms.append(pd.Series(uniq))
             blocks.append(np.full(len(uniq), b))
@@ -256,17 +253,6 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
     np.maximum.at(last_block, codes, np.concatenate(blocks))
     grid, latest = population_grid(pd.concat(times), pd.concat(observed), c.time)
     return FileIndex(pd.Index(uniq_arms), last_block, grid, latest, dtype, n_rows)
-
-
-def _check_times(df: pd.DataFrame, arm: str, time: str, start: int) -> None:
-    """The time column of a block, checked by the panel's own rule; the bad row is named by
-    its row in the whole file (the block starts at row ``start``)."""
-    try:
-        time_grid(df[time], time, None, df[arm])
-    except ValueError as exc:
-        msg = re.sub(r"\brow (\d+) \(arm", lambda m: f"row {int(m.group(1)) + start} (arm",
-                     str(exc), count=1)
-        raise ValueError(msg) from None
 
 
 def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:

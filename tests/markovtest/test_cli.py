@@ -120,15 +120,18 @@ COLS = ["--arm", "id", "--time", "week", "--state", "secs", "--action", "called"
 
 @pytest.mark.parametrize(("changes", "args", "message"), [
     ({"r13__week": "w5"}, ["--threshold", "30"],
-     "time column 'week' must hold integers (or dates) only; row 13 (arm 2) has 'w5'"),
+     "time column 'week' must hold integers (or dates) only; arm 2 has 'w5' at row 14 of the "
+     "data (line 15 of a CSV file, its header being line 1)"),
     ({"r4__week": 3.5}, ["--threshold", "30"],
-     "time column 'week' must hold whole numbers (integer steps); row 4 (arm 1) has 3.5"),
+     "time column 'week' must hold whole numbers (integer steps); arm 1 has 3.5 at row 5 of "
+     "the data (line 6 of a CSV file, its header being line 1)"),
     ({f"r{i}__week": f"2024-01-{i % 12 + 1:02d}" for i in range(36)}, ["--threshold", "30"],
      "time column 'week' holds dates; give --time-step (a pandas frequency such as 1D, 7D, "
      "W-MON or MS)"),
     ({f"r{i}__week": f"2024-01-{i % 12 + 1:02d}" for i in range(36)},
      ["--threshold", "30", "--time-step", "2D"],
-     "must hold dates every '2D' from '2024-01-01 00:00:00'; row 1 (arm 1) has '2024-01-02'"),
+     "must hold dates every '2D' from '2024-01-01 00:00:00'; arm 1 has '2024-01-02' at row 2 "
+     "of the data (line 3 of a CSV file, its header being line 1)"),
     ({}, ["--max-order", "2"], "states take 29 distinct whole-number values (from 0 to 117), "
      "more than the 20 symbols a chain is read with: counts or measurements to discretise, "
      "not symbols; discretise them with --threshold, --bins or --quantiles, or pass "

@@ -56,15 +56,16 @@ def test_numbers_written_as_text_are_numeric():
         (frame(), {"state": "sec"}, r"column\(s\) 'sec' not found; the data has columns 'id'"),
         (frame(), {"action": "call"}, r"column\(s\) 'call' not found"),
         (frame(id=[1, 1, 1, 2, 1], week=[0, 1, 2, 0, 1]), {},
-         r"duplicate \(arm, time\) rows: id=1, week=1 appears 2 times \(rows 1, 4\)$"),
+         r"duplicate \(arm, time\) rows: id=1, week=1 appears 2 times: rows 2, 5 of the data "
+         r"\(lines 3, 6 of a CSV file, its header being line 1\)$"),
         (frame(id=[2, 1, 1, 2, 1], week=[0, 1, 0, 0, 1]), {},   # the first pair's own rows
-         r"id=2, week=0 appears 2 times \(rows 0, 3\)$"),
+         r"id=2, week=0 appears 2 times: rows 1, 4 of the data \(lines 2, 5 of"),
         (frame(called=[0, 1, 2, 0, 1]), {}, r"action column 'called' must be 0 or 1 .*found 2 "
          r"\(arm 1, week=2\)"),
         (frame(called=["no call", 1, 0, 0, 1]), {}, "must be 0 or 1 .*found 'no call'"),
         (frame(secs=[0.5, "fast", 0.9, 0.1, 0.0]), {},
          "state column 'secs' mixes numbers and text: found 'fast'"),
-        (frame(id=[1, None, 1, 2, 2]), {}, "column 'id' has a missing value"),
+        (frame(id=[1, None, 1, 2, 2]), {}, "column 'id' has a missing value at row 2 of the data"),
         (frame().iloc[:0], {}, "the data are empty"),
         (frame(group=[1, 2, 1, 3, 3]), {"features": ["group"]},
          r"feature column 'group' varies within arm 1 \(1 and 2\); features must be static"),
@@ -72,22 +73,24 @@ def test_numbers_written_as_text_are_numeric():
          r"feature column 'age' varies within arm 2 \(41 and 'unknown'\)"),
         # the time column: integers, or dates with a stated step; never text sorted as text
         (frame(week=[0, 1, "w5", 0, 1]), {},
-         r"time column 'week' must hold integers \(or dates\) only; row 2 \(arm 1\) has 'w5'"),
-        (frame(week=["0", "1", "w5", "0", "1"]), {}, r"row 2 \(arm 1\) has 'w5'"),
+         r"time column 'week' must hold integers \(or dates\) only; arm 1 has 'w5' at row 3 of "
+         r"the data \(line 4 of a CSV file, its header being line 1\)$"),
+        (frame(week=["0", "1", "w5", "0", "1"]), {}, r"arm 1 has 'w5' at row 3 of the data"),
         (frame(week=[0, 1, 2.5, 0, 1]), {},
-         r"time column 'week' must hold whole numbers \(integer steps\); row 2 \(arm 1\) has 2.5"),
+         r"time column 'week' must hold whole numbers \(integer steps\); arm 1 has 2.5 at row "
+         r"3 of"),
         (frame(week=["mon", "tue", "wed", "mon", "tue"]), {},
-         r"must hold integers or dates; row 0 \(arm 1\) has 'mon'"),
+         r"must hold integers or dates; arm 1 has 'mon' at row 1 of"),
         (frame(week=[False, True, False, True, False], id=[1, 1, 2, 2, 3]), {},
-         "must hold integers or dates; row 0 .* has False"),
+         "must hold integers or dates; arm 1 has False at row 1 of"),
         (frame(week=["2024-01-01", "2024-01-08", "x", "2024-01-01", "2024-01-08"]), {},
-         r"must hold dates only \(ISO format, e.g. 2024-01-31\); row 2 \(arm 1\) has 'x'"),
+         r"must hold dates only \(ISO format, e.g. 2024-01-31\); arm 1 has 'x' at row 3 of"),
         (frame(week=pd.to_datetime(["2024-01-01", "2024-01-08", "2024-01-15"] * 2)[:5]), {},
          r"time column 'week' holds dates; give time_step \(a pandas frequency"),
         (frame(week=pd.to_datetime(["2024-01-01", "2024-01-08", "2024-01-10", "2024-01-01",
                                     "2024-01-08"])), {"time_step": "7D"},
-         r"must hold dates every '7D' from '2024-01-01 00:00:00'; row 2 \(arm 1\) has "
-         r"Timestamp\('2024-01-10"),
+         r"must hold dates every '7D' from '2024-01-01 00:00:00'; arm 1 has "
+         r"Timestamp\('2024-01-10 00:00:00'\) at row 3 of"),
         (frame(week=pd.to_datetime(["2024-01-02"] * 3 + ["2024-01-09"] * 2)),
          {"time_step": "W-MON", "id": None}, r"is not on the 'W-MON' grid"),
         (frame(), {"time_step": "7D"}, "time_step is for dates; time column 'week' holds "

@@ -146,10 +146,11 @@ def bad_files(d, df):
         "duplicate": (csv("dup.csv", dup), "duplicate (arm, time) rows"),
         "empty": (raw("empty.csv", b""), "is empty"),
         "text time": (csv("wtext.csv", week_text),
-                      "time column 'week' must hold integers (or dates) only; row 20 (arm "
-                      "'m001') has 'w5'"),
+                      "time column 'week' must hold integers (or dates) only; arm 'm001' has "
+                      "'w5' at row 21 of the data (line 22 of a CSV file"),
         "fractional time": (csv("frac.csv", fractional),
-                            "must hold whole numbers (integer steps); row 9 (arm 'm000') has 2.5"),
+                            "must hold whole numbers (integer steps); arm 'm000' has 2.5 at "
+                            "row 10 of the data (line 11 of a CSV file"),
         "dates": (csv("dates.csv", dates), "time column 'week' holds dates; tari reads integer "
                   "time steps: number the dates 0, 1, 2, ... first"),
         "text state": (csv("stext.csv", state_text),

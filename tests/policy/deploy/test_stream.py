@@ -84,9 +84,12 @@ def test_duplicates_across_blocks_are_an_error_naming_the_file_rows(model, frame
                                                                     capsys):
     df = pd.concat([frame, frame.iloc[[2]]], ignore_index=True)
     df.to_csv(tmp_path / "dup.csv", index=False)
-    with pytest.raises(ValueError, match=r"id='m000', week=2 appears 2 times \(rows 2, "
-                                         f"{len(df) - 1}\\)$"):
+    with pytest.raises(ValueError, match=r"id='m000', week=2 appears 2 times: rows 3, "
+                                         f"{len(df)} of the data \\(lines 4, {len(df) + 1} of "
+                                         r"a CSV file, its header being line 1\)$"):
         rank_file(tmp_path / "dup.csv", model, DEP, 2, 0.25, 12, block_rows=5)
+    lines = (tmp_path / "dup.csv").read_text().splitlines()   # the lines the message names
+    assert lines[4 - 1] == lines[len(df) + 1 - 1] and lines[4 - 1].startswith("m000,2,")
     out = tmp_path / "c.csv"
     save_deployment(model, DEP, tmp_path / "m.skops")
     code = main(["rank", str(tmp_path / "dup.csv"), "--model", str(tmp_path / "m.skops"),
@@ -100,7 +103,8 @@ def test_a_missing_arm_late_in_the_file_is_named_by_its_row(model, frame, tmp_pa
     df = frame.copy()
     df.loc[200, "id"] = None
     df.to_csv(tmp_path / "gap.csv", index=False)
-    with pytest.raises(ValueError, match=r"column 'id' has a missing value \(row 200\)"):
+    with pytest.raises(ValueError, match=r"column 'id' has a missing value at row 201 of "
+                       r"the data \(line 202 of a CSV file"):
         rank_file(tmp_path / "gap.csv", model, DEP, 2, 0.25, 12, block_rows=16)
 
 
@@ -147,5 +151,6 @@ def test_a_bad_time_late_in_the_file_is_named_by_its_row(model, frame, tmp_path)
     df.loc[250, "week"] = "w5"
     df.to_csv(tmp_path / "t.csv", index=False)
     arm = df.id[250]
-    with pytest.raises(ValueError, match=rf"row 250 \(arm '{arm}'\) has 'w5'"):
+    with pytest.raises(ValueError, match=rf"arm '{arm}' has 'w5' at row 251 of the data "
+                       r"\(line 252 of a CSV file"):
         rank_file(tmp_path / "t.csv", model, DEP, 2, 0.25, 12, block_rows=16)
