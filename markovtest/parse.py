@@ -50,6 +50,17 @@ def show(value: Any) -> Any:
 def rows_text(rows: Sequence[int] | np.ndarray, most: int = 3) -> str:
     """0-based row positions as a user counts them: data rows from 1, and CSV lines.
 
+    Parameters
+    ----------
+    rows : sequence of int
+        Positions from 0 in the whole table.
+    most : int, default=3
+        Positions shown; more are ``...``.
+
+    Returns
+    -------
+    str
+
     Examples
     --------
     >>> from markovtest.parse import rows_text
@@ -73,8 +84,31 @@ def duplicate_message(arm: str, time: str, a: Any, t: Any, rows: np.ndarray) -> 
 
 
 def check_keys(df: pd.DataFrame, columns: Sequence[str], start: int = 0) -> None:
-    """Refuse a missing value in the arm or time column, naming its row (``start``: the
-    position of ``df``'s first row in the whole table)."""
+    """Refuse a missing value in the arm or time column, naming its row as the user counts it.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A table, or a block of one.
+    columns : sequence of str
+        The columns that may not have a missing value (the arm and the time).
+    start : int, default=0
+        Position of ``df``'s first row in the whole table (for a block).
+
+    Raises
+    ------
+    ValueError
+        Naming the column and the first row with a missing value (:func:`rows_text`).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from markovtest.parse import check_keys
+    >>> check_keys(pd.DataFrame({"id": [1, None], "week": [0, 1]}), ["id", "week"], start=10)
+    Traceback (most recent call last):
+    ...
+    ValueError: column 'id' has a missing value at row 12 of the data (line 13 of a CSV file, ...
+    """
     for col in columns:
         missing = df[col].isna().to_numpy()
         if missing.any():
