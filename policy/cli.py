@@ -187,7 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--threshold", type=float,
                      help="engagement threshold in the state's own units, stored for rank")
     fit.add_argument("--seed", type=int, default=0, help="seed of the gbm model (default 0)")
-    fit.add_argument("--output", required=True, metavar="MODEL", help="model file (.skops)")
+    fit.add_argument("--output", required=True, metavar="MODEL.skops",
+                     help="model file to write; its name must end in .skops (a skops file, "
+                          "not a pickle)")
     rank = sub.add_parser("rank", help="the weekly call list",
                           description="Rank every arm of CURRENT by its TARI index under a "
                           "model from `tari fit` and write the calls, best first, with the "
@@ -354,6 +356,10 @@ def _scale(args: argparse.Namespace) -> StateScale:
 def _fit(args: argparse.Namespace) -> int:
     from policy.deploy.deployment import Columns, fit_deployment, save_deployment
 
+    if Path(args.output).suffix.lower() != ".skops":
+        raise ValueError(f"--output {args.output!r}: tari fit writes a skops model file (no "
+                         "code runs when it is loaded, unlike a pickle); give a name ending "
+                         "in .skops")
     check_output(args.output)
     cols = Columns(args.arm, args.time, args.state, args.action,
                    tuple(c.strip() for c in args.features.split(",") if c.strip()))

@@ -231,3 +231,14 @@ def test_threshold_needed_and_in_scale(files, capsys, tmp_path):
                         "--budget", "2", "--threshold", "500",
                         "--output", str(tmp_path / "c.csv")], capsys)
     assert code == 2 and "outside the state scale" in err
+
+
+@pytest.mark.parametrize("name", ["m.pkl", "m.joblib", "m", "m.skops.bak"])
+def test_fit_refuses_a_model_file_name_that_is_not_skops(files, capsys, tmp_path, name):
+    d, _ = files
+    code, out, err = run(["fit", str(d / "history.csv"), *COLS, "--output",
+                          str(tmp_path / name)], capsys)
+    assert code == 2 and out == "" and err == (
+        f"tari: error: --output {str(tmp_path / name)!r}: tari fit writes a skops model file "
+        "(no code runs when it is loaded, unlike a pickle); give a name ending in .skops\n")
+    assert list(tmp_path.iterdir()) == []
