@@ -179,7 +179,8 @@ def evaluate(
         traces[job[0].name].append(trace)
     settings = {"deviation": deviation, "budget": k, "runs": runs, "seed": random_state,
                 "forecaster": forecaster, "history": history, "threshold": threshold,
-                "train_arms": train.n_arms, "test_arms": test.n_arms, "gaps": gaps}
+                "train_arms": train.n_arms, "test_arms": test.n_arms, "gaps": gaps,
+                "critical_untreated": (critical or CriticalRule()).untreated}
     return EvaluationResults(traces, threshold, scale or StateScale(),
                              (critical or CriticalRule()).mask(test, threshold), test.arms,
-                             test.times, settings, excluded)
+                             test.times, settings, excluded, test)

@@ -16,7 +16,15 @@ from markovtest import Panel
 from markovtest.files import atomic_write
 from markovtest.seeds import RandomState
 from policy.core.report import markdown_table
-from policy.offline.replay import DEVIATIONS, ReplayTrace
+from policy.offline.explain import (
+    METHOD_NAMES,
+    disagreements,
+    glossary,
+    pct,
+    replay_against_record,
+    share,
+)
+from policy.offline.replay import ReplayTrace
 
 __all__ = ["METRICS", "METRIC_UNITS", "OUTPUTS", "CriticalRule", "EvaluationResults"]
 
@@ -111,6 +119,9 @@ class EvaluationResults:
         How the evaluation was run.
     excluded : pandas.DataFrame
         Arms left out of the evaluation, with the reason.
+    record : markovtest.Panel, optional
+        The evaluated arms' record (states on [0, 1] and actions), for the report's
+        comparison of the replay with it.
 
     Examples
     --------
@@ -126,6 +137,7 @@ class EvaluationResults:
     settings: dict[str, Any] = field(default_factory=dict)
     excluded: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=["arm",
                                                                                  "reason"]))
+    record: Panel | None = None
 
     @property
     def start(self) -> int:
@@ -397,7 +409,10 @@ class EvaluationResults:
                 n_boot: int = 1000) -> str:
         """The Markdown report, as :meth:`write` writes it to ``report.md`` and ``tari
         evaluate`` prints it: the metric table with bootstrap intervals, then engagement,
-        drops prevented, critical arms reached and arms off the record per policy.
+        drops prevented, critical arms reached and arms off the record per policy; the
+        share of replayed states from the model and (with :attr:`record`) the record's own
+        engagement and calls, with a warning when the replay is far less engaged; a
+        sentence per policy the metrics disagree on; a glossary.
 
         Parameters
         ----------
@@ -427,7 +442,7 @@ class EvaluationResults:
         ...     0.5, StateScale(0, 120), np.array([False, True]), np.arange(2), np.arange(3),
         ...     settings={"deviation": "fill", "budget": 1, "runs": 1, "seed": 0})
         >>> print(res.summary(n_boot=50))  # doctest: +ELLIPSIS
-        # Evaluation, Method 1: 2 test arms, budget 1 a step, 2 steps after 1 of input, ...
+        # Evaluation by counterfactual fill (the paper's Method 1): 2 test arms, budget 1 ...
         <BLANKLINE>
         TARI against each policy (TARI minus the other; in brackets a 95 % bootstrap ...
         <BLANKLINE>
@@ -441,6 +456,11 @@ class EvaluationResults:
         Critical arms: 1; reached by the end (%): TARI 0.0, control 0.0
         Arms off the record by the end (%): TARI 0.0, control 0.0
         <BLANKLINE>
+        Replayed states from the model (%): TARI 0.0, control 0.0
+        <BLANKLINE>
+        Glossary:
+        - engaged: an arm whose state is at or above the threshold at a step
+        ...
         """
         return self._report(reference, state_unit, n_boot)[0]
 
@@ -463,9 +483,9 @@ class EvaluationResults:
         s = self.settings
         final = self.drops_prevented() if "control" in self.traces else None
         n = len(self.arms)
-        method = DEVIATIONS.get(str(s.get("deviation")), s.get("deviation"))
+        deviation = str(s.get("deviation"))
         lines = [
-            f"# Evaluation, Method {method}: {n} test arms, budget "
+            f"# Evaluation by {METHOD_NAMES.get(deviation, deviation)}: {n} test arms, budget "
             f"{s.get('budget')} a step, {len(self._steps())} steps after {self.start} of "
             f"input, {s.get('runs')} run(s), seed {s.get('seed')}",
             "",
@@ -477,7 +497,7 @@ class EvaluationResults:
             "Mean engaged arms per step: " + ", ".join(
                 f"{k} {v:.2f}" for k, v in self.engagement().mean().items()),
             "Mean share engaged of the arms in the replay (%): " + ", ".join(
-                f"{k} {v:.1f}" for k, v in self.engagement(share=True).mean().items()),
+                f"{k} {pct(v)}" for k, v in self.engagement(share=True).mean().items()),
         ]
         if final is not None:
             lines.append("Drops prevented vs control by the end (arm-steps): " + ", ".join(
@@ -485,10 +505,70 @@ class EvaluationResults:
         crit = self.critical_reached().iloc[-1]
         lines.append(f"Critical arms: {int(self.critical.sum())}; reached by the end (%): "
                      + ", ".join(f"{k} {v:.1f}" for k, v in crit.items())
-                     if self.critical.any() else "Critical arms: none in the test arms")
+                     if self.critical.any() else "Critical arms: none in the test arms"
+                     + self._why_no_critical())
         lines.append("Arms off the record by the end (%): " + ", ".join(
             f"{k} {v:.1f}" for k, v in self.deviated().iloc[-1].items()))
         if len(self.excluded):
             lines.append(f"Excluded arms: {len(self.excluded)} (excluded.csv)")
+        lines += self._explanations(m, reference, state_unit)
         text = "\n".join(lines) + "\n"
         return text, long
+
+    def _why_no_critical(self) -> str:
+        """Why no test arm is critical, when the record says: all were called."""
+        acts = None if self.record is None else self.record.actions
+        if not self.settings.get("critical_untreated", False) or acts is None \
+                or not (acts == 1).any(axis=1).all():
+            return ""
+        return (" (every test arm was called in the record, and only arms never called "
+                "count: --critical-any-action, or CriticalRule(untreated=False), counts "
+                "them all)")
+
+    def _explanations(self, m: pd.DataFrame, reference: str, state_unit: str) -> list[str]:
+        """The report's words below the numbers: replay against record, where the metrics
+        disagree, and the glossary."""
+        thr, start = self.threshold, self.start
+        modelled = {k: [tr.modelled[:, start:] & ~np.isnan(tr.states[:, start:])
+                        for tr in runs] for k, runs in self.traces.items()}
+        from_model = {k: float(np.mean([share(mk, ~np.isnan(tr.states[:, start:]))
+                                        for mk, tr in zip(modelled[k], runs, strict=True)]))
+                      for k, runs in self.traces.items()}
+        forecasts = np.concatenate([tr.states[:, start:][mk] for k, runs in self.traces.items()
+                                    for mk, tr in zip(modelled[k], runs, strict=True)])
+        lines = ["", "Replayed states from the model (%): " + ", ".join(
+            f"{k} {v:.1f}" for k, v in from_model.items())]
+        if self.record is not None:
+            rec = self.record.states[:, start:]
+            seen = ~np.isnan(rec)
+            called = self.record.actions[:, start - 1:-1] if self.record.actions is not None \
+                else np.full(rec.shape, -1)
+            recorded = share(rec >= thr, seen)
+            budget = float(self.settings.get("budget", np.nan))
+            rate, allowed = share(called == 1, called >= 0), budget / len(self.arms) * 100
+            text = (f"The record over the same steps: {recorded:.1f} % of the observed "
+                    f"arm-steps engaged; calls at {rate:.1f} % of the recorded decisions, "
+                    f"where the budget allows {allowed:.1f} %")
+            if rate > allowed and self.deviated().iloc[-1].min() >= 90:
+                text += (": a policy that calls fewer arms than the record did must depart "
+                         "from it, which is why almost every arm is off the record")
+            lines.append(text)
+            if forecasts.size:
+                lines += replay_against_record(
+                    self.engagement(share=True).mean().to_dict(), recorded, from_model,
+                    share(forecasts >= thr, np.ones(forecasts.size, bool)),
+                    float(self.scale.to_raw(forecasts.max())), float(self.scale.to_raw(thr)),
+                    state_unit)
+        shares = self.engagement(share=True).mean()
+        lead = pd.DataFrame({"engagement": m.loc["Cumulative additional engagement"],
+                             "share": shares[reference] - shares[m.columns],
+                             "duration": m.loc["Cumulative additional duration"]}).T
+        if "control" in self.traces:
+            final = self.drops_prevented().iloc[-1]     # control's own is 0
+            lead.loc["drops"] = final[reference] - final.reindex(m.columns, fill_value=0.0)
+        if self.critical.any():
+            crit = self.critical_reached().iloc[-1]
+            lead.loc["critical"] = crit[reference] - crit[m.columns]
+        differ = disagreements(lead, reference, state_unit, str(self.settings.get("deviation")))
+        return [*lines, *([""] if differ else []), *differ, "", "Glossary:",
+                *glossary(state_unit)]

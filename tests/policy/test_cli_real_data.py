@@ -59,6 +59,8 @@ def test_fit_rank_evaluate(files, capsys, tmp_path):
     report = (tmp_path / "ev" / "report.md").read_text()
     assert "| Cumulative additional duration | secs, summed over arms and steps |" in report
     assert "95 % bootstrap interval over the" in report
+    assert report.startswith("# Evaluation by counterfactual fill (the paper's Method 1): ")
+    assert "\nGlossary:\n- engaged: " in report and "\nThe record over the same steps: " in report
     assert f"written: {tmp_path / 'ev'}/ (report.md, metrics.csv," in out
     for f in ("report.md", "engagement.csv", "drops_prevented.csv", "critical_reached.csv",
               "deviated.csv", "excluded.csv", "evaluation.png"):

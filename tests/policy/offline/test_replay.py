@@ -247,8 +247,9 @@ def test_summary_is_the_report_and_to_frame_the_metrics(tmp_path):
     assert frame.loc["Cumulative additional engagement", "control"] == pytest.approx(4)
     assert frame.equals(res.metrics())
     text = res.summary(state_unit="secs", n_boot=30)
-    assert text.startswith("# Evaluation, Method 2: 3 test arms, budget 1 a step, 3 steps "
-                           "after 1 of input, 1 run(s), seed 7\n")
+    assert text.startswith("# Evaluation by exit at the first deviation (the paper's Method "
+                           "2): 3 test arms, budget 1 a step, 3 steps after 1 of input, 1 "
+                           "run(s), seed 7\n")
     assert "| Cumulative additional engagement | engaged arm-steps | 4.00 [" in text
     assert "| secs, summed over arms and steps |" in text
     assert "Mean engaged arms per step: TARI 1.67, control 0.33" in text
