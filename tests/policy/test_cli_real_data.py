@@ -168,7 +168,7 @@ def test_bad_input_one_line_exit_2_no_output(files, case, command, capsys, tmp_p
     d, df = files
     writer, message = bad_files(tmp_path, df)[case]
     path = str(writer())
-    out = tmp_path / "out"
+    out = tmp_path / ("out.skops" if command == "fit" else "out")
     args = {
         "fit": ["fit", path, *COLS, "--output", str(out)],
         "rank": ["rank", path, "--model", str(d / "m.skops"), "--budget", "2",
