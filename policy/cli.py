@@ -233,10 +233,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--threshold", type=float, required=True,
                     help="engagement threshold in the state's own units")
     ev.add_argument("--deviation", choices=list(DEVIATIONS), default="fill",
-                    help="once a policy's call differs from the record: fill = the "
-                         "counterfactual forecaster supplies that arm's later states (the "
-                         "paper's Method 1, default); exit = the arm leaves the replay after "
-                         "one forecast step (Method 2)")
+                    help="what happens to an arm once a policy's call differs from its "
+                         "record: fill (counterfactual fill, the paper's Method 1; default) "
+                         "= the counterfactual forecaster supplies the arm's states from "
+                         "then on; exit (exit at the first deviation, Method 2) = it "
+                         "supplies one state, then the arm leaves the replay")
     ev.add_argument("--budget", required=True, metavar="K|FRACTION",
                     help="actions a step, or a fraction of the test arms")
     ev.add_argument("--policies", default="tari,whittle,round-robin,random,control",
