@@ -75,7 +75,7 @@ class CallList:
         Returns
         -------
         pandas.Series of str
-            One sentence per row of :attr:`calls`, e.g. ``forecast engaged for 2 more
+            One sentence per row of ``calls``, e.g. ``forecast engaged for 2 more
             steps if called now, 0 if not; index 3 (3/1), rank 1 of 40 ranked arms``.
 
         Examples
@@ -257,8 +257,8 @@ def select_calls(scores: pd.DataFrame, budget: Any,
     ------
     ValueError
         If the budget is invalid or larger than the population; a
-        :class:`TooFewCallable` (holding the calls that can be made) if it is larger
-        than the number of arms that may be called.
+        :class:`~policy.deploy.calls.TooFewCallable` (holding the calls that can be
+        made) if it is larger than the number of arms that may be called.
 
     Examples
     --------
@@ -449,8 +449,8 @@ def rank_arms(model: NextStateForecaster, current: Panel, budget: Any,
     ------
     ValueError
         If the states are outside [0, 1] or the budget is invalid; a
-        :class:`TooFewCallable` if it is larger than the number of arms that can be
-        called.
+        :class:`~policy.deploy.calls.TooFewCallable` if it is larger than the number
+        of arms that can be called.
 
     Examples
     --------

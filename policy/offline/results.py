@@ -410,7 +410,7 @@ class EvaluationResults:
         """The Markdown report, as :meth:`write` writes it to ``report.md`` and ``tari
         evaluate`` prints it: the metric table with bootstrap intervals, then engagement,
         drops prevented, critical arms reached and arms off the record per policy; the
-        share of replayed states from the model and (with :attr:`record`) the record's own
+        share of replayed states from the model and (with ``record``) the record's own
         engagement and calls, with a warning when the replay is far less engaged; a
         sentence per policy the metrics disagree on; a glossary.
 
