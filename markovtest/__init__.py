@@ -17,6 +17,7 @@ from .homogeneity import HomogeneityResults, homogeneity_test
 from .order import MarkovTestResults, markov_test
 from .panel import Panel, as_panel
 from .selection import OrderSelectionResults, select_order
+from .stationarity import StationarityResults, stationarity_test
 
 try:
     __version__ = version("tari")
@@ -30,6 +31,7 @@ __all__ = [
     "MarkovTestResults",
     "OrderSelectionResults",
     "SparseTableWarning",
+    "StationarityResults",
     "Panel",
     "TransitionCounts",
     "arx_order_test",
@@ -40,5 +42,6 @@ __all__ = [
     "homogeneity_test",
     "markov_test",
     "select_order",
+    "stationarity_test",
     "transition_counts",
 ]

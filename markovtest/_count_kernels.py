@@ -84,6 +84,29 @@ def window_cells(codes, acts, k, order, mode, start, dense, table, cells):  # pr
 
 
 @jit
+def window_targets(codes, acts, k, order, mode, start, cells, arms, times):  # pragma: no cover
+    """Write the cell id, arm and time index of every target, in arm-major time order.
+
+    The targets and cell ids are those of :func:`window_cells`. Returns the number of
+    targets.
+    """
+    n_arms, n_steps = codes.shape
+    base, width = _width(k, order, mode)
+    n = 0
+    for i in range(n_arms):
+        run = 0
+        roll = 0
+        for t in range(n_steps):
+            if _target_ok(codes, acts, i, t, run, order, mode, start):
+                cells[n] = _context(acts, i, t, roll, mode) * k + codes[i, t]
+                arms[n] = i
+                times[n] = t
+                n += 1
+            run, roll = _advance(codes[i, t], acts[i, t], run, roll, base, width, mode)
+    return n
+
+
+@jit
 def simulate_chain(codes, acts, k, order, mode, start, sim_order, ctx_sorted, cum_probs,
                    offsets, uniforms):  # pragma: no cover - jitted
     """Redraw every target of the order-``order`` sample from a fitted order-``sim_order`` chain.

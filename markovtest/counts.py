@@ -120,17 +120,23 @@ def target_cells(enc: Encoded, order: int, start: int) -> tuple[np.ndarray, np.n
 
     Targets come in arm-major order, as :func:`count` visits them.
     """
+    cells, arm, _ = target_positions(enc, order, start)
+    return cells, arm
+
+
+def target_positions(enc: Encoded, order: int,
+                     start: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cell id, arm and time index (column of the panel) of every target of :func:`count`.
+
+    Targets come in arm-major order and, within an arm, in time order.
+    """
     count(enc, order, start)  # the same check on the number of contexts
     cells = np.empty(enc.codes.size, dtype=np.int64)
     arm = np.empty(enc.codes.size, dtype=np.int64)
-    table = np.zeros(1, dtype=np.int64)
-    n = 0
-    for i in range(enc.n_arms):
-        got = kern.window_cells(enc.codes[i:i + 1], enc.acts[i:i + 1], enc.k, order,
-                                _MODES[enc.mode], start, False, table, cells[n:])
-        arm[n:n + got] = i
-        n += got
-    return cells[:n], arm[:n]
+    time = np.empty(enc.codes.size, dtype=np.int64)
+    n = kern.window_targets(enc.codes, enc.acts, enc.k, order, _MODES[enc.mode], start,
+                            cells, arm, time)
+    return cells[:n], arm[:n], time[:n]
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,16 @@ from scipy import stats
 
 from . import _count_kernels as kern
 from ._typing import ActionContext
-from .counts import _MODES, Encoded, check_order, check_start, context_width, count, encode
+from .counts import (
+    _MODES,
+    Encoded,
+    check_order,
+    check_start,
+    context_width,
+    count,
+    encode,
+    target_cells,
+)
 from .exceptions import SparseTableWarning
 from .nested import COCHRAN_MIN, COCHRAN_SHARE
 from .order import _check_n_boot, _check_statistic
@@ -122,19 +131,6 @@ class HomogeneityResults:
         0    34.7754     0.0   2         2
         """
         return result_frame(self)
-
-
-def _arm_cells(enc: Encoded, order: int, start: int) -> tuple[np.ndarray, np.ndarray]:
-    """Cell ids ``context * k + next`` of every target and the arm it belongs to."""
-    cells, arms = [], []
-    buf = np.empty(enc.codes.shape[1], dtype=np.int64)
-    table = np.zeros(1, dtype=np.int64)
-    for i in range(enc.n_arms):
-        n = kern.window_cells(enc.codes[i:i + 1], enc.acts[i:i + 1], enc.k, order,
-                              _MODES[enc.mode], start, False, table, buf)
-        cells.append(buf[:n].copy())
-        arms.append(np.full(n, i, dtype=np.int64))
-    return np.concatenate(cells), np.concatenate(arms)
 
 
 def _statistics(group: np.ndarray, cells: np.ndarray, k: int,
@@ -347,7 +343,7 @@ def homogeneity_test(
 def _targets(enc: Encoded, order: int, start: int, arm_group: np.ndarray,
              what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Every target's cell, arm and group, and the number of groups (at least two)."""
-    cells, target_arm = _arm_cells(enc, order, start)
+    cells, target_arm = target_cells(enc, order, start)
     if len(cells) == 0:
         raise ValueError(f"no targets: no trajectory has {order + 1} consecutive observed "
                          f"states at or after index {start}")

@@ -118,18 +118,29 @@ def conditional_statistics(
     """Observed statistic and ``n_boot`` draws of it given every table's margins.
 
     For every order-``low_order`` context the (extension x next state) table is redrawn
-    from the multivariate hypergeometric distribution with its observed margins
-    (Patefield 1981, ``scipy.stats.random_table``); tables are independent given their
-    margins and the statistic is the sum over tables.
+    given its margins (:func:`conditional_tables`).
     """
     _, parent, obs, _ = _tables(high, low_order)
+    return conditional_tables(obs, parent, statistic, n_boot, rng)
+
+
+def conditional_tables(obs: np.ndarray, parent: np.ndarray, statistic: str, n_boot: int,
+                       rng: np.random.Generator) -> tuple[float, np.ndarray]:
+    """Observed statistic and ``n_boot`` draws of it, every table redrawn given its margins.
+
+    The rows of ``obs`` (row x next-state counts) sharing a ``parent`` form one table; each
+    table is redrawn from the multivariate hypergeometric distribution with its observed
+    margins (Patefield 1981, ``scipy.stats.random_table``); tables are independent given
+    their margins and the statistic is the sum over tables. Redrawing a (row x next)
+    table given its margins is permuting the row labels of its targets.
+    """
     t_obs, boot = 0.0, np.zeros(n_boot)
     order = np.argsort(parent, kind="stable")
     for idx in np.split(order, np.flatnonzero(np.diff(parent[order])) + 1):
         tab = obs[idx]
         tab = tab[:, tab.sum(axis=0) > 0]
         if tab.shape[0] < 2 or tab.shape[1] < 2:
-            continue  # one extension or one next state: the table contributes 0
+            continue  # one row or one next state: the table contributes 0
         r, c = tab.sum(axis=1), tab.sum(axis=0)
         exp = np.outer(r, c) / r.sum()
         t_obs += float(_table_statistic(tab, exp, statistic))
