@@ -12,6 +12,7 @@ from .chain import MarkovChainResults, fit_chain
 from .counts import TransitionCounts, transition_counts
 from .discretize import discretize
 from .exceptions import SparseTableWarning
+from .goodness_of_fit import GoodnessOfFitResults, gof_test
 from .heldout import heldout_loglik
 from .homogeneity import HomogeneityResults, homogeneity_test
 from .order import MarkovTestResults, markov_test
@@ -26,6 +27,7 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 
 __all__ = [
     "ARXOrderResults",
+    "GoodnessOfFitResults",
     "HomogeneityResults",
     "MarkovChainResults",
     "MarkovTestResults",
@@ -38,6 +40,7 @@ __all__ = [
     "as_panel",
     "discretize",
     "fit_chain",
+    "gof_test",
     "heldout_loglik",
     "homogeneity_test",
     "markov_test",

@@ -207,7 +207,7 @@ def _period_blocks(panel: Panel, by: Any) -> tuple[np.ndarray, list[str]]:
                 f"cell {(panel.n_arms, panel.n_steps)}; got shape {labels.shape}")
     missing = pd.isna(labels)
     codes, uniq = pd.factorize(pd.Series(labels.ravel()).where(~missing.ravel()), sort=True)
-    return codes.reshape(labels.shape), [show(u) for u in uniq]
+    return codes.reshape(labels.shape), [str(show(u)) for u in uniq]
 
 
 def _block_counts(enc: Encoded, order: int, cells: np.ndarray,
