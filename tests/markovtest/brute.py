@@ -179,9 +179,14 @@ def _tables_with_margins(rows, cols):
 def exact_conditional_pvalue(seqs, acts, order, mode="none"):
     """P(sum of table G² >= observed) with every table drawn independently from the
     multivariate hypergeometric law given its margins, by full enumeration."""
+    return exact_tables_pvalue(nested_tables(seqs, acts, order, mode))
+
+
+def exact_tables_pvalue(tables):
+    """The exact conditional p-value of the summed G² of {context: {row: Counter(next)}}."""
     dist = {0.0: 1.0}
     observed = 0.0
-    for rows in nested_tables(seqs, acts, order, mode).values():
+    for rows in tables.values():
         col = Counter()
         for row in rows.values():
             col.update(row)
@@ -218,6 +223,32 @@ def homogeneity(seqs, acts, groups, order, mode="none"):
     for g, idx in by_group.items():
         tables[g] = counts([seqs[i] for i in idx],
                            None if acts is None else [acts[i] for i in idx], order, mode)
+    return _grouped_tests(tables)
+
+
+def stationarity(seqs, acts, block_of, order, mode="none"):
+    """(G2, X2, df) of the test that every time block has the same order-``order`` chain.
+
+    ``block_of(i, t)`` is the block of target ``t`` of sequence ``i``; each transition is
+    counted in the block of its target, and the blocks play the groups of
+    :func:`homogeneity`.
+    """
+    return _grouped_tests(block_tables(seqs, acts, block_of, order, mode))
+
+
+def block_tables(seqs, acts, block_of, order, mode="none"):
+    """{block: {context: Counter(next)}}, every transition in the block of its target."""
+    tables = defaultdict(lambda: defaultdict(Counter))
+    for i, x in enumerate(seqs):
+        a = acts[i] if acts is not None else [None] * len(x)
+        for t in range(order, len(x)):
+            if window_ok(x, a, t, order, mode):
+                tables[block_of(i, t)][context(x, a, t, order, mode)][x[t]] += 1
+    return tables
+
+
+def _grouped_tests(tables):
+    """(G2, X2, df) of {group: {context: Counter(next)}} against one pooled chain."""
     pooled = defaultdict(Counter)
     for tab in tables.values():
         for c, row in tab.items():
@@ -238,4 +269,26 @@ def homogeneity(seqs, acts, groups, order, mode="none"):
                 x2 += (o - e) ** 2 / e
                 if o:
                     g2 += 2 * o * math.log(o / e)
+    return g2, x2, df
+
+
+def goodness_of_fit(seqs, acts, chain, order, mode="none"):
+    """(G2, X2, df) of the transitions against ``chain`` {context tuple: {next: p}}.
+
+    df is the sum over observed contexts of (next states with p > 0) - 1.
+    """
+    table = counts(seqs, acts, order, mode)
+    g2 = x2 = 0.0
+    df = 0
+    for c, row in table.items():
+        n_c = sum(row.values())
+        p = chain[c]
+        allowed = [j for j, v in p.items() if v > 0]
+        df += len(allowed) - 1
+        for j in allowed:
+            e = n_c * p[j]
+            o = row.get(j, 0)
+            x2 += (o - e) ** 2 / e
+            if o:
+                g2 += 2 * o * math.log(o / e)
     return g2, x2, df
