@@ -8,6 +8,10 @@ ActionContext = Literal["auto", "none", "current", "history"]
 Parameters = Literal["full", "observed", "nonzero"]
 #: Test statistic of :func:`markovtest.markov_test`.
 TestMethod = Literal["auto", "g2", "pearson", "conditional", "bootstrap"]
+#: Method of :func:`markovtest.stationarity_test`.
+StationarityMethod = Literal["auto", "g2", "pearson", "conditional"]
+#: Method of :func:`markovtest.gof_test`.
+FitMethod = Literal["auto", "g2", "pearson", "montecarlo"]
 #: How select_order's test criterion sets its level from ``level`` and the sample size.
 LevelRule = Literal["fixed", "sqrt_n"]
 CVRule = Literal["1se", "max"]

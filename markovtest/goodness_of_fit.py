@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
 from scipy import special
 
-from ._typing import BootstrapStatistic
+from ._typing import ActionContext, BootstrapStatistic, FitMethod
 from .chain import MarkovChainResults
 from .counts import TransitionCounts, check_order, check_start, context_width, count, encode
 from .exceptions import SparseTableWarning
@@ -217,7 +217,7 @@ def _aligned(frame: pd.DataFrame, counts: TransitionCounts) -> tuple[np.ndarray,
     extra = [s for s, v in zip(counts.labels, seen, strict=True) if v and s not in states]
     if extra:
         raise ValueError(f"state {show(extra[0])!r} of the data is not a state of the chain "
-                         f"({', '.join(show(s) for s in states)})")
+                         f"({', '.join(str(show(s)) for s in states)})")
     col = [states.index(s) if s in states else -1 for s in counts.labels]
     ctx = counts.context_frame()
     keys = [tuple(r) for r in ctx.itertuples(index=False)] if ctx.shape[1] else [("(none)",)]
@@ -265,7 +265,7 @@ def gof_test(
     chain: Any,
     order: int | None = None,
     actions: Any = None,
-    method: str = "auto",
+    method: FitMethod = "auto",
     start: int | None = None,
     n_boot: int = 999,
     statistic: BootstrapStatistic = "g2",
@@ -363,7 +363,7 @@ def gof_test(
     >>> gof_test([0, 1, 0, 0, 1, 1, 0, 1], [[0.7, 0.3], [0.3, 0.7]]).method   # few counts
     'montecarlo'
     """
-    method = _check_method(method)
+    how = _check_method(method)
     statistic = _check_statistic(statistic)
     n_boot = _check_n_boot(n_boot)
     if order is not None:
@@ -371,7 +371,7 @@ def gof_test(
     panel = as_panel(data, actions)
     frame, h, mode = _chain_frame(chain, panel.actions is not None, order)
     start = check_start(start, h, "the chain's order")
-    counts = count(encode(panel, None, mode), h, start)
+    counts = count(encode(panel, None, cast(ActionContext, mode)), h, start)
     if counts.n_targets == 0:
         raise ValueError(f"no targets: no trajectory has {h + 1} consecutive observed "
                          f"states at or after index {start}")
@@ -381,9 +381,9 @@ def gof_test(
     e = exp[p > 0]
     small, e_min = float(np.mean(e < 5)), float(e.min())
     sparse = small > COCHRAN_SHARE or e_min < COCHRAN_MIN
-    if method == "auto":
-        method = "montecarlo" if sparse else "g2"
-    pick = "pearson" if method == "pearson" or (method == "montecarlo"
+    if how == "auto":
+        how = "montecarlo" if sparse else "g2"
+    pick = "pearson" if how == "pearson" or (how == "montecarlo"
                                                  and statistic == "pearson") else "g2"
     per = _statistic(obs, exp, pick)
     df_c = np.count_nonzero(p > 0, axis=1) - 1
@@ -391,15 +391,15 @@ def gof_test(
                          index=pd.Index(keys, name="context"))
     t_obs, df = float(per.sum()), int(df_c.sum())
     common = (h, counts.n_targets, len(keys), mode, "none (chain given)")
-    if method != "montecarlo":
+    if how != "montecarlo":
         if sparse:
             warnings.warn(
                 f"sparse tables in the goodness-of-fit test: {small:.0%} of the expected "
                 f"counts are below 5 (smallest {e_min:.2g}), failing Cochran's rule, so the "
-                f"asymptotic p-value of {method!r} is unreliable; use method='montecarlo' or "
+                f"asymptotic p-value of {how!r} is unreliable; use method='montecarlo' or "
                 "'auto'", SparseTableWarning, stacklevel=2)
-        return GoodnessOfFitResults(t_obs, df, chi2_sf(t_obs, df), method, *common, 0, small,
+        return GoodnessOfFitResults(t_obs, df, chi2_sf(t_obs, df), how, *common, 0, small,
                                     e_min, sparse, table)
     boot = _simulate(n_c, p, pick, n_boot, mc_generator(random_state))
-    return GoodnessOfFitResults(t_obs, df, mc_pvalue(t_obs, boot), method, *common, n_boot,
+    return GoodnessOfFitResults(t_obs, df, mc_pvalue(t_obs, boot), how, *common, n_boot,
                                 small, e_min, sparse, table, boot)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ._typing import ActionContext, BootstrapStatistic, TestMethod
+from ._typing import ActionContext, BootstrapStatistic, StationarityMethod
 from .counts import (
     Encoded,
     TransitionCounts,
@@ -251,7 +251,7 @@ def stationarity_test(
     by: Any = None,
     actions: Any = None,
     action_context: ActionContext = "auto",
-    method: TestMethod = "auto",
+    method: StationarityMethod = "auto",
     start: int | None = None,
     n_boot: int = 999,
     statistic: BootstrapStatistic = "g2",
@@ -350,7 +350,7 @@ def stationarity_test(
     ('w1', 'w2', 'w3', 'w4')
     """
     order = check_order(order)
-    method = _check_method(method)
+    how = _check_method(method)
     statistic = _check_statistic(statistic)
     start = check_start(start, order, "order")
     n_boot = _check_n_boot(n_boot)
@@ -360,21 +360,22 @@ def stationarity_test(
     enc = encode(panel, None, action_context)
     cells, block, labels = _targets_by_block(panel, enc, order, start,
                                              2 if blocks is None else blocks, by)
-    g2, x2, df, small, e_min = _statistics(block, cells, enc.k, expected=True)
+    g2, x2, df_float, small, e_min = _statistics(block, cells, enc.k, expected=True)
+    df = int(df_float)
     sparse = small > COCHRAN_SHARE or e_min < COCHRAN_MIN
-    if method == "auto":
-        method = "conditional" if sparse else "g2"
+    if how == "auto":
+        how = "conditional" if sparse else "g2"
     counts = _block_counts(enc, order, cells, block, len(labels))
     common = (order, len(cells), len(labels), tuple(labels), "observed")
-    if method in ("g2", "pearson"):
+    if how in ("g2", "pearson"):
         if sparse:
             warnings.warn(
                 f"sparse tables in the stationarity test at order {order}: {small:.0%} of "
                 f"the expected counts are below 5 (smallest {e_min:.2g}), failing "
-                f"Cochran's rule, so the asymptotic p-value of {method!r} is unreliable; "
+                f"Cochran's rule, so the asymptotic p-value of {how!r} is unreliable; "
                 "use method='conditional' or 'auto'", SparseTableWarning, stacklevel=2)
-        value = g2 if method == "g2" else x2
-        return StationarityResults(value, df, chi2_sf(value, df), method, *common, 0, small,
+        value = g2 if how == "g2" else x2
+        return StationarityResults(value, df, chi2_sf(value, df), how, *common, 0, small,
                                    e_min, sparse, counts)
     rows, row_of = np.unique(block * (cells.max() + 1) + cells // enc.k * enc.k,
                              return_inverse=True)
@@ -383,4 +384,4 @@ def stationarity_test(
     parent = rows % (cells.max() + 1) // enc.k
     t_obs, boot = conditional_tables(obs, parent, statistic, n_boot, mc_generator(random_state))
     return StationarityResults(g2 if statistic == "g2" else x2, df, mc_pvalue(t_obs, boot),
-                               method, *common, n_boot, small, e_min, sparse, counts, boot)
+                               how, *common, n_boot, small, e_min, sparse, counts, boot)
