@@ -8,7 +8,7 @@ sample with held-out likelihood, and nested autoregressions for continuous state
 from importlib.metadata import PackageNotFoundError, version
 
 from .arx import ARXOrderResults, arx_order_test
-from .chain import MarkovChainResults, fit_chain
+from .chain import MarkovChainResults, fit_chain, read_chain
 from .counts import TransitionCounts, transition_counts
 from .discretize import discretize
 from .exceptions import SparseTableWarning
@@ -44,6 +44,7 @@ __all__ = [
     "heldout_loglik",
     "homogeneity_test",
     "markov_test",
+    "read_chain",
     "select_order",
     "stationarity_test",
     "transition_counts",

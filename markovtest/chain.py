@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import os
 from typing import Any, cast
 
 import numpy as np
@@ -10,7 +12,15 @@ import pandas as pd
 from ._typing import ActionContext, Parameters
 from .counts import TransitionCounts, check_order, check_start, count, encode
 
-__all__ = ["MarkovChainResults", "fit_chain"]
+__all__ = ["MarkovChainResults", "fit_chain", "read_chain"]
+
+#: The ``format`` field of a chain file (:meth:`MarkovChainResults.to_json`).
+CHAIN_FORMAT = "markovtest-chain"
+
+
+def _plain(value: Any) -> Any:
+    """A state label as a JSON value: numpy scalars as Python ones."""
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def check_parameters(parameters: Any) -> Parameters:
@@ -115,6 +125,45 @@ class MarkovChainResults:
         """
         return self.params
 
+    def to_json(self) -> str:
+        """The chain as a JSON document that :func:`read_chain` and ``markovtest --gof`` read.
+
+        The document is ``{"format": "markovtest-chain", "version": 1, "order": h,
+        "action_context": "none" | "current" | "history", "states": [...], "contexts":
+        [{"s": [...], "a": [...], "n": N, "p": [...]}, ...]}``: one entry per observed
+        context with its states oldest first (``s[t-h+1] .. s[t]``), its actions (none;
+        ``a[t]``; or ``a[t-h+1] .. a[t]``), its number of targets and the probabilities of
+        the next state in the order of ``states``. States are written as JSON numbers or
+        strings, as the data had them.
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import json
+        >>> from markovtest import fit_chain
+        >>> doc = json.loads(fit_chain([0, 1, 1, 0, 1, 1], order=1).to_json())
+        >>> doc["order"], doc["states"], doc["contexts"][1]
+        (1, [0, 1], {'s': [1], 'a': [], 'n': 3, 'p': [0.3333333333333333, 0.6666666666666666]})
+        """
+        c = self.counts
+        ctx = c.context_frame()
+        s_cols = [col for col in ctx.columns if col.startswith("s")]
+        a_cols = [col for col in ctx.columns if col.startswith("a")]
+        probs = c.counts / c.counts.sum(axis=1, keepdims=True)
+        entries = [
+            {"s": [_plain(v) for v in ctx.loc[i, s_cols]],
+             "a": [int(v) for v in ctx.loc[i, a_cols]],
+             "n": int(c.counts[i].sum()), "p": [float(v) for v in probs[i]]}
+            for i in range(len(c.contexts))
+        ]
+        doc = {"format": CHAIN_FORMAT, "version": 1, "order": self.order,
+               "action_context": c.action_context, "states": [_plain(v) for v in c.labels],
+               "contexts": entries}
+        return json.dumps(doc, indent=1) + "\n"
+
     def __repr__(self) -> str:
         return (
             f"MarkovChainResults(order={self.order}, nobs={self.nobs}, llf={self.llf:.4f}, "
@@ -185,3 +234,79 @@ def fit_chain(
             f"states at or after index {start}"
         )
     return MarkovChainResults(counts, parameters)
+
+
+def _context_names(order: int, mode: str) -> list[str]:
+    """The index names of :attr:`MarkovChainResults.params` for an order and action context."""
+    lags = [f"t-{j}" if j else "t" for j in range(order - 1, -1, -1)]
+    names = [f"s[{lag}]" for lag in lags]
+    if mode == "current":
+        names.append("a[t]")
+    elif mode == "history":
+        names += [f"a[{lag}]" for lag in lags]
+    return names or ["context"]
+
+
+def read_chain(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """Read a chain written by :meth:`MarkovChainResults.to_json` (``markovtest
+    --save-chain``) as transition probabilities in the layout of
+    :attr:`MarkovChainResults.params`, ready for :func:`markovtest.gof_test`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A JSON chain file.
+
+    Returns
+    -------
+    pandas.DataFrame
+
+    Raises
+    ------
+    ValueError
+        If the file is not JSON or not a chain file, or an entry has the wrong shape.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from markovtest import fit_chain, read_chain
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "chain.json"
+    >>> _ = path.write_text(fit_chain([0, 1, 1, 0, 1, 1], order=1).to_json())
+    >>> read_chain(path)
+    s[t+1]         0         1
+    s[t]
+    0       0.000000  1.000000
+    1       0.333333  0.666667
+    """
+    name = os.fspath(path)
+    try:
+        with open(name, encoding="utf-8") as f:
+            doc = json.load(f)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{name!r} is not JSON: {exc.msg} (line {exc.lineno})") from None
+    if not isinstance(doc, dict) or doc.get("format") != CHAIN_FORMAT:
+        raise ValueError(f"{name!r} is not a chain file: it has no \"format\": "
+                         f"\"{CHAIN_FORMAT}\" (write one with markovtest --save-chain)")
+    order, mode, states = doc.get("order"), doc.get("action_context"), doc.get("states")
+    if not isinstance(order, int) or mode not in ("none", "current", "history") or not (
+            isinstance(states, list) and states):
+        raise ValueError(f"{name!r}: order, action_context or states are missing or invalid")
+    n_acts = {"none": 0, "current": 1, "history": order}[mode]
+    keys, rows = [], []
+    for i, entry in enumerate(doc.get("contexts") or []):
+        s, a, p = (entry.get(k) for k in ("s", "a", "p")) if isinstance(entry, dict) else (
+            None, None, None)
+        if not (isinstance(s, list) and len(s) == order and isinstance(a, list)
+                and len(a) == n_acts and isinstance(p, list) and len(p) == len(states)):
+            raise ValueError(f"{name!r}: context entry {i} must have {order} states (s), "
+                             f"{n_acts} actions (a) and {len(states)} probabilities (p)")
+        keys.append(tuple(s) + tuple(a))
+        rows.append([float(v) for v in p])
+    names = _context_names(order, mode)
+    if names == ["context"]:
+        index: pd.Index = pd.Index(["(none)"] * len(keys), name="context")
+    elif len(names) == 1:
+        index = pd.Index([k[0] for k in keys], name=names[0])
+    else:
+        index = pd.MultiIndex.from_tuples(keys, names=names)
+    return pd.DataFrame(rows, index=index, columns=pd.Index(states, name="s[t+1]"))

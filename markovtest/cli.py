@@ -15,6 +15,7 @@ from typing import Any, NoReturn
 import pandas as pd
 
 from . import __version__
+from .cli_chain import gof_section, order_table, periods, save_chain, stationarity_section
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
@@ -49,6 +50,9 @@ MARKOVTEST_NAMES = (
      r"--n-boot \1 is too small for --level "),
     (r"use n_boot >= ", "use --n-boot >= "),
     (r"\blevel_rule='(\w+)'", r"--level-rule \1"),
+    (r"^by has no period", "--stationarity-by has no period"),
+    (r"\bblocks=(\d+) is more than", r"--stationarity \1 is more than"),
+    (r"\border=(\d+) but the chain is of order", r"--chain-order \1 but the chain is of order"),
     (r"feature column ('[^']*') varies within arm (.*); features must be static per arm",
      r"--groups column \1 varies within arm \2; each arm must belong to one group"),
 )
@@ -197,6 +201,25 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--groups", metavar="COLUMN",
                      help="also test that the groups of arms given by this per-arm column "
                           "(or by the arm column: every arm) share one chain, at each order")
+    chain = p.add_argument_group("one chain: over time, against a saved chain")
+    when = chain.add_mutually_exclusive_group()
+    when.add_argument("--stationarity", type=at_least(int, 2), metavar="K",
+                      help="also test that the order-h chain is the same in K equal "
+                           "consecutive blocks of the time grid (a transition belongs to the "
+                           "block of its target time), at each order")
+    when.add_argument("--stationarity-by", metavar="COLUMN",
+                      help="the same, with the blocks given by this column (the period of "
+                           "each row, e.g. a week number)")
+    chain.add_argument("--gof", metavar="CHAIN.json",
+                       help="also test that the transitions come from the chain in this file "
+                            "(written by --save-chain), at the chain's order")
+    chain.add_argument("--save-chain", metavar="PATH",
+                       help="write the chain fitted on this data to PATH (JSON: order, "
+                            "action_context, states, and per context its states s, actions "
+                            "a, targets n and next-state probabilities p)")
+    chain.add_argument("--chain-order", type=at_least(int, 0), metavar="H",
+                       help="order of the chain --save-chain writes (default: the order the "
+                            "test criterion selects)")
     disc = p.add_argument_group("discretisation of continuous states (choose one)")
     g = disc.add_mutually_exclusive_group()
     g.add_argument("--threshold", type=_thresholds, metavar="X[,X2...]",
@@ -248,7 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _load(args: argparse.Namespace) -> Panel:
+def _load(args: argparse.Namespace) -> tuple[Panel, Panel | None]:
     if (args.file is None) == (args.dataset is None):
         raise ValueError("give a FILE or --dataset, not both or neither")
     if args.dataset:
@@ -266,7 +289,7 @@ def _load(args: argparse.Namespace) -> Panel:
     if args.threshold or args.bins or args.quantiles:
         panel = discretize(panel, threshold=args.threshold, bins=args.bins,
                            quantiles=args.quantiles)
-    return panel
+    return panel, periods(args, path, cols)
 
 
 def _homogeneity(panel: Panel, res: OrderSelectionResults,
@@ -280,44 +303,37 @@ def _homogeneity(panel: Panel, res: OrderSelectionResults,
         "groups": groups, "action_context": args.action_context, "start": res.start,
         "parameters": "full" if args.parameters == "full" else "observed",
     }
-    rows: list[dict[str, Any]] = []
-    for h in range(res.counts.order + 1):
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", SparseTableWarning)   # reported as E<5 %
-                asy = homogeneity_test(panel, h, **kw)
-            mc = homogeneity_test(panel, h, method=method, n_boot=n_boot,
-                                  random_state=args.seed, **kw)
-        except ValueError as exc:
-            if "nothing to compare" not in str(exc):
-                raise
-            rows.append({"n_groups": 1})
-            continue
-        rows.append({"n_groups": asy.n_groups, "g2": asy.statistic, "df": asy.df,
-                     "p_g2": asy.pvalue, "p_mc": mc.pvalue,
-                     "small_expected": asy.small_expected,
-                     "sparse": asy.small_expected > 0.2 or asy.min_expected < 1})
-    table = pd.DataFrame(rows, index=pd.RangeIndex(len(rows), name="order"))
-    table["df"] = table["df"].astype("Int64")
+    def pair(h: int) -> tuple[Any, Any]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SparseTableWarning)   # reported as E<5 %
+            asy = homogeneity_test(panel, h, **kw)
+        return asy, homogeneity_test(panel, h, method=method, n_boot=n_boot,
+                                     random_state=args.seed, **kw)
+
+    table = order_table(res.counts.order, pair, "n_groups")
     how = ("panels simulated from the pooled chain" if arms
            else "permutations of the group labels across arms")
+    what = "arm (every arm its own group)" if arms else repr(args.groups)
     info = {"groups": "arm" if arms else args.groups, "monte_carlo": method,
+            "heading": f"homogeneity: do the groups of {what} share one order-h chain?\n"
+                       f"Anderson-Goodman G2 (df {kw['parameters']})",
             "n_boot": n_boot, "seed": args.seed, "parameters": kw["parameters"],
             "description": f"p(MC): {n_boot} {how} (seed {args.seed})"}
     return table, info
 
 
+#: The sections the command can add to the order table, by key: their CSV column prefix.
+SECTIONS = {"homogeneity": "hom_", "stationarity": "stat_", "gof": "gof_"}
+
+
 def _render(res: OrderSelectionResults, fmt: str,
-            hom: tuple[pd.DataFrame, dict[str, Any]] | None = None) -> str:
+            extra: dict[str, tuple[pd.DataFrame, dict[str, Any]]] | None = None) -> str:
+    extra = extra or {}
     if fmt == "table":
         text = res.summary() + "\n"
-        if hom is not None:
-            table, info = hom
-            what = "arm (every arm its own group)" if info["groups"] == "arm" else repr(
-                info["groups"])
+        for table, info in extra.values():
             sparse = [str(h) for h, v in table["sparse"].items() if v is True]
-            text += (f"\nhomogeneity: do the groups of {what} share one order-h chain?\n"
-                     f"Anderson-Goodman G2 (df {info['parameters']}); {info['description']}\n"
+            text += (f"\n{info['heading']}; {info['description']}\n"
                      + format_table(table.drop(columns="sparse")) + "\n")
             if sparse:
                 text += (f"warning: sparse tables at orders {', '.join(sparse)} (Cochran's "
@@ -325,8 +341,8 @@ def _render(res: OrderSelectionResults, fmt: str,
         return text
     if fmt == "csv":
         out = res.table
-        if hom is not None:
-            out = out.join(hom[0].add_prefix("hom_"))
+        for key, (table, _) in extra.items():
+            out = out.join(table.add_prefix(SECTIONS[key]))
         return str(out.to_csv())
     table = json.loads(res.table.reset_index().to_json(orient="records"))
     doc = {
@@ -339,9 +355,9 @@ def _render(res: OrderSelectionResults, fmt: str,
         "cv": res.cv, "cv_rule": res.cv_rule, "cv_criterion": res.cv_description() or None,
         "warnings": res.warnings, "table": table,
     }
-    if hom is not None:
-        doc["homogeneity"] = {**hom[1], "table": json.loads(
-            hom[0].reset_index().to_json(orient="records"))}
+    for key, (table, info) in extra.items():
+        fields = {k: v for k, v in info.items() if k != "heading"}
+        doc[key] = {**fields, "table": json.loads(table.reset_index().to_json(orient="records"))}
     return json.dumps(doc, indent=2) + "\n"
 
 
@@ -359,8 +375,8 @@ def plot_file(path: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command on parsed arguments; errors propagate as exceptions."""
-    check_output(*(p for p in (args.output, args.plot) if p))
-    panel = _load(args)
+    check_output(*(p for p in (args.output, args.plot, args.save_chain) if p))
+    panel, by = _load(args)
     with warnings.catch_warnings():  # reported in the output (a "warning:" line, JSON field)
         warnings.simplefilter("ignore", SparseTableWarning)
         res = select_order(panel, max_order=args.max_order,
@@ -369,8 +385,16 @@ def run(args: argparse.Namespace) -> int:
                            level=args.level, method=args.method, n_boot=args.n_boot,
                            random_state=args.seed, level_rule=args.level_rule,
                            cv_rule=args.cv_rule)
-    hom = _homogeneity(panel, res, args) if args.groups else None
-    text = _render(res, args.format, hom)
+    extra = {}
+    if args.groups:
+        extra["homogeneity"] = _homogeneity(panel, res, args)
+    if args.stationarity or args.stationarity_by:
+        extra["stationarity"] = stationarity_section(panel, res, args, by)
+    if args.gof:
+        extra["gof"] = gof_section(panel, args)
+    if args.save_chain:
+        save_chain(panel, res, args)
+    text = _render(res, args.format, extra)
     if args.plot:
         import matplotlib
 
