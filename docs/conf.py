@@ -69,8 +69,8 @@ def _generate(app) -> None:  # noqa: ANN001 - sphinx hook
     """Run the scripts whose output the user guide shows: every number is from this build."""
     if os.environ.get("TARI_DOCS_REUSE") == "1" and (HERE / "_generated" / "real_fit.txt").exists():
         return  # local iteration on the pages' layout only; CI always regenerates
-    for script in ("markov_heartsteps.py", "forecast_experiments.py", "scheduling.py",
-                   "real_data.py"):
+    for script in ("markov_heartsteps.py", "stationarity_fit.py", "forecast_experiments.py",
+                   "scheduling.py", "real_data.py"):
         runpy.run_path(str(HERE / "scripts" / script), run_name="docs")["main"](
             HERE / "_generated"
         )

@@ -15,7 +15,7 @@ from typing import Any, NoReturn
 import pandas as pd
 
 from . import __version__
-from .cli_chain import gof_section, order_table, periods, save_chain, stationarity_section
+from .cli_chain import _gof_section, _periods, _save_chain, _stationarity_section, order_table
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
@@ -289,7 +289,7 @@ def _load(args: argparse.Namespace) -> tuple[Panel, Panel | None]:
     if args.threshold or args.bins or args.quantiles:
         panel = discretize(panel, threshold=args.threshold, bins=args.bins,
                            quantiles=args.quantiles)
-    return panel, periods(args, path, cols)
+    return panel, _periods(args, path, cols)
 
 
 def _homogeneity(panel: Panel, res: OrderSelectionResults,
@@ -389,11 +389,11 @@ def run(args: argparse.Namespace) -> int:
     if args.groups:
         extra["homogeneity"] = _homogeneity(panel, res, args)
     if args.stationarity or args.stationarity_by:
-        extra["stationarity"] = stationarity_section(panel, res, args, by)
+        extra["stationarity"] = _stationarity_section(panel, res, args, by)
     if args.gof:
-        extra["gof"] = gof_section(panel, args)
+        extra["gof"] = _gof_section(panel, args)
     if args.save_chain:
-        save_chain(panel, res, args)
+        _save_chain(panel, res, args)
     text = _render(res, args.format, extra)
     if args.plot:
         import matplotlib

@@ -19,10 +19,10 @@ from .panel import Panel
 from .selection import OrderSelectionResults
 from .stationarity import stationarity_test
 
-__all__ = ["gof_section", "order_table", "periods", "save_chain", "stationarity_section"]
+__all__ = ["order_table"]
 
 
-def periods(args: argparse.Namespace, path: str, cols: dict[str, Any]) -> Panel | None:
+def _periods(args: argparse.Namespace, path: str, cols: dict[str, Any]) -> Panel | None:
     """The ``--stationarity-by`` column on the panel's grid, as a panel of period labels."""
     if args.stationarity_by is None:
         return None
@@ -33,7 +33,33 @@ def periods(args: argparse.Namespace, path: str, cols: dict[str, Any]) -> Panel 
 def order_table(max_order: int, pair: Callable[[int], tuple[Any, Any]],
                 count_field: str) -> pd.DataFrame:
     """One row per order 0..max_order of an asymptotic and a Monte-Carlo test ``pair(h)``:
-    ``count_field`` (groups or blocks compared), G², df, both p-values, Cochran's rule."""
+    ``count_field`` (groups or blocks compared), G², df, both p-values, Cochran's rule.
+
+    Parameters
+    ----------
+    max_order : int
+    pair : callable
+        ``pair(h)`` returns the asymptotic and the Monte-Carlo result at order ``h``; a
+        ``ValueError`` saying "nothing to compare" makes a row with one group.
+    count_field : str
+        The result's attribute counting what is compared (``"n_groups"``, ``"n_blocks"``).
+
+    Returns
+    -------
+    pandas.DataFrame
+
+    Examples
+    --------
+    >>> from markovtest import stationarity_test
+    >>> from markovtest.cli_chain import order_table
+    >>> x = [[0, 1, 1, 0, 0, 1, 0, 1, 1, 1] * 20]
+    >>> order_table(1, lambda h: (stationarity_test(x, h, method="g2"),
+    ...                           stationarity_test(x, h, n_boot=99)), "n_blocks")
+           n_blocks        g2  df      p_g2      p_mc  small_expected  sparse
+    order
+    0             2  0.000000   1  1.000000  1.000000             0.0   False
+    1             2  0.008547   2  0.995736  0.995736             0.0   False
+    """
     rows: list[dict[str, Any]] = []
     for h in range(max_order + 1):
         try:
@@ -53,7 +79,7 @@ def order_table(max_order: int, pair: Callable[[int], tuple[Any, Any]],
     return table
 
 
-def stationarity_section(panel: Panel, res: OrderSelectionResults, args: argparse.Namespace,
+def _stationarity_section(panel: Panel, res: OrderSelectionResults, args: argparse.Namespace,
                          by: Any) -> tuple[pd.DataFrame, dict[str, Any]]:
     """The stationarity test at every order on the order table's sample: G² and the
     conditional Monte-Carlo p-value."""
@@ -82,7 +108,7 @@ def stationarity_section(panel: Panel, res: OrderSelectionResults, args: argpars
     return table, info
 
 
-def gof_section(panel: Panel, args: argparse.Namespace) -> tuple[pd.DataFrame, dict[str, Any]]:
+def _gof_section(panel: Panel, args: argparse.Namespace) -> tuple[pd.DataFrame, dict[str, Any]]:
     """The goodness-of-fit test of the data against the chain file ``--gof``: G² and the
     Monte-Carlo p-value, one row at the chain's order."""
     chain = read_chain(args.gof)
@@ -116,7 +142,7 @@ def gof_section(panel: Panel, args: argparse.Namespace) -> tuple[pd.DataFrame, d
     return table, info
 
 
-def save_chain(panel: Panel, res: OrderSelectionResults, args: argparse.Namespace) -> None:
+def _save_chain(panel: Panel, res: OrderSelectionResults, args: argparse.Namespace) -> None:
     """Write the chain of order ``--chain-order`` (default: the order the test criterion
     selects) fitted on the panel, in the chain file format of ``MarkovChainResults.to_json``."""
     order = res.selected["test"] if args.chain_order is None else args.chain_order
