@@ -108,6 +108,10 @@ examples:
   markovtest --dataset heartsteps --threshold 100 --max-order 7 --cv 5 --plot order.png
   markovtest calls.csv --arm id --time week --state secs --action called \\
       --threshold 30 --max-order 7 --format csv --output orders.csv
+  markovtest --dataset heartsteps --threshold 100 --max-order 2 --stationarity 6 \\
+      --save-chain chain.json
+  markovtest other.csv --arm id --time t --state steps --action sent --threshold 100 \\
+      --max-order 1 --gof chain.json
 
 exit status: 0 on success, 2 on a usage or data error (one line on stderr).
 """

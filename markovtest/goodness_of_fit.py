@@ -54,6 +54,8 @@ class GoodnessOfFitResults:
         How the chain's contexts hold the action (``"none"``, ``"current"``, ``"history"``).
     parameters : str
         ``"none (chain given)"``: no parameter is estimated from the data.
+    statistic_name : str
+        ``"g2"`` or ``"pearson"``.
     n_boot : int
         Monte-Carlo replicates (0 for the asymptotic methods).
     small_expected : float
@@ -84,6 +86,7 @@ class GoodnessOfFitResults:
     n_contexts: int
     action_context: str
     parameters: str = "none (chain given)"
+    statistic_name: str = "g2"
     n_boot: int = 0
     small_expected: float = 0.0
     min_expected: float = 0.0
@@ -109,7 +112,7 @@ class GoodnessOfFitResults:
         G2: 0.0085   df: 2   p-value: 0.9958 (asymptotic chi-square)
         expected counts below 5: 0.0 %, smallest 9.75 (Cochran's rule holds)
         """
-        name = "X2" if self.method == "pearson" else "G2"
+        name = "X2" if self.statistic_name == "pearson" else "G2"
         return "\n".join([
             f"Goodness of fit: do the transitions come from the given order-{self.order} "
             f"chain? (method {self.method})",
@@ -390,7 +393,7 @@ def gof_test(
     table = pd.DataFrame({"n": n_c.astype(np.int64), "statistic": per, "df": df_c},
                          index=pd.Index(keys, name="context"))
     t_obs, df = float(per.sum()), int(df_c.sum())
-    common = (h, counts.n_targets, len(keys), mode, "none (chain given)")
+    common = (h, counts.n_targets, len(keys), mode, "none (chain given)", pick)
     if how != "montecarlo":
         if sparse:
             warnings.warn(

@@ -60,6 +60,8 @@ class StationarityResults:
         and last step of the block) with ``blocks=K``, the period labels with ``by``.
     parameters : str
         Degrees-of-freedom convention (``"observed"``).
+    statistic_name : str
+        ``"g2"`` or ``"pearson"``.
     n_boot : int
         Monte-Carlo replicates (0 for the asymptotic methods).
     small_expected : float
@@ -90,6 +92,7 @@ class StationarityResults:
     n_blocks: int
     blocks: tuple[str, ...]
     parameters: str = "observed"
+    statistic_name: str = "g2"
     n_boot: int = 0
     small_expected: float = 0.0
     min_expected: float = 0.0
@@ -141,7 +144,7 @@ class StationarityResults:
             f"Stationarity test: is the order-{self.order} chain the same in "
             f"{self.n_blocks} time blocks? (method {self.method})",
             f"blocks: {sizes}",
-            *format_test(self, "X2" if self.method == "pearson" else "G2"),
+            *format_test(self, "X2" if self.statistic_name == "pearson" else "G2"),
         ])
 
     def to_frame(self) -> pd.DataFrame:
@@ -375,8 +378,8 @@ def stationarity_test(
                 f"Cochran's rule, so the asymptotic p-value of {how!r} is unreliable; "
                 "use method='conditional' or 'auto'", SparseTableWarning, stacklevel=2)
         value = g2 if how == "g2" else x2
-        return StationarityResults(value, df, chi2_sf(value, df), how, *common, 0, small,
-                                   e_min, sparse, counts)
+        return StationarityResults(value, df, chi2_sf(value, df), how, *common, how, 0,
+                                   small, e_min, sparse, counts)
     rows, row_of = np.unique(block * (cells.max() + 1) + cells // enc.k * enc.k,
                              return_inverse=True)
     obs = np.zeros((len(rows), enc.k), dtype=np.int64)
@@ -384,4 +387,5 @@ def stationarity_test(
     parent = rows % (cells.max() + 1) // enc.k
     t_obs, boot = conditional_tables(obs, parent, statistic, n_boot, mc_generator(random_state))
     return StationarityResults(g2 if statistic == "g2" else x2, df, mc_pvalue(t_obs, boot),
-                               how, *common, n_boot, small, e_min, sparse, counts, boot)
+                               how, *common, statistic, n_boot, small, e_min, sparse, counts,
+                               boot)

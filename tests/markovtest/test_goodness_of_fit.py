@@ -120,6 +120,9 @@ def test_summary_frame_and_contexts():
     assert list(res.to_frame().columns[:3]) == ["statistic", "pvalue", "df"]
     assert res.contexts.index.tolist() == ["(0)", "(1)"]
     assert res.contexts["n"].sum() == res.nobs == 79
+    x2 = gof_test([0, 1, 1, 0, 1, 0, 0, 1] * 10, [[0.25, 0.75], [0.75, 0.25]],
+                  method="montecarlo", statistic="pearson", n_boot=19)
+    assert x2.statistic_name == "pearson" and "\nX2: " in x2.summary()
 
 
 @pytest.mark.parametrize(("data", "chain", "kwargs", "match"), [

@@ -74,3 +74,25 @@ def test_simulate_chain_matches_python_twin(mode):
     twin = simulate_twin(seqs, acts, order, mode, sim_order, tables, 3, u)
     for i, x in enumerate(twin):
         assert sim[i, : len(x)].tolist() == [-1 if v is None else v for v in x]
+
+
+@pytest.mark.parametrize("mode", ["none", "current", "history"])
+def test_window_targets_match_python_twin(mode):
+    """Every target's arm and time: the positions brute.window_ok accepts, in order."""
+    from markovtest.counts import encode, target_positions
+
+    rng = np.random.default_rng(4)
+    seqs = [[int(v) for v in rng.integers(0, 3, size=n)] for n in (20, 14, 9)]
+    seqs[1][5] = None
+    acts = [[int(v) for v in rng.integers(0, 2, size=len(x))] for x in seqs]
+    acts[0][3] = None
+    for order in (0, 1, 2):
+        cells, arm, time = target_positions(encode(seqs, acts, mode), order, order)
+        expect = [(i, t) for i, x in enumerate(seqs) for t in range(order, len(x))
+                  if brute.window_ok(x, acts[i], t, order, mode)]
+        assert list(zip(arm.tolist(), time.tolist(), strict=True)) == expect
+        counted = transition_counts(seqs, order, actions=acts, action_context=mode)
+        ids = (counted.contexts[:, None] * 3 + np.arange(3)[None, :]).ravel()
+        np.testing.assert_array_equal(np.sort(cells), np.repeat(ids, counted.counts.ravel()))
+        np.testing.assert_array_equal(np.sort(cells % 3),
+                                      np.sort([seqs[i][t] for i, t in expect]))

@@ -147,6 +147,9 @@ def test_summary_and_frame():
     frame = res.to_frame()
     assert list(frame.columns[:3]) == ["statistic", "pvalue", "df"]
     assert "block_counts" not in frame.columns and frame.loc[0, "n_blocks"] == 2
+    x2 = stationarity_test(_drifting(n_arms=4), method="conditional", statistic="pearson",
+                           n_boot=19)
+    assert x2.statistic_name == "pearson" and "\nX2: " in x2.summary()
 
 
 @pytest.mark.parametrize(("kwargs", "error", "match"), [
