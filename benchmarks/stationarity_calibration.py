@@ -2,7 +2,8 @@
 
 Not a timing benchmark: a calibration study on the panels of ``calibration.py``:
 
-* designs "dense" (50 arms x 200 steps) and "sparse" (400 arms x 15 steps);
+* designs "dense" (50 arms x 200 steps) and "sparse" (400 arms x 15 steps), and "few"
+  (40 arms x 15 steps), where Cochran's rule often fails and "auto" goes Monte-Carlo;
 * k in {2, 3} symbols, order 1; a fresh chain per panel, every row drawn from
   Dirichlet(1, ..., 1); the first state of every arm uniform;
 * with an action column (0/1 with probability 1/2; the chain then has one row per
@@ -43,8 +44,8 @@ from scipy import stats
 from markovtest import SparseTableWarning, gof_test, stationarity_test
 
 RESULTS = Path(__file__).parent / "results"
-#: arms, steps (as calibration.py's designs)
-DESIGNS = {"dense": (50, 200), "sparse": (400, 15)}
+#: arms, steps (calibration.py's designs, and a small panel whose tables are sparse)
+DESIGNS = {"dense": (50, 200), "sparse": (400, 15), "few": (40, 15)}
 DRIFT = 0.15
 LEVEL = 0.05
 
@@ -124,7 +125,10 @@ def table(df: pd.DataFrame) -> tuple[pd.DataFrame, str]:
     reps = int(df["reps"].iloc[0])
     lo, hi = stats.binom.ppf([0.025, 0.975], reps, LEVEL) / reps
     wide = df.pivot_table(index=["kind", "design", "k", "actions"], columns=["test", "method"],
-                          values="rate").sort_index(ascending=[False, False, True, True])
+                          values="rate")
+    order = {d: i for i, d in enumerate(DESIGNS)}
+    wide = wide.sort_index(key=lambda idx: idx.map(order) if idx.name == "design" else
+                           (idx == "power") if idx.name == "kind" else idx)
     wide = wide[sorted(wide.columns, key=lambda c: (c[0] != "stationarity", c[1] != "auto"))]
     out = pd.DataFrame({
         "kind": [i[0] for i in wide.index], "panels": [i[1] for i in wide.index],
@@ -134,9 +138,14 @@ def table(df: pd.DataFrame) -> tuple[pd.DataFrame, str]:
         out[f"{col[0]} {col[1]}"] = [
             f"{100 * v:.1f}" + ("" if kind == "power" or lo <= v <= hi else " *")
             for v, kind in zip(wide[col], out["kind"], strict=True)]
+    share = df.pivot_table(index=["kind", "design", "k", "actions"], columns="test",
+                           values="share_sparse").reindex(wide.index)
+    for test in ("stationarity", "gof"):
+        out[f"{test} sparse"] = [f"{100 * v:.0f}" for v in share[test]]
     caption = (f"rejection rate (%) at the 5 % level, {reps} panels per cell; * a size "
                f"outside the binomial 95 % band [{100 * lo:.1f}, {100 * hi:.1f}]; power: "
-               f"drift {DRIFT} toward another chain")
+               f"drift {DRIFT} toward another chain; sparse: share of panels failing "
+               "Cochran's rule (auto then Monte-Carlo)")
     return out, caption
 
 

@@ -307,7 +307,7 @@ def gof_test(
         :class:`~markovtest.SparseTableWarning` when the expected counts fail Cochran's
         rule. ``"montecarlo"``: ``n_boot`` draws of every context's next states from the
         chain, given the observed contexts (``N_c`` fixed: multinomial), and the p-value
-        ``(1 + #{T_b >= T}) / (n_boot + 1)``; exact up to Monte-Carlo error for any
+        ``(1 + #{T_b >= T}) / (n_boot + 1)``; no chi-square approximation, whatever the
         counts. ``"auto"``: ``"g2"`` when Cochran's rule holds, ``"montecarlo"``
         otherwise.
     start : int, optional
@@ -338,6 +338,13 @@ def gof_test(
 
     Notes
     -----
+    The Monte-Carlo null is the multinomial model of the next states given the observed
+    contexts. Along trajectories the counts also obey the path's own constraint (a state
+    entered is left again, except at the ends), which independent multinomials ignore:
+    the simulated statistics vary a little more than they can, so the test is slightly
+    conservative on Markov data (about 3-4 % at the 5 % level in the user guide's
+    calibration).
+
     The chain is taken as known. A chain fitted on a sample no larger than the data
     carries its own estimation error, which this test counts as misfit: to ask whether
     two samples share one chain, pool them and use :func:`homogeneity_test` with the
