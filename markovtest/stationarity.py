@@ -278,7 +278,7 @@ def stationarity_test(
         Order h of the chain.
     blocks : int, default=2
         Split the time grid (the panel's columns, every arm on the same grid) into this
-        many consecutive blocks of equal numbers of steps (as :func:`numpy.array_split`:
+        many consecutive blocks of equal numbers of steps (as ``numpy.array_split``:
         the first blocks one step longer when the steps do not divide evenly). Not with
         ``by``.
     by : array-like or Panel, optional
