@@ -8,7 +8,7 @@ sample with held-out likelihood, and nested autoregressions for continuous state
 from importlib.metadata import PackageNotFoundError, version
 
 from .arx import ARXOrderResults, arx_order_test
-from .chain import MarkovChainResults, fit_chain
+from .chain import MarkovChainResults, fit_chain, read_chain
 from .counts import TransitionCounts, transition_counts
 from .covariates import (
     CovariateOrderResult,
@@ -18,12 +18,14 @@ from .covariates import (
 )
 from .discretize import discretize
 from .exceptions import ReducibleChainWarning, SparseTableWarning
+from .goodness_of_fit import GoodnessOfFitResults, gof_test
 from .heldout import heldout_loglik
 from .homogeneity import HomogeneityResults, homogeneity_test
 from .mtd import MTDResults, fit_mtd, mtd_table
 from .order import MarkovTestResults, markov_test
 from .panel import Panel, as_panel
 from .selection import OrderSelectionResults, select_order
+from .stationarity import StationarityResults, stationarity_test
 
 try:
     __version__ = version("tari")
@@ -34,6 +36,7 @@ __all__ = [
     "ARXOrderResults",
     "CovariateOrderResult",
     "CovariateSelectionResults",
+    "GoodnessOfFitResults",
     "HomogeneityResults",
     "MarkovChainResults",
     "MTDResults",
@@ -41,6 +44,7 @@ __all__ = [
     "OrderSelectionResults",
     "ReducibleChainWarning",
     "SparseTableWarning",
+    "StationarityResults",
     "Panel",
     "TransitionCounts",
     "arx_order_test",
@@ -50,10 +54,13 @@ __all__ = [
     "discretize",
     "fit_chain",
     "fit_mtd",
+    "gof_test",
     "heldout_loglik",
     "homogeneity_test",
     "markov_test",
     "mtd_table",
+    "read_chain",
     "select_order",
+    "stationarity_test",
     "transition_counts",
 ]
