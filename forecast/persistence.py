@@ -99,15 +99,23 @@ def _sample_windows(n_columns: int, n: int = 60) -> tuple[np.ndarray, np.ndarray
     return X, np.clip(X[:, 0] + rng.normal(0, 0.05, n), 0, 1)
 
 
-@functools.lru_cache(maxsize=1)
-def trusted_types() -> frozenset[tuple[str, str]]:
+@functools.lru_cache(maxsize=None)
+def trusted_types(forecaster: type[NextStateForecaster] | None = None
+                  ) -> frozenset[tuple[str, str]]:
     """The exact set of types a model file may hold: those save_model writes.
 
     Derived, not listed by hand: one small fitted instance of every shipped forecaster
     (``SHIPPED``) in each sample layout (the smallest window, and one with static
     features and the step index), written by :func:`~forecast.save_model`'s own document
     with sample metadata holding every kind of JSON value, and the types of every skops
-    node collected. Computed once per process.
+    node collected. Computed once per process and forecaster.
+
+    Parameters
+    ----------
+    forecaster : type, optional
+        One of ``SHIPPED``: only the types a file of that forecaster holds (what loading
+        a file of one forecaster checks against, so that loading an ARX model does not
+        fit, and compile the kernels of, a kNN one); default every shipped forecaster's.
 
     Returns
     -------
@@ -127,18 +135,25 @@ def trusted_types() -> frozenset[tuple[str, str]]:
     True
     >>> any(name.startswith("sklearn.preprocessing._function") for _, name in trusted_types())
     False
+    >>> from forecast import ARXForecaster
+    >>> any("KNNRegressor" in name for _, name in trusted_types(ARXForecaster))
+    False
     """
     import skops.io as sio
 
+    if forecaster is None:
+        return frozenset().union(*(trusted_types(cls) for cls in SHIPPED))
+    if forecaster not in SHIPPED:
+        raise ValueError(f"forecaster must be one of {', '.join(c.__name__ for c in SHIPPED)}; "
+                         f"got {forecaster!r}")
     found: set[tuple[str, str]] = set()
-    for cls in SHIPPED:
-        for layout in _SAMPLE_LAYOUTS:
-            model = cls(**layout)
-            # small: a few boosting iterations (types do not depend on their number)
-            model.set_params(**{k: v for k, v in _SMALL.items() if k in model.get_params()})
-            model.fit(*_sample_windows(len(model._layout().names)))
-            data = sio.dumps(_document(model, _SAMPLE_METADATA))
-            found.update(_node_types(_read_schema(data)))
+    for layout in _SAMPLE_LAYOUTS:
+        model = forecaster(**layout)
+        # small: a few boosting iterations (types do not depend on their number)
+        model.set_params(**{k: v for k, v in _SMALL.items() if k in model.get_params()})
+        model.fit(*_sample_windows(len(model._layout().names)))
+        data = sio.dumps(_document(model, _SAMPLE_METADATA))
+        found.update(_node_types(_read_schema(data)))
     functions = sorted(name for loader, name in found if loader in _CALLABLE_LOADERS)
     if functions:  # pragma: no cover - a shipped forecaster holding a function
         raise RuntimeError(f"a shipped forecaster writes functions ({', '.join(functions)})")
@@ -174,13 +189,18 @@ def _audit(data: bytes, where: str, verb: str) -> list[str]:
     except Exception as exc:  # zipfile, json, recursion and skops's own errors
         raise ValueError(f"{where} is corrupt or not a skops file ({type(exc).__name__})") \
             from None
-    allowed = trusted_types()
+    # a file naming one shipped forecaster is checked against that forecaster's types
+    kinds = {f"{c.__module__}.{c.__qualname__}": c for c in SHIPPED}
+    named = {kinds[name] for _, name in nodes if name in kinds}
+    kind = named.pop() if len(named) == 1 else None
+    allowed = trusted_types(kind)
+    of = f" of {kind.__name__}" if kind else ""
     for loader, name in nodes:
         if (loader, name) not in allowed:
             what = (" (a function)" if loader in _CALLABLE_LOADERS
                     else " (a type or function)" if loader == "TypeNode" else "")
             raise ValueError(
-                f"{where} holds {name}{what}, which tari never writes into a model file; "
+                f"{where} holds {name}{what}, which tari never writes into a model file{of}; "
                 f"refusing to {verb} it (only the types of tari's own forecasters are "
                 "trusted: forecast.persistence.trusted_types())")
     unseen = sorted(set(untrusted) - {name for _, name in nodes})

@@ -61,8 +61,8 @@ CASES = {
                        r"holds numpy.exp \(a function\), which tari never writes"),
     "unknown estimator": ("arx", lambda m: _refit(m, Ridge(alpha=1.0)),
                           "holds sklearn.linear_model._ridge.Ridge, which tari never writes"),
-    "FunctionTransformer": (
-        "arx",
+    "FunctionTransformer": (      # from kNN, whose files hold pipelines
+        "knn",
         lambda m: _refit(m, make_pipeline(FunctionTransformer(func=builtins.abs),
                                           LinearRegression())),
         "holds sklearn.preprocessing._function_transformer.FunctionTransformer, which tari "

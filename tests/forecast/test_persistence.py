@@ -182,9 +182,11 @@ def small(synthetic_train):
 
 
 STRUCTURE = {
-    "ARX holding a GBM": ("arx", lambda m, s: _set(m, "regressor_", s["gbm"].regressor_),
-                          "regressor_ is HistGradientBoostingRegressor but ARXForecaster "
-                          "fits ARXRegressor"),
+    # (an ARX holding a GBM's regressor is refused before: test_a_file_is_checked_...)
+    "kNN holding its search alone": (
+        "knn", lambda m, s: _set(m, "regressor_", m.regressor_[-1]),
+        r"regressor_ is KNNRegressor but KNNForecaster fits Pipeline\(StandardScaler, "
+        r"KNNRegressor\)"),
     "coefficients of another width": (
         "arx", lambda m, s: _set(m, "regressor_.coef_", np.zeros(3)),
         r"ARXRegressor.coef_ has shape \(3,\)"),
@@ -314,6 +316,37 @@ def test_the_allow_list_follows_the_forecasters(synthetic_train, tmp_path, monke
         persistence.trusted_types.cache_clear()
     with pytest.raises(ValueError, match=f"holds {name}"):
         load_model(tmp_path / "m.skops")
+
+
+def test_a_file_is_checked_against_its_own_forecasters_types(shipped, tmp_path,
+                                                              monkeypatch):
+    """Loading an ARX file fits no sample of the other forecasters (whose kernels would
+    compile), and refuses an estimator only another forecaster writes."""
+    path = tmp_path / "m.skops"
+    save_model(shipped["arx"], path)
+
+    def refuse(self, *args, **kwargs):
+        raise AssertionError(f"a {type(self).__name__} was fitted")
+
+    persistence.trusted_types.cache_clear()
+    for cls in (KNNForecaster, GBMForecaster):
+        monkeypatch.setattr(cls, "fit", refuse)
+    try:
+        assert type(load_model(path)[0]) is ARXForecaster
+        with pytest.raises(AssertionError, match="a (KNN|GBM)Forecaster was fitted"):
+            persistence.trusted_types()     # the check itself can fail
+    finally:
+        monkeypatch.undo()
+        persistence.trusted_types.cache_clear()
+    mixed = copy.deepcopy(shipped["arx"])
+    mixed.regressor_ = shipped["knn"].regressor_
+    craft(path, mixed)
+    with pytest.raises(ValueError, match=r"holds sklearn.pipeline.Pipeline, "
+                                         "which tari never writes into a model file of "
+                                         "ARXForecaster"):
+        load_model(path)
+    with pytest.raises(ValueError, match="forecaster must be one of ARXForecaster"):
+        persistence.trusted_types(dict)
 
 
 def test_documents_of_another_shape_are_not_tari_files(shipped, tmp_path):
