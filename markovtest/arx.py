@@ -6,7 +6,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import statsmodels.api as sm
 from scipy import stats
 
 from .counts import check_level, check_order, check_start
@@ -263,12 +262,17 @@ def _fit_lags(y: np.ndarray, x: np.ndarray, names: list[str], max_lag: int,
             f"too few targets ({len(y)}) with {max_lag} observed lags for "
             f"{len(names) + 1} coefficients; lower max_lag"
         )
+    # here, not at the top: statsmodels.api takes about a second to import, which every
+    # tari command (even tari rank) would otherwise pay
+    from statsmodels.regression.linear_model import OLS
+    from statsmodels.tools.tools import add_constant
+
     models: list[Any] = []
     rows: list[dict[str, Any]] = []
     for p in range(max_lag + 1):
         cols = list(range(p)) + list(range(max_lag, max_lag + n_exog))
-        exog = sm.add_constant(x[:, cols], has_constant="add")
-        fit = sm.OLS(y, exog).fit(**fit_kw)
+        exog = add_constant(x[:, cols], has_constant="add")
+        fit = OLS(y, exog).fit(**fit_kw)
         row: dict[str, Any] = {
             "nobs": int(fit.nobs), "n_params": int(fit.df_model + 1), "llf": fit.llf,
             "aic": fit.aic, "bic": fit.bic, "r2": fit.rsquared,
