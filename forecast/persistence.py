@@ -99,7 +99,7 @@ def _sample_windows(n_columns: int, n: int = 60) -> tuple[np.ndarray, np.ndarray
     return X, np.clip(X[:, 0] + rng.normal(0, 0.05, n), 0, 1)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def trusted_types(forecaster: type[NextStateForecaster] | None = None
                   ) -> frozenset[tuple[str, str]]:
     """The exact set of types a model file may hold: those save_model writes.
@@ -142,7 +142,8 @@ def trusted_types(forecaster: type[NextStateForecaster] | None = None
     import skops.io as sio
 
     if forecaster is None:
-        return frozenset().union(*(trusted_types(cls) for cls in SHIPPED))
+        # (mypy takes a class for unhashable here)
+        return frozenset().union(*(trusted_types(cls) for cls in SHIPPED))  # type: ignore[arg-type]
     if forecaster not in SHIPPED:
         raise ValueError(f"forecaster must be one of {', '.join(c.__name__ for c in SHIPPED)}; "
                          f"got {forecaster!r}")
@@ -193,7 +194,7 @@ def _audit(data: bytes, where: str, verb: str) -> list[str]:
     kinds = {f"{c.__module__}.{c.__qualname__}": c for c in SHIPPED}
     named = {kinds[name] for _, name in nodes if name in kinds}
     kind = named.pop() if len(named) == 1 else None
-    allowed = trusted_types(kind)
+    allowed = trusted_types(kind)  # type: ignore[arg-type]
     of = f" of {kind.__name__}" if kind else ""
     for loader, name in nodes:
         if (loader, name) not in allowed:

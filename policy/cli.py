@@ -199,6 +199,10 @@ def build_parser() -> argparse.ArgumentParser:
     rank.add_argument("--block-rows", type=_positive, default=500_000, metavar="N",
                       help="local engine: read and score the file N rows at a time "
                            "(default 500000)")
+    rank.add_argument("--no-progress", action="store_true",
+                      help="local engine: no progress bar on stderr (by default one counts "
+                           "the arms scored, with their rate, after a first pass over the "
+                           "file; the dask engine shows none)")
     _engine_args(rank)
     ev = sub.add_parser("evaluate", help="compare policies on your data by replay",
                         description="The paper's real-data evaluation: policies learn from "
@@ -368,7 +372,8 @@ def _rank(args: argparse.Namespace) -> int:
         calls = select_calls(scores, args.budget, args.seed)
     else:
         calls = rank_file(args.current, model, dep, args.budget, s_star, args.horizon,
-                          args.cooldown, args.max_age, args.seed, args.block_rows)
+                          args.cooldown, args.max_age, args.seed, args.block_rows,
+                          progress=not args.no_progress)
     raw = dep.columns.state if dep.columns.state not in calls.calls else "state_raw"
     calls.calls.insert(calls.calls.columns.get_loc("state") + 1, raw,
                        dep.scale.to_raw(calls.calls["state"].to_numpy(dtype=float)))

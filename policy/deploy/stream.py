@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -30,6 +31,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from tqdm import tqdm
 
 from forecast import NextStateForecaster
 from markovtest import Panel
@@ -284,7 +286,8 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
               deployment: Deployment, budget: Any, threshold: float, horizon: int = 52,
               cooldown: int = 0, max_age: int | None = None,
               random_state: RandomState = 0,
-              block_rows: int = BLOCK_ROWS, n_threads: int | None = None) -> CallList:
+              block_rows: int = BLOCK_ROWS, n_threads: int | None = None,
+              progress: bool = False) -> CallList:
     """:func:`policy.rank_arms` on a file, read and scored block by block.
 
     The same call list and skipped arms as reading the whole file into one panel and
@@ -311,6 +314,9 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
     n_threads : int, optional
         Blocks scored at once, each in a thread (default: the cores this process may
         use). The result does not depend on it.
+    progress : bool, default=False
+        Show a progress bar on stderr (tqdm) of the arms scored, with their rate, once the
+        first pass has counted them.
 
     Returns
     -------
@@ -349,17 +355,27 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
                             latest=ix.latest)
         return scores, ix.arms.get_indexer(scores["arm"])
 
+    def take(block: tuple[pd.DataFrame, np.ndarray]) -> None:
+        top.add(*block)
+        bar.update(len(block[0]))
+
     workers = n_threads or len(os.sched_getaffinity(0))
     pending: deque[Future[tuple[pd.DataFrame, np.ndarray]]] = deque()
     pool = ThreadPoolExecutor(max_workers=workers)
+    bar = tqdm(total=len(ix.arms), desc="scoring", unit=" arms", unit_scale=True,
+               disable=not progress, file=sys.stderr)
     try:
         for df in _complete_arms(source, deployment, ix, block_rows):
             pending.append(pool.submit(score, df))
             if len(pending) > workers:
-                top.add(*pending.popleft().result())
+                take(pending.popleft().result())
         while pending:
-            top.add(*pending.popleft().result())
+            take(pending.popleft().result())
+    except BaseException:
+        bar.leave = False       # an error leaves only its own line on stderr
+        raise
     finally:
+        bar.close()
         pool.shutdown(wait=True, cancel_futures=True)
     return top.result()
 

@@ -149,3 +149,24 @@ def test_a_bad_time_late_in_the_file_is_named_by_its_row(model, frame, tmp_path)
     arm = df.id[250]
     with pytest.raises(ValueError, match=rf"row 250 \(arm '{arm}'\) has 'w5'"):
         rank_file(tmp_path / "t.csv", model, DEP, 2, 0.25, 12, block_rows=16)
+
+
+def test_the_progress_bar_counts_the_arms_and_no_progress_leaves_stderr_empty(model, frame,
+                                                                               tmp_path, capsys):
+    frame.to_csv(tmp_path / "now.csv", index=False)
+    save_deployment(model, DEP, tmp_path / "m.skops")
+    n_arms = frame.id.nunique()
+    errs = []
+    for name, flags in (("bar", []), ("quiet", ["--no-progress"])):
+        code = main(["rank", str(tmp_path / "now.csv"), "--model", str(tmp_path / "m.skops"),
+                     "--budget", "2", "--block-rows", "50", "--output",
+                     str(tmp_path / f"{name}.csv"), *flags])
+        assert code == 0
+        errs.append(capsys.readouterr().err)
+    bar, quiet = errs
+    assert quiet == ""
+    # the bar's last state: every arm scored (tqdm's 3 digits: 40.0, 1.00M), with a rate
+    last = bar.rstrip("\n").split("\r")[-1]
+    assert last.startswith("scoring: 100%") and f"{n_arms:.1f}/{n_arms:.1f}" in last, bar
+    assert "arms/s" in last and bar.endswith("\n") and bar.count("\n") == 1, bar
+    assert (tmp_path / "bar.csv").read_bytes() == (tmp_path / "quiet.csv").read_bytes()
