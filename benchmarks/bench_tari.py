@@ -13,7 +13,11 @@ over the windows' own columns), and with scikit-learn's ``KNeighborsRegressor`` 
 in place of ours, on the same scaled windows (all the same u and v as ours, checked, but
 scikit-learn's: the number of arms whose u or v differ, only where equally distant
 neighbours with different targets are picked differently; see ``forecast.KNNRegressor``).
-The batched times are the best of ``--repeat``; the loops run once.
+The batched times are the best of ``--repeat``; the loops run once. ``batched_ms_per_arm`` is
+the batched time per arm; for kNN also per arm on each of the compiled rollout's two paths,
+forced whatever the batch's size: ``serial`` (one thread, ``rollout_knn_serial``) and
+``parallel`` (numba's threads, ``rollout_knn``), of which ``tari_index`` takes the parallel
+one from ``forecast.regressors.PARALLEL_MIN_WORK`` queries x training rows (the same u and v).
 
     OMP_NUM_THREADS=1 python benchmarks/bench_tari.py [--arms 10000] [--models arx,gbm,knn]
 
@@ -34,6 +38,7 @@ from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from forecast import ARXForecaster, GBMForecaster, KNNForecaster, KNNRegressor
+from forecast import knn as knn_module
 from policy import SyntheticConfig, make_agents, simulate_agents, tari_index
 from policy.synthetic.agents import FEATURES
 
@@ -67,6 +72,16 @@ class LoopKNN(KNNForecaster):
 MODELS = {"arx": ARXForecaster, "gbm": GBMForecaster, "knn": KNNForecaster}
 
 
+def forced_path(f, now, min_work, repeat):
+    """Best time of the batched kNN index with the parallel path's threshold at ``min_work``."""
+    kept = knn_module.PARALLEL_MIN_WORK
+    knn_module.PARALLEL_MIN_WORK = min_work
+    try:
+        return best_of(lambda: tari_index(f, now, 0.25, 52), repeat)
+    finally:
+        knn_module.PARALLEL_MIN_WORK = kept
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arms", type=int, default=10_000)
@@ -93,9 +108,15 @@ def main() -> None:
         row = {"model": name, "arms": args.arms, "batched_s": round(t_batch, 3),
                "loop_arms": m, "literal_loop_s": round(t_loop, 1),
                "batched_same_arms_s": round(t_same, 3), "ratio": round(t_loop / t_same, 1),
-               "same_u_v": True, "loop_rollout_knn_batched_s": "", "plain_tree_knn_batched_s": "",
+               "same_u_v": True, "batched_ms_per_arm": round(1e3 * t_same / m, 3),
+               "knn_serial_ms_per_arm": "", "knn_parallel_ms_per_arm": "",
+               "loop_rollout_knn_batched_s": "", "plain_tree_knn_batched_s": "",
                "sklearn_knn_batched_s": "", "arms_differing_from_sklearn": ""}
         if name == "knn":
+            for path, work in (("serial", 10**30), ("parallel", 0)):
+                t_path, got = forced_path(f, now, work, args.repeat)
+                assert np.array_equal(got.u, res.u) and np.array_equal(got.v, res.v)
+                row[f"knn_{path}_ms_per_arm"] = round(1e3 * t_path / args.arms, 3)
             loop_f = LoopKNN(features=FEATURES).fit(train)
             t_lp, lp = best_of(lambda loop_f=loop_f: tari_index(loop_f, now, 0.25, 52),
                                args.repeat)

@@ -12,7 +12,13 @@ from markovtest import Panel
 
 from .forecasters import NextStateForecaster
 from .rollout import StartWindows, rollout
-from .windows import check_unit_states, feature_matrix, require_actions, sliding_windows
+from .windows import (
+    Windows,
+    check_unit_states,
+    feature_matrix,
+    require_actions,
+    sliding_windows,
+)
 
 __all__ = ["WalkForwardResults", "walk_forward"]
 
@@ -190,6 +196,24 @@ class WalkForwardResults:
         return np.asarray(axes)
 
 
+def _one_step(forecaster: NextStateForecaster, w: Windows, arms: np.ndarray) -> np.ndarray:
+    """``forecaster._predict(w.X)``: the forecast from each window, one step of :func:`rollout`.
+
+    The same forecasts to the last bit, through the compiled rollout where the forecaster
+    has one, so that a walk forward compiles no batched ``predict`` kernel beside it (for
+    kNN a second copy of the search: seconds on the first run). ``arms``: the panel's arm
+    identifiers (for the error of a forecast that is not a number).
+    """
+    layout, X = w.layout, w.X
+    if len(X) == 0:
+        return np.empty(0)
+    h, a = layout.history, layout.action_column
+    past = X[:, h:a] if layout.action_history else np.zeros((len(X), h - 1))
+    feats = X[:, a + 1:a + 1 + len(layout.features)] if layout.features else None
+    hist = StartWindows(X[:, :h], past, feats, w.t, arms[w.arm])
+    return rollout(forecaster, hist, X[:, [a]], horizon=1).paths[:, 0]
+
+
 def walk_forward(forecaster: NextStateForecaster, panel: Panel) -> WalkForwardResults:
     """Re-create each trajectory from its first ``history`` observations under its real actions.
 
@@ -236,7 +260,7 @@ def walk_forward(forecaster: NextStateForecaster, panel: Panel) -> WalkForwardRe
     h = layout.history
 
     w = sliding_windows(panel, layout)
-    err1 = np.abs(forecaster._predict(w.X) - w.y)
+    err1 = np.abs(_one_step(forecaster, w, panel.arms) - w.y)
     n1 = np.bincount(w.arm, minlength=n)
     mae1_arm = np.bincount(w.arm, weights=err1, minlength=n) / np.maximum(n1, 1)
 

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from forecast import ARXForecaster, KNNForecaster, walk_forward
+from forecast import ARXForecaster, GBMForecaster, KNNForecaster, sliding_windows, walk_forward
+from forecast.evaluation import _one_step
 from markovtest import as_panel
 from policy.synthetic.agents import FEATURES
 
@@ -36,6 +37,21 @@ def test_walk_forward_matches_per_arm_loop(model, synthetic_train, synthetic_tes
     assert res.mae_end == pytest.approx(mae_end, abs=1e-12)
     assert (res.table["start"] == f.layout_.history - 1).all()
     assert "WalkForwardResults" in repr(res)
+
+
+@pytest.mark.parametrize("model", [
+    ARXForecaster(history=3, features=FEATURES, step_index=True),
+    ARXForecaster(history=2, action_history=False, target="level", clip=False),
+    GBMForecaster(history=3, features=FEATURES, max_iter=10),
+    KNNForecaster(history=4, features=FEATURES), KNNForecaster(history=1, weights="uniform"),
+    KNNForecaster(history=3, action_history=False, step_index=True)])
+def test_one_step_is_predict_to_the_last_bit(model, synthetic_train, synthetic_test):
+    """MAE@1's forecasts, one rollout step from each window, against predict on the windows."""
+    f = model.fit(synthetic_train)
+    w = sliding_windows(synthetic_test, f.layout_)
+    got = _one_step(f, w, synthetic_test.arms)
+    assert len(got) == len(w.y) > 100
+    np.testing.assert_array_equal(got, f.predict_next(w.X))
 
 
 def test_walk_forward_gaps_and_missing_actions(synthetic_train):
