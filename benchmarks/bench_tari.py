@@ -21,7 +21,8 @@ one from ``forecast.regressors.PARALLEL_MIN_WORK`` queries x training rows (the 
 
     OMP_NUM_THREADS=1 python benchmarks/bench_tari.py [--arms 10000] [--models arx,gbm,knn]
 
-Prints one row per forecaster; writes benchmarks/results/tari.csv.
+Prints one row per forecaster; writes benchmarks/results/tari.csv (tari_ARMS.csv for
+another ``--arms``).
 """
 
 from __future__ import annotations
@@ -133,7 +134,7 @@ def main() -> None:
             row["arms_differing_from_sklearn"] = int(((ref.u != res.u) | (ref.v != res.v)).sum())
         rows.append(row)
         print(row, flush=True)
-    report(pd.DataFrame(rows), "tari")
+    report(pd.DataFrame(rows), "tari" if args.arms == 10_000 else f"tari_{args.arms}")
 
 
 if __name__ == "__main__":
