@@ -273,6 +273,14 @@ def _check_times(df: pd.DataFrame, arm: str, time: str, start: int) -> None:
 
 def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:
     """Refuse repeated (arm, time) rows, named by their rows in the whole file."""
+    t = df[time].to_numpy()
+    if t.dtype.kind in "iu" and len(t):     # the usual case, without pandas' two factorisations
+        lo, span = int(t.min()), int(t.max()) - int(t.min()) + 1
+        codes = df["_code"].to_numpy()
+        if span * (int(codes.max()) + 1) < 2**62:
+            key = np.sort(codes * span + (t.astype(np.int64) - lo))
+            if not (key[1:] == key[:-1]).any():
+                return
     dup = df.duplicated([arm, time], keep=False).to_numpy()
     if dup.any():
         rows = df["_row"].to_numpy()
