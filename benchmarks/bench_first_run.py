@@ -141,7 +141,7 @@ def rank_argv(pop: Path) -> list[str]:
                            check=True, capture_output=True,
                            env={**os.environ, "NUMBA_CACHE_DIR": tmp})
     return ["rank", str(pop / "current"), "--model", str(model), "--budget", "0.02",
-            "--horizon", "52", "--no-progress", "--output", "SCRATCH/calls.csv"]
+            "--horizon", "52", "--output", "SCRATCH/calls.csv"]
 
 
 if __name__ == "__main__":
