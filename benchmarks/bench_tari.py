@@ -22,7 +22,7 @@ one from ``forecast.regressors.PARALLEL_MIN_WORK`` queries x training rows (the 
     OMP_NUM_THREADS=1 python benchmarks/bench_tari.py [--arms 10000] [--models arx,gbm,knn]
 
 Prints one row per forecaster; writes benchmarks/results/tari.csv (tari_ARMS.csv for
-another ``--arms``).
+another ``--arms``, ..._MODELS.csv for other ``--models``).
 """
 
 from __future__ import annotations
@@ -134,7 +134,10 @@ def main() -> None:
             row["arms_differing_from_sklearn"] = int(((ref.u != res.u) | (ref.v != res.v)).sum())
         rows.append(row)
         print(row, flush=True)
-    report(pd.DataFrame(rows), "tari" if args.arms == 10_000 else f"tari_{args.arms}")
+    name = "tari" if args.arms == 10_000 else f"tari_{args.arms}"
+    if args.models != ap.get_default("models"):
+        name += "_" + args.models.replace(",", "_")
+    report(pd.DataFrame(rows), name)
 
 
 if __name__ == "__main__":
