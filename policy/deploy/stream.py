@@ -21,6 +21,7 @@ it whole, never a different answer.
 from __future__ import annotations
 
 import os
+import sys
 from collections import deque
 from collections.abc import Iterator
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -29,6 +30,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from tqdm import tqdm
 
 from forecast import NextStateForecaster
 from markovtest import Panel
@@ -257,6 +259,14 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
 
 def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:
     """Refuse repeated (arm, time) rows, named by their rows in the whole file."""
+    t = df[time].to_numpy()
+    if t.dtype.kind in "iu" and len(t):     # the usual case, without pandas' two factorisations
+        lo, span = int(t.min()), int(t.max()) - int(t.min()) + 1
+        codes = df["_code"].to_numpy()
+        if span * (int(codes.max()) + 1) < 2**62:
+            key = np.sort(codes * span + (t.astype(np.int64) - lo))
+            if not (key[1:] == key[:-1]).any():
+                return
     dup = df.duplicated([arm, time], keep=False).to_numpy()
     if dup.any():
         rows = df["_row"].to_numpy()
@@ -270,7 +280,8 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
               deployment: Deployment, budget: Any, threshold: float, horizon: int = 52,
               cooldown: int = 0, max_age: int | None = None,
               random_state: RandomState = 0,
-              block_rows: int = BLOCK_ROWS, n_threads: int | None = None) -> CallList:
+              block_rows: int = BLOCK_ROWS, n_threads: int | None = None,
+              progress: bool = False) -> CallList:
     """:func:`policy.rank_arms` on a file, read and scored block by block.
 
     The same call list and skipped arms as reading the whole file into one panel and
@@ -297,6 +308,9 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
     n_threads : int, optional
         Blocks scored at once, each in a thread (default: the cores this process may
         use). The result does not depend on it.
+    progress : bool, default=False
+        Show a progress bar on stderr (tqdm) of the arms scored, with their rate, once the
+        first pass has counted them.
 
     Returns
     -------
@@ -335,17 +349,27 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
                             latest=ix.latest)
         return scores, ix.arms.get_indexer(scores["arm"])
 
+    def take(block: tuple[pd.DataFrame, np.ndarray]) -> None:
+        top.add(*block)
+        bar.update(len(block[0]))
+
     workers = n_threads or len(os.sched_getaffinity(0))
     pending: deque[Future[tuple[pd.DataFrame, np.ndarray]]] = deque()
     pool = ThreadPoolExecutor(max_workers=workers)
+    bar = tqdm(total=len(ix.arms), desc="scoring", unit=" arms", unit_scale=True,
+               disable=not progress, file=sys.stderr)
     try:
         for df in _complete_arms(source, deployment, ix, block_rows):
             pending.append(pool.submit(score, df))
             if len(pending) > workers:
-                top.add(*pending.popleft().result())
+                take(pending.popleft().result())
         while pending:
-            top.add(*pending.popleft().result())
+            take(pending.popleft().result())
+    except BaseException:
+        bar.leave = False       # an error leaves only its own line on stderr
+        raise
     finally:
+        bar.close()
         pool.shutdown(wait=True, cancel_futures=True)
     return top.result()
 
