@@ -15,6 +15,7 @@ from .parse import (
     MAX_INTEGER_SYMBOLS,
     check_frame,
     is_missing,
+    nested_rows,
     parse_actions,
     parse_states,
     show,
@@ -541,7 +542,7 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
                     f"{acts2d.shape} for states of shape {states2d.shape}"
                 )
         return Panel(states2d, acts2d, present=np.ones(states2d.shape, dtype=bool))
-    rows = _rows(data, "data")
+    rows = nested_rows(data, "data")
     width = max(len(r) for r in rows)
     if width == 0:
         raise ValueError("data are empty: no observations")
@@ -564,7 +565,7 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
         )
     acts = None
     if actions is not None:
-        arows = _rows(actions, "actions")
+        arows = nested_rows(actions, "actions")
         same = len(arows) == len(rows) and all(
             len(a) == len(r) for a, r in zip(arows, rows, strict=True)
         )
@@ -579,30 +580,3 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
         present[i, : len(r)] = True
     return Panel(states, acts, categories=categories, present=present)
 
-
-def _rows(data: Any, name: str) -> list[list[Any]]:
-    if isinstance(data, (str, bytes)):
-        raise TypeError(f"{name} must be a sequence of symbols, not a single string")
-    if isinstance(data, pd.Series):
-        data = data.to_numpy()
-    if isinstance(data, np.ndarray):
-        if data.ndim == 1:
-            return [data.tolist()]
-        if data.ndim == 2:
-            return [list(r) for r in data.tolist()]
-        raise ValueError(f"{name} must be 1-D or 2-D; got {data.ndim} dimensions")
-    try:
-        items = list(data)
-    except TypeError:
-        raise TypeError(
-            f"{name} must be a Panel, a sequence, a list of sequences or a 2-D array; got "
-            f"{type(data).__name__}"
-        ) from None
-    if len(items) == 0:
-        raise ValueError(f"{name} are empty: no observations")
-    nested = [not isinstance(x, (str, bytes)) and np.ndim(x) == 1 for x in items]
-    if all(nested):
-        return [list(x.tolist() if isinstance(x, (np.ndarray, pd.Series)) else x) for x in items]
-    if any(nested):
-        raise ValueError(f"{name} mixes sequences and single symbols")
-    return [items]

@@ -307,3 +307,39 @@ def static_features(df: pd.DataFrame, features: Sequence[str], arm_codes: np.nda
     feats = grouped.first()
     feats.index = pd.Index(arm_ids, name=arm)
     return feats
+
+
+def nested_rows(data: Any, name: str) -> list[list[Any]]:
+    """The rows of a sequence, a list of sequences or a 1-D/2-D array, one list per arm.
+
+    Examples
+    --------
+    >>> from markovtest.parse import nested_rows
+    >>> nested_rows([0, 1, 1], "data"), nested_rows([[0, 1], [1]], "data")
+    ([[0, 1, 1]], [[0, 1], [1]])
+    """
+    if isinstance(data, (str, bytes)):
+        raise TypeError(f"{name} must be a sequence of symbols, not a single string")
+    if isinstance(data, pd.Series):
+        data = data.to_numpy()
+    if isinstance(data, np.ndarray):
+        if data.ndim == 1:
+            return [data.tolist()]
+        if data.ndim == 2:
+            return [list(r) for r in data.tolist()]
+        raise ValueError(f"{name} must be 1-D or 2-D; got {data.ndim} dimensions")
+    try:
+        items = list(data)
+    except TypeError:
+        raise TypeError(
+            f"{name} must be a Panel, a sequence, a list of sequences or a 2-D array; got "
+            f"{type(data).__name__}"
+        ) from None
+    if len(items) == 0:
+        raise ValueError(f"{name} are empty: no observations")
+    nested = [not isinstance(x, (str, bytes)) and np.ndim(x) == 1 for x in items]
+    if all(nested):
+        return [list(x.tolist() if isinstance(x, (np.ndarray, pd.Series)) else x) for x in items]
+    if any(nested):
+        raise ValueError(f"{name} mixes sequences and single symbols")
+    return [items]
