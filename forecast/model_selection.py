@@ -389,10 +389,11 @@ class ForecasterSelection:
         ...                         random_state=0)
         >>> sel = select_forecaster(panel, kinds=["arx"], histories=[1, 3], cv=4, horizon=3)
         >>> print(sel.summary())       # doctest: +ELLIPSIS
-        Held-out rollout errors: 4 folds of whole arms (20 arms), 3 steps ahead from every
-        complete window under the recorded actions (960 forecasts a candidate). error: mean
-        absolute error; se: its standard error over arms; gap: above the lowest; gap_se: the
-        gap's paired standard error; fit_s: seconds to fit one fold
+        Held-out rollout errors: 4 folds of whole arms (20 arms), up to 3 steps ahead from
+        every complete window under the recorded actions, stopping at each arm's end (960
+        forecasts a candidate). error: mean absolute error of the state on the 0-1 scale; se:
+        its standard error over arms; gap: above the lowest; gap_se: the gap's paired
+        standard error; fit_s: seconds to fit one fold
                       error      se     gap  gap_se  fit_s
         kind history
         arx  1       0.1... 0.0...
@@ -401,9 +402,10 @@ class ForecasterSelection:
         """
         table = self.table.to_string(float_format=lambda v: f"{v:.4f}")
         head = (f"Held-out rollout errors: {self.cv} folds of whole arms ({self.n_arms} "
-                f"arms), {self.horizon} steps ahead from every complete window under the "
-                f"recorded actions ({self.n_forecasts} forecasts a candidate). error: mean "
-                "absolute error; se: its standard error over arms; gap: above the lowest; "
+                f"arms), up to {self.horizon} steps ahead from every complete window under the "
+                f"recorded actions, stopping at each arm's end ({self.n_forecasts} forecasts "
+                "a candidate). error: mean absolute error of the state on the 0-1 scale; se: "
+                "its standard error over arms; gap: above the lowest; "
                 "gap_se: the gap's paired standard error; fit_s: seconds to fit one fold")
         return "\n".join([textwrap.fill(head, 88), table, textwrap.fill(self.reason(), 88)])
 

@@ -202,8 +202,10 @@ def _rank(args: argparse.Namespace) -> int:
             _say(calls.calls.drop(columns="reason").head(10).to_string(index=False))
         _say(f"reason of rank 1: {calls.calls['reason'].iloc[0]}")
     if len(calls.skipped):
-        _say("not ranked: " + "; ".join(f"{n} x {r}"
-                                        for r, n in reason_counts(calls.skipped).head(3).items()))
+        counts = reason_counts(calls.skipped)
+        rest = (f"; {counts.iloc[3:].sum()} x other reasons ({skipped_path(out)})"
+                if len(counts) > 3 else "")
+        _say("not ranked: " + "; ".join(f"{n} x {r}" for r, n in counts.head(3).items()) + rest)
     _say(f"written: {out}, {skipped_path(out)}")
     if short is not None:
         held = (f"{out} holds the {calls.budget} that can be made" if calls.budget
@@ -236,6 +238,11 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _p_text(value: float) -> str:
+    """A p-value as markovtest's tables print it (blank where there is none)."""
+    return "" if pd.isna(value) else "<0.0001" if value < 1e-4 else f"{value:.4f}"
+
+
 def _save_plot(ax: Any, path: Path, dpi: int) -> None:
     import matplotlib.pyplot as plt
 
@@ -263,12 +270,12 @@ def _demo(args: argparse.Namespace) -> int:
                        random_state=0)
     t = res.table
     _say(pd.DataFrame({"llf": t["llf"].round(1), "BIC": t["bic"].round(1),
-                       "p(G2)": t["p_g2"].map(lambda v: "" if pd.isna(v) else
-                                              "<0.0001" if v < 1e-4 else f"{v:.4f}"),
+                       "p(G2)": t["p_g2"].map(_p_text), "p vs max": t["p_vs_max"].map(_p_text),
                        "rel NLL %": (100 * t["rel_nll_improvement"]).round(2),
                        "cv rel %": (100 * t["cv_rel_nll_improvement"]).round(2)}).to_string())
-    _say("\n".join(wrap("p(G2): order h-1 against h; rel NLL %: improvement of the "
-                        "log-likelihood over order 1, in-sample and (cv) on held-out people",
+    _say("\n".join(wrap("p(G2): order h-1 against h; p vs max: order h against 5, the "
+                        "p-value the test reads; rel NLL %: improvement of the log-likelihood "
+                        "over order 1, in-sample and (cv) on held-out people",
                         100, "   ", "   ")))
     names = {"aic": "AIC", "bic": "BIC", "test": "LR tests", "cv": "held-out"}
     _say("   selected order: " + ", ".join(f"{names.get(k, k)} {v}"

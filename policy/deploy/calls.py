@@ -204,7 +204,8 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
         stale = (reason == "") & (latest - last > max_age)
         for i in np.flatnonzero(stale):
             reason[i] = (f"last state more than {max_age} steps before the latest time "
-                         f"{panel.times[latest]!r} (at time {panel.times[last[i]]!r})")
+                         f"{_plain(panel.times[latest])!r} (at time "
+                         f"{_plain(panel.times[last[i]])!r})")
     ok = reason == ""
     times: Any = panel.times[np.clip(last, 0, None)]
     if (last < 0).any():
@@ -360,8 +361,11 @@ class TopCalls:
         ranked = np.concatenate(self._ranked) if self._ranked else np.empty(0)
         out = CallList(calls, skipped, k, n, ranked)
         if self.budget > self.n_ok:
+            counts = reason_counts(skipped)
             why = "; ".join(f"{v:,} arm{'s' if v > 1 else ''}: {r}"
-                            for r, v in reason_counts(skipped).head(3).items())
+                            for r, v in counts.head(3).items())
+            if len(counts) > 3:
+                why += f"; {counts.iloc[3:].sum():,} for other reasons"
             some = (f"only {self.n_ok:,} of the {n:,} arms" if self.n_ok
                     else f"none of the {n:,} arms")
             raise TooFewCallable(f"budget {self.budget:,} but {some} can be called ({why})",
@@ -402,6 +406,11 @@ class TooFewCallable(ValueError):
     def __init__(self, message: str, calls: CallList) -> None:
         super().__init__(message)
         self.calls = calls
+
+
+def _plain(value: Any) -> Any:
+    """A numpy scalar as the Python value it holds (its repr is what a user reads)."""
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def reason_counts(skipped: pd.DataFrame) -> pd.Series:

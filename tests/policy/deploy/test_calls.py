@@ -84,14 +84,15 @@ def test_skipped_arms_are_listed_with_reasons(model):
     r = sc.reason.tolist()
     assert r[0] == "" and "consecutive" in r[1] and "consecutive" in r[2]
     assert "missing action" in r[3] and r[4] == "no observed state"
-    assert "more than 1 steps before the latest" in r[5] and "cool-down" in r[6]
+    assert r[5] == "last state more than 1 steps before the latest time 4 (at time 2)"
+    assert "cool-down" in r[6]
     out = select_calls(sc, 1)
     assert out.calls.arm.tolist() == [0]
     assert out.skipped.arm.tolist() == [1, 2, 3, 4, 5, 6]
     with pytest.raises(TooFewCallable, match=r"^budget 2 but only 1 of the 7 arms can be "
                        r"called \(2 arms: fewer than 3 consecutive observed states ending at "
                        r"the last one; 1 arm: a missing action among .*; 1 arm: no observed "
-                       r"state\)$") as info:
+                       r"state; 2 for other reasons\)$") as info:
         select_calls(sc, 2)
     short = info.value.calls    # the one call that can be made, and every skipped arm
     assert short.calls.arm.tolist() == [0] and short.budget == 1
