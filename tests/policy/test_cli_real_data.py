@@ -83,7 +83,8 @@ def test_nothing_rankable_writes_the_skipped_list_and_exits_3(files, capsys, tmp
     d, df = files
     df[df.week >= df.week.max() - 1].to_csv(tmp_path / "cur.csv", index=False)  # 2 weeks
     code, out, err = run(["rank", str(tmp_path / "cur.csv"), "--model", str(d / "m.skops"),
-                          "--budget", "2", "--output", str(tmp_path / "c.csv")], capsys)
+                          "--budget", "2", "--output", str(tmp_path / "c.csv"),
+                          "--no-progress"], capsys)
     n = df.id.nunique()
     assert code == 3 and err.count("\n") == 1
     assert err == (f"tari: error: budget 2 but none of the {n} arms can be called ({n} arms: "
