@@ -206,6 +206,11 @@ def _rank(args: argparse.Namespace) -> int:
         rest = (f"; {counts.iloc[3:].sum()} x other reasons ({skipped_path(out)})"
                 if len(counts) > 3 else "")
         _say("not ranked: " + "; ".join(f"{n} x {r}" for r, n in counts.head(3).items()) + rest)
+    behind, latest, oldest = calls.behind()
+    if behind and args.max_age is None:
+        _say(f"note: {behind} ranked arm{'s have' if behind > 1 else ' has'} no state at the "
+             f"latest time {latest} (the oldest last state is at {oldest}), scored as if its "
+             "last state were now; --max-age N skips arms more than N steps behind")
     _say(f"written: {out}, {skipped_path(out)}")
     if short is not None:
         held = (f"{out} holds the {calls.budget} that can be made" if calls.budget

@@ -51,6 +51,9 @@ class CallList:
     ranked : numpy.ndarray
         The TARI index of every arm that was ranked (could be called), in no order: what
         :meth:`reasons` counts ranks and ties in.
+    last_times : numpy.ndarray
+        The time of the last state of every ranked arm, aligned with ``ranked``: what
+        :meth:`behind` reads.
 
     Examples
     --------
@@ -62,6 +65,29 @@ class CallList:
     budget: int
     n_arms: int
     ranked: np.ndarray = field(default_factory=lambda: np.empty(0))
+    last_times: np.ndarray = field(default_factory=lambda: np.empty(0))
+
+    def behind(self) -> tuple[int, Any, Any]:
+        """Ranked arms whose last state is older than the latest: their number, the latest
+        time and the oldest last time (``(0, None, None)`` when none is behind).
+
+        Such an arm is scored as if its last state were now; ``max_age`` skips it.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> import pandas as pd
+        >>> from policy import CallList
+        >>> CallList(pd.DataFrame(), pd.DataFrame(), 1, 3, np.array([1.0, 2.0, 1.0]),
+        ...          np.array([24, 24, 18])).behind()
+        (1, 24, 18)
+        """
+        if not len(self.last_times):
+            return 0, None, None
+        t = np.asarray(self.last_times)
+        latest, oldest = t.max(), t.min()
+        n = int((t < latest).sum())
+        return (n, _plain(latest), _plain(oldest)) if n else (0, None, None)
 
     def reasons(self, horizon: int) -> pd.Series:
         """Why each arm is called, in plain words: its two forecasts, index, rank and ties.
@@ -316,6 +342,7 @@ class TopCalls:
         self._best: pd.DataFrame | None = None
         self._skipped: list[pd.DataFrame] = []
         self._ranked: list[np.ndarray] = []
+        self._times: list[np.ndarray] = []
         self.n_ok = 0
 
     def add(self, scores: pd.DataFrame, codes: np.ndarray) -> None:
@@ -329,6 +356,7 @@ class TopCalls:
         pos = np.flatnonzero(ok)
         index, tie = scores["tari_index"].to_numpy(float)[pos], self._tie[codes[pos]]
         self._ranked.append(index)
+        self._times.append(scores["time"].to_numpy()[pos])
         if len(pos) > self.budget:
             best = np.lexsort((tie, -index))[:self.budget]
             pos, tie = pos[best], tie[best]
@@ -359,7 +387,8 @@ class TopCalls:
         calls["time"] = calls["time"].infer_objects()  # one dtype, however the arms were cut
         calls.insert(0, "rank", np.arange(1, k + 1))
         ranked = np.concatenate(self._ranked) if self._ranked else np.empty(0)
-        out = CallList(calls, skipped, k, n, ranked)
+        times = np.concatenate(self._times) if self._times else np.empty(0)
+        out = CallList(calls, skipped, k, n, ranked, times)
         if self.budget > self.n_ok:
             counts = reason_counts(skipped)
             why = "; ".join(f"{v:,} arm{'s' if v > 1 else ''}: {r}"

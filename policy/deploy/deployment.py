@@ -247,7 +247,8 @@ class Deployment:
                                  reason=calls.reasons(horizon))
         out = out.rename(columns={"arm": c.arm, "time": c.time, "state": c.state})
         skipped = calls.skipped.rename(columns={"arm": c.arm})
-        return CallList(out, skipped, calls.budget, calls.n_arms, calls.ranked)
+        return CallList(out, skipped, calls.budget, calls.n_arms, calls.ranked,
+                        calls.last_times)
 
     def check_columns(self, present: Any) -> None:
         """Refuse data that lack a column the model was fitted on.

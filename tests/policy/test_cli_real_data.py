@@ -79,6 +79,25 @@ def test_short_histories_are_listed_not_dropped(files, capsys, tmp_path):
     assert "m003" not in pd.read_csv(tmp_path / "c.csv").id.tolist()
 
 
+def test_an_arm_behind_the_latest_time_is_named_or_skipped(files, capsys, tmp_path):
+    d, df = files
+    last = df.week.max()
+    df[~((df.id == "m005") & (df.week > last - 3))].to_csv(tmp_path / "cur.csv", index=False)
+    args = ["rank", str(tmp_path / "cur.csv"), "--model", str(d / "m.skops"), "--budget", "2",
+            "--output", str(tmp_path / "c.csv"), "--no-progress"]
+    code, out, err = run(args, capsys)
+    assert code == 0, err
+    assert (f"note: 1 ranked arm has no state at the latest time {last} (the oldest last state "
+            f"is at {last - 3})") in out
+    code, out, err = run([*args, "--max-age", "0"], capsys)
+    assert code == 0, err
+    assert "note: " not in out
+    sk = pd.read_csv(tmp_path / "c_skipped.csv")
+    assert sk.id.tolist() == ["m005"]
+    assert sk.reason[0] == (f"last state more than 0 steps before the latest time {last} "
+                            f"(at time {last - 3})")
+
+
 def test_nothing_rankable_writes_the_skipped_list_and_exits_3(files, capsys, tmp_path):
     d, df = files
     df[df.week >= df.week.max() - 1].to_csv(tmp_path / "cur.csv", index=False)  # 2 weeks
