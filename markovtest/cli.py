@@ -16,7 +16,14 @@ from typing import Any, NoReturn
 import pandas as pd
 
 from . import __version__, explain
-from .cli_chain import _gof_section, _periods, _save_chain, _stationarity_section, order_table
+from .cli_chain import (
+    _gof_section,
+    _periods,
+    _save_chain,
+    _stationarity_section,
+    order_table,
+    section_verdict,
+)
 from .datasets import HEARTSTEPS_COLUMNS, heartsteps_path
 from .discretize import discretize
 from .exceptions import SparseTableWarning
@@ -320,6 +327,7 @@ def _homogeneity(panel: Panel, res: OrderSelectionResults,
            else "permutations of the group labels across arms")
     what = "arm (every arm its own group)" if arms else repr(args.groups)
     info = {"groups": "arm" if arms else args.groups, "monte_carlo": method,
+            "claim": f"the groups of {what} share one order-h chain",
             "heading": f"homogeneity: do the groups of {what} share one order-h chain?\n"
                        f"Anderson-Goodman G2 (df {kw['parameters']})",
             "n_boot": n_boot, "seed": args.seed, "parameters": kw["parameters"],
@@ -332,7 +340,8 @@ SECTIONS = {"homogeneity": "hom_", "stationarity": "stat_", "gof": "gof_"}
 
 
 def _render(res: OrderSelectionResults, fmt: str,
-            extra: dict[str, tuple[pd.DataFrame, dict[str, Any]]] | None = None) -> str:
+            extra: dict[str, tuple[pd.DataFrame, dict[str, Any]]] | None = None,
+            written: Sequence[str] = ()) -> str:
     extra = extra or {}
     if fmt == "table":
         text = res.summary() + "\n"
@@ -343,7 +352,12 @@ def _render(res: OrderSelectionResults, fmt: str,
             if sparse:
                 text += (f"warning: sparse tables at orders {', '.join(sparse)} (Cochran's "
                          "rule fails): read p(MC), not p(G2)\n")
-        return text
+            if info.get("claim"):
+                h = int(info.get("order", res.selected["test"]))
+                line = section_verdict(table, h, res.level,
+                                       info["claim"].replace("order-h", f"order-{h}"))
+                text += "\n".join(explain.wrap(line)) + "\n"
+        return text + "".join("\n".join(explain.wrap(line)) + "\n" for line in written)
     if fmt == "csv":
         out = res.table
         for key, (table, _) in extra.items():
@@ -363,6 +377,7 @@ def _render(res: OrderSelectionResults, fmt: str,
         "notes": explain.notes(res) if res.facts else [],
         "verdict": explain.verdict(res),
         "chains": {str(h): _chain_records(res, h) for h in sorted(set(res.selected.values()))},
+        "written": list(written),
     }
     for key, (table, info) in extra.items():
         fields = {k: v for k, v in info.items() if k != "heading"}
@@ -410,9 +425,8 @@ def run(args: argparse.Namespace) -> int:
         extra["stationarity"] = _stationarity_section(panel, res, args, by)
     if args.gof:
         extra["gof"] = _gof_section(panel, args)
-    if args.save_chain:
-        _save_chain(panel, res, args)
-    text = _render(res, args.format, extra)
+    written = [_save_chain(panel, res, args)] if args.save_chain else []
+    text = _render(res, args.format, extra, written)
     if args.plot:
         import matplotlib
 

@@ -103,6 +103,7 @@ def _stationarity_section(panel: Panel, res: OrderSelectionResults, args: argpar
             "n_boot": n_boot, "seed": args.seed,
             "description": f"p(MC): {n_boot} conditional redraws of each context's block x "
                            f"next table (seed {args.seed})",
+            "claim": f"the order-h chain is the same in {what}",
             "heading": f"stationarity: is the order-h chain the same in {what}?\n"
                        "G2 (df observed)"}
     return table, info
@@ -133,6 +134,7 @@ def _gof_section(panel: Panel, args: argparse.Namespace) -> tuple[pd.DataFrame, 
                            "small_expected": asy.small_expected, "sparse": asy.sparse}],
                          index=pd.Index([asy.order], name="order"))
     info = {"chain": args.gof, "order": asy.order, "action_context": asy.action_context,
+            "claim": f"the transitions come from the chain of {args.gof}",
             "n_boot": args.n_boot, "seed": args.seed,
             "description": f"p(MC): {args.n_boot} draws of the next states from the chain, "
                            f"contexts as observed (seed {args.seed})",
@@ -142,10 +144,35 @@ def _gof_section(panel: Panel, args: argparse.Namespace) -> tuple[pd.DataFrame, 
     return table, info
 
 
-def _save_chain(panel: Panel, res: OrderSelectionResults, args: argparse.Namespace) -> None:
+def _save_chain(panel: Panel, res: OrderSelectionResults, args: argparse.Namespace) -> str:
     """Write the chain of order ``--chain-order`` (default: the order the test criterion
     selects) fitted on the panel, in the chain file format of ``MarkovChainResults.to_json``."""
     order = res.selected["test"] if args.chain_order is None else args.chain_order
     chain = fit_chain(panel, order, action_context=args.action_context)
     text = chain.to_json()
     write_file(args.save_chain, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+    return (f"written: {args.save_chain}, the order-{order} chain fitted on all {chain.nobs} "
+            f"targets with {order} observed state{'s' if order != 1 else ''} before them (the "
+            f"tables above use the {res.nobs} targets of the common sample, so their "
+            "probabilities can differ)")
+
+
+def section_verdict(table: pd.DataFrame, order: int, level: float, what: str) -> str:
+    """One sentence: the section's test at ``order`` (its Monte-Carlo p-value) at ``level``.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from markovtest.cli_chain import section_verdict
+    >>> t = pd.DataFrame({"p_mc": [0.005, 0.299]}, index=pd.Index([0, 1], name="order"))
+    >>> section_verdict(t, 1, 0.05, "the chain is the same in every block")
+    'verdict at order 1: p(MC) = 0.2990 > 0.05, not rejected, no evidence against: the chain...'
+    """
+    if order not in table.index or pd.isna(table.loc[order, "p_mc"]):
+        return f"verdict at order {order}: no test (nothing to compare)"
+    p = float(table.loc[order, "p_mc"])
+    if p <= level:
+        return (f"verdict at order {order}: p(MC) = {p:.4f} <= {level:g}, rejected, evidence "
+                f"against: {what}")
+    return (f"verdict at order {order}: p(MC) = {p:.4f} > {level:g}, not rejected, no evidence "
+            f"against: {what}")

@@ -1,6 +1,7 @@
 """The command's --stationarity, --stationarity-by, --gof and --save-chain."""
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -46,6 +47,12 @@ def test_stationarity_table_equals_the_library(tmp_path, capsys):
     code, out, _ = run([str(path), *COLS, "--stationarity", "3", "--n-boot", "99"], capsys)
     assert "stationarity: is the order-h chain the same in 3 equal blocks" in out
     assert max(len(line) for line in out.splitlines()) <= 100
+    h = int(re.search(r"selected order: .*test (\d)", out).group(1))
+    p_h = table.loc[h, "stat_p_mc"]   # the verdict reads the order the test criterion selects
+    verdict = (f"no evidence against: the order-{h} chain is the same in 3 equal blocks"
+               if p_h > 0.05 else f"rejected, evidence against: the order-{h} chain is the same")
+    words = " ".join(out.split())
+    assert f"verdict at order {h}: p(MC) = {p_h:.4f}" in words and verdict in words
 
 
 def test_stationarity_by_column(tmp_path, capsys):
@@ -64,11 +71,13 @@ def test_stationarity_by_column(tmp_path, capsys):
 def test_save_chain_then_gof(tmp_path, capsys):
     path, df = _panel_file(tmp_path)
     chain_path = tmp_path / "chain.json"
-    code, _, err = run([str(path), *COLS, "--save-chain", str(chain_path), "--chain-order",
-                        "1"], capsys)
+    code, out, err = run([str(path), *COLS, "--save-chain", str(chain_path), "--chain-order",
+                          "1"], capsys)
     assert code == 0, err
     panel = Panel.from_frame(df, arm="id", time="t", state="x", action="a")
     fitted = fit_chain(panel, 1)
+    assert (f"written: {chain_path}, the order-1 chain fitted on all {fitted.nobs} targets"
+            in " ".join(out.split()))
     pd.testing.assert_frame_equal(read_chain(chain_path), fitted.params)
     other, odf = _panel_file(tmp_path / ".." / tmp_path.name, seed=1)
     code, out, err = run([str(other), *COLS, "--gof", str(chain_path), "--n-boot", "99",
