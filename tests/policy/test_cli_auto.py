@@ -37,8 +37,8 @@ def test_auto_prints_its_table_and_saves_the_chosen_model(history, capsys, tmp_p
                           str(tmp_path / "m.skops")], capsys)
     assert code == 0, err
     lines = out.splitlines()
-    assert lines[0].startswith("Held-out rollout errors: 3 folds of whole arms (12 arms), 4 "
-                               "steps ahead")
+    assert lines[0].startswith("Held-out rollout errors: 3 folds of whole arms (12 arms), up "
+                               "to 4 steps ahead")
     assert all(len(ln) <= 100 for ln in lines)
     lines = lines[table_start(lines) - 1:]
     assert lines[1].split() == ["error", "se", "gap", "gap_se", "fit_s"]
