@@ -40,13 +40,17 @@ def cache_dir() -> str:
     Returns
     -------
     str
-        ``NUMBA_CACHE_DIR`` if set, else ``tari/numba`` under the per-user cache folder.
+        ``NUMBA_CACHE_DIR`` if set, else ``tari/numba/numba-X-numpy-Y`` under the per-user
+        cache folder: one folder per numba and numpy version, because a kernel compiled
+        against one numpy must not be loaded by another (two venvs share the user's cache).
 
     Examples
     --------
     >>> import os
     >>> from markovtest.jit import cache_dir
-    >>> cache_dir() == os.environ.get("NUMBA_CACHE_DIR") or cache_dir().endswith("numba")
+    >>> import numba, numpy
+    >>> (cache_dir() == os.environ.get("NUMBA_CACHE_DIR")
+    ...  or cache_dir().endswith(f"numba-{numba.__version__}-numpy-{numpy.__version__}"))
     True
     """
     if config.CACHE_DIR:
@@ -58,7 +62,11 @@ def cache_dir() -> str:
         base = os.path.join(home, "Library", "Caches")
     else:
         base = os.environ.get("XDG_CACHE_HOME") or os.path.join(home, ".cache")
-    return os.path.join(base, "tari", "numba")
+    import numba
+    import numpy
+
+    return os.path.join(base, "tari", "numba",
+                        f"numba-{numba.__version__}-numpy-{numpy.__version__}")
 
 
 def _writable(folder: str) -> bool:

@@ -46,7 +46,7 @@ def test_cache_dir_follows_the_user_setting(monkeypatch, tmp_path):
     monkeypatch.setattr(config, "CACHE_DIR", "")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     monkeypatch.setattr(_numba.sys, "platform", "linux")
-    assert cache_dir() == str(tmp_path / "xdg" / "tari" / "numba")
+    assert os.path.dirname(cache_dir()) == str(tmp_path / "xdg" / "tari" / "numba")
 
     def f(x):
         return x + 1
