@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -56,6 +57,14 @@ def encode(data: Any, actions: Any = None, action_context: ActionContext = "auto
     else:
         acts = np.ascontiguousarray(panel.actions, dtype=np.int64)
     return Encoded(np.ascontiguousarray(codes), acts, len(labels), labels, mode, panel.n_arms)
+
+
+def check_method(method: Any, allowed: Sequence[str]) -> str:
+    """Validate a test's ``method`` against the ones it accepts."""
+    if method not in allowed:
+        raise ValueError(f"method must be one of {', '.join(map(repr, allowed))}; "
+                         f"got {method!r}")
+    return str(method)
 
 
 def check_order(order: Any, name: str = "order") -> int:

@@ -12,7 +12,15 @@ from scipy import special
 
 from ._typing import ActionContext, BootstrapStatistic, FitMethod
 from .chain import MarkovChainResults
-from .counts import TransitionCounts, check_order, check_start, context_width, count, encode
+from .counts import (
+    TransitionCounts,
+    check_method,
+    check_order,
+    check_start,
+    context_width,
+    count,
+    encode,
+)
 from .exceptions import SparseTableWarning
 from .nested import COCHRAN_MIN, COCHRAN_SHARE, chi2_sf, mc_pvalue
 from .order import _check_n_boot, _check_statistic, mc_generator
@@ -140,10 +148,7 @@ class GoodnessOfFitResults:
 
 
 def _check_method(method: Any) -> str:
-    if method not in _METHODS:
-        raise ValueError(f"method must be one of {', '.join(map(repr, _METHODS))}; "
-                         f"got {method!r}")
-    return str(method)
+    return check_method(method, _METHODS)
 
 
 def _layout(names: list[str]) -> tuple[int, str]:

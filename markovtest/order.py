@@ -18,6 +18,7 @@ from ._typing import (
 )
 from .chain import check_parameters
 from .counts import (
+    check_method,
     check_order,
     check_start,
     count,
@@ -144,10 +145,7 @@ def _check_n_boot(n_boot: Any) -> int:
 
 
 def _check_method(method: Any) -> TestMethod:
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}; "
-                         f"got {method!r}")
-    return cast(TestMethod, method)
+    return cast(TestMethod, check_method(method, METHODS))
 
 
 def _check_statistic(statistic: Any) -> BootstrapStatistic:

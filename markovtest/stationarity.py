@@ -13,6 +13,7 @@ from ._typing import ActionContext, BootstrapStatistic, StationarityMethod
 from .counts import (
     Encoded,
     TransitionCounts,
+    check_method,
     check_order,
     check_start,
     encode,
@@ -167,10 +168,7 @@ class StationarityResults:
 
 
 def _check_method(method: Any) -> str:
-    if method not in _METHODS:
-        raise ValueError(f"method must be one of {', '.join(map(repr, _METHODS))}; "
-                         f"got {method!r}")
-    return str(method)
+    return check_method(method, _METHODS)
 
 
 def _step_blocks(panel: Panel, blocks: Any) -> tuple[np.ndarray, list[str]]:
