@@ -12,7 +12,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import statsmodels.api as sm
 
 from ._typing import ActionContext
 from .counts import Encoded, check_start, context_width, encode, target_cells
@@ -171,7 +170,11 @@ def fit_order(s: Sample, h: int, cov_type: str) -> Fit:
         return Fit(np.nan, 0, np.nan, 0, f"the design has rank {rank} < {x.shape[1]} "
                    "columns: a covariate is collinear with the context indicators")
     k = s.enc.k
-    model = sm.Logit(s.y, x) if k == 2 else sm.MNLogit(s.y, x)
+    # here, not at the top: statsmodels takes about a second to import, which every
+    # command line run would pay (markovtest.arx does the same)
+    from statsmodels.discrete.discrete_model import Logit, MNLogit
+
+    model = Logit(s.y, x) if k == 2 else MNLogit(s.y, x)
     kw: dict[str, Any] = ({"cov_type": "cluster", "cov_kwds": {"groups": s.arm}}
                           if cov_type == "cluster" else {})
     with warnings.catch_warnings(record=True) as caught:
