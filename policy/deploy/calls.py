@@ -128,11 +128,13 @@ class CallList:
             return f"{steps - 1} more step{'' if steps == 2 else 's'}" if unit \
                 else str(steps - 1)
 
+        cols = self.calls[["rank", "tari_index", "steps_if_called", "steps_if_not"]]
+        idx = cols["tari_index"].to_numpy(float)
+        # every call's ties at once (two searches of the sorted indices, not two a call)
+        n_ties = (np.searchsorted(ranked, idx, "right")
+                  - np.searchsorted(ranked, idx, "left") - 1)
         out = []
-        for rank, index, u, v in self.calls[["rank", "tari_index", "steps_if_called",
-                                             "steps_if_not"]].itertuples(index=False):
-            ties = int(np.searchsorted(ranked, index, "right")
-                       - np.searchsorted(ranked, index, "left")) - 1
+        for (rank, index, u, v), ties in zip(cols.itertuples(index=False), n_ties.tolist()):
             text = (f"forecast engaged for {engaged(int(u), True)} if called now, "
                     f"{engaged(int(v), False)} if not; index {index:.3g} ({u}/{v}), rank "
                     f"{rank} of {len(ranked):,} ranked arms")
