@@ -66,6 +66,31 @@ MARKOVTEST_NAMES = (
 )
 
 
+def reader_gone() -> int:
+    """What a command does when the program reading its output stops early (``| head``).
+
+    Output still buffered would fail again at exit, so standard output goes to the null
+    device; nothing is said on stderr, and the status is the shell's for a command ended by
+    SIGPIPE, 141, as ``cat`` or ``grep`` give.
+
+    Returns
+    -------
+    int
+        141.
+
+    Examples
+    --------
+    >>> from markovtest.cli import reader_gone
+    >>> reader_gone.__name__       # used as ``except BrokenPipeError: return reader_gone()``
+    'reader_gone'
+    """
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):   # no file descriptor (a test's captured stdout)
+        pass
+    return 141
+
+
 def command_message(message: Any, advice: Mapping[str, str],
                     names: Sequence[tuple[str, str]] = ()) -> str:
     """A library error as one line for a command: its advice in the command's own flags.
@@ -473,7 +498,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # usage errors (one line, status 2) and --help (status 0)
         return int(exc.code or 0)
     try:
-        return run(args)
+        code = run(args)
+        sys.stdout.flush()      # a reader gone shows here, not at exit
+        return code
+    except BrokenPipeError:
+        return reader_gone()
     except (ValueError, TypeError, OSError) as exc:
         msg = command_message(exc, MARKOVTEST_ADVICE, MARKOVTEST_NAMES)
         sys.stderr.write(f"markovtest: error: {msg}\n")

@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 
 from forecast import FORECASTERS, StateScale
-from markovtest.cli import command_message
+from markovtest.cli import command_message, reader_gone
 from markovtest.files import atomic_write, check_output, write_file
 from policy.cli_args import build_parser
 
@@ -383,7 +383,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0)
     os.environ.setdefault("MPLBACKEND", "Agg")
     try:
-        return COMMANDS[args.command](args)
+        code = COMMANDS[args.command](args)
+        sys.stdout.flush()      # a reader gone shows here, not at exit
+        return code
+    except BrokenPipeError:
+        return reader_gone()
     except (ValueError, TypeError, OSError) as exc:
         sys.stderr.write(f"tari: error: {command_message(exc, TARI_ADVICE)}\n")
         return 2

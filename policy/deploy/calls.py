@@ -134,7 +134,8 @@ class CallList:
         n_ties = (np.searchsorted(ranked, idx, "right")
                   - np.searchsorted(ranked, idx, "left") - 1)
         out = []
-        for (rank, index, u, v), ties in zip(cols.itertuples(index=False), n_ties.tolist()):
+        for (rank, index, u, v), ties in zip(cols.itertuples(index=False), n_ties.tolist(),
+                                             strict=True):
             text = (f"forecast engaged for {engaged(int(u), True)} if called now, "
                     f"{engaged(int(v), False)} if not; index {index:.3g} ({u}/{v}), rank "
                     f"{rank} of {len(ranked):,} ranked arms")
