@@ -259,12 +259,12 @@ def _demo(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    from forecast import KNNForecaster, split_arms, walk_forward
+    from forecast import split_arms, walk_forward
     from markovtest import discretize, select_order
     from markovtest.datasets import load_heartsteps
     from markovtest.explain import verdict, wrap
     from policy.synthetic.agents import FEATURES, SyntheticConfig, make_agents, simulate_agents
-    from policy.synthetic.simulation import simulate
+    from policy.synthetic.simulation import simulate, synthetic_forecaster
 
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -288,15 +288,15 @@ def _demo(args: argparse.Namespace) -> int:
     _say("\n".join(wrap(verdict(res), 100, "   ", "   ")))
     _save_plot(res.plot(), out / "markov_order.png", 110)
 
-    _say("\n2. Forecasting engagement: kNN forecaster on synthetic agents, h = 7, test agents "
-         "with the higher test noise, random agents excluded:")
+    _say("\n2. Forecasting engagement: TARI's forecaster (gradient boosting, h = 7) on "
+         "synthetic agents, test agents with the higher test noise, random agents excluded:")
     train, _ = split_arms(simulate_agents(make_agents(1000, random_state=1), random_state=2),
                           (0.8, 0.2), random_state=0)
     test = simulate_agents(make_agents(150, config=SyntheticConfig.test(), random_state=3),
                     random_state=4)
     types = test.features["type"].to_numpy() if test.features is not None else None
     test = test.subset(types != "random")
-    f = KNNForecaster(features=FEATURES).fit(train)
+    f = synthetic_forecaster("gbm", FEATURES).fit(train)     # the one TARI rides on in 3.
     wf = walk_forward(f, test)
     _say(f"   {wf.headline()} (paper's best deep models: 0.0254 and 0.1473)")
     _save_plot(wf.plot(n_arms=6, threshold=0.25)[0], out / "forecasts.png", 100)
