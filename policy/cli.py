@@ -80,6 +80,9 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     n_jobs = args.n_jobs
+    if args.which == "map":
+        return _reading_map(args, t0)
+    args.runs = args.runs or 10
     with ExitStack() as stack:
         extra: dict[str, Any] = {}
         if args.engine == "dask":  # the runs become tasks on the cluster
@@ -100,6 +103,22 @@ def _reproduce(args: argparse.Namespace) -> int:
     _say(text)
     where = "on Dask" if args.engine == "dask" else f"with {args.n_jobs} process(es)"
     _say(f"{time.perf_counter() - t0:.0f} s {where}")
+    return 0
+
+
+def _reading_map(args: argparse.Namespace, t0: float) -> int:
+    from policy.synthetic.reading_map import reading_map, write_reading_map
+
+    given = [flag for flag, on in (("--no-grid", args.no_grid),
+                                   ("--sensitivity", args.sensitivity),
+                                   ("--sensitivity-runs", args.sensitivity_runs),
+                                   ("--engine dask", args.engine == "dask")) if on]
+    if given:
+        raise ValueError(f"tari reproduce map does not take {', '.join(given)}")
+    tab = reading_map(runs=args.runs or 3, random_state=args.seed, n_jobs=args.n_jobs,
+                      progress=not args.no_progress)
+    _say(write_reading_map(tab, Path(args.output_dir)))
+    _say(f"{time.perf_counter() - t0:.0f} s with {args.n_jobs} process(es)")
     return 0
 
 

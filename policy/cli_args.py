@@ -25,6 +25,7 @@ TARI: whom to call when calls are scarce and behaviour is not Markovian.
   tari evaluate HISTORY ...     compare policies on your data by counterfactual replay
   tari simulate ...             compare policies on the paper's synthetic agents
   tari reproduce synthetic ...  the paper's synthetic experiment (N = 90, k = 9) as a report
+  tari reproduce map ...        TARI's lead over Whittle across the experiment's readings
 """
 
 
@@ -131,10 +132,12 @@ def build_parser() -> argparse.ArgumentParser:
                          description="N = 90, k = 9: TARI against Whittle (2, 5, 9 bins; "
                          "history 1, 2, 3, 5), myopic, round-robin, random and control, with "
                          "the paper's numbers beside ours, as Markdown + CSV + PNG.")
-    rep.add_argument("which", choices=["synthetic"],
-                     help="the experiment to reproduce (the paper's synthetic one)")
-    rep.add_argument("--runs", type=_positive, default=10,
-                     help="independent runs per policy (default 10)")
+    rep.add_argument("which", choices=["synthetic", "map"],
+                     help="synthetic: the paper's synthetic experiment; map: TARI's lead over "
+                          "the Whittle variants across the experiment's unknown readings "
+                          "(reading_map.csv and reading_map.png)")
+    rep.add_argument("--runs", type=_positive,
+                     help="independent runs per policy (default 10; per point of the map, 3)")
     rep.add_argument("--seed", type=int, default=0,
                      help="seed of every run (default 0: the report is reproducible)")
     rep.add_argument("--output-dir", default="tari-report", metavar="DIR",

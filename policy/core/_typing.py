@@ -9,6 +9,10 @@ PolicyName = Literal["tari", "tari-oracle", "whittle", "myopic", "round-robin", 
 TARICompare = Literal["ratio", "difference"]
 #: How :func:`policy.whittle_index` computes the indices.
 WhittleSolver = Literal["exact", "bisection"]
+#: The reward of a bin of the Whittle baseline (:class:`policy.WhittlePolicy`).
+WhittleReward = Literal["share", "centre", "lower", "indicator"]
+#: How the Whittle baseline fills unseen transitions (:class:`policy.WhittlePolicy`).
+WhittleUnseen = Literal["pooled", "uniform", "stay"]
 #: Forecaster kinds by name (:data:`forecast.FORECASTERS`).
 ForecasterKind = Literal["arx", "gbm", "knn"]
 #: How the synthetic experiment starts each arm's first window.
