@@ -153,9 +153,10 @@ def _label(point: Mapping[str, Any], centre: Mapping[str, Any]) -> str:
     return ", ".join(changed) or "centre"
 
 
-def _point_policies(point: Mapping[str, Any], horizon: int) -> dict[str, Policy]:
+def _point_policies(point: Mapping[str, Any], horizon: int,
+                    forecaster: Any = "gbm") -> dict[str, Policy]:
     feats = feature_columns(SyntheticConfig(feature=point["feature"]))
-    pols = policies(feats, horizon=horizon, oracle=False)
+    pols = policies(feats, horizon=horizon, forecaster=forecaster, oracle=False)
     out = {name: pols[name] for name in ("TARI", *MAP_BASELINES)}
     for pol in out.values():
         if isinstance(pol, WhittlePolicy):
@@ -165,11 +166,12 @@ def _point_policies(point: Mapping[str, Any], horizon: int) -> dict[str, Policy]
 
 
 def _one_point(point: dict[str, Any], n_arms: int, budget: int, horizon: int, runs: int,
-               random_state: RandomState, n_jobs: int, tolerance: float) -> dict[str, Any]:
+               random_state: RandomState, n_jobs: int, tolerance: float,
+               forecaster: Any) -> dict[str, Any]:
     cfg = {"feature": point["feature"], "feature_noise": point["feature_noise"]}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", NonIndexableWarning)
-        res = simulate(_point_policies(point, horizon), n_arms=n_arms, budget=budget,
+        res = simulate(_point_policies(point, horizon, forecaster), n_arms=n_arms, budget=budget,
                        horizon=horizon, runs=runs, random_state=random_state,
                        n_train=point["n_train"], n_jobs=n_jobs,
                        train_config=SyntheticConfig(**cfg),
@@ -255,7 +257,7 @@ def reading_map(axes: Mapping[str, Sequence[Any]] | None = None,
                 centre: Mapping[str, Any] | None = None, runs: int = 3,
                 random_state: RandomState = 0, n_jobs: int = 1, n_arms: int = 90,
                 budget: int = 9, horizon: int = 52, tolerance: float = 0.5,
-                progress: bool = False) -> pd.DataFrame:
+                forecaster: Any = "gbm", progress: bool = False) -> pd.DataFrame:
     """TARI's lead over every Whittle variant and the simple baselines at each reading.
 
     At every point of :func:`reading_points` one :func:`~policy.simulate` call runs TARI
@@ -281,6 +283,8 @@ def reading_map(axes: Mapping[str, Sequence[Any]] | None = None,
     n_arms, budget, horizon : int, default=90, 9, 52
     tolerance : float, default=0.5
         Of the headline (:func:`matches_paper`).
+    forecaster : {"gbm", "knn", "arx"} or NextStateForecaster, default="gbm"
+        TARI's forecaster (:func:`~policy.synthetic.reproduce.policies`).
     progress : bool, default=False
         A progress bar over the points.
 
@@ -305,7 +309,7 @@ def reading_map(axes: Mapping[str, Sequence[Any]] | None = None,
     --------
     >>> from policy.synthetic.reading_map import reading_map
     >>> tab = reading_map({"unseen": ("pooled", "stay")}, (), (), centre={"n_train": 60},
-    ...                   runs=2, n_arms=12, budget=2, horizon=4)
+    ...                   runs=2, n_arms=12, budget=2, horizon=4, forecaster="knn")
     >>> tab.index.tolist(), bool(tab.loc["unseen=stay", "vs random"] == tab.loc[
     ...     "centre", "vs random"])
     (['centre', 'unseen=stay'], True)
@@ -315,7 +319,7 @@ def reading_map(axes: Mapping[str, Sequence[Any]] | None = None,
     if not 0 <= tolerance <= 1:
         raise ValueError(f"tolerance must be in [0, 1]; got {tolerance!r}")
     rows = run_jobs(_one_point, [(p, n_arms, budget, horizon, runs, random_state, n_jobs,
-                                  tolerance) for p in points],
+                                  tolerance, forecaster) for p in points],
                     progress=progress, desc="points", unit="point")
     return pd.DataFrame(rows, index=pd.Index([_label(p, points[0]) for p in points],
                                              name="reading"))
