@@ -40,7 +40,7 @@ MAP_DEFAULTS: dict[str, Any] = {"feature": "type", "feature_noise": 0.25, "n_clu
 MAP_AXES: dict[str, tuple[Any, ...]] = {
     "feature_noise": (0.25, 0.6, 1.0, 1.5),
     "feature": ("type", "index"),
-    "n_clusters": (1, 3, 6),
+    "n_clusters": (1, 2, 3, 6),
     "n_train": (90, 300, 1000, 3000),
     "reward": WHITTLE_REWARDS,
     "unseen": WHITTLE_UNSEEN,
@@ -55,6 +55,11 @@ MAP_EXTRA: tuple[dict[str, Any], ...] = (
     {"feature_noise": 1.5, "unseen": "uniform", "n_train": 300},
     {"feature_noise": 1.5, "reward": "indicator"},
     {"feature_noise": 1.5, "n_clusters": 6, "unseen": "uniform"},
+    # two clusters: between the type clusters (3) and one pooled chain (1)
+    {"n_clusters": 2, "unseen": "uniform"},
+    {"n_clusters": 2, "reward": "indicator"},
+    {"n_clusters": 1, "unseen": "uniform"},
+    {"n_clusters": 1, "reward": "indicator"},
 )
 #: The policies TARI is compared with at every point, in the columns' order.
 MAP_BASELINES = ("Whittle", "Whittle 5 bins", "Whittle 9 bins", "Whittle h=2", "Whittle h=3",
@@ -329,7 +334,8 @@ def plot_reading_map(table: pd.DataFrame) -> Any:
     """TARI's lead over the Whittle variants at each point, the paper's values dashed.
 
     Two panels, bins (binary, 5, 9) and history (binary, h = 2, 3, 5), one marker per
-    variant and point with its interval.
+    variant and point with its interval; the lead axis is linear from -100 to +100 % and
+    logarithmic beyond.
 
     Returns
     -------
@@ -349,7 +355,7 @@ def plot_reading_map(table: pd.DataFrame) -> Any:
     panels = {"bins": ("Whittle", "Whittle 5 bins", "Whittle 9 bins"),
               "history": ("Whittle", "Whittle h=2", "Whittle h=3", "Whittle h=5")}
     n = len(table)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 0.32 * n + 1.8), sharey=True,
+    fig, axes = plt.subplots(1, 2, figsize=(12, 0.32 * n + 2.2), sharey=True,
                              layout="constrained")
     y = np.arange(n)
     for ax, (title, names) in zip(axes, panels.items(), strict=True):
@@ -363,9 +369,13 @@ def plot_reading_map(table: pd.DataFrame) -> Any:
             ax.axvline(float(_PAPER_MEAN[name]), ls="--", lw=1,
                        color=line.lines[0].get_color())
         ax.axvline(0, color="black", lw=0.8)
+        ax.set_xscale("symlog", linthresh=100)  # linear to +-100 %, the outliers compressed
+        ticks = [-100, -50, 0, 50, 100, 1000]
+        ax.set_xticks(ticks, [f"{t:+d}" if t else "0" for t in ticks], fontsize="small")
         ax.set_title(f"TARI over Whittle, {title} (dashed: the paper's)", fontsize="medium")
-        ax.set_xlabel("TARI's relative lead, mean over steps (%)")
-        ax.legend(fontsize="small", loc="lower right")
+        ax.set_xlabel("TARI's lead, mean over steps (%; log scale beyond 100)")
+        ax.legend(fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.09),
+                  ncol=2)
         ax.grid(axis="x", alpha=0.3)
     axes[0].set_yticks(y, table.index.tolist(), fontsize="small")
     axes[0].invert_yaxis()
@@ -373,7 +383,12 @@ def plot_reading_map(table: pd.DataFrame) -> Any:
 
 
 def write_reading_map(table: pd.DataFrame, out: Path) -> str:
-    """Write ``reading_map.csv`` and ``reading_map.png`` to ``out``; return the table as Markdown.
+    """Write the map's files to ``out``; return the short table as Markdown.
+
+    ``reading_map.csv``: the whole table, leads rounded to 0.1; ``reading_map_leads.csv``: the
+    readings that change from the centre, the leads (means) and the verdicts;
+    ``reading_map.png``: :func:`plot_reading_map` of the rounded table (so the figure can be
+    redrawn from the CSV).
 
     Examples
     --------
@@ -384,14 +399,22 @@ def write_reading_map(table: pd.DataFrame, out: Path) -> str:
     >>> cols = {f"vs {n}{s}": [1.0] for n in MAP_BASELINES for s in ("", " low", " high")}
     >>> t = pd.DataFrame(cols, index=pd.Index(["centre"], name="reading"))
     >>> folder = Path(tempfile.mkdtemp())
-    >>> _ = write_reading_map(t, folder)
+    >>> print(write_reading_map(t, folder).splitlines()[4])
+    | centre | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 | 1.0 |
     >>> sorted(p.name for p in folder.iterdir())
-    ['reading_map.csv', 'reading_map.png']
+    ['reading_map.csv', 'reading_map.png', 'reading_map_leads.csv']
     """
     out.mkdir(parents=True, exist_ok=True)
-    write_file(out / "reading_map.csv", table.round(1).to_csv)
-    fig = plot_reading_map(table)
+    rounded = table.copy()  # the leads to 0.1; the readings as they are
+    leads = [c for c in table.columns if c not in MAP_DEFAULTS]
+    rounded[leads] = table[leads].round(1)
+    write_file(out / "reading_map.csv", rounded.to_csv)
+    short = rounded[[c for c in rounded.columns if c.startswith("vs ")
+                     and not c.endswith((" low", " high"))]
+                    + [c for c in ("non-indexable fits", "pattern", "headline", "matches")
+                       if c in rounded.columns]]
+    write_file(out / "reading_map_leads.csv", short.to_csv)
+    fig = plot_reading_map(rounded)
     write_file(out / "reading_map.png", lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    shown = table[[c for c in table.columns if not c.endswith((" low", " high"))]]
     return "\n".join(["## Reading map: TARI's lead (%) at each reading", "",
-                      markdown_table(shown.round(1)), "", "![reading map](reading_map.png)"])
+                      markdown_table(short), "", "![reading map](reading_map.png)"])
