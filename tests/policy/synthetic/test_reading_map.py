@@ -121,12 +121,13 @@ def test_default_points():
     pts = reading_points(extra=MAP_EXTRA)
     assert pts[0] == MAP_DEFAULTS
     # noise x form grid (8), then the other axes' non-default values one at a time
-    # (clusters 1, 6; population 90, 300, 3000; three rewards; two fills), then the extras
-    assert len(pts) == 8 + 2 + 3 + 3 + 2 + len(MAP_EXTRA)
+    # (clusters 1, 2, 6; population 90, 300, 3000; three rewards; two fills), then the extras
+    assert len(pts) == 8 + 3 + 3 + 3 + 2 + len(MAP_EXTRA)
     assert len({tuple(sorted(p.items())) for p in pts}) == len(pts)
     assert {(p["feature"], p["feature_noise"]) for p in pts[:8]} == {
         (f, s) for f in ("type", "index") for s in (0.25, 0.6, 1.0, 1.5)}
-    assert all(sum(p[a] != MAP_DEFAULTS[a] for a in p) == 1 for p in pts[8:18])
+    assert all(sum(p[a] != MAP_DEFAULTS[a] for a in p) == 1 for p in pts[8:19])
+    assert all(sum(p[a] != MAP_DEFAULTS[a] for a in p) >= 2 for p in pts[19:])
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
