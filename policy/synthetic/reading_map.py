@@ -12,6 +12,7 @@ from __future__ import annotations
 import itertools
 import warnings
 from collections.abc import Mapping, Sequence
+from numbers import Real
 from pathlib import Path
 from typing import Any
 
@@ -48,14 +49,14 @@ MAP_AXES: dict[str, tuple[Any, ...]] = {
 #: Pairs of axes swept as a full product (the rest one at a time).
 MAP_GRIDS: tuple[tuple[str, str], ...] = (("feature_noise", "feature"),)
 #: Combinations beyond the one-at-a-time sweep (changes from the defaults): a noisy feature
-#: (the issue's best headline) with the fills and data sizes that penalise finer Whittle bins.
+#: (where TARI's leads over Whittle are largest) with the fill and the population that should
+#: penalise finer Whittle bins most; one and two clusters with the other Whittle readings.
 MAP_EXTRA: tuple[dict[str, Any], ...] = (
     {"feature_noise": 1.0, "unseen": "uniform"},
     {"feature_noise": 1.5, "unseen": "uniform"},
     {"feature_noise": 1.5, "unseen": "uniform", "n_train": 300},
     {"feature_noise": 1.5, "reward": "indicator"},
     {"feature_noise": 1.5, "n_clusters": 6, "unseen": "uniform"},
-    # two clusters: between the type clusters (3) and one pooled chain (1)
     {"n_clusters": 2, "unseen": "uniform"},
     {"n_clusters": 2, "reward": "indicator"},
     {"n_clusters": 1, "unseen": "uniform"},
@@ -69,13 +70,15 @@ _WHITTLE_SETTINGS = ("n_clusters", "reward", "unseen")
 
 
 def _check_value(axis: str, value: Any) -> None:
-    if axis in ("feature", "reward", "unseen"):
-        allowed = MAP_AXES[axis] if axis != "feature" else ("type", "index")
+    choices = {"feature": ("type", "index"), "reward": WHITTLE_REWARDS,
+               "unseen": WHITTLE_UNSEEN}
+    if axis in choices:
+        allowed = choices[axis]
         if value not in allowed:
             raise ValueError(f"axis {axis!r}: value must be one of "
                              f"{', '.join(map(repr, allowed))}; got {value!r}")
     elif axis == "feature_noise":
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+        if isinstance(value, bool) or not isinstance(value, Real) or not float(value) >= 0:
             raise ValueError(f"axis 'feature_noise': value must be a number >= 0; got {value!r}")
     elif isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise ValueError(f"axis {axis!r}: value must be a positive integer; got {value!r}")
