@@ -82,6 +82,8 @@ class WhittlePolicy(Policy):
     >>> now = simulate_agents(make_agents(9, random_state=1), n_steps=10, random_state=1)
     >>> len(pol.choose(now, budget=2, rng=np.random.default_rng(0)))
     2
+    >>> WhittlePolicy(bins=5, reward="centre", unseen="uniform").fit(hist).rewards_.round(2)
+    array([0.1, 0.3, 0.5, 0.7, 0.9])
     """
 
     name = "Whittle"
