@@ -47,7 +47,6 @@ def _separately(point: dict) -> pd.DataFrame:
     return res.improvement("TARI")
 
 
-@pytest.mark.slow
 def test_rows_equal_separate_simulations():
     centre = {"n_train": 60}
     extra = ({"n_clusters": 1, "reward": "lower", "feature": "index", "feature_noise": 0.5},)
