@@ -22,3 +22,8 @@ Deviation = Literal["fill", "exit"]
 Gaps = Literal["exclude", "model"]
 #: A missing action where the state was recorded: kept missing, or read as 0.
 MissingAction = Literal["keep", "0"]
+#: How TARI's plan policy turns the values of the call plans into an index.
+PlanForm = Literal["once", "gain", "repeat", "wait", "price"]
+#: What a call plan's value counts: steps until the first fall below the threshold, or steps
+#: at or above it.
+PlanValue = Literal["passage", "engaged"]

@@ -167,6 +167,21 @@ class SyntheticAgents:
     def __len__(self) -> int:
         return len(self.types)
 
+    def take(self, rows: np.ndarray) -> SyntheticAgents:
+        """The agents at positions ``rows`` (repeats allowed), same configuration.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from policy import make_agents
+        >>> make_agents(3, random_state=0).take(np.array([2, 0, 2])).types.tolist()
+        ['random', 'habit', 'random']
+        """
+        rows = np.asarray(rows)
+        return SyntheticAgents(self.types[rows], self.start[rows], self.drop[rows],
+                               self.gain[rows], self.duration[rows], self.feature[rows],
+                               self.config)
+
     def features_frame(self) -> pd.DataFrame:
         """The true type (column ``type``, for evaluation) and the noisy feature columns.
 
