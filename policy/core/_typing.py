@@ -3,8 +3,8 @@
 from typing import Literal
 
 #: Names accepted by :func:`policy.make_policy` (``tari simulate --policies``).
-PolicyName = Literal["tari", "tari-oracle", "whittle", "myopic", "round-robin", "random",
-                     "control"]
+PolicyName = Literal["tari", "tari-oracle", "tari-plan", "tari-plan-oracle", "whittle",
+                     "myopic", "round-robin", "random", "control"]
 #: How TARI turns u and v into an index: u / v (the paper's) or u - v.
 TARICompare = Literal["ratio", "difference"]
 #: How :func:`policy.whittle_index` computes the indices.

@@ -21,7 +21,12 @@ from policy.core.plans import (
 )
 from policy.core.tari import select_top
 
-__all__ = ["PlanOraclePolicy", "PlanPolicy", "check_plan"]
+__all__ = ["PLAN_DEFAULTS", "PlanOraclePolicy", "PlanPolicy", "check_plan"]
+
+#: The plans and index form of :class:`PlanPolicy` by default (the best on the true
+#: simulator; docs/user_guide/repeat_calls.rst).
+PLAN_DEFAULTS: dict[str, Any] = {"form": "price", "value": "engaged", "max_wait": 0,
+                                 "max_calls": 4}
 
 
 def check_plan(form: str, value: str, max_wait: int, max_calls: int,
@@ -91,8 +96,10 @@ class PlanPolicy(_ForecastingPolicy):
 
     name = "TARI-plan"
 
-    def __init__(self, forecaster: Any, form: PlanForm = "price",
-                 value: PlanValue = "engaged", max_wait: int = 0, max_calls: int = 4,
+    def __init__(self, forecaster: Any, form: PlanForm = PLAN_DEFAULTS["form"],
+                 value: PlanValue = PLAN_DEFAULTS["value"],
+                 max_wait: int = PLAN_DEFAULTS["max_wait"],
+                 max_calls: int = PLAN_DEFAULTS["max_calls"],
                  threshold: float = 0.25, horizon: int = 52, cooldown: int = 0,
                  refit: bool = True) -> None:
         super().__init__(forecaster, cooldown, refit)
@@ -145,8 +152,10 @@ class PlanOraclePolicy(Policy):
     name = "TARI-plan-oracle"
     uses_simulator = True
 
-    def __init__(self, form: PlanForm = "price", value: PlanValue = "engaged",
-                 max_wait: int = 0, max_calls: int = 4, threshold: float = 0.25,
+    def __init__(self, form: PlanForm = PLAN_DEFAULTS["form"],
+                 value: PlanValue = PLAN_DEFAULTS["value"],
+                 max_wait: int = PLAN_DEFAULTS["max_wait"],
+                 max_calls: int = PLAN_DEFAULTS["max_calls"], threshold: float = 0.25,
                  horizon: int = 52, cooldown: int = 0) -> None:
         self.form, self.value = form, value
         self.max_wait, self.max_calls = max_wait, max_calls

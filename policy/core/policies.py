@@ -6,23 +6,27 @@ from typing import Any
 
 from forecast import NextStateForecaster, make_forecaster
 from markovtest.seeds import RandomState
-from policy.core._typing import PolicyName
+from policy.core._typing import PlanForm, PlanValue, PolicyName
 from policy.core.base import Policy
 from policy.core.baselines import ControlPolicy, RandomPolicy, RoundRobinPolicy
 from policy.core.forecasting import MyopicPolicy, TARIOraclePolicy, TARIPolicy
+from policy.core.plan_policy import PLAN_DEFAULTS, PlanOraclePolicy, PlanPolicy
 from policy.core.whittle_policy import WhittlePolicy
 
 __all__ = ["POLICY_NAMES", "make_policy"]
 
 
 #: Names :func:`make_policy` knows.
-POLICY_NAMES = ("tari", "tari-oracle", "whittle", "myopic", "round-robin", "random", "control")
+POLICY_NAMES = ("tari", "tari-oracle", "tari-plan", "tari-plan-oracle", "whittle", "myopic", "round-robin", "random", "control")
 
 
 def make_policy(name: PolicyName | str, forecaster: Any = "knn", *, history: int = 7,
                 features: tuple[str, ...] = (), threshold: float = 0.25, horizon: int = 52,
                 bins: int | None = None, whittle_order: int = 1, cooldown: int = 0,
-                random_state: RandomState = 0) -> Policy:
+                random_state: RandomState = 0, plan_form: PlanForm = PLAN_DEFAULTS["form"],
+                plan_value: PlanValue = PLAN_DEFAULTS["value"],
+                max_wait: int = PLAN_DEFAULTS["max_wait"],
+                max_calls: int = PLAN_DEFAULTS["max_calls"]) -> Policy:
     """A policy by name: the one factory of the command line, the evaluation and the
     reproduction.
 
@@ -44,6 +48,9 @@ def make_policy(name: PolicyName | str, forecaster: Any = "knn", *, history: int
     cooldown : int, default=0
     random_state : int, numpy.random.Generator or None, default=0
         Seed of the gbm model and of the Whittle k-means.
+    plan_form, plan_value, max_wait, max_calls
+        The plans of ``tari-plan`` and ``tari-plan-oracle`` (:class:`PlanPolicy`'s
+        ``form``, ``value``, ``max_wait``, ``max_calls``; default its defaults).
 
     Returns
     -------
@@ -78,6 +85,13 @@ def make_policy(name: PolicyName | str, forecaster: Any = "knn", *, history: int
         return TARIPolicy(model(), threshold=threshold, horizon=horizon, cooldown=cooldown)
     if key == "tari-oracle":
         return TARIOraclePolicy(threshold=threshold, horizon=horizon)
+    plan = {"form": plan_form, "value": plan_value, "max_wait": max_wait,
+            "max_calls": max_calls, "threshold": threshold, "horizon": horizon,
+            "cooldown": cooldown}
+    if key == "tari-plan":
+        return PlanPolicy(model(), **plan)
+    if key == "tari-plan-oracle":
+        return PlanOraclePolicy(**plan)
     if key == "myopic":
         return MyopicPolicy(model(), cooldown=cooldown)
     if key == "whittle":

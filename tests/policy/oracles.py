@@ -73,3 +73,38 @@ def replay_loop(truth, schedule, model, start, method, with_modelled=False):
     if with_modelled:
         return out_s, out_dev, out_mod
     return out_s, out_dev
+
+
+def plan_rollouts(model, panel, plans, threshold, H):
+    """Every plan's values one arm at a time, one forecast at a time: (passage, engaged).
+
+    ``plans`` is a list of action sequences of length ``H``; passage is the step of the
+    first forecast below the threshold (``H + 1`` if none), engaged the number of the ``H``
+    forecasts at or above it.
+    """
+    h = model.layout_.history
+    feats = model.layout_.features
+    passage = np.zeros((panel.n_arms, len(plans)), dtype=int)
+    engaged = np.zeros_like(passage)
+    for i in range(panel.n_arms):
+        t = int(np.flatnonzero(~np.isnan(panel.states[i]))[-1])
+        for p, acts in enumerate(plans):
+            states = list(panel.states[i, : t + 1])
+            actions = list(panel.actions[i, :t].astype(float))
+            first = H + 1
+            for j in range(H):
+                row = [states[-1 - k] for k in range(h)]
+                if model.layout_.action_history:
+                    row += [actions[-1 - k] for k in range(h - 1)]
+                row.append(float(acts[j]))
+                row += [float(panel.features[f].iloc[i]) for f in feats]
+                if model.layout_.step_index:
+                    row.append(t + j)
+                s = float(model.predict_next([row])[0])
+                if s < threshold and first == H + 1:
+                    first = j + 1
+                engaged[i, p] += s >= threshold
+                states.append(s)
+                actions.append(float(acts[j]))
+            passage[i, p] = first
+    return passage, engaged
