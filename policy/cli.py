@@ -42,13 +42,19 @@ def _written(folder: str | Path, names: Sequence[str]) -> str:
     return f"written: {Path(folder)}/ ({', '.join(names)})"
 
 
+def _plan(args: argparse.Namespace) -> dict[str, Any]:
+    """tari-plan's plans from the command line, as make_policy takes them."""
+    return {"plan_form": args.plan_form, "plan_value": args.plan_value,
+            "max_wait": args.max_wait, "max_calls": args.max_calls}
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from policy.synthetic.simulation import simulate
 
     names = [s.strip() for s in args.policies.split(",") if s.strip()]
     res = simulate(names, n_arms=args.arms, budget=args.budget, horizon=args.horizon,
                    runs=args.runs, random_state=args.seed, n_train=args.train,
-                   progress=not args.no_progress, **_configs(args))
+                   progress=not args.no_progress, plan=_plan(args), **_configs(args))
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     with_tari = "TARI" in res.engagement and len(res.engagement) > 1
@@ -176,6 +182,14 @@ def _rank(args: argparse.Namespace) -> int:
     check_output(out, skipped_path(out))
     model, dep = load_deployment(args.model)
     s_star = dep.unit_threshold(args.threshold)
+    plan = None
+    if args.index == "plan":
+        from policy.core.plan_policy import check_plan
+
+        plan = {"form": args.plan_form, "value": args.plan_value, "max_wait": args.max_wait,
+                "max_calls": args.max_calls}
+        check_plan(args.plan_form, args.plan_value, args.max_wait, args.max_calls,
+                   args.cooldown)
     t0 = time.perf_counter()
     short = None
     try:
@@ -184,12 +198,12 @@ def _rank(args: argparse.Namespace) -> int:
 
             with dask_client(args.scheduler) as client:
                 scores = score_arms_dask(args.current, model, dep, client, s_star,
-                                         args.horizon, args.cooldown, args.max_age)
-            calls = select_calls(scores, args.budget, args.seed)
+                                         args.horizon, args.cooldown, args.max_age, plan)
+            calls = select_calls(scores, args.budget, args.seed, plan)
         else:
             calls = rank_file(args.current, model, dep, args.budget, s_star, args.horizon,
                               args.cooldown, args.max_age, args.seed, args.block_rows,
-                              progress=not args.no_progress)
+                              progress=not args.no_progress, plan=plan)
     except TooFewCallable as exc:
         short, calls = exc, exc.calls
     calls = dep.in_own_terms(calls, args.horizon)
@@ -236,7 +250,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                    args.horizon, args.test_fraction, None, args.runs, args.seed, args.gaps,
                    CriticalRule(args.critical_first, args.critical_last,
                                 not args.critical_any_action), dep.scale,
-                   progress=not args.no_progress, n_jobs=args.n_jobs)
+                   progress=not args.no_progress, n_jobs=args.n_jobs, plan=_plan(args))
     text = res.write(args.output_dir, state_unit=cols.state)
     _say(text)
     _say(f"{_written(args.output_dir, res.output_files())}; {time.perf_counter() - t0:.0f} s")

@@ -75,6 +75,29 @@ def _engine_args(p: argparse.ArgumentParser) -> None:
                         "cluster on this machine)")
 
 
+def _plan_args(p: argparse.ArgumentParser) -> None:
+    from policy.core.plan_policy import PLAN_DEFAULTS
+    from policy.core.plans import PLAN_FORMS, PLAN_VALUES
+
+    d = PLAN_DEFAULTS
+    p.add_argument("--plan-form", choices=list(PLAN_FORMS), default=d["form"],
+                   help="tari-plan's index over its call plans (wait D, then M calls, then "
+                        "never): price = the largest price per call at which calling now "
+                        "is part of the arm's best plan; repeat = the best forecast gain "
+                        "per call of a run of calls starting now; wait = that gain now less "
+                        "its best later start; gain = u - v; once = u / v, TARI's "
+                        f"(default {d['form']})")
+    p.add_argument("--plan-value", choices=list(PLAN_VALUES), default=d["value"],
+                   help="what a plan is worth: engaged = forecast steps at or above the "
+                        "threshold; passage = steps until the forecast first falls below "
+                        f"it, TARI's u and v (default {d['value']})")
+    p.add_argument("--max-wait", type=_nonnegative, default=d["max_wait"], metavar="D",
+                   help=f"tari-plan: longest wait before a plan's first call (default "
+                        f"{d['max_wait']})")
+    p.add_argument("--max-calls", type=_positive, default=d["max_calls"], metavar="M",
+                   help=f"tari-plan: most calls in a plan (default {d['max_calls']})")
+
+
 def _reading_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--warmup", choices=["passive", "pad"], default="passive",
                    help="history before the first decision: 7 real passive steps (default) "
@@ -121,8 +144,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="agents in the training population (default 1000)")
     sim.add_argument("--policies", default="tari,whittle,round-robin,random,control",
                      help="comma-separated: tari, tari-oracle (Algorithm 1 with the true "
+                          "simulator), tari-plan (TARI's index over plans of repeat calls, "
+                          "see --plan-form), tari-plan-oracle (the same on the true "
                           "simulator), whittle, myopic, round-robin, random, control "
                           "(default: tari, whittle, round-robin, random, control)")
+    _plan_args(sim)
     _reading_args(sim)
     sim.add_argument("--output-dir", default="tari-simulation", metavar="DIR",
                      help="where engagement.csv/png, improvement.csv and difference.csv go")
@@ -207,6 +233,12 @@ def build_parser() -> argparse.ArgumentParser:
     rank.add_argument("--max-age", type=_nonnegative, metavar="N",
                       help="skip arms whose last state is over N steps older than the "
                            "latest (default: no limit)")
+    rank.add_argument("--index", choices=["tari", "plan"], default="tari",
+                      help="tari: the paper's u / v (default); plan: tari-plan's index over "
+                           "plans of repeat calls (--plan-form; tari_index then holds it, "
+                           "steps_if_called and steps_if_not the values of calling once "
+                           "now and of never calling, in --plan-value's terms)")
+    _plan_args(rank)
     rank.add_argument("--seed", type=int, default=0, help="breaks ties (default 0)")
     rank.add_argument("--output", required=True, metavar="CALLS.csv",
                       help="the call list (columns below); the arms not ranked and why go "
@@ -240,8 +272,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--budget", required=True, metavar="K|FRACTION",
                     help="actions a step, or a fraction of the test arms")
     ev.add_argument("--policies", default="tari,whittle,round-robin,random,control",
-                    help="comma-separated, tari first: tari, whittle, myopic, round-robin, "
-                         "random, control (control always runs)")
+                    help="comma-separated, tari first: tari, tari-plan (TARI's index over "
+                         "plans of repeat calls, see --plan-form), whittle, myopic, "
+                         "round-robin, random, control (control always runs)")
+    _plan_args(ev)
     ev.add_argument("--forecaster", choices=list(FORECASTERS), default="arx",
                     help="kind of TARI's and the counterfactual forecaster (default arx)")
     ev.add_argument("--history", type=_positive, default=8,

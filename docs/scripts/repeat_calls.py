@@ -88,7 +88,7 @@ def oracle(out: Path, runs: int = 10) -> pd.DataFrame:
 
 
 #: The shipped form on the forecaster.
-SHIPPED: dict[str, Any] = {"form": "price", "value": "engaged", "max_wait": 2, "max_calls": 4}
+SHIPPED: dict[str, Any] = {"form": "price", "value": "engaged", "max_wait": 1, "max_calls": 8}
 
 
 def forecast(out: Path, runs: int = 10, seed: int = 2027) -> pd.DataFrame:

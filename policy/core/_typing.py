@@ -23,7 +23,7 @@ Gaps = Literal["exclude", "model"]
 #: A missing action where the state was recorded: kept missing, or read as 0.
 MissingAction = Literal["keep", "0"]
 #: How TARI's plan policy turns the values of the call plans into an index.
-PlanForm = Literal["once", "gain", "repeat", "wait", "price"]
+PlanForm = Literal["once", "gain", "repeat", "wait", "price", "strict-price"]
 #: What a call plan's value counts: steps until the first fall below the threshold, or steps
 #: at or above it.
 PlanValue = Literal["passage", "engaged"]

@@ -11,6 +11,7 @@ from markovtest import Panel
 from policy.core._typing import TARICompare
 from policy.core.base import Policy, cooldown_eligible
 from policy.core.budget import check_budget
+from policy.core.plans import PlanSet, oracle_plan_values
 from policy.core.tari import select_top, tari_index
 
 __all__ = ["TARIPolicy", "TARI_COMPARE", "MyopicPolicy", "TARIOraclePolicy"]
@@ -137,7 +138,23 @@ class MyopicPolicy(_ForecastingPolicy):
         return select_top(gain, budget, rng, cooldown_eligible(panel, self.cooldown))
 
 
-class TARIOraclePolicy(Policy):
+class _SimulatorPolicy(Policy):
+    """A policy that reads the true simulator: :func:`policy.simulate` binds it every step."""
+
+    uses_simulator = True
+
+    def bind(self, agents: Any, habit_left: np.ndarray) -> None:
+        """Give the policy the true agents and their hidden habit counters for this step."""
+        self.agents_ = agents
+        self.habit_left_ = np.asarray(habit_left)
+
+    def _check_bound(self) -> None:
+        if not hasattr(self, "agents_"):
+            raise ValueError(f"{self.name} needs the true simulator: run it with "
+                             "policy.simulate (it binds the agents every step)")
+
+
+class TARIOraclePolicy(_SimulatorPolicy):
     """Algorithm 1 with the true simulator in place of the forecaster (a diagnostic bound).
 
     Each step, u and v of every arm are the steps until its *true* state falls below the
@@ -168,7 +185,6 @@ class TARIOraclePolicy(Policy):
     """
 
     name = "TARI-oracle"
-    uses_simulator = True
 
     def __init__(self, threshold: float = 0.25, horizon: int = 52,
                  compare: TARICompare = "ratio") -> None:
@@ -176,40 +192,15 @@ class TARIOraclePolicy(Policy):
         self.horizon = horizon
         self.compare = _check_compare(compare)
 
-    def bind(self, agents: Any, habit_left: np.ndarray) -> None:
-        """Give the policy the true agents and their hidden habit counters for this step."""
-        self.agents_ = agents
-        self.habit_left_ = np.asarray(habit_left)
-
     def index(self, states: np.ndarray) -> Any:
         """The true TARI index (u, v as in :func:`policy.tari_index`) from current states."""
         from policy.core.tari import TARIIndex
 
-        if not hasattr(self, "agents_"):
-            raise ValueError("TARI-oracle needs the true simulator: run it with "
-                             "policy.simulate (it binds the agents every step)")
-        agents, H = self.agents_, self.horizon
-        n = len(agents)
-        rnd = agents.types == "random"
-        stopped = {}
-        for plan in ("once", "never"):
-            s = np.where(rnd, 0.5, np.asarray(states, dtype=float))
-            left = self.habit_left_.copy()
-            out = np.full(n, H + 1, dtype=np.int64)
-            alive = np.ones(n, dtype=bool)
-            dummy = np.random.default_rng(0)   # random agents' draws are replaced by 0.5
-            for j in range(H):
-                act = np.full(n, int(plan == "once" and j == 0), dtype=np.int8)
-                s, left = agents.step(s, act, left, dummy)
-                s = np.where(rnd, 0.5, s)
-                below = alive & (s < self.threshold)
-                out[below] = j + 1
-                alive &= ~below
-                if not alive.any():
-                    break
-            stopped[plan] = out
-        u, v = stopped["once"], stopped["never"]
-        return TARIIndex(u / v, u, v, np.arange(n))
+        self._check_bound()
+        values = oracle_plan_values(self.agents_, self.habit_left_, states, PlanSet(),
+                                    self.threshold, self.horizon, "passage")
+        u, v = values[:, 1], values[:, 0]
+        return TARIIndex(u / v, u, v, np.arange(len(u)))
 
     def choose(self, panel: Panel, budget: int, rng: np.random.Generator) -> np.ndarray:
         """The ``budget`` arms with the largest true TARI index."""

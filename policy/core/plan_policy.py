@@ -8,9 +8,9 @@ import numpy as np
 
 from markovtest import Panel
 from policy.core._typing import PlanForm, PlanValue
-from policy.core.base import Policy, cooldown_eligible
+from policy.core.base import cooldown_eligible
 from policy.core.budget import check_budget
-from policy.core.forecasting import _ForecastingPolicy
+from policy.core.forecasting import _ForecastingPolicy, _SimulatorPolicy
 from policy.core.plans import (
     PLAN_FORMS,
     PlanSet,
@@ -25,8 +25,8 @@ __all__ = ["PLAN_DEFAULTS", "PlanOraclePolicy", "PlanPolicy", "check_plan"]
 
 #: The plans and index form of :class:`PlanPolicy` by default (the best on the true
 #: simulator; docs/user_guide/repeat_calls.rst).
-PLAN_DEFAULTS: dict[str, Any] = {"form": "price", "value": "engaged", "max_wait": 0,
-                                 "max_calls": 4}
+PLAN_DEFAULTS: dict[str, Any] = {"form": "price", "value": "engaged", "max_wait": 1,
+                                 "max_calls": 8}
 
 
 def check_plan(form: str, value: str, max_wait: int, max_calls: int,
@@ -66,14 +66,18 @@ class PlanPolicy(_ForecastingPolicy):
     ----------
     forecaster : NextStateForecaster
         Fitted by ``fit`` (unless already fitted and ``refit=False``).
-    form : {"price", "repeat", "wait", "gain", "once"}, default="price"
+    form : {"price", "strict-price", "repeat", "wait", "gain", "once"}, default="price"
         ``"price"``: the largest price per call at which calling now belongs to the arm's
-        best plan (a Whittle index on the forecast values of the plans).
+        best plan (a Whittle index on the forecast values of the plans), the arms whose
+        best plan at every positive price waits after those
+        (:func:`policy.core.plans.plan_index`).
     value : {"engaged", "passage"}, default="engaged"
         A plan's value: the forecast steps at or above the threshold, or the steps until
         the forecast first falls below it (TARI's u and v).
-    max_wait : int, default=0
-    max_calls : int, default=4
+    max_wait : int, default=1
+        Longest wait D before a plan's first call (0: every plan but never calls now).
+    max_calls : int, default=8
+        Most calls M in a plan.
     threshold : float, default=0.25
     horizon : int, default=52
     cooldown : int, default=0
@@ -125,7 +129,7 @@ class PlanPolicy(_ForecastingPolicy):
                 f"max_wait={self.max_wait}, max_calls={self.max_calls})")
 
 
-class PlanOraclePolicy(Policy):
+class PlanOraclePolicy(_SimulatorPolicy):
     """:class:`PlanPolicy` with the true simulator in place of the forecaster (a diagnostic).
 
     The plans' values come from stepping the true agents with their hidden habit counters
@@ -146,11 +150,10 @@ class PlanOraclePolicy(Policy):
     >>> pol = PlanOraclePolicy(max_calls=2, horizon=20)
     >>> pol.bind(make_agents(3, random_state=0), np.zeros(3, dtype=int))
     >>> pol.index(np.array([0.3, 0.3, 0.5])).tolist()     # habit, motivation, random
-    [3.5, 10.0, 0.0]
+    [3.5, 10.0, -1.0]
     """
 
     name = "TARI-plan-oracle"
-    uses_simulator = True
 
     def __init__(self, form: PlanForm = PLAN_DEFAULTS["form"],
                  value: PlanValue = PLAN_DEFAULTS["value"],
@@ -162,16 +165,9 @@ class PlanOraclePolicy(Policy):
         self.threshold, self.horizon, self.cooldown = threshold, horizon, cooldown
         self.plans_ = check_plan(form, value, max_wait, max_calls, cooldown)
 
-    def bind(self, agents: Any, habit_left: np.ndarray) -> None:
-        """Give the policy the true agents and their hidden habit counters for this step."""
-        self.agents_ = agents
-        self.habit_left_ = np.asarray(habit_left)
-
     def index(self, states: np.ndarray) -> np.ndarray:
         """Every arm's index on the true simulator from its current state."""
-        if not hasattr(self, "agents_"):
-            raise ValueError(f"{self.name} needs the true simulator: run it with "
-                             "policy.simulate (it binds the agents every step)")
+        self._check_bound()
         E = oracle_plan_values(self.agents_, self.habit_left_, states, self.plans_,
                                self.threshold, self.horizon, self.value)
         return plan_index(E, self.plans_, self.form)

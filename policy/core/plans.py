@@ -27,7 +27,7 @@ __all__ = ["PLAN_FORMS", "PLAN_VALUES", "PlanSet", "oracle_plan_values", "plan_i
            "plan_values", "price_index"]
 
 #: The index forms of :func:`plan_index`.
-PLAN_FORMS = ("once", "gain", "repeat", "wait", "price")
+PLAN_FORMS = ("once", "gain", "repeat", "wait", "price", "strict-price")
 #: The readings of a plan's value.
 PLAN_VALUES = ("passage", "engaged")
 
@@ -92,7 +92,7 @@ class PlanSet:
         Calls that fall past the horizon are not made.
         """
         out = np.zeros((len(self), horizon))
-        for p, (d, m) in enumerate(zip(self.waits, self.calls)):
+        for p, (d, m) in enumerate(zip(self.waits, self.calls, strict=True)):
             t = d + self.gap * np.arange(m)
             out[p, t[t < horizon]] = 1
         return out
@@ -155,12 +155,17 @@ def plan_index(values: np.ndarray, plans: PlanSet, form: str) -> np.ndarray:
     values : numpy.ndarray, shape (n_arms, len(plans))
         ``E_p`` of every arm and plan, in the order of ``plans``.
     plans : PlanSet
-    form : {"once", "gain", "repeat", "wait", "price"}
+    form : {"once", "gain", "repeat", "wait", "price", "strict-price"}
         ``"once"``: ``E_(0,1) / E_never``, TARI's u / v (Equation 2; the ``"passage"``
         values, which are at least 1); ``"gain"``: ``E_(0,1) - E_never``; ``"repeat"``:
         the best gain per call of a run of calls starting now, ``max_m (E_(0,m) -
         E_never) / m``; ``"wait"``: that gain starting now less the best of it starting
-        later (``d = 1..D``); ``"price"``: :func:`price_index`.
+        later (``d = 1..D``); ``"strict-price"``: :func:`price_index`; ``"price"``: the
+        same where it is positive, and after those the arms whose best plan at every
+        positive price does not call now (better called later, or never), ordered by the
+        gain of one call now, ``-1 / (1 + max(E_(0,1) - E_never, 0))`` in [-1, 0) (with a
+        budget to spend this step, a call on such an arm still beats a call that changes
+        nothing).
 
     Returns
     -------
@@ -190,8 +195,13 @@ def plan_index(values: np.ndarray, plans: PlanSet, form: str) -> np.ndarray:
         return E[:, 1] / E[:, 0]
     if form == "gain":
         return E[:, 1] - E[:, 0]
-    if form == "price":
-        return price_index(E, d, m)
+    if form in ("price", "strict-price"):
+        price = price_index(E, d, m)
+        if form == "strict-price":
+            return price
+        # calling now is not in the best plan at any positive price: after every arm whose
+        # is, ordered by the gain of one call now, in [-1, 0)
+        return np.where(price > 0, price, -1.0 / (1.0 + np.maximum(E[:, 1] - E[:, 0], 0)))
     per_call = (E[:, 1:] - E[:, :1]) / m[None, 1:]
     start = per_call.reshape(len(E), plans.max_wait + 1, plans.max_calls).max(axis=2)
     if form == "repeat":

@@ -17,7 +17,8 @@ __all__ = ["POLICY_NAMES", "make_policy"]
 
 
 #: Names :func:`make_policy` knows.
-POLICY_NAMES = ("tari", "tari-oracle", "tari-plan", "tari-plan-oracle", "whittle", "myopic", "round-robin", "random", "control")
+POLICY_NAMES = ("tari", "tari-oracle", "tari-plan", "tari-plan-oracle", "whittle", "myopic",
+                "round-robin", "random", "control")
 
 
 def make_policy(name: PolicyName | str, forecaster: Any = "knn", *, history: int = 7,
@@ -85,9 +86,9 @@ def make_policy(name: PolicyName | str, forecaster: Any = "knn", *, history: int
         return TARIPolicy(model(), threshold=threshold, horizon=horizon, cooldown=cooldown)
     if key == "tari-oracle":
         return TARIOraclePolicy(threshold=threshold, horizon=horizon)
-    plan = {"form": plan_form, "value": plan_value, "max_wait": max_wait,
-            "max_calls": max_calls, "threshold": threshold, "horizon": horizon,
-            "cooldown": cooldown}
+    plan: dict[str, Any] = {"form": plan_form, "value": plan_value, "max_wait": max_wait,
+                            "max_calls": max_calls, "threshold": threshold,
+                            "horizon": horizon, "cooldown": cooldown}
     if key == "tari-plan":
         return PlanPolicy(model(), **plan)
     if key == "tari-plan-oracle":

@@ -6,12 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from sklearn.utils.validation import check_is_fitted
 
-from forecast import NextStateForecaster, StartWindows, rollout, start_windows
-from forecast.rollout import check_horizon
+from forecast import NextStateForecaster, StartWindows
 from markovtest import Panel
 from policy.core.budget import check_budget
+from policy.core.plans import PlanSet, plan_values
 
 __all__ = ["TARIIndex", "select_top", "tari_index"]
 
@@ -105,8 +104,9 @@ def tari_index(forecaster: NextStateForecaster, data: Panel | StartWindows,
                threshold: float = 0.25, horizon: int = 52) -> TARIIndex:
     """TARI index of every arm: steps engaged if called once now, over steps if never called.
 
-    Algorithm 1 of the paper for all arms at once: two batched rollouts (act now then
-    never; never), each arm leaving its batch at its first forecast below ``threshold``.
+    Algorithm 1 of the paper for all arms at once: one batched rollout of the two plans
+    (act now then never; never; :func:`policy.core.plans.plan_values`), each arm leaving
+    the batch at its first forecast below ``threshold``.
     ``u`` and ``v`` start at 1 and stop at ``horizon + 1``, as in the algorithm.
 
     Parameters
@@ -140,23 +140,10 @@ def tari_index(forecaster: NextStateForecaster, data: Panel | StartWindows,
     >>> res.u.tolist(), res.v.tolist()
     ([21, 18, 4, 21, 12, 21], [16, 6, 21, 21, 10, 21])
     """
-    if not 0 <= threshold <= 1:
-        raise ValueError(f"threshold must be in [0, 1]; got {threshold!r}")
-    check_is_fitted(forecaster, "layout_")
-    hist = start_windows(forecaster, data) if isinstance(data, Panel) else data
-    n = len(hist.states)
-    # both plans in one batch: rows 0..n-1 act now then never, rows n..2n-1 never act
-    both = StartWindows(
-        np.vstack([hist.states, hist.states]), np.vstack([hist.actions, hist.actions]),
-        None if hist.features is None else np.vstack([hist.features, hist.features]),
-        np.concatenate([hist.step, hist.step]), np.concatenate([hist.arms, hist.arms]),
-    )
-    plan = np.zeros((2 * n, check_horizon(horizon)))
-    plan[:n, 0] = 1
-    res = rollout(forecaster, both, plan, horizon=horizon, stop_below=threshold,
-                  keep_paths=False)
-    u, v = res.stopped_at[:n], res.stopped_at[n:]
-    return TARIIndex(u / v, u, v, np.asarray(hist.arms))
+    # one batch of both plans (never, act once now), each arm leaving at its first fall
+    values = plan_values(forecaster, data, PlanSet(), threshold, horizon, "passage")
+    u, v = values[:, 1], values[:, 0]
+    return TARIIndex(u / v, u, v, np.asarray(data.arms))
 
 
 def select_top(index: np.ndarray, budget: int, rng: np.random.Generator,

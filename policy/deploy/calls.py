@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,8 @@ from markovtest.files import atomic_write
 from markovtest.seeds import RandomState
 from policy.core.base import acted_within
 from policy.core.budget import resolve_budget
+from policy.core.plan_policy import PLAN_DEFAULTS, check_plan
+from policy.core.plans import plan_index, plan_values
 from policy.core.tari import tari_index
 
 __all__ = ["CallList", "TooFewCallable", "TopCalls", "rank_arms", "reason_counts",
@@ -54,6 +57,9 @@ class CallList:
     last_times : numpy.ndarray
         The time of the last state of every ranked arm, aligned with ``ranked``: what
         :meth:`behind` reads.
+    plan : dict, optional
+        The plans the arms were ranked by (:func:`score_arms`' ``plan``); None: TARI's
+        index.
 
     Examples
     --------
@@ -66,6 +72,7 @@ class CallList:
     n_arms: int
     ranked: np.ndarray = field(default_factory=lambda: np.empty(0))
     last_times: np.ndarray = field(default_factory=lambda: np.empty(0))
+    plan: Mapping[str, Any] | None = None
 
     def behind(self) -> tuple[int, Any, Any]:
         """Ranked arms whose last state is older than the latest: their number, the latest
@@ -128,14 +135,21 @@ class CallList:
             return f"{steps - 1} more step{'' if steps == 2 else 's'}" if unit \
                 else str(steps - 1)
 
+        spec = None if self.plan is None else {**PLAN_DEFAULTS, **self.plan}
         out = []
         for rank, index, u, v in self.calls[["rank", "tari_index", "steps_if_called",
                                              "steps_if_not"]].itertuples(index=False):
             ties = int(np.searchsorted(ranked, index, "right")
                        - np.searchsorted(ranked, index, "left")) - 1
-            text = (f"forecast engaged for {engaged(int(u), True)} if called now, "
-                    f"{engaged(int(v), False)} if not; index {index:.3g} ({u}/{v}), rank "
-                    f"{rank} of {len(ranked):,} ranked arms")
+            if spec is None:
+                text = (f"forecast engaged for {engaged(int(u), True)} if called now, "
+                        f"{engaged(int(v), False)} if not; index {index:.3g} ({u}/{v}), "
+                        f"rank {rank} of {len(ranked):,} ranked arms")
+            else:
+                text = (f"{spec['form']} index {index:.3g} over plans of up to "
+                        f"{spec['max_calls']} calls ({spec['value']} value {u} if called "
+                        f"once now, {v} if never), rank {rank} of {len(ranked):,} ranked "
+                        "arms")
             if ties > 0:
                 text += (f", tied with {ties:,} other{'s' if ties > 1 else ''} (ties broken "
                          "at random by the seed)")
@@ -170,7 +184,8 @@ def skipped_path(calls: Path) -> Path:
 
 def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25,
                horizon: int = 52, cooldown: int = 0,
-               max_age: int | None = None, *, latest: int | None = None) -> pd.DataFrame:
+               max_age: int | None = None, *, latest: int | None = None,
+               plan: Mapping[str, Any] | None = None) -> pd.DataFrame:
     """TARI index of every arm that can be ranked, and the reason for every one that cannot.
 
     This is the part of :func:`rank_arms` that runs arm by arm; it can run on any
@@ -199,6 +214,11 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
         (a block of a file, a Dask partition) must be put on the population's time grid
         and given the population's ``latest``, so that its arms are judged stale, and its
         step index counted, as in one piece (:func:`policy.deploy.stream.on_grid`).
+    plan : dict, optional
+        Rank by :class:`policy.PlanPolicy`'s index instead (keys ``form``, ``value``,
+        ``max_wait``, ``max_calls``, each defaulting to its own): ``tari_index`` then
+        holds that index, ``steps_if_called`` and ``steps_if_not`` the values of calling
+        once now and of never calling in the plan's ``value`` terms.
 
     Returns
     -------
@@ -243,8 +263,15 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
         feats = feature_matrix(panel.subset(rows), model.layout_) if model.layout_.features \
             else None
         hist = StartWindows(states[rows], actions[rows], feats, last[rows], arms[rows])
-        res = tari_index(model, hist, threshold=threshold, horizon=horizon)
-        index[rows], u[rows], v[rows] = res.index, res.u, res.v
+        if plan is None:
+            res = tari_index(model, hist, threshold=threshold, horizon=horizon)
+            index[rows], u[rows], v[rows] = res.index, res.u, res.v
+        else:
+            spec = {**PLAN_DEFAULTS, **plan}
+            plans = check_plan(spec["form"], spec["value"], spec["max_wait"],
+                               spec["max_calls"], cooldown)
+            E = plan_values(model, hist, plans, threshold, horizon, spec["value"])
+            index[rows], u[rows], v[rows] = plan_index(E, plans, spec["form"]), E[:, 1], E[:, 0]
     out = pd.DataFrame({
         "arm": arms,
         "time": times,
@@ -262,7 +289,8 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
 
 
 def select_calls(scores: pd.DataFrame, budget: Any,
-                 random_state: RandomState = 0) -> CallList:
+                 random_state: RandomState = 0,
+                 plan: Mapping[str, Any] | None = None) -> CallList:
     """Pick the ``budget`` arms with the largest TARI index from :func:`score_arms`' table.
 
     Parameters
@@ -275,6 +303,8 @@ def select_calls(scores: pd.DataFrame, budget: Any,
         Calls, or a fraction of all arms in ``scores`` (see :func:`resolve_budget`).
     random_state : int, numpy.random.Generator or None, default=0
         Breaks ties.
+    plan : dict, optional
+        The plans the scores were computed with (:func:`score_arms`), for the reasons.
 
     Returns
     -------
@@ -298,7 +328,7 @@ def select_calls(scores: pd.DataFrame, budget: Any,
     n = len(scores)
     if n == 0:
         raise ValueError("there are no arms to rank")
-    top = TopCalls(n, resolve_budget(budget, n), random_state)
+    top = TopCalls(n, resolve_budget(budget, n), random_state, plan)
     top.add(scores, np.arange(n))
     return top.result()
 
@@ -318,6 +348,8 @@ class TopCalls:
         Calls.
     random_state : int or numpy.random.Generator
         Breaks ties.
+    plan : dict, optional
+        The plans the scores were computed with, for the reasons.
 
     Examples
     --------
@@ -334,8 +366,9 @@ class TopCalls:
     """
 
     def __init__(self, n_arms: int, budget: int,
-                 random_state: RandomState = 0) -> None:
-        self.n_arms, self.budget = n_arms, budget
+                 random_state: RandomState = 0,
+                 plan: Mapping[str, Any] | None = None) -> None:
+        self.n_arms, self.budget, self.plan = n_arms, budget, plan
         order = np.random.default_rng(random_state).permutation(n_arms)
         self._tie = np.empty(n_arms, dtype=np.int64)
         self._tie[order] = np.arange(n_arms)
@@ -388,7 +421,7 @@ class TopCalls:
         calls.insert(0, "rank", np.arange(1, k + 1))
         ranked = np.concatenate(self._ranked) if self._ranked else np.empty(0)
         times = np.concatenate(self._times) if self._times else np.empty(0)
-        out = CallList(calls, skipped, k, n, ranked, times)
+        out = CallList(calls, skipped, k, n, ranked, times, self.plan)
         if self.budget > self.n_ok:
             counts = reason_counts(skipped)
             why = "; ".join(f"{v:,} arm{'s' if v > 1 else ''}: {r}"

@@ -9,7 +9,7 @@ and the simulation runs are independent jobs handed to joblib's Dask backend. Wi
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from typing import Any
 
@@ -88,11 +88,13 @@ def dask_client(scheduler: str | None = None, n_workers: int | None = None) -> I
 
 def _score_partition(df: pd.DataFrame, model: NextStateForecaster, deployment: Deployment,
                      threshold: float, horizon: int, cooldown: int,
-                     max_age: int | None, times: np.ndarray, latest: int) -> pd.DataFrame:
+                     max_age: int | None, times: np.ndarray, latest: int,
+                     plan: Mapping[str, Any] | None = None) -> pd.DataFrame:
     if len(df) == 0:
         return _meta(df, deployment)
     panel = on_grid(deployment.read(df.reset_index(drop=True)), times)
-    return score_arms(model, panel, threshold, horizon, cooldown, max_age, latest=latest)
+    return score_arms(model, panel, threshold, horizon, cooldown, max_age, latest=latest,
+                      plan=plan)
 
 
 def _meta(df: Any, deployment: Deployment) -> pd.DataFrame:
@@ -108,7 +110,8 @@ def _meta(df: Any, deployment: Deployment) -> pd.DataFrame:
 def score_arms_dask(source: str | os.PathLike[str], model: NextStateForecaster,
                     deployment: Deployment, client: Any, threshold: float,
                     horizon: int = 52, cooldown: int = 0,
-                    max_age: int | None = None) -> pd.DataFrame:
+                    max_age: int | None = None,
+                    plan: Mapping[str, Any] | None = None) -> pd.DataFrame:
     """:func:`policy.score_arms` over the partitions of a file or directory, on a cluster.
 
     The rows are shuffled so that every arm lies whole in one partition, each partition is
@@ -128,7 +131,7 @@ def score_arms_dask(source: str | os.PathLike[str], model: NextStateForecaster,
     client : distributed.Client
     threshold : float
         On [0, 1].
-    horizon, cooldown, max_age
+    horizon, cooldown, max_age, plan
         See :func:`policy.score_arms`.
 
     Returns
@@ -160,7 +163,7 @@ def score_arms_dask(source: str | os.PathLike[str], model: NextStateForecaster,
     ddf = ddf.shuffle(on=c.arm)
     [model_f] = client.scatter([model], broadcast=True)
     parts = ddf.map_partitions(_score_partition, model_f, deployment, threshold, horizon,
-                               cooldown, max_age, times, latest,
+                               cooldown, max_age, times, latest, plan,
                                meta=_meta(ddf._meta, deployment))
     out = client.compute(parts).result()
     dup = out["arm"].duplicated()

@@ -23,7 +23,7 @@ from __future__ import annotations
 import os
 import sys
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -281,7 +281,7 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
               cooldown: int = 0, max_age: int | None = None,
               random_state: RandomState = 0,
               block_rows: int = BLOCK_ROWS, n_threads: int | None = None,
-              progress: bool = False) -> CallList:
+              progress: bool = False, plan: Mapping[str, Any] | None = None) -> CallList:
     """:func:`policy.rank_arms` on a file, read and scored block by block.
 
     The same call list and skipped arms as reading the whole file into one panel and
@@ -311,6 +311,8 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
     progress : bool, default=False
         Show a progress bar on stderr (tqdm) of the arms scored, with their rate, once the
         first pass has counted them.
+    plan : dict, optional
+        Rank by :class:`policy.PlanPolicy`'s index (see :func:`policy.score_arms`).
 
     Returns
     -------
@@ -341,12 +343,12 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
             or block_rows < 1:
         raise ValueError(f"block_rows must be a positive integer; got {block_rows!r}")
     ix = index_file(source, deployment, block_rows)
-    top = TopCalls(len(ix.arms), resolve_budget(budget, len(ix.arms)), random_state)
+    top = TopCalls(len(ix.arms), resolve_budget(budget, len(ix.arms)), random_state, plan)
 
     def score(df: pd.DataFrame) -> tuple[pd.DataFrame, np.ndarray]:
         panel = on_grid(deployment.read(df), ix.times)
         scores = score_arms(model, panel, threshold, horizon, cooldown, max_age,
-                            latest=ix.latest)
+                            latest=ix.latest, plan=plan)
         return scores, ix.arms.get_indexer(scores["arm"])
 
     def take(block: tuple[pd.DataFrame, np.ndarray]) -> None:

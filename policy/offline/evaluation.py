@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -41,8 +41,9 @@ def _policy_names(policies: Sequence[str]) -> list[str]:
         raise ValueError("policies must start with 'tari' (the reference of the metrics)")
     if len(set(names)) != len(names):
         raise ValueError(f"a policy is listed twice: {names}")
-    if "tari-oracle" in names:
-        raise ValueError("tari-oracle needs the true simulator; it runs only in simulate")
+    for oracle in ("tari-oracle", "tari-plan-oracle"):
+        if oracle in names:
+            raise ValueError(f"{oracle} needs the true simulator; it runs only in simulate")
     return names if "control" in names else [*names, "control"]
 
 
@@ -78,6 +79,7 @@ def evaluate(
     scale: StateScale | None = None,
     progress: bool = False,
     n_jobs: int = 1,
+    plan: Mapping[str, Any] | None = None,
 ) -> EvaluationResults:
     """Compare policies on recorded trajectories by counterfactual replay (paper Sec. 5.3).
 
@@ -95,8 +97,9 @@ def evaluate(
     panel : markovtest.Panel
         States on [0, 1] and actions.
     policies : sequence of str
-        ``tari`` first (it is the reference of the metrics); also ``whittle``,
-        ``myopic``, ``round-robin``, ``random``, ``control``.
+        ``tari`` first (it is the reference of the metrics); also ``tari-plan``
+        (:class:`policy.PlanPolicy`), ``whittle``, ``myopic``, ``round-robin``, ``random``,
+        ``control``.
     budget : int, float or str, default=0.02
         Actions a step: a number, or a fraction of the test arms.
     deviation : {"fill", "exit"}, default="fill"
@@ -130,6 +133,9 @@ def evaluate(
     n_jobs : int, default=1
         Replays in parallel processes (joblib); the results do not depend on it (each run
         has its own seed).
+    plan : dict, optional
+        ``tari-plan``'s plans, as :func:`policy.make_policy` takes them (keys
+        ``plan_form``, ``plan_value``, ``max_wait``, ``max_calls``; default its defaults).
 
     Returns
     -------
@@ -160,7 +166,8 @@ def evaluate(
     start = history if start is None else start
     feats = (features,) if isinstance(features, str) else tuple(features)
     built = [make_policy(n, forecaster, history=history, features=feats, threshold=threshold,
-                         horizon=horizon, random_state=random_state) for n in names]
+                         horizon=horizon, random_state=random_state, **dict(plan or {}))
+             for n in names]
     train, test = split_arms(panel, (1 - test_fraction, test_fraction),
                              random_state=random_state)
     if start < history:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from functools import partial
 from typing import Any
 
@@ -136,7 +136,7 @@ def simulate(
     random_state: RandomState = 0, n_train: int = 1000, pad: int = 7, threshold: float = 0.25,
     test_config: SyntheticConfig | None = None, progress: bool = False, n_jobs: int = 1,
     client: Any = None, warmup: Warmup = "passive", train_config: SyntheticConfig | None = None,
-    forecaster: str | NextStateForecaster = "gbm",
+    forecaster: str | NextStateForecaster = "gbm", plan: Mapping[str, Any] | None = None,
 ) -> SimulationResults:
     """Simulate policies on the paper's synthetic agents and record engagement.
 
@@ -151,9 +151,10 @@ def simulate(
     Parameters
     ----------
     policies : list of str or dict of str to Policy
-        Names (``tari``, ``tari-oracle``, ``whittle``, ``myopic``, ``round-robin``,
-        ``random``, ``control``; built by :func:`policy.make_policy` with the agents'
-        feature columns) or ready policies (refitted every run).
+        Names (``tari``, ``tari-oracle``, ``tari-plan``, ``tari-plan-oracle``, ``whittle``,
+        ``myopic``, ``round-robin``, ``random``, ``control``; built by
+        :func:`policy.make_policy` with the agents' feature columns) or ready policies
+        (refitted every run).
     n_arms, budget, horizon, runs : int
         Population, actions per step, steps, independent runs.
     random_state : int, numpy.random.Generator or None, default=0
@@ -179,6 +180,10 @@ def simulate(
     forecaster : {"gbm", "knn", "arx"} or NextStateForecaster, default="gbm"
         TARI's and myopic's forecaster when policies are given by name
         (:func:`~policy.synthetic.simulation.synthetic_forecaster`).
+    plan : dict, optional
+        The plans of ``tari-plan`` and ``tari-plan-oracle`` when given by name, as
+        :func:`policy.make_policy` takes them (``plan_form``, ``plan_value``,
+        ``max_wait``, ``max_calls``).
 
     Returns
     -------
@@ -219,7 +224,8 @@ def simulate(
             else forecaster
         named = {}
         for p in policies:
-            pol = make_policy(p, model, features=feats, threshold=threshold)
+            pol = make_policy(p, model, features=feats, threshold=threshold,
+                              **dict(plan or {}))
             named[pol.name] = pol
     cell = (int(n_arms), int(budget), None)
     label = "given policies" if isinstance(policies, dict) else forecaster

@@ -207,3 +207,20 @@ def test_bad_values_and_unbound_oracle(training):
         plan_values(f, now, PlanSet(), threshold=2.0)
     with pytest.raises(ValueError, match="horizon must be a positive integer"):
         plan_values(f, now, PlanSet(), horizon=0)
+
+
+def test_price_form_puts_arms_that_should_wait_after_the_rest():
+    rng = np.random.default_rng(8)
+    plans = PlanSet(max_wait=1, max_calls=3)
+    E = rng.integers(0, 20, (200, len(plans))).astype(float)
+    price = price_index(E, plans.waits, plans.calls)
+    got = plan_index(E, plans, "price")
+    pos = price > 0
+    assert pos.any() and (~pos).any()
+    np.testing.assert_array_equal(got[pos], price[pos])
+    assert got[~pos].max() < 0 <= got[pos].min()
+    # among the rest, a larger gain of one call now ranks higher
+    gain = np.maximum(E[~pos, 1] - E[~pos, 0], 0)
+    order = np.argsort(gain, kind="stable")
+    assert (np.diff(got[~pos][order]) >= 0).all()
+    np.testing.assert_array_equal(plan_index(E, plans, "strict-price"), price)
