@@ -2,7 +2,7 @@
 
     OMP_NUM_THREADS=1 python benchmarks/make_population.py --arms 1000000 --out /tmp/pop
     OMP_NUM_THREADS=1 python benchmarks/bench_rank.py --population /tmp/pop [--models arx,gbm,knn] \
-        [--engines whole,local,dask]
+        [--engines whole,local,dask] [--indices tari,plan]
 
 Fits each model on ``history.parquet`` with ``tari fit``, then ranks ``current/`` three
 ways, each a fresh process:
@@ -21,7 +21,10 @@ wall_s`` near 2 means both cores were used; well below 1, that other work held t
 says whether the call list and the skipped list of ``local`` and ``dask`` are byte for
 byte those of ``whole`` (the ``whole`` files of an earlier run are used when ``whole`` is
 not among ``--engines``). Rows of models not run this time are kept in the results file
-(``rank.csv``; ``rank_ENGINES.csv`` when only some engines run).
+(``rank.csv``; ``rank_ENGINES.csv`` when only some engines run). ``--indices tari,plan``
+also ranks with ``--index plan`` (TARI-plan's default plans) on the ``local`` and ``dask``
+engines, in the same run (``rank_plan_ENGINES.csv``; ``same_calls`` is then empty: the
+reference ranks by TARI's index).
 """
 
 from __future__ import annotations
@@ -90,8 +93,10 @@ def main() -> None:
     ap.add_argument("--models", default="arx,gbm", help="comma-separated: arx, gbm, knn")
     ap.add_argument("--engines", default="whole,local,dask",
                     help="comma-separated: whole, local, dask")
+    ap.add_argument("--indices", default="tari", help="comma-separated: tari, plan")
     a = ap.parse_args()
     engines = a.engines.split(",")
+    indices = a.indices.split(",")
     pop = Path(a.population)
     n_arms = sum(len(pd.read_parquet(f, columns=["id"]).id.unique())
                  for f in sorted((pop / "current").glob("*.parquet")))
@@ -102,18 +107,19 @@ def main() -> None:
         subprocess.run([*tari, "fit", str(pop / "history.parquet"), *COLUMNS, "--threshold",
                         "30", "--forecaster", model, "--history", "8", "--output", str(mfile)],
                        check=True, capture_output=True)
-        outs = {}
-        for engine in engines:
-            outs[engine] = pop / f"calls_{model}_{engine}.csv"
+        runs = [(e, i) for e in engines for i in indices if e != "whole" or i == "tari"]
+        for engine, index in runs:
+            tag = engine if index == "tari" else f"{engine}_plan"
+            out = pop / f"calls_{model}_{tag}.csv"
             if engine == "whole":
                 cmd = [sys.executable, "-c", WHOLE, str(pop / "current"), str(mfile),
-                       a.budget, a.horizon, str(outs[engine])]
+                       a.budget, a.horizon, str(out)]
             else:
                 cmd = [*tari, "rank", str(pop / "current"), "--model", str(mfile),
                        "--budget", a.budget, "--horizon", a.horizon, "--engine", engine,
-                       "--output", str(outs[engine])]
+                       "--index", index, "--output", str(out)]
             wall, mem, load, cpu = run(cmd)
-            rows.append({"arms": n_arms, "model": model, "engine": engine,
+            rows.append({"arms": n_arms, "model": model, "engine": engine, "index": index,
                          "wall_s": round(wall, 1), "cpu_s": round(cpu, 1),
                          "peak_rss_gib": round(mem, 2), "load": round(load, 1)})
 
@@ -124,15 +130,17 @@ def main() -> None:
                        == (pop / f"calls_{model}_whole{s}.csv").read_bytes()
                        for s in ("", "_skipped"))
 
-        for r in rows[-len(engines):]:
-            r["same_calls"] = same(r["engine"])
+        for r in rows[-len(runs):]:
+            r["same_calls"] = same(r["engine"]) if r["index"] == "tari" else None
     table = pd.DataFrame(rows)
-    whole = table[table.engine == "whole"].set_index("model")
+    whole = table[(table.engine == "whole") & (table["index"] == "tari")].set_index("model")
     table["wall_over_whole"] = [round(r.wall_s / whole.wall_s[r.model], 2)
                                 if r.model in whole.index else None for r in table.itertuples()]
     table["rss_over_whole"] = [round(r.peak_rss_gib / whole.peak_rss_gib[r.model], 2)
                                if r.model in whole.index else None for r in table.itertuples()]
     name = "rank" if set(engines) == {"whole", "local", "dask"} else "rank_" + "_".join(engines)
+    if "plan" in indices:
+        name = name.replace("rank", "rank_plan", 1)
     old = Path(__file__).parent / "results" / f"{name}.csv"
     if old.exists():
         kept = pd.read_csv(old)

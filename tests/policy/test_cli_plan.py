@@ -1,0 +1,71 @@
+import pandas as pd
+import pytest
+
+from policy import make_agents, simulate_agents
+from policy.cli import main
+
+COLS = ["--arm", "arm", "--time", "step", "--state", "state", "--action", "action"]
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("plan")
+    simulate_agents(make_agents(60, random_state=0), n_steps=20,
+                    random_state=0).to_frame().to_csv(d / "history.csv", index=False)
+    simulate_agents(make_agents(30, random_state=1), n_steps=10,
+                    random_state=1).to_frame().to_csv(d / "now.csv", index=False)
+    assert main(["fit", str(d / "history.csv"), *COLS, "--history", "3", "--threshold", "0.25",
+                 "--output", str(d / "m.skops")]) == 0
+    return d
+
+
+def test_rank_by_the_plan_index(files, capsys):
+    out = files / "calls.csv"
+    code = main(["rank", str(files / "now.csv"), "--model", str(files / "m.skops"),
+                 "--budget", "4", "--horizon", "12", "--index", "plan", "--plan-form",
+                 "repeat", "--max-calls", "3", "--no-progress", "--output", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0
+    calls = pd.read_csv(out)
+    assert len(calls) == 4 and calls["tari_index"].is_monotonic_decreasing
+    assert calls["reason"].str.startswith("repeat index").all()
+    assert "over plans of up to 3 calls (engaged value" in text
+
+
+def test_simulate_with_the_plan_policy(tmp_path, capsys):
+    code = main(["simulate", "--arms", "12", "--budget", "2", "--horizon", "5", "--runs", "2",
+                 "--train", "60", "--policies", "tari,tari-plan,tari-plan-oracle,control",
+                 "--forecaster", "arx", "--max-calls", "3", "--no-progress",
+                 "--output-dir", str(tmp_path)])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert list(pd.read_csv(tmp_path / "engagement.csv", index_col="step").columns) == [
+        "TARI", "TARI-plan", "TARI-plan-oracle", "control"]
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--plan-form", "once"], "form 'once' (u / v) needs value='passage'"),
+    (["--plan-form", "wait", "--max-wait", "0"], "form 'wait' needs max_wait >= 1"),
+    (["--plan-form", "best"], "invalid choice: 'best'"),
+    (["--max-calls", "0"], "--max-calls: must be at least 1"),
+])
+def test_bad_plans_exit_2_with_one_line(files, args, message, capsys, tmp_path):
+    out = tmp_path / "calls.csv"
+    code = main(["rank", str(files / "now.csv"), "--model", str(files / "m.skops"),
+                 "--budget", "2", "--index", "plan", *args, "--output", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and err.count("\n") == 1, err
+    assert not out.exists()
+    code = main(["simulate", "--policies", "tari-plan", *args, "--output-dir",
+                 str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and err.count("\n") == 1, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_evaluate_refuses_the_plan_oracle():
+    from policy import evaluate
+
+    rec = simulate_agents(make_agents(30, random_state=0), n_steps=12, random_state=0)
+    with pytest.raises(ValueError, match="tari-plan-oracle needs the true simulator"):
+        evaluate(rec, ["tari", "tari-plan-oracle"], budget=2)
