@@ -71,7 +71,7 @@ def _generate(app) -> None:  # noqa: ANN001 - sphinx hook
         return  # local iteration on the pages' layout only; CI always regenerates
     for script in ("markov_heartsteps.py", "covariates_mtd.py", "chain_uncertainty.py",
                    "stationarity_fit.py", "forecast_experiments.py", "scheduling.py",
-                   "real_data.py", "own_data.py", "tuning.py"):
+                   "real_data.py", "own_data.py", "tuning.py", "repeat_calls_real.py"):
         runpy.run_path(str(HERE / "scripts" / script), run_name="docs")["main"](
             HERE / "_generated"
         )

@@ -8,6 +8,8 @@ and :mod:`policy.deploy` (the weekly call list). The names below are re-exported
 from policy.core import (
     ControlPolicy,
     MyopicPolicy,
+    PlanOraclePolicy,
+    PlanPolicy,
     Policy,
     RandomPolicy,
     RoundRobinPolicy,
@@ -57,6 +59,8 @@ __all__ = [
     "Deployment",
     "EvaluationResults",
     "MyopicPolicy",
+    "PlanOraclePolicy",
+    "PlanPolicy",
     "Policy",
     "RandomPolicy",
     "RoundRobinPolicy",

@@ -11,6 +11,7 @@ from .baselines import ControlPolicy, RandomPolicy, RoundRobinPolicy
 from .budget import check_budget, resolve_budget
 from .exceptions import NonIndexableWarning
 from .forecasting import MyopicPolicy, TARIOraclePolicy, TARIPolicy
+from .plan_policy import PlanOraclePolicy, PlanPolicy
 from .policies import POLICY_NAMES, make_policy
 from .report import markdown_table
 from .tari import TARIIndex, select_top, tari_index
@@ -22,6 +23,8 @@ __all__ = [
     "ControlPolicy",
     "MyopicPolicy",
     "NonIndexableWarning",
+    "PlanOraclePolicy",
+    "PlanPolicy",
     "Policy",
     "RandomPolicy",
     "RoundRobinPolicy",

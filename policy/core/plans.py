@@ -23,8 +23,8 @@ from forecast import NextStateForecaster, StartWindows, rollout, start_windows
 from forecast.rollout import check_horizon
 from markovtest import Panel
 
-__all__ = ["PLAN_FORMS", "PLAN_VALUES", "PlanSet", "oracle_plan_values", "plan_index",
-           "plan_values", "price_index"]
+__all__ = ["PLAN_FORMS", "PLAN_VALUES", "PlanSet", "check_value", "oracle_plan_values",
+           "plan_index", "plan_values", "price_index"]
 
 #: The index forms of :func:`plan_index`.
 PLAN_FORMS = ("once", "gain", "repeat", "wait", "price", "strict-price")
@@ -212,7 +212,14 @@ def plan_index(values: np.ndarray, plans: PlanSet, form: str) -> np.ndarray:
 
 
 def check_value(value: str) -> str:
-    """A plan value's reading must be one of :data:`PLAN_VALUES`."""
+    """A plan value's reading must be one of ``PLAN_VALUES`` ("passage", "engaged").
+
+    Examples
+    --------
+    >>> from policy.core.plans import check_value
+    >>> check_value("engaged")
+    'engaged'
+    """
     if value not in PLAN_VALUES:
         raise ValueError(f"value must be 'passage' or 'engaged'; got {value!r}")
     return value
