@@ -5,7 +5,8 @@
 ``part`` is ``oracle`` (the index forms on the true simulator beside TARI, TARI-oracle and
 the Whittle policies on 9, 5 and 2 bins; the reproduction's seeds, N = 90, k = 9 and
 k = 1), ``forecast`` (the shipped form on the synthetic experiment's forecaster, on seeds
-the reproduction does not use, random_state 2027, k = 1, 9 and 18) or ``all`` (default).
+the reproduction does not use, random_state 2027, k = 1, 9 and 18, beside TARI and the
+9-bin Whittle policy) or ``all`` (default).
 Writes ``repeat_oracle.csv`` and ``repeat_forecast.csv``: each policy's mean engagement,
 its lead over the 9-bin Whittle policy (relative, %, and absolute, points, with 95 %
 intervals over the runs) and the share of its calls that go to random agents.
@@ -57,8 +58,10 @@ ORACLE_FORMS: list[tuple[str, dict[str, Any]]] = [
 REFERENCE = "Whittle 9 bins"
 
 
-def table(res: dict[tuple[int, int], Any], reference: str = REFERENCE) -> pd.DataFrame:
-    """Each policy's engagement, its lead over ``reference`` and its calls on random agents."""
+def table(res: dict[tuple[int, int], Any], reference: str = REFERENCE,
+          also: str | None = None) -> pd.DataFrame:
+    """Each policy's engagement, its lead over ``reference`` (and over ``also``, in points)
+    and its calls on random agents."""
     rows = []
     for (n, k), r in res.items():
         rel, pp = r.improvement(reference), r.difference(reference)
@@ -75,6 +78,11 @@ def table(res: dict[tuple[int, int], Any], reference: str = REFERENCE) -> pd.Dat
                             "points": -pp.loc[name, "mean"],
                             "pp low": -pp.loc[name, "ci_high"],
                             "pp high": -pp.loc[name, "ci_low"]})
+            if also is not None and name not in (also, reference):
+                d = r.difference(also)
+                row.update({f"vs {also} (points)": -d.loc[name, "mean"],
+                            f"{also} low": -d.loc[name, "ci_high"],
+                            f"{also} high": -d.loc[name, "ci_low"]})
             row["calls on random (%)"] = rnd.loc[name, "share (%)"]
             rows.append(row)
     return pd.DataFrame(rows).round(1)
@@ -106,13 +114,12 @@ def forecast(out: Path, runs: int = 10, seed: int = 2027) -> pd.DataFrame:
     base = policies(oracle=False)
     f = base["TARI"].forecaster  # type: ignore[attr-defined]
     named: dict[str, Policy] = {"TARI": base["TARI"], "TARI-plan": PlanPolicy(f, **SHIPPED)}
-    for name in ("Whittle", "Whittle 5 bins", "Whittle 9 bins"):
-        named[name] = base[name]
+    named["Whittle 9 bins"] = base["Whittle 9 bins"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", NonIndexableWarning)
         res = simulate_grid(named, [(90, 9, None), (90, 1, None), (90, 18, None)],
                             runs=runs, random_state=seed)
-    frame = table(res)
+    frame = table(res, also="TARI")
     out.mkdir(parents=True, exist_ok=True)
     frame.to_csv(out / "repeat_forecast.csv", index=False)
     return frame
