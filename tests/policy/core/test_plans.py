@@ -224,3 +224,18 @@ def test_price_form_puts_arms_that_should_wait_after_the_rest():
     order = np.argsort(gain, kind="stable")
     assert (np.diff(got[~pos][order]) >= 0).all()
     np.testing.assert_array_equal(plan_index(E, plans, "strict-price"), price)
+
+
+def test_score_arms_with_a_plan_is_the_plan_policy_index(training):
+    from policy import score_arms
+
+    f = ARXForecaster().fit(training)
+    now = simulate_agents(make_agents(15, SyntheticConfig.test(), random_state=9), n_steps=10,
+                          random_state=9)
+    spec = {"form": "price", "max_calls": 3}
+    scores = score_arms(f, now, horizon=20, plan=spec)
+    pol = PlanPolicy(f, max_calls=3, horizon=20, refit=False)
+    np.testing.assert_array_equal(scores["tari_index"].to_numpy(), pol.index(now))
+    E = plan_values(f, now, pol.plans_, 0.25, 20, "engaged")
+    np.testing.assert_array_equal(scores["steps_if_called"].to_numpy(int), E[:, 1])
+    np.testing.assert_array_equal(scores["steps_if_not"].to_numpy(int), E[:, 0])
