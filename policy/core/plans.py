@@ -237,7 +237,7 @@ def plan_values(forecaster: NextStateForecaster, data: Panel | StartWindows, pla
     Every arm's window is repeated once per plan, each copy rolled out under its plan's
     actions (:func:`forecast.rollout`, compiled for every bundled forecaster kind). With
     ``"passage"`` a copy leaves the batch at its first forecast below ``threshold``; with
-    ``"engaged"`` every path runs the whole horizon (arms go in blocks of :data:`CHUNK`
+    ``"engaged"`` every path runs the whole horizon (arms go in blocks of ``CHUNK``
     to bound the paths' memory).
 
     Parameters
