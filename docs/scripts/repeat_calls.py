@@ -6,8 +6,10 @@
 the Whittle policies on 9, 5 and 2 bins; the reproduction's seeds, N = 90, k = 9 and
 k = 1), ``forecast`` (the shipped form on the synthetic experiment's forecaster, on seeds
 the reproduction does not use, random_state 2027, k = 1, 9 and 18, beside TARI and the
-9-bin Whittle policy) or ``all`` (default).
-Writes ``repeat_oracle.csv`` and ``repeat_forecast.csv``: each policy's mean engagement,
+9-bin Whittle policy), ``variants`` (shorter plans and the passage value on the same
+forecaster, k = 9) or ``all`` (default).
+Writes ``repeat_oracle.csv``, ``repeat_forecast.csv`` and
+``repeat_forecast_variants.csv``: each policy's mean engagement,
 its lead over the 9-bin Whittle policy (relative, %, and absolute, points, with 95 %
 intervals over the runs) and the share of its calls that go to random agents.
 """
@@ -125,6 +127,33 @@ def forecast(out: Path, runs: int = 10, seed: int = 2027) -> pd.DataFrame:
     return frame
 
 
+#: Other plan forms tried on the forecaster, k = 9: (label, PlanPolicy arguments).
+FORECAST_VARIANTS: list[tuple[str, dict[str, Any]]] = [
+    ("plan price engaged D1 M4", {"form": "price", "value": "engaged", "max_wait": 1,
+                                  "max_calls": 4}),
+    ("plan price passage D1 M4", {"form": "price", "value": "passage", "max_wait": 1,
+                                  "max_calls": 4}),
+    ("plan price engaged D1 M2", {"form": "price", "value": "engaged", "max_wait": 1,
+                                  "max_calls": 2}),
+]
+
+
+def forecast_variants(out: Path, runs: int = 10, seed: int = 2027) -> pd.DataFrame:
+    """Shorter plans and the passage value on the forecaster, k = 9 (same seeds as above)."""
+    base = policies(oracle=False)
+    f = base["TARI"].forecaster  # type: ignore[attr-defined]
+    named: dict[str, Policy] = {"TARI": base["TARI"], "Whittle 9 bins": base["Whittle 9 bins"]}
+    for label, kw in FORECAST_VARIANTS:
+        named[label] = PlanPolicy(f, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NonIndexableWarning)
+        res = simulate_grid(named, [(90, 9, None)], runs=runs, random_state=seed)
+    frame = table(res, also="TARI")
+    out.mkdir(parents=True, exist_ok=True)
+    frame.to_csv(out / "repeat_forecast_variants.csv", index=False)
+    return frame
+
+
 if __name__ == "__main__":
     folder = Path(sys.argv[1])
     n_runs = int(sys.argv[2]) if len(sys.argv) > 2 else 10
@@ -134,3 +163,5 @@ if __name__ == "__main__":
         print(oracle(folder, n_runs).to_string(index=False))
     if part in ("forecast", "all"):
         print(forecast(folder, n_runs).to_string(index=False))
+    if part in ("variants", "all"):
+        print(forecast_variants(folder, n_runs).to_string(index=False))
