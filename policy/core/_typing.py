@@ -3,8 +3,8 @@
 from typing import Literal
 
 #: Names accepted by :func:`policy.make_policy` (``tari simulate --policies``).
-PolicyName = Literal["tari", "tari-oracle", "whittle", "myopic", "round-robin", "random",
-                     "control"]
+PolicyName = Literal["tari", "tari-oracle", "tari-plan", "tari-plan-oracle", "whittle",
+                     "myopic", "round-robin", "random", "control"]
 #: How TARI turns u and v into an index: u / v (the paper's) or u - v.
 TARICompare = Literal["ratio", "difference"]
 #: How :func:`policy.whittle_index` computes the indices.
@@ -26,3 +26,8 @@ Deviation = Literal["fill", "exit"]
 Gaps = Literal["exclude", "model"]
 #: A missing action where the state was recorded: kept missing, or read as 0.
 MissingAction = Literal["keep", "0"]
+#: How TARI's plan policy turns the values of the call plans into an index.
+PlanForm = Literal["once", "gain", "repeat", "wait", "price", "strict-price"]
+#: What a call plan's value counts: steps until the first fall below the threshold, or steps
+#: at or above it.
+PlanValue = Literal["passage", "engaged"]
