@@ -42,10 +42,29 @@ def _written(folder: str | Path, names: Sequence[str]) -> str:
     return f"written: {Path(folder)}/ ({', '.join(names)})"
 
 
-def _plan(args: argparse.Namespace) -> dict[str, Any]:
-    """tari-plan's plans from the command line, as make_policy takes them."""
-    return {"plan_form": args.plan_form, "plan_value": args.plan_value,
-            "max_wait": args.max_wait, "max_calls": args.max_calls}
+#: tari-plan's options on the command line, by the name make_policy gives them.
+PLAN_OPTIONS = {"plan_form": "form", "plan_value": "value", "max_wait": "max_wait",
+                "max_calls": "max_calls"}
+
+
+def _plan(args: argparse.Namespace, used: bool) -> dict[str, Any]:
+    """tari-plan's plans from the command line, as make_policy takes them (the defaults
+    where an option is not given); an option given where no plan index is used
+    (``used``: tari-plan among the policies, or ``rank --index plan``) is an error."""
+    from policy.core.plan_policy import PLAN_DEFAULTS
+
+    given = [k for k in PLAN_OPTIONS if getattr(args, k) is not None]
+    if given and not used:
+        flag = "--" + given[0].replace("_", "-")
+        where = "--index plan" if args.command == "rank" else "tari-plan in --policies"
+        raise ValueError(f"{flag} applies only to the plan index: it needs {where}")
+    return {k: PLAN_DEFAULTS[v] if getattr(args, k) is None else getattr(args, k)
+            for k, v in PLAN_OPTIONS.items()}
+
+
+def _uses_plan(policies: str) -> bool:
+    """Whether a --policies list holds tari-plan or tari-plan-oracle."""
+    return any(p.strip().startswith("tari-plan") for p in policies.split(","))
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -54,7 +73,8 @@ def _simulate(args: argparse.Namespace) -> int:
     names = [s.strip() for s in args.policies.split(",") if s.strip()]
     res = simulate(names, n_arms=args.arms, budget=args.budget, horizon=args.horizon,
                    runs=args.runs, random_state=args.seed, n_train=args.train,
-                   progress=not args.no_progress, plan=_plan(args), **_configs(args))
+                   progress=not args.no_progress, plan=_plan(args, _uses_plan(args.policies)),
+                   **_configs(args))
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     with_tari = "TARI" in res.engagement and len(res.engagement) > 1
@@ -202,13 +222,13 @@ def _rank(args: argparse.Namespace) -> int:
     model, dep = load_deployment(args.model)
     s_star = dep.unit_threshold(args.threshold)
     plan = None
+    given = _plan(args, args.index == "plan")
     if args.index == "plan":
         from policy.core.plan_policy import check_plan
 
-        plan = {"form": args.plan_form, "value": args.plan_value, "max_wait": args.max_wait,
-                "max_calls": args.max_calls}
-        check_plan(args.plan_form, args.plan_value, args.max_wait, args.max_calls,
-                   args.cooldown)
+        plan = {PLAN_OPTIONS[k]: v for k, v in given.items()}
+        check_plan(plan["form"], plan["value"], plan["max_wait"], plan["max_calls"],
+                   args.cooldown, args.horizon)
     t0 = time.perf_counter()
     short = None
     try:
@@ -227,7 +247,8 @@ def _rank(args: argparse.Namespace) -> int:
         short, calls = exc, exc.calls
     calls = dep.in_own_terms(calls, args.horizon)
     calls.write(out)
-    _say(f"{calls.n_arms} arms, {calls.budget} calls, {len(calls.skipped)} not rankable or "
+    _say(f"{calls.n_arms} arms, {calls.budget} call{'' if calls.budget == 1 else 's'}, "
+         f"{len(calls.skipped)} not rankable or "
          f"in cool-down; read, scored and ranked in {time.perf_counter() - t0:.1f} s "
          f"({args.engine} engine; start-up and loading the model not counted)")
     if len(calls.calls):
@@ -269,7 +290,8 @@ def _evaluate(args: argparse.Namespace) -> int:
                    args.horizon, args.test_fraction, None, args.runs, args.seed, args.gaps,
                    CriticalRule(args.critical_first, args.critical_last,
                                 not args.critical_any_action), dep.scale,
-                   progress=not args.no_progress, n_jobs=args.n_jobs, plan=_plan(args))
+                   progress=not args.no_progress, n_jobs=args.n_jobs,
+                   plan=_plan(args, _uses_plan(args.policies)))
     text = res.write(args.output_dir, state_unit=cols.state)
     _say(text)
     _say(f"{_written(args.output_dir, res.output_files())}; {time.perf_counter() - t0:.0f} s")
@@ -361,6 +383,10 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 }
 
 
+#: Python argument names in library errors, as ``tari``'s flags.
+TARI_NAMES = ((r"\bmax_calls=(\d+)", r"--max-calls \1"), (r"\bmax_wait=(\d+)", r"--max-wait \1"))
+
+
 #: How ``tari`` words the data reader's advice: it reads numeric states and integer times.
 TARI_ADVICE = {
     "categorical": "",
@@ -422,7 +448,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         return reader_gone()
     except (ValueError, TypeError, OSError) as exc:
-        sys.stderr.write(f"tari: error: {command_message(exc, TARI_ADVICE)}\n")
+        sys.stderr.write(f"tari: error: {command_message(exc, TARI_ADVICE, TARI_NAMES)}\n")
         return 2
 
 

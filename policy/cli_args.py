@@ -81,21 +81,21 @@ def _plan_args(p: argparse.ArgumentParser) -> None:
     from policy.core.plans import PLAN_FORMS, PLAN_VALUES
 
     d = PLAN_DEFAULTS
-    p.add_argument("--plan-form", choices=list(PLAN_FORMS), default=d["form"],
+    p.add_argument("--plan-form", choices=list(PLAN_FORMS), default=None,
                    help="tari-plan's index over its call plans (wait D, then M calls, then "
                         "never): price = the largest price per call at which calling now "
                         "is part of the arm's best plan; repeat = the best forecast gain "
                         "per call of a run of calls starting now; wait = that gain now less "
                         "its best later start; gain = u - v; once = u / v, TARI's "
                         f"(default {d['form']})")
-    p.add_argument("--plan-value", choices=list(PLAN_VALUES), default=d["value"],
+    p.add_argument("--plan-value", choices=list(PLAN_VALUES), default=None,
                    help="what a plan is worth: engaged = forecast steps at or above the "
                         "threshold; passage = steps until the forecast first falls below "
                         f"it, TARI's u and v (default {d['value']})")
-    p.add_argument("--max-wait", type=_nonnegative, default=d["max_wait"], metavar="D",
+    p.add_argument("--max-wait", type=_nonnegative, default=None, metavar="D",
                    help=f"tari-plan: longest wait before a plan's first call (default "
                         f"{d['max_wait']})")
-    p.add_argument("--max-calls", type=_positive, default=d["max_calls"], metavar="M",
+    p.add_argument("--max-calls", type=_positive, default=None, metavar="M",
                    help=f"tari-plan: most calls in a plan (default {d['max_calls']})")
 
 
@@ -154,10 +154,15 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--output-dir", default="tari-simulation", metavar="DIR",
                      help="where engagement.csv/png, improvement.csv and difference.csv go")
     sim.add_argument("--no-progress", action="store_true", help="no progress bar")
-    rep = sub.add_parser("reproduce", help="the paper's synthetic experiment as a report",
-                         description="N = 90, k = 9: TARI against Whittle (2, 5, 9 bins; "
-                         "history 1, 2, 3, 5), myopic, round-robin, random and control, with "
-                         "the paper's numbers beside ours, as Markdown + CSV + PNG.")
+    rep = sub.add_parser("reproduce", help="the paper's synthetic experiment as a report, "
+                         "or the map of its readings",
+                         description="synthetic: N = 90, k = 9, TARI against Whittle (2, 5, "
+                         "9 bins; history 1, 2, 3, 5), myopic, round-robin, random and "
+                         "control, with the paper's numbers beside ours, as Markdown + CSV + "
+                         "PNG. map: TARI's lead over every Whittle variant, round-robin and "
+                         "random at each reading of what the text leaves open (28 points, 3 "
+                         "runs each). --no-grid, --sensitivity, --sensitivity-runs and "
+                         "--engine dask are for synthetic only.")
     rep.add_argument("which", choices=["synthetic", "map"],
                      help="synthetic: the paper's synthetic experiment; map: TARI's lead over "
                           "the Whittle variants across the experiment's unknown readings "
@@ -173,9 +178,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--n-jobs", type=_positive, default=2,
                      help="runs in parallel processes (default 2; results do not depend on it)")
     rep.add_argument("--no-grid", action="store_true",
-                     help="skip the tables varying N (30, 90, 120, 600) and k (1, 9, 18)")
+                     help="synthetic: skip the tables varying N (30, 90, 120, 600) and k (1, 9, "
+                          "18)")
     rep.add_argument("--sensitivity", action="store_true",
-                     help="also the main table under each reading toggled one at a time "
+                     help="synthetic: also the main table under each reading toggled one at "
+                          "a time "
                           "(warm-up, feature, metric, forecaster, training population)")
     rep.add_argument("--sensitivity-runs", type=_positive, metavar="N",
                      help="runs per reading of the sensitivity table (default --runs)")

@@ -30,8 +30,12 @@ PLAN_DEFAULTS: dict[str, Any] = {"form": "price", "value": "engaged", "max_wait"
 
 
 def check_plan(form: str, value: str, max_wait: int, max_calls: int,
-               cooldown: int = 0) -> PlanSet:
+               cooldown: int = 0, horizon: int | None = None) -> PlanSet:
     """The plans of a form, after checking that the form, the value and the plans fit.
+
+    With ``horizon``, ``max_calls`` must be at most the horizon and ``max_wait`` below it:
+    a plan of more calls than the forecast has steps cannot be made, only rolled out at a
+    cost that grows with it.
 
     Examples
     --------
@@ -49,7 +53,15 @@ def check_plan(form: str, value: str, max_wait: int, max_calls: int,
         raise ValueError(f"form 'wait' needs max_wait >= 1; got {max_wait!r}")
     if isinstance(cooldown, bool) or not isinstance(cooldown, (int, np.integer)):
         raise ValueError(f"cooldown must be an integer; got {cooldown!r}")
-    return PlanSet(max_wait, max_calls, gap=max(int(cooldown), 0) + 1)
+    if horizon is not None:   # before the plans are made: a huge M would take minutes
+        for name, n, most in (("max_calls", max_calls, horizon),
+                              ("max_wait", max_wait, horizon - 1)):
+            if isinstance(n, (int, np.integer)) and not isinstance(n, bool) and n > most:
+                raise ValueError(f"{name}={n} is more than {most}, for a horizon of "
+                                 f"{horizon} steps: a plan's calls must fall within the "
+                                 "forecast")
+    plans = PlanSet(max_wait, max_calls, gap=max(int(cooldown), 0) + 1)
+    return plans
 
 
 class PlanPolicy(_ForecastingPolicy):
@@ -110,7 +122,7 @@ class PlanPolicy(_ForecastingPolicy):
         self.form, self.value = form, value
         self.max_wait, self.max_calls = max_wait, max_calls
         self.threshold, self.horizon = threshold, horizon
-        self.plans_ = check_plan(form, value, max_wait, max_calls, cooldown)
+        self.plans_ = check_plan(form, value, max_wait, max_calls, cooldown, horizon)
 
     def index(self, panel: Panel) -> np.ndarray:
         """Every arm's index now (larger: call sooner)."""
@@ -163,7 +175,7 @@ class PlanOraclePolicy(_SimulatorPolicy):
         self.form, self.value = form, value
         self.max_wait, self.max_calls = max_wait, max_calls
         self.threshold, self.horizon, self.cooldown = threshold, horizon, cooldown
-        self.plans_ = check_plan(form, value, max_wait, max_calls, cooldown)
+        self.plans_ = check_plan(form, value, max_wait, max_calls, cooldown, horizon)
 
     def index(self, states: np.ndarray) -> np.ndarray:
         """Every arm's index on the true simulator from its current state."""

@@ -272,7 +272,7 @@ def score_arms(model: NextStateForecaster, panel: Panel, threshold: float = 0.25
         else:
             spec = {**PLAN_DEFAULTS, **plan}
             plans = check_plan(spec["form"], spec["value"], spec["max_wait"],
-                               spec["max_calls"], cooldown)
+                               spec["max_calls"], cooldown, horizon)
             E = plan_values(model, hist, plans, threshold, horizon, spec["value"])
             index[rows], u[rows], v[rows] = plan_index(E, plans, spec["form"]), E[:, 1], E[:, 0]
     out = pd.DataFrame({

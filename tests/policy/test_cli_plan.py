@@ -69,3 +69,30 @@ def test_evaluate_refuses_the_plan_oracle():
     rec = simulate_agents(make_agents(30, random_state=0), n_steps=12, random_state=0)
     with pytest.raises(ValueError, match="tari-plan-oracle needs the true simulator"):
         evaluate(rec, ["tari", "tari-plan-oracle"], budget=2)
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["--plan-form", "wait"], "--plan-form"), (["--max-calls", "2"], "--max-calls")])
+def test_plan_options_without_the_plan_index_are_refused(files, capsys, argv, flag):
+    code = main(["rank", str(files / "now.csv"), "--model", str(files / "m.skops"),
+                 "--budget", "4", *argv, "--no-progress", "--output",
+                 str(files / "unused.csv")])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert f"{flag} applies only to the plan index: it needs --index plan" in err
+    assert not (files / "unused.csv").exists()
+    code = main(["simulate", "--arms", "12", "--budget", "2", "--horizon", "3", "--runs", "1",
+                 "--train", "60", "--policies", "tari,control", "--forecaster", "arx",
+                 *argv, "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2 and "it needs tari-plan in --policies" in err
+
+
+def test_a_plan_longer_than_the_horizon_is_refused_before_it_is_rolled_out(files, capsys):
+    code = main(["rank", str(files / "now.csv"), "--model", str(files / "m.skops"),
+                 "--budget", "4", "--horizon", "12", "--index", "plan", "--max-calls",
+                 "1000000", "--no-progress", "--output", str(files / "unused.csv")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.strip() == ("tari: error: --max-calls 1000000 is more than 12, for a horizon "
+                           "of 12 steps: a plan's calls must fall within the forecast")

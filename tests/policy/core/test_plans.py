@@ -239,3 +239,15 @@ def test_score_arms_with_a_plan_is_the_plan_policy_index(training):
     E = plan_values(f, now, pol.plans_, 0.25, 20, "engaged")
     np.testing.assert_array_equal(scores["steps_if_called"].to_numpy(int), E[:, 1])
     np.testing.assert_array_equal(scores["steps_if_not"].to_numpy(int), E[:, 0])
+
+
+@pytest.mark.parametrize("kw, word", [({"max_calls": 1_000_000}, "max_calls=1000000"),
+                                      ({"max_calls": 11}, "max_calls=11"),
+                                      ({"max_wait": 10}, "max_wait=10")])
+def test_plans_longer_than_the_horizon_are_refused_at_once(kw, word):
+    from policy.core.plan_policy import check_plan
+
+    args = {"max_wait": 1, "max_calls": 4, **kw}
+    with pytest.raises(ValueError, match=word + " is more than"):
+        check_plan("price", "engaged", args["max_wait"], args["max_calls"], 0, horizon=10)
+    assert len(check_plan("price", "engaged", 9, 10, 0, horizon=10)) == 1 + 10 * 10
