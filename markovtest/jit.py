@@ -20,6 +20,7 @@ without a cache rather than into the package.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
 from collections.abc import Callable
@@ -27,6 +28,7 @@ from typing import Any
 
 import numba
 from numba.core import config as _config
+from numba.core.caching import IndexDataCacheFile
 from numba.extending import register_jitable
 
 config: Any = _config   # numba's settings (CACHE_DIR is NUMBA_CACHE_DIR)
@@ -112,9 +114,56 @@ def njit(func: Callable[..., Any] | None = None, **options: Any) -> Any:
     before = config.CACHE_DIR
     config.CACHE_DIR = folder
     try:
-        return numba.njit(**options)(func)
+        return _safe_cache(numba.njit(**options)(func))
     finally:
         config.CACHE_DIR = before
+
+
+def _digest(key: Any) -> str:
+    return hashlib.sha256(repr(key).encode()).hexdigest()[:20]
+
+
+class _KeyedCacheFile(IndexDataCacheFile):
+    """numba's index and data files, each data file named by its own key.
+
+    numba numbers a kernel's data files 1, 2, ... by the first number its index does not
+    hold; two processes compiling two signatures of one kernel at once (pytest-xdist, Dask
+    workers, ``n_jobs``) read the same index, take the same number, and the index can end
+    up naming, for one signature, the file holding the other's code: the kernel then fails
+    with "can't unbox array from PyObject into native value" in every later process. Here
+    a data file's name is a digest of its key (signature, target, bytecode), so two
+    signatures never share a file, and the index is read again just before it is written
+    (an entry another process lost is compiled again, never mixed up)."""
+
+    def save(self, key: Any, data: Any) -> None:
+        name = f"{self._index_name[:-len('.nbi')]}.{_digest(key)}.nbc"
+        self._save_data(name, data)
+        overloads = self._load_index()
+        if overloads.get(key) != name:
+            overloads[key] = name
+            self._save_index(overloads)
+
+
+def _safe_cache(dispatcher: Any) -> Any:
+    """The dispatcher with :class:`_KeyedCacheFile` for its cache, and a loaded kernel kept
+    only when it was compiled for the signature asked for (a cache written by numba's own
+    numbering may hold a mix-up; such an entry is compiled again)."""
+    cache = getattr(dispatcher, "_cache", None)
+    if cache is None or not isinstance(getattr(cache, "_cache_file", None),
+                                       IndexDataCacheFile):
+        return dispatcher      # another numba's layout: its own cache, unchanged
+    cache._cache_file.__class__ = _KeyedCacheFile
+    load = cache.load_overload
+
+    def load_overload(sig: Any, target_context: Any) -> Any:
+        cres = load(sig, target_context)
+        wanted = tuple(sig.args) if hasattr(sig, "args") else tuple(sig)
+        if cres is not None and tuple(cres.signature.args) != wanted:
+            return None
+        return cres
+
+    cache.load_overload = load_overload
+    return dispatcher
 
 
 def inner(func: Callable[..., Any]) -> Any:
