@@ -94,7 +94,7 @@ def test_two_signatures_saved_from_one_index_view_keep_their_own_files(tmp_path)
     assert a != b
     reader = _numba._KeyedCacheFile(str(tmp_path / "_KeyedCacheFile"), "kernel-1.py311",
                                     123.0)
-    for key, name in reader._load_index().items():
+    for key in reader._load_index():
         assert reader.load(key) == f"code for {key[0]}".encode()
     assert reader.load(("int64[:]",)) in (None, b"code for int64[:]")  # lost, not mixed
 
