@@ -16,7 +16,7 @@ __all__ = ["ARXRegressor", "KNNRegressor"]
 # as queries x training rows: below it one thread is faster on a busy two-core machine, where
 # waking a second thread can cost milliseconds (see benchmarks/bench_tari.py). About 0.1 s
 # of one thread's search: the parallel kernels' first compile (seconds) is paid only where
-# it can pay back (tari demo makes one batched search, of 1.6e8)
+# it can pay back (400 arms of the paper's C2 setting, 3.6e7, stay on one thread)
 PARALLEL_MIN_WORK = 200_000_000
 
 # Largest magnitude the kNN leaf filter holds in float32 (training rows beyond it keep a
