@@ -15,9 +15,10 @@ scikit-learn's: the number of arms whose u or v differ, only where equally dista
 neighbours with different targets are picked differently; see ``forecast.KNNRegressor``).
 The batched times are the best of ``--repeat``; the loops run once. ``batched_ms_per_arm`` is
 the batched time per arm; for kNN also per arm on each of the compiled rollout's two paths,
-forced whatever the batch's size: ``serial`` (one thread, ``rollout_knn_serial``) and
-``parallel`` (numba's threads, ``rollout_knn``), of which ``tari_index`` takes the parallel
-one from ``forecast.regressors.PARALLEL_MIN_WORK`` queries x training rows (the same u and v).
+forced whatever the batch's size: ``serial`` (one call of ``rollout_knn`` on one thread) and
+``parallel`` (``rollout_knn`` on parts of the arms on every thread,
+``markovtest.threads.in_parts``), of which ``tari_index`` takes the parallel one from
+``forecast.regressors.PARALLEL_MIN_WORK`` queries x training rows (the same u and v).
 
     OMP_NUM_THREADS=1 python benchmarks/bench_tari.py [--arms 10000] [--models arx,gbm,knn]
 

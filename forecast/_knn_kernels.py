@@ -28,12 +28,10 @@ the twin is ``tests/forecast/test_knn.py::brute_knn``.
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from markovtest.jit import inner, njit
 
 jit = njit(cache=True, nogil=True)
-pjit = njit(cache=True, nogil=True, parallel=True)
 
 
 @inner
@@ -626,12 +624,3 @@ def query_serial(Q, model, k, out_d, out_i):  # pragma: no cover - jitted
     Writes the sorted squared distances and training indices into ``out_d`` and ``out_i``.
     """
     _query_rows(Q, 0, Q.shape[0], model, k, out_d, out_i)
-
-
-@pjit
-def query_parallel(Q, model, k, out_d, out_i, chunk):  # pragma: no cover - jitted
-    """query_serial over chunks of ``chunk`` rows of Q in parallel (queries are independent)."""
-    n = Q.shape[0]
-    n_chunks = (n + chunk - 1) // chunk
-    for c in prange(n_chunks):
-        _query_rows(Q, c * chunk, min(n, (c + 1) * chunk), model, k, out_d, out_i)

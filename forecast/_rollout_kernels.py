@@ -23,7 +23,6 @@ compares the trees with scikit-learn's own ``predict``).
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from markovtest.jit import inner, njit
 
@@ -32,7 +31,6 @@ from ._tree_kernels import BLOCK, bin_row, walk_trees
 
 # the one place that sets the kernels' options (no fastmath: the sums must be numpy's)
 jit = njit(cache=True, nogil=True)
-pjit = njit(cache=True, nogil=True, parallel=True)
 
 #: Longest row the pairwise sum reproduces (numpy's unrolled block, PW_BLOCKSIZE).
 MAX_TERMS = 128
@@ -156,7 +154,7 @@ def _settle(states, actions, features, step, X, out, J, R, active, nxt, horizon,
     next arm, or the last occupied slot if none is left. Returns (active, next arm).
 
     A forecast that is not a number ends its arm with ``stopped`` at minus its step (the
-    caller raises; kernels called on numba's threads must not raise)."""
+    caller raises; kernels run on several threads must not raise)."""
     n = states.shape[0]
     early = not np.isnan(stop_below)
     keep = paths.shape[1] > 0
@@ -321,22 +319,11 @@ def _rollout_knn_arms(states, actions, plan, features, step, action_history, ste
 
 
 @jit
-def rollout_knn_serial(states, actions, plan, features, step, action_history, step_index, change,
-                       clip, stop_below, paths, stopped, smean, sscale, model, y, k, distance,
-                       position):  # pragma: no cover - jitted
-    """:func:`rollout_knn` on one thread."""
-    seeds = np.full((states.shape[0], 2 * k), -1, dtype=np.int64)
-    _rollout_knn_arms(states, actions, plan, features, step, action_history, step_index, change,
-                      clip, stop_below, paths, stopped, smean, sscale, model, y, k, distance,
-                      position, seeds)
-
-
-@pjit
 def rollout_knn(states, actions, plan, features, step, action_history, step_index, change, clip,
-                stop_below, paths, stopped, smean, sscale, model, y, k, distance, position,
-                n_parts):  # pragma: no cover - jitted
-    """Forecast every arm's path with the kNN regressor (see :func:`rollout_linear`), the
-    arms cut into ``n_parts`` contiguous parts run on numba's threads.
+                stop_below, paths, stopped, smean, sscale, model, y, k, distance,
+                position):  # pragma: no cover - jitted
+    """Forecast every arm's path with the kNN regressor (see :func:`rollout_linear`), one
+    arm after the other (``forecast.knn`` runs parts of a large batch on several threads).
 
     ``smean``, ``sscale``: the scaler's ``mean_`` and ``scale_``; ``model``: the
     regressor's search structure (``forecast._knn_kernels.query_serial``); ``y`` its
@@ -344,13 +331,7 @@ def rollout_knn(states, actions, plan, features, step, action_history, step_inde
     each training row. Each query starts from the arm's neighbours at its last step and the
     rows after them (``seeds``), which never changes an answer, only the search's length.
     """
-    n = states.shape[0]
-    seeds = np.full((n, 2 * k), -1, dtype=np.int64)
-    for part in prange(n_parts):
-        lo = part * n // n_parts
-        hi = (part + 1) * n // n_parts
-        if hi > lo:
-            _rollout_knn_arms(states[lo:hi], actions[lo:hi], plan[lo:hi], features[lo:hi],
-                              step[lo:hi], action_history, step_index, change, clip,
-                              stop_below, paths[lo:hi], stopped[lo:hi], smean, sscale, model,
-                              y, k, distance, position, seeds[lo:hi])
+    seeds = np.full((states.shape[0], 2 * k), -1, dtype=np.int64)
+    _rollout_knn_arms(states, actions, plan, features, step, action_history, step_index, change,
+                      clip, stop_below, paths, stopped, smean, sscale, model, y, k, distance,
+                      position, seeds)

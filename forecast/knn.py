@@ -7,12 +7,13 @@ import math
 from functools import partial
 from typing import Any
 
-import numba
 import numpy as np
 from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from ._rollout_kernels import MAX_TERMS, rollout_knn, rollout_knn_serial
+from markovtest.threads import in_parts
+
+from ._rollout_kernels import MAX_TERMS, rollout_knn
 from .checks import expect, fitted_array, short
 from .forecasters import ForecasterKind, NextStateForecaster, Target
 from .regressors import PARALLEL_MIN_WORK, KNNRegressor, _group_separation
@@ -170,13 +171,23 @@ def _compile_rollout(forecaster: NextStateForecaster, reg: Any,
             int(knn.n_neighbors), knn.weights == "distance", position)
 
 
-def _knn_kernel(states: np.ndarray, *args: Any, n_train: int) -> None:
-    """rollout_knn on numba's threads for a large batch (queries x ``n_train`` training rows),
-    its serial twin for a small one."""
-    if states.shape[0] * n_train >= PARALLEL_MIN_WORK and states.shape[0] > 1:
-        rollout_knn(states, *args, 32 * numba.get_num_threads())  # small parts: no long tail
+def _knn_kernel(states: np.ndarray, actions: np.ndarray, plan: np.ndarray,
+                features: np.ndarray, step: np.ndarray, action_history: bool, step_index: bool,
+                change: bool, clip: bool, stop_below: float, paths: np.ndarray,
+                stopped: np.ndarray, *model: Any, n_train: int) -> None:
+    """rollout_knn on parts of the arms on several threads for a large batch (queries x
+    ``n_train`` training rows, :func:`markovtest.threads.in_parts`), in one call for a
+    small one; each arm's path is the same either way."""
+    def run(lo: int, hi: int) -> None:
+        rollout_knn(states[lo:hi], actions[lo:hi], plan[lo:hi], features[lo:hi], step[lo:hi],
+                    action_history, step_index, change, clip, stop_below, paths[lo:hi],
+                    stopped[lo:hi], *model)
+
+    n = states.shape[0]
+    if n * n_train >= PARALLEL_MIN_WORK:
+        in_parts(n, run)
     else:
-        rollout_knn_serial(states, *args)
+        run(0, n)
 
 
 #: The nearest-neighbour kind (:data:`forecast.FORECASTERS`).

@@ -8,16 +8,19 @@ import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from markovtest.threads import in_parts
+
 from . import _knn_kernels as knn_kern
 
 __all__ = ["ARXRegressor", "KNNRegressor"]
 
-# A batch goes parallel (numba threads) only when it holds at least this much work, counted
-# as queries x training rows: below it one thread is faster on a busy two-core machine, where
-# waking a second thread can cost milliseconds (see benchmarks/bench_tari.py). About 0.1 s
-# of one thread's search: the parallel kernels' first compile (seconds) is paid only where
-# it can pay back (400 arms of the paper's C2 setting, 3.6e7, stay on one thread)
-PARALLEL_MIN_WORK = 200_000_000
+# A batch runs on several threads (markovtest.threads.in_parts, parts handed out as threads
+# free up) only when it holds at least this much work, counted as queries x training rows:
+# about 20 ms of one thread's search in a rollout (4 ns a unit), where two threads' parts
+# take half the time on an idle two-core machine and no longer than one thread when the
+# other core is busy (benchmarks/bench_tari.py: 400 arms of the paper's C2 setting, 3.6e7,
+# run on two)
+PARALLEL_MIN_WORK = 5_000_000
 
 # Largest magnitude the kNN leaf filter holds in float32 (training rows beyond it keep a
 # float64 copy; a query beyond it skips the filter): squares of differences stay far below
@@ -140,7 +143,7 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
     distances are computed as scikit-learn's k-d tree computes them (the squared differences
     summed over the columns in order), so the predictions agree to the last bit. Queries are
     answered by a k-d tree whose nodes are cut where a column separates its points most,
-    searched depth first; a batch of many queries runs on numba's threads. Three devices
+    searched depth first; a batch of many queries runs in parts on several threads. Three devices
     make the search faster and never change its answer (``benchmarks/bench_tari.py``):
 
     * **Grouped columns.** With ``grouped_columns`` (columns with few values: the 0/1
@@ -391,15 +394,21 @@ class KNNRegressor(RegressorMixin, BaseEstimator):
             return ind
         return np.sqrt(rdist), ind
 
-    def _query(self, Q: np.ndarray, k: int, parallel: bool,
-               chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
-        """Squared distances and indices of the k nearest rows of each row of Q (the kernels)."""
+    def _query(self, Q: np.ndarray, k: int,
+               parallel: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Squared distances and indices of the k nearest rows of each row of Q (the kernel,
+        on parts of Q on several threads if ``parallel``: queries are independent)."""
         rdist = np.empty((Q.shape[0], k))
         ind = np.empty((Q.shape[0], k), dtype=np.int64)
+        model = self._model()
+
+        def run(lo: int, hi: int) -> None:
+            knn_kern.query_serial(Q[lo:hi], model, k, rdist[lo:hi], ind[lo:hi])
+
         if parallel:
-            knn_kern.query_parallel(Q, self._model(), k, rdist, ind, chunk)
+            in_parts(Q.shape[0], run)
         else:
-            knn_kern.query_serial(Q, self._model(), k, rdist, ind)
+            run(0, Q.shape[0])
         return rdist, ind
 
     def _model(self) -> tuple[Any, ...]:

@@ -12,12 +12,10 @@ numbers; each is tested against a plain numpy twin in tests/policy.
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 
 from markovtest.jit import inner, njit
 
 jit = njit(cache=True, nogil=True)
-pjit = njit(cache=True, nogil=True, parallel=True)
 
 
 @inner
@@ -49,7 +47,7 @@ def exact_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
     with delta >= 0, active ones with delta <= 0) and the roots must not decrease.
     Writes the indices into ``out`` (NaN for states that never turn passive) and returns
     whether the arm is indexable (False too if an update's denominator is exactly zero, where
-    the sweep stops: it never raises, as a kernel on numba's threads must not).
+    the sweep stops: it never raises, as a kernel run on several threads must not).
     """
     n = R.shape[0]
     DT = np.empty((n, n))   # (P0 - P1) transposed: its products are sums of rows
@@ -150,13 +148,6 @@ def exact_batch(P0, P1, R, gamma, tol, out, ok):  # pragma: no cover - jitted
         ok[i] = exact_one(P0[i], P1[i], R[i], gamma, tol, out[i])
 
 
-@pjit
-def exact_batch_parallel(P0, P1, R, gamma, tol, out, ok):  # pragma: no cover - jitted
-    """exact_one over arms on numba's threads (prange: arms are independent)."""
-    for i in prange(P0.shape[0]):
-        ok[i] = exact_one(P0[i], P1[i], R[i], gamma, tol, out[i])
-
-
 @inner
 def value_iteration(P0, P1, R, gamma, m, tol, V):  # pragma: no cover - jitted
     """Optimal values with passive subsidy m (in place in V); returns Q0 - Q1."""
@@ -211,11 +202,4 @@ def bisection_one(P0, P1, R, gamma, tol, out):  # pragma: no cover - jitted
 def bisection_batch(P0, P1, R, gamma, tol, out, ok):  # pragma: no cover - jitted
     """bisection_one over arms, one after the other."""
     for i in range(P0.shape[0]):
-        ok[i] = bisection_one(P0[i], P1[i], R[i], gamma, tol, out[i])
-
-
-@pjit
-def bisection_batch_parallel(P0, P1, R, gamma, tol, out, ok):  # pragma: no cover - jitted
-    """bisection_one over arms on numba's threads."""
-    for i in prange(P0.shape[0]):
         ok[i] = bisection_one(P0[i], P1[i], R[i], gamma, tol, out[i])

@@ -8,24 +8,22 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from markovtest.threads import in_parts, n_threads
 from policy.core import _whittle_kernels as kern
 from policy.core._typing import WhittleSolver
 from policy.core.exceptions import NonIndexableWarning
 
 __all__ = ["WhittleResults", "whittle_index"]
 
-# A batch runs on numba's threads only when its work, n_arms * (n**3 + 2000) (the sweep is
-# O(n^3) per arm; 2000 stands for the per-arm overhead), reaches this: about 50 ms of
-# serial work on this project's machines. Below it, and always for one arm, one thread is
-# as fast or faster, and on a two-core machine whose other core is busy, entering a
-# parallel region can cost more than a small batch itself (benchmarks/bench_whittle.py).
+# A batch runs on several threads (markovtest.threads.in_parts) only when its work,
+# n_arms * (n**3 + 2000) (the sweep is O(n^3) per arm; 2000 stands for the per-arm
+# overhead), reaches this: about 50 ms of serial work on this project's machines. Below it,
+# and always for one arm, one thread is as fast or faster (benchmarks/bench_whittle.py).
 PARALLEL_MIN_WORK = 50_000_000
 
 
 def _use_threads(n_arms: int, n_states: int) -> bool:
-    import numba
-
-    return n_arms > 1 and numba.get_num_threads() > 1 and \
+    return n_arms > 1 and n_threads() > 1 and \
         n_arms * (n_states**3 + 2000) >= PARALLEL_MIN_WORK
 
 
@@ -210,12 +208,16 @@ def whittle_index(
     P0, P1, Rb, single = _check_model(P, R, discount)
     out = np.empty(Rb.shape)
     ok = np.empty(Rb.shape[0], dtype=np.bool_)
+    kernel = kern.exact_batch if solver == "exact" else kern.bisection_batch
+
+    def run(lo: int, hi: int) -> None:
+        kernel(P0[lo:hi], P1[lo:hi], Rb[lo:hi], float(discount), float(tol), out[lo:hi],
+               ok[lo:hi])
+
     if _use_threads(*Rb.shape):
-        kernel = kern.exact_batch_parallel if solver == "exact" else \
-            kern.bisection_batch_parallel
+        in_parts(Rb.shape[0], run)      # arms are independent
     else:
-        kernel = kern.exact_batch if solver == "exact" else kern.bisection_batch
-    kernel(P0, P1, Rb, float(discount), float(tol), out, ok)
+        run(0, Rb.shape[0])
     if not ok.all():
         warnings.warn(
             f"{int((~ok).sum())} of {ok.size} arm(s) are not indexable; their indices do not "

@@ -50,7 +50,7 @@ def tree_query(X, Q, k, leaf_size, parallel, cols=(), grouped=()):
     checks of the forest's invariants."""
     reg = KNNRegressor(n_neighbors=1, leaf_size=leaf_size, correlated_columns=cols,
                        grouped_columns=grouped).fit(X, np.zeros(len(X)))
-    rd, ind = reg._query(np.ascontiguousarray(Q, dtype=float), k, parallel, chunk=7)
+    rd, ind = reg._query(np.ascontiguousarray(Q, dtype=float), k, parallel)
     check_forest(reg, X)
     return rd, ind
 

@@ -135,7 +135,6 @@ def test_bad_input(P, R, kw, match):
 
 @pytest.mark.parametrize("method", ["exact", "bisection"])
 def test_parallel_batch_equals_serial_and_small_work_stays_serial(method, monkeypatch):
-    from policy.core import _whittle_kernels as kern
     from policy.core import whittle as wh
 
     rng = np.random.default_rng(11)
@@ -146,21 +145,22 @@ def test_parallel_batch_equals_serial_and_small_work_stays_serial(method, monkey
         serial = whittle_index(P, R, discount=0.9, solver=method, tol=1e-8)
 
         def refuse(*args):
-            raise AssertionError("a parallel region was entered")
+            raise AssertionError("the arms were run on several threads")
 
-        # one arm, and a small batch: never the parallel kernel, whatever the thread count
-        monkeypatch.setattr(kern, f"{method}_batch_parallel", refuse)
+        # one arm, and a small batch: never on several threads, whatever the thread count
+        monkeypatch.setattr(wh, "in_parts", refuse)
         whittle_index(P[0], R[0], discount=0.9, solver=method, tol=1e-8)
         whittle_index(P, R, discount=0.9, solver=method, tol=1e-8)
         monkeypatch.undo()
         monkeypatch.setattr(wh, "PARALLEL_MIN_WORK", 0)
-        monkeypatch.setattr("numba.get_num_threads", lambda: 2)
+        monkeypatch.setattr(wh, "n_threads", lambda: 2)
         called = []
-        real = getattr(kern, f"{method}_batch_parallel")
-        monkeypatch.setattr(kern, f"{method}_batch_parallel",
-                            lambda *a: called.append(1) or real(*a))
+        real = wh.in_parts
+        monkeypatch.setattr(wh, "in_parts",
+                            lambda n, run: called.append(n) or real(n, run, threads=2,
+                                                                    parts_per_thread=3))
         par = whittle_index(P, R, discount=0.9, solver=method, tol=1e-8)
-    assert called == [1]
+    assert called == [12]
     np.testing.assert_array_equal(serial.indices, par.indices)
     np.testing.assert_array_equal(serial.indexable, par.indexable)
 
