@@ -394,7 +394,10 @@ class TopCalls:
         self._ranked.append(index)
         self._times.append(scores["time"].to_numpy()[pos])
         if len(pos) > self.budget:
-            best = np.lexsort((tie, -index))[:self.budget]
+            # sort only the block's best `budget` and the arms tied with the last of them
+            neg = -index
+            near = np.flatnonzero(~(neg > np.partition(neg, self.budget - 1)[self.budget - 1]))
+            best = near[np.lexsort((tie[near], neg[near]))[:self.budget]]
             pos, tie = pos[best], tie[best]
         cand = scores.iloc[pos][SCORE_COLUMNS[:-1]].assign(_code=codes[pos], _tie=tie)
         if self._best is not None:

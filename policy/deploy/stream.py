@@ -263,9 +263,14 @@ def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:
     if t.dtype.kind in "iu" and len(t):     # the usual case, without pandas' two factorisations
         lo, span = int(t.min()), int(t.max()) - int(t.min()) + 1
         codes = df["_code"].to_numpy()
-        if span * (int(codes.max()) + 1) < 2**62:
-            key = np.sort(codes * span + (t.astype(np.int64) - lo))
-            if not (key[1:] == key[:-1]).any():
+        first = int(codes.min())
+        cells = span * (int(codes.max()) - first + 1)
+        if cells < 2**62:
+            key = (codes - first) * span + (t.astype(np.int64) - lo)
+            # one count per cell where the cells are few (arms x times of a block), else a sort
+            repeated = np.bincount(key, minlength=cells).max() > 1 if cells <= 4 * len(key) \
+                else (np.diff(np.sort(key)) == 0).any()
+            if not repeated:
                 return
     dup = df.duplicated([arm, time], keep=False).to_numpy()
     if dup.any():

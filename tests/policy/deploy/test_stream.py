@@ -175,3 +175,24 @@ def test_the_progress_bar_counts_the_arms_and_no_progress_leaves_stderr_empty(mo
     assert last.startswith("scoring: 100%") and f"{n_arms:.1f}/{n_arms:.1f}" in last, bar
     assert "arms/s" in last and bar.endswith("\n") and bar.count("\n") == 1, bar
     assert (tmp_path / "bar.csv").read_bytes() == (tmp_path / "quiet.csv").read_bytes()
+
+
+@pytest.mark.parametrize("span", [3, 40, 10**6])     # dense cells (counted) and sparse (sorted)
+def test_check_duplicates_agrees_with_pandas(span):
+    from policy.deploy.stream import _check_duplicates
+
+    rng = np.random.default_rng(span)
+    for trial in range(60):
+        n = int(rng.integers(1, 40))
+        codes = rng.integers(5, 5 + int(rng.integers(1, 12)), n)
+        times = rng.integers(-3, -3 + span, n)
+        if trial % 3 == 0:      # an (arm, time) pair made to repeat
+            j = int(rng.integers(n))
+            codes, times = np.append(codes, codes[j]), np.append(times, times[j])
+        df = pd.DataFrame({"arm": codes.astype(str), "time": times, "_code": codes,
+                           "_row": np.arange(len(codes))})
+        if df.duplicated(["arm", "time"]).any():
+            with pytest.raises(ValueError, match="duplicate"):
+                _check_duplicates(df, "arm", "time")
+        else:
+            _check_duplicates(df, "arm", "time")
