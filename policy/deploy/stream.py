@@ -358,8 +358,7 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
     workers = n_threads or len(os.sched_getaffinity(0))
     pending: deque[Future[tuple[pd.DataFrame, np.ndarray]]] = deque()
     pool = ThreadPoolExecutor(max_workers=workers)
-    bar = tqdm(total=len(ix.arms), desc="scoring", unit=" arms", unit_scale=True,
-               disable=not progress, file=sys.stderr)
+    bar = _arms_bar(len(ix.arms), progress)
     try:
         for df in _complete_arms(source, deployment, ix, block_rows):
             pending.append(pool.submit(score, df))
@@ -374,6 +373,18 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
         bar.close()
         pool.shutdown(wait=True, cancel_futures=True)
     return top.result()
+
+
+#: The bar's text: whole arms with thousands separators ("61/61 arms", "1,000,000/1,000,000
+#: arms"), the rate scaled by tqdm ("2.5k arms/s").
+_BAR_FORMAT = ("{l_bar}{bar}| {n:,}/{total:,}{unit} [{elapsed}<{remaining}, "
+               "{rate_fmt}{postfix}]")
+
+
+def _arms_bar(total: int, progress: bool) -> tqdm:
+    """:func:`rank_file`'s progress bar on stderr: arms scored out of ``total``."""
+    return tqdm(total=total, desc="scoring", unit=" arms", unit_scale=True,
+                bar_format=_BAR_FORMAT, disable=not progress, file=sys.stderr)
 
 
 def _complete_arms(source: str | os.PathLike[str], deployment: Deployment, ix: FileIndex,

@@ -1,5 +1,7 @@
 """tari rank block by block (policy.deploy.stream) against the whole file read into one panel."""
 
+import re
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -8,7 +10,7 @@ from forecast import ARXForecaster, StateScale
 from policy import Columns, Deployment, rank_arms
 from policy.cli import main
 from policy.deploy.deployment import read_panel, save_deployment
-from policy.deploy.stream import _complete_arms, index_file, rank_file
+from policy.deploy.stream import _arms_bar, _complete_arms, index_file, rank_file
 
 from ..programme import history_frame
 
@@ -156,6 +158,25 @@ def test_a_bad_time_late_in_the_file_is_named_by_its_row(model, frame, tmp_path)
         rank_file(tmp_path / "t.csv", model, DEP, 2, 0.25, 12, block_rows=16)
 
 
+@pytest.mark.parametrize(("total", "step", "counts"), [
+    (61, 20, ["0/61 arms", "20/61 arms", "40/61 arms", "60/61 arms", "61/61 arms"]),
+    (1_000_000, 250_000, ["0/1,000,000 arms", "250,000/1,000,000 arms",
+                          "500,000/1,000,000 arms", "750,000/1,000,000 arms",
+                          "1,000,000/1,000,000 arms"]),
+])
+def test_the_progress_bar_shows_whole_arms_at_any_size(capsys, total, step, counts):
+    """Never "61.0/61.0" or "20.0/61.0": arms are whole; a million stays legible."""
+    bar = _arms_bar(total, True)
+    bar.mininterval = bar.miniters = 0          # draw on every update
+    while bar.n < total:
+        bar.update(min(step, total - bar.n))
+    bar.close()
+    states = capsys.readouterr().err.rstrip("\n").split("\r")
+    shown = [re.search(r"\| (\S+ arms) \[", s).group(1) for s in states if s]
+    assert list(dict.fromkeys(shown)) == counts, states     # close() draws the last again
+    assert states[-1].startswith("scoring: 100%") and "arms/s]" in states[-1], states
+
+
 def test_the_progress_bar_counts_the_arms_and_no_progress_leaves_stderr_empty(model, frame,
                                                                                tmp_path, capsys):
     frame.to_csv(tmp_path / "now.csv", index=False)
@@ -170,8 +191,8 @@ def test_the_progress_bar_counts_the_arms_and_no_progress_leaves_stderr_empty(mo
         errs.append(capsys.readouterr().err)
     bar, quiet = errs
     assert quiet == ""
-    # the bar's last state: every arm scored (tqdm's 3 digits: 40.0, 1.00M), with a rate
+    # the bar's last state: every arm scored, counted whole, with a rate
     last = bar.rstrip("\n").split("\r")[-1]
-    assert last.startswith("scoring: 100%") and f"{n_arms:.1f}/{n_arms:.1f}" in last, bar
+    assert last.startswith("scoring: 100%") and f"| {n_arms}/{n_arms} arms [" in last, bar
     assert "arms/s" in last and bar.endswith("\n") and bar.count("\n") == 1, bar
     assert (tmp_path / "bar.csv").read_bytes() == (tmp_path / "quiet.csv").read_bytes()
