@@ -298,7 +298,7 @@ class Panel:
             return f"arm {show(where[0][arm_codes[i]])!r}, {time}={show(df[time].iloc[i])!r}"
 
         s_values, categories = parse_states(df[state].to_numpy(), f"state column {state!r}",
-                                             state_type)
+                                             state_type, locate)
         states = np.full((n_arms, n_steps), np.nan)
         states[arm_codes, step_codes] = s_values
         acts = None

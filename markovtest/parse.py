@@ -6,7 +6,7 @@ The rules every reader of a long-format table applies (:meth:`markovtest.Panel.f
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -15,8 +15,11 @@ import pandas as pd
 from ._typing import StateType
 
 __all__ = ["ACTION_SPELLINGS", "ADVICE", "MAX_INTEGER_SYMBOLS", "check_keys",
-           "duplicate_message", "parse_actions", "parse_states", "rows_text", "show",
-           "time_grid"]
+           "duplicate_message", "odd_ones_out", "parse_actions", "parse_states", "rows_text",
+           "show", "time_grid"]
+
+#: ``locate(mask)``: the arm and time of the first ``True`` cell of ``mask``, for messages.
+Locate = Callable[[np.ndarray], str]
 
 _TRUE = {"1", "true", "t", "yes"}
 _FALSE = {"0", "false", "f", "no"}
@@ -121,7 +124,7 @@ def where_first(arms: np.ndarray, steps: np.ndarray, mask: np.ndarray) -> str:
     return f"arm {show(arms[i])!r}, time {show(steps[j])!r}"
 
 
-def parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarray:
+def parse_actions(values: np.ndarray, name: str, locate: Locate | None = None) -> np.ndarray:
     """Map bool / 0-1 numbers / 'True'-'False' text to int8 with -1 for missing."""
     values = np.asarray(values, dtype=object) if values.dtype.kind in "OUS" else np.asarray(values)
     missing = is_missing(values)
@@ -160,10 +163,70 @@ def parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarr
     return res.reshape(values.shape)
 
 
+def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray,
+                 shape: tuple[int, ...], locate: Locate | None = None, most: int = 3,
+                 numeric: bool = False) -> str:
+    """The values of a state column's minority kind (text or numbers), and what to do.
+
+    Parameters
+    ----------
+    present : numpy.ndarray
+        The column's values that are not missing.
+    numbers : numpy.ndarray of bool
+        Which of ``present`` read as numbers.
+    positions : numpy.ndarray of int
+        Where each of ``present`` lies in the flattened column.
+    shape : tuple of int
+        The column's shape (of the masks given to ``locate``).
+    locate : callable, optional
+        ``locate(mask)``: the arm and time of the first ``True`` cell of ``mask``.
+    most : int, default=3
+        Values shown; more are ``...``.
+    numeric : bool, default=False
+        The column must hold numbers (``state_type='numeric'``): the text values are named
+        whatever their share.
+
+    Returns
+    -------
+    str
+        How many of the values are text (when numbers are at least as many, or
+        ``numeric``) or numbers (when text is the most), the first ``most`` of them with
+        their arm and time, and the advice that fits: fix these values when most are
+        numbers, ``state_type='categorical'`` when most are text.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest.parse import odd_ones_out
+    >>> v = np.array([12, 40, "4O", 33], dtype=object)
+    >>> odd_ones_out(v, np.array([True, True, False, True]), np.arange(4), (4,))
+    "1 of 4 values is text, '4O'; fix these values"
+    """
+    text = int((~numbers).sum())
+    typos = text <= len(present) - text
+    odd = np.flatnonzero(~numbers if typos or numeric else numbers)
+    shown = []
+    for i in odd[:most]:
+        mask = np.zeros(int(np.prod(shape)), dtype=bool)
+        mask[positions[i]] = True
+        where = f" ({locate(mask.reshape(shape))})" if locate else ""
+        shown.append(f"{show(present[i])!r}{where}")
+    examples = ", ".join(shown) + (", ..." if len(odd) > most else "")
+    verb = "is" if len(odd) == 1 else "are"
+    what = "text" if typos or numeric else ("a number" if len(odd) == 1 else "numbers")
+    advice = "fix these values" if typos else ADVICE["categorical"]
+    return f"{len(odd):,} of {len(present):,} values {verb} {what}, {examples}; {advice}"
+
+
 def parse_states(
-    values: np.ndarray, name: str, state_type: StateType
+    values: np.ndarray, name: str, state_type: StateType, locate: Locate | None = None
 ) -> tuple[np.ndarray, tuple[Any, ...] | None]:
-    """Return float states (NaN missing) and, for categorical input, the labels."""
+    """Return float states (NaN missing) and, for categorical input, the labels.
+
+    A column mixing numbers and text (or text where numbers are required) is an error
+    naming the values of the minority kind (:func:`odd_ones_out`), each with its arm and
+    time when ``locate`` is given (``locate(mask)``: where the first ``True`` cell lies).
+    """
     if state_type not in ("auto", "numeric", "categorical"):
         raise ValueError(
             f"state_type must be 'auto', 'numeric' or 'categorical'; got {state_type!r}"
@@ -187,11 +250,11 @@ def parse_states(
             out[~missing] = parsed
             return out, None
         if state_type == "numeric" or ok.any():
-            bad = present[~ok][0]
             kind = "must be numeric" if state_type == "numeric" else "mixes numbers and text"
-            raise ValueError(
-                f"{name} {kind}: found {bad!r}; {ADVICE['categorical']}"
-            )
+            raise ValueError(f"{name} {kind}: "
+                             + odd_ones_out(present, ok, np.flatnonzero(~missing.ravel()),
+                                            values.shape, locate,
+                                            numeric=state_type == "numeric"))
     try:
         labels = tuple(sorted(set(present.tolist())))
     except TypeError:

@@ -138,8 +138,12 @@ COLS = ["--arm", "id", "--time", "week", "--state", "secs", "--action", "called"
      "--state-type categorical"),
     ({}, ["--max-order", "7"], "discretise them with --threshold, --bins or --quantiles"),
     ({"r5__secs": "unknown"}, ["--threshold", "30"],
-     "state column 'secs' mixes numbers and text: found 'unknown'; pass --state-type "
-     "categorical to treat every value as a label"),
+     "state column 'secs' mixes numbers and text: 1 of 36 values is text, 'unknown' (arm 1, "
+     "week=5); fix these values\n"),
+    ({f"r{i}__secs": "low" if i % 3 else "high" for i in range(1, 36)}, ["--max-order", "1"],
+     "state column 'secs' mixes numbers and text: 1 of 36 values is a number, "),
+    ({f"r{i}__secs": "low" if i % 3 else "high" for i in range(1, 36)}, ["--max-order", "1"],
+     " (arm 1, week=0); pass --state-type categorical to treat every value as a label\n"),
     ({}, ["--threshold", "30", "--groups", "clinic"], "column(s) 'clinic' not found"),
     ({"r3__site": "b"}, ["--threshold", "30", "--groups", "site"],
      "--groups column 'site' varies within arm 1 ('a' and 'b'); each arm must belong to "

@@ -64,7 +64,8 @@ def test_numbers_written_as_text_are_numeric():
          r"\(arm 1, week=2\)"),
         (frame(called=["no call", 1, 0, 0, 1]), {}, "must be 0 or 1 .*found 'no call'"),
         (frame(secs=[0.5, "fast", 0.9, 0.1, 0.0]), {},
-         "state column 'secs' mixes numbers and text: found 'fast'"),
+         r"state column 'secs' mixes numbers and text: 1 of 5 values is text, 'fast' \(arm 1, "
+         r"week=1\); fix these values$"),
         (frame(id=[1, None, 1, 2, 2]), {}, "column 'id' has a missing value at row 2 of the data"),
         (frame().iloc[:0], {}, "the data are empty"),
         (frame(group=[1, 2, 1, 3, 3]), {"features": ["group"]},
@@ -146,9 +147,56 @@ def test_whole_number_states_with_many_values_are_refused_as_symbols():
 
 
 def test_numeric_state_type_refuses_text():
-    with pytest.raises(ValueError, match="must be numeric: found 'x'"):
+    with pytest.raises(ValueError, match=r"must be numeric: 5 of 5 values are text, 'x' \(arm 1, "
+                       r"week=0\), 'y' \(arm 1, week=1\), 'x' \(arm 1, week=2\), \.\.\.; pass "
+                       r"state_type='categorical' to treat every value as a label$"):
         Panel.from_frame(frame(secs=["x", "y", "x", "y", "x"]), arm="id", time="week",
                          state="secs", state_type="numeric")
+    with pytest.raises(ValueError, match=r"must be numeric: 1 of 5 values is text, 'x' \(arm 2, "
+                       r"week=1\); fix these values$"):
+        Panel.from_frame(frame(secs=["1", 2, 3, 4, "x"]), arm="id", time="week",
+                         state="secs", state_type="numeric")
+
+
+def _steps(n_arms=50, n_steps=20):
+    """Whole-number states of ``n_arms`` arms over ``n_steps`` weeks, as a CSV reads them."""
+    rng = np.random.default_rng(3)
+    return pd.DataFrame({"id": np.repeat([f"a{i:02d}" for i in range(n_arms)], n_steps),
+                         "week": np.tile(np.arange(n_steps), n_arms),
+                         "steps": rng.integers(0, 60, n_arms * n_steps)}).astype(object)
+
+
+@pytest.mark.parametrize("where", [[417], [5, 417, 808], [5, 9, 417, 808, 999]])
+def test_a_typo_among_numbers_is_named_with_its_arm_and_time(where):
+    """Not the first text value nor the advice to read labels: the typos, where they are."""
+    df = _steps()
+    df.loc[where, "steps"] = [f"4O{i}" for i in range(len(where))]
+    df.loc[3, "steps"] = None                  # a missing state is neither kind
+    shown = ", ".join(f"'4O{i}' \\(arm '{df.id[r]}', week={df.week[r]}\\)"
+                      for i, r in enumerate(where[:3]))
+    more = ", \\.\\.\\." if len(where) > 3 else ""
+    verb = "is" if len(where) == 1 else "are"
+    with pytest.raises(ValueError, match=f"^state column 'steps' mixes numbers and text: "
+                       f"{len(where)} of 999 values {verb} text, {shown}{more}; fix these "
+                       "values$"):
+        Panel.from_frame(df, arm="id", time="week", state="steps")
+
+
+@pytest.mark.parametrize("n_numbers", [1, 2])
+def test_a_number_among_labels_is_named_and_labels_are_advised(n_numbers):
+    df = _steps().assign(steps=lambda d: np.where(d.steps.astype(int) % 2, "low", "high"))
+    df = df.astype({"steps": object})
+    rows = [333, 650][:n_numbers]
+    df.loc[rows, "steps"] = 7
+    what = "is a number, 7" if n_numbers == 1 else "are numbers, 7"
+    with pytest.raises(ValueError, match=f"^state column 'steps' mixes numbers and text: "
+                       f"{n_numbers} of 1,000 values {what} \\(arm '{df.id[333]}', week="
+                       f"{df.week[333]}\\).*; pass state_type='categorical' to treat every "
+                       "value as a label$"):
+        Panel.from_frame(df, arm="id", time="week", state="steps")
+    labels = Panel.from_frame(df, arm="id", time="week", state="steps",
+                              state_type="categorical").categories
+    assert labels == (7, "high", "low")
 
 
 @pytest.mark.slow
@@ -160,8 +208,8 @@ def test_one_text_value_in_a_large_csv_is_an_error_not_a_warning(tmp_path):
                          "secs": (np.arange(n) % 120).astype(object)})
     rows.loc[n - 7, "secs"] = "abc"
     rows.to_csv(tmp_path / "big.csv", index=False)
-    with pytest.raises(ValueError, match="state column 'secs' mixes numbers and text: found "
-                                         "'abc'"):
+    with pytest.raises(ValueError, match=r"state column 'secs' mixes numbers and text: 1 of "
+                       r"400,000 values is text, 'abc' \(arm 39999, week=3\); fix these values"):
         Panel.read(tmp_path / "big.csv", arm="id", time="week", state="secs")
     from markovtest.tables import read_blocks
     blocks = read_blocks(str(tmp_path / "big.csv"), ["id", "week", "secs"], 350_000)

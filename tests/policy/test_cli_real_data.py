@@ -176,7 +176,8 @@ def bad_files(d, df):
         "dates": (csv("dates.csv", dates), "time column 'week' holds dates; tari reads integer "
                   "time steps: number the dates 0, 1, 2, ... first"),
         "text state": (csv("stext.csv", state_text),
-                       "state column 'secs' must be numeric: found 'unknown'"),
+                       f"state column 'secs' must be numeric: 1 of {df.secs.notna().sum()} "
+                       "values is text, 'unknown' (arm 'm000', week=6); fix these values\n"),
     }
 
 
