@@ -54,3 +54,30 @@ class ReducibleChainWarning(UserWarning):
     >>> [w.category is ReducibleChainWarning for w in caught]
     [True]
     """
+
+
+class RareLabelWarning(UserWarning):
+    """A categorical state is seen so rarely beside common ones that it may be a misspelling.
+
+    Raised by every reader of categorical states (:meth:`markovtest.Panel.from_frame`,
+    :func:`markovtest.as_panel`, the ``markovtest`` command) when a word (a label that does
+    not read as a number) is seen at most 3 times and in under 0.5 % of the observed states
+    while another label is common (:func:`markovtest.parse.rare_labels`); the message names
+    the label, where it is first seen, and the close common label
+    :func:`difflib.get_close_matches` finds, if any. The label stays a state of its own.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> import pandas as pd
+    >>> from markovtest import Panel
+    >>> from markovtest.exceptions import RareLabelWarning
+    >>> df = pd.DataFrame({"arm": 0, "t": range(400), "s": ["low", "high"] * 200})
+    >>> df.loc[7, "s"] = "hgih"
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     _ = Panel.from_frame(df, arm="arm", time="t", state="s")
+    >>> print(caught[0].message)
+    state column 's': state 'hgih' is seen 1 time among 400 observed states (arm 0, t=7);
+    did you mean 'high'? Every distinct label is a state of its own
+    """

@@ -6,6 +6,8 @@ The rules every reader of a long-format table applies (:meth:`markovtest.Panel.f
 
 from __future__ import annotations
 
+import difflib
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -13,10 +15,11 @@ import numpy as np
 import pandas as pd
 
 from ._typing import StateType
+from .exceptions import RareLabelWarning
 
-__all__ = ["ACTION_SPELLINGS", "ADVICE", "MAX_INTEGER_SYMBOLS", "check_keys",
-           "duplicate_message", "odd_ones_out", "parse_actions", "parse_states", "rows_text",
-           "show", "time_grid"]
+__all__ = ["ACTION_SPELLINGS", "ADVICE", "MAX_INTEGER_SYMBOLS", "RARE_LABEL_COUNT",
+           "RARE_LABEL_SHARE", "check_keys", "duplicate_message", "odd_ones_out",
+           "parse_actions", "parse_states", "rare_labels", "rows_text", "show", "time_grid"]
 
 #: ``locate(mask)``: the arm and time of the first ``True`` cell of ``mask``, for messages.
 Locate = Callable[[np.ndarray], str]
@@ -28,6 +31,10 @@ ACTION_SPELLINGS = "1/0, true/false, t/f, yes/no (any case), or booleans"
 #: Whole-number states with more distinct values than this are refused as symbols: they are
 #: counts or measurements (seconds, steps) to discretise, not the alphabet of a chain.
 MAX_INTEGER_SYMBOLS = 20
+#: A categorical state seen at most this many times, and in under this share of the observed
+#: states, beside a common one, is named by a RareLabelWarning (see :func:`rare_labels`).
+RARE_LABEL_COUNT = 3
+RARE_LABEL_SHARE = 0.005
 #: Advice in messages, by key; the command-line tools replace it with their own flags
 #: (see :func:`markovtest.cli.command_message`).
 ADVICE = {
@@ -163,6 +170,15 @@ def parse_actions(values: np.ndarray, name: str, locate: Locate | None = None) -
     return res.reshape(values.shape)
 
 
+def _where(locate: Locate | None, position: int, shape: tuple[int, ...]) -> str:
+    """`` (arm ..., time ...)`` of the cell at ``position`` of the flattened column, or ``""``."""
+    if locate is None:
+        return ""
+    mask = np.zeros(int(np.prod(shape)), dtype=bool)
+    mask[position] = True
+    return f" ({locate(mask.reshape(shape))})"
+
+
 def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray,
                  shape: tuple[int, ...], locate: Locate | None = None, most: int = 3,
                  numeric: bool = False) -> str:
@@ -207,10 +223,7 @@ def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray
     odd = np.flatnonzero(~numbers if typos or numeric else numbers)
     shown = []
     for i in odd[:most]:
-        mask = np.zeros(int(np.prod(shape)), dtype=bool)
-        mask[positions[i]] = True
-        where = f" ({locate(mask.reshape(shape))})" if locate else ""
-        shown.append(f"{show(present[i])!r}{where}")
+        shown.append(f"{show(present[i])!r}{_where(locate, positions[i], shape)}")
     examples = ", ".join(shown) + (", ..." if len(odd) > most else "")
     verb = "is" if len(odd) == 1 else "are"
     what = "text" if typos or numeric else ("a number" if len(odd) == 1 else "numbers")
@@ -260,9 +273,87 @@ def parse_states(
     except TypeError:
         labels = tuple(sorted(set(present.tolist()), key=str))
     lookup = {lab: i for i, lab in enumerate(labels)}
+    codes = np.array([lookup[v] for v in present], dtype=np.int64)
+    rare = rare_labels(labels, codes, np.flatnonzero(~missing.ravel()), values.shape, locate)
+    if rare:
+        warnings.warn(f"{name}: {rare}", RareLabelWarning, stacklevel=3)
     out = np.full(values.shape, np.nan)
-    out[~missing] = [lookup[v] for v in present]
+    out[~missing] = codes
     return out, labels
+
+
+def _is_word(label: Any) -> bool:
+    """Text that does not read as a number: a label to misspell, not a code ('5', 2.0)."""
+    if not isinstance(label, str):
+        return False
+    try:
+        float(label)
+    except ValueError:
+        return True
+    return False
+
+
+def rare_labels(labels: Sequence[Any], codes: np.ndarray, positions: np.ndarray,
+                shape: tuple[int, ...], locate: Locate | None = None,
+                most: int = 3) -> str | None:
+    """The categorical states seen so rarely beside common ones that they may be misspelt.
+
+    A label is rare when seen at most :data:`RARE_LABEL_COUNT` times and in under
+    :data:`RARE_LABEL_SHARE` of the observed states; rare words are named only when some
+    label is not rare (numbers, also written as text, are codes, not words to misspell). A
+    close common label (:func:`difflib.get_close_matches`) is named as the one perhaps
+    meant.
+
+    Parameters
+    ----------
+    labels : sequence
+        The distinct labels.
+    codes : numpy.ndarray of int
+        Each observed state's position in ``labels``.
+    positions : numpy.ndarray of int
+        Where each observed state lies in the flattened column.
+    shape : tuple of int
+        The column's shape (of the masks given to ``locate``).
+    locate : callable, optional
+        ``locate(mask)``: the arm and time of the first ``True`` cell of ``mask``.
+    most : int, default=3
+        Rare labels named; the others are counted.
+
+    Returns
+    -------
+    str or None
+        The message of a :class:`~markovtest.exceptions.RareLabelWarning`, or ``None``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest.parse import rare_labels
+    >>> codes = np.r_[np.zeros(500, int), np.ones(500, int), 2]
+    >>> print(rare_labels(["low", "mid", "lwo"], codes, np.arange(1001), (1001,)))
+    state 'lwo' is seen 1 time among 1,001 observed states; did you mean 'low'? Every
+    distinct label is a state of its own
+    """
+    seen = np.bincount(codes, minlength=len(labels))
+    rare = (seen <= RARE_LABEL_COUNT) & (seen < RARE_LABEL_SHARE * len(codes))
+    if rare.all():
+        return None
+    rare &= np.array([_is_word(lab) for lab in labels], dtype=bool)
+    if not rare.any():
+        return None
+    common = [lab for lab, r in zip(labels, rare, strict=True) if not r and isinstance(lab, str)]
+    parts = []
+    for k in np.flatnonzero(rare)[:most]:
+        label, n = labels[k], int(seen[k])
+        where = _where(locate, positions[np.argmax(codes == k)], shape)
+        close = difflib.get_close_matches(label, common, n=1) if isinstance(label, str) else []
+        guess = f"; did you mean {close[0]!r}?" if close else ""
+        parts.append(f"state {show(label)!r} is seen {n} time{'s' if n > 1 else ''} among "
+                     f"{len(codes):,} observed states{where}{guess}")
+    more = int(rare.sum()) - len(parts)
+    if more:
+        parts.append(f"{more:,} more state{'s are' if more > 1 else ' is'} as rare")
+    end = " Every" if parts[-1].endswith("?") else "; every"
+    return "; ".join(parts) + f"{end} distinct label is a state of its own"
 
 
 def time_grid(tcol: pd.Series, name: str, time_step: Any,
