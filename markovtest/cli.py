@@ -369,7 +369,7 @@ def _render(res: OrderSelectionResults, fmt: str,
             written: Sequence[str] = ()) -> str:
     extra = extra or {}
     if fmt == "table":
-        text = res.summary() + "\n"
+        text = res.summary(explain.LOOK_FURTHER["markovtest"]) + "\n"
         for table, info in extra.values():
             sparse = [str(h) for h, v in table["sparse"].items() if v is True]
             text += (f"\n{info['heading']}; {info['description']}\n"
@@ -400,7 +400,7 @@ def _render(res: OrderSelectionResults, fmt: str,
         "warnings": res.warnings, "table": table,
         "sample": dataclasses.asdict(res.facts) if res.facts else None,
         "notes": explain.notes(res) if res.facts else [],
-        "verdict": explain.verdict(res),
+        "verdict": explain.verdict(res, explain.LOOK_FURTHER["markovtest"]),
         "chains": {str(h): _chain_records(res, h) for h in sorted(set(res.selected.values()))},
         "written": list(written),
     }

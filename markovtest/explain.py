@@ -17,8 +17,8 @@ import numpy as np
 from .counts import Encoded, TransitionCounts, target_cells
 from .nested import COCHRAN_SHARE
 
-__all__ = ["SampleFacts", "legend", "notes", "probability_blocks", "sample_facts", "verdict",
-           "wrap"]
+__all__ = ["LOOK_FURTHER", "SampleFacts", "legend", "notes", "probability_blocks", "sample_facts",
+           "verdict", "wrap"]
 
 #: Largest number of observed contexts whose transition probabilities the summary prints.
 MAX_PRINTED_CONTEXTS = 16
@@ -246,13 +246,35 @@ def _meaning(h: int, actions: bool) -> str:
     return f"the next state depends on the last {h} states{given}: not first-order Markov"
 
 
-def verdict(res: Any) -> str:
+#: How a reader tests orders above the largest one fitted (``{top}``), where the verdict is
+#: read: in Python (:meth:`~markovtest.OrderSelectionResults.summary`) or from the
+#: ``markovtest`` command.
+LOOK_FURTHER = {
+    "python": "call select_order again with max_order above {top}",
+    "markovtest": "run again with --max-order above {top}",
+}
+
+
+def verdict(res: Any, further: str = LOOK_FURTHER["python"]) -> str:
     """One or two sentences that reconcile the criteria of an order selection.
 
     The test criterion answers "is there dependence beyond order h?" (the Markov question);
     the held-out likelihood (or BIC without cross-validation) answers "which order predicts
     best?". Where they differ, the verdict says what the difference means and which order to
     use for which purpose.
+
+    Parameters
+    ----------
+    res : OrderSelectionResults
+    further : str, default=LOOK_FURTHER["python"]
+        How the reader tests higher orders when the test rejects every order below the
+        largest, ``{top}`` standing for it: :data:`LOOK_FURTHER` holds the Python and
+        ``markovtest`` wordings; a program that fixes the largest order (``tari demo``)
+        names its own way.
+
+    Returns
+    -------
+    str
 
     Examples
     --------
@@ -277,7 +299,7 @@ def verdict(res: Any) -> str:
         pv = res.table.loc[top - 1, "p_vs_max"]
         markov = (f"the test rejects every order below {top} (order {top - 1} against {top}: "
                   f"{_p(pv)}, level {res.test_level:.3g}): the dependence may reach beyond "
-                  f"order {top}; raise max_order")
+                  f"order {top}; {further.format(top=top)}")
     else:
         pv = res.table.loc[t, "p_vs_max"]
         markov = (f"the test keeps order {t} (order {t} against {top}: {_p(pv)}, above "

@@ -131,7 +131,7 @@ class OrderSelectionResults:
         return (f"OrderSelectionResults(max_order={self.counts.order}, nobs={self.nobs}, "
                 f"selected={self.selected})")
 
-    def summary(self) -> str:
+    def summary(self, further: str = explain.LOOK_FURTHER["python"]) -> str:
         """A printable report: the sample, the table, the selected orders and a verdict.
 
         After the sample's description come notes on what the common sample dropped, gaps,
@@ -139,6 +139,16 @@ class OrderSelectionResults:
         columns (each test row's hypotheses in words), the selected orders, the fitted
         transition probabilities of each chosen order and a verdict that reconciles the
         criteria (:func:`markovtest.explain.verdict`).
+
+        Parameters
+        ----------
+        further : str, default=markovtest.explain.LOOK_FURTHER["python"]
+            The verdict's advice for testing higher orders (see
+            :func:`markovtest.explain.verdict`).
+
+        Returns
+        -------
+        str
 
         Examples
         --------
@@ -176,7 +186,7 @@ class OrderSelectionResults:
         sel = ", ".join(f"{k} {v}" for k, v in self.selected.items())
         return "\n".join([*head, format_table(t), "", *explain.legend(self), "",
                           f"selected order: {sel}", *explain.probability_blocks(self), "",
-                          *explain.wrap(explain.verdict(self), indent="")])
+                          *explain.wrap(explain.verdict(self, further), indent="")])
 
     def to_frame(self) -> pd.DataFrame:
         """The order table, one row per order 0..max_order: ``table`` itself.

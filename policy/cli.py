@@ -310,14 +310,35 @@ def _save_plot(ax: Any, path: Path, dpi: int) -> None:
     plt.close(ax.figure)
 
 
+#: The demo's first step as the ``markovtest`` command runs it, given ``--max-order``: the
+#: verdict's way to test orders above the demo's 5.
+DEMO_MARKOVTEST = "markovtest --dataset heartsteps --threshold 100 --cv 5 --max-order {}"
+DEMO_MAX_ORDER = 5
+
+
+def _demo_markov_order() -> Any:
+    """The demo's first step: Markov order selection on HeartSteps (an OrderSelectionResults)."""
+    from markovtest import discretize, select_order
+    from markovtest.datasets import load_heartsteps
+
+    return select_order(discretize(load_heartsteps(), threshold=100),
+                        max_order=DEMO_MAX_ORDER, cv=5, random_state=0)
+
+
+def _demo_verdict(res: Any) -> str:
+    """The verdict of the demo's first step, its advice in a command the user can run."""
+    from markovtest.explain import verdict
+
+    further = f"run {DEMO_MARKOVTEST.format(DEMO_MAX_ORDER + 2)} to test higher orders"
+    return verdict(res, further)
+
+
 def _demo(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
     from forecast import split_arms, walk_forward
-    from markovtest import discretize, select_order
-    from markovtest.datasets import load_heartsteps
-    from markovtest.explain import verdict, wrap
+    from markovtest.explain import wrap
     from policy.synthetic.agents import FEATURES, SyntheticConfig, make_agents, simulate_agents
     from policy.synthetic.simulation import simulate, synthetic_forecaster
 
@@ -326,21 +347,21 @@ def _demo(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     _say("1. Is walking Markovian? HeartSteps (37 people, 5 decisions a day), 1 = at least "
          "100 steps in 30 minutes, the suggestion as context:")
-    res = select_order(discretize(load_heartsteps(), threshold=100), max_order=5, cv=5,
-                       random_state=0)
+    res = _demo_markov_order()
     t = res.table
     _say(pd.DataFrame({"llf": t["llf"].round(1), "BIC": t["bic"].round(1),
                        "p(G2)": t["p_g2"].map(_p_text), "p vs max": t["p_vs_max"].map(_p_text),
                        "rel NLL %": (100 * t["rel_nll_improvement"]).round(2),
                        "cv rel %": (100 * t["cv_rel_nll_improvement"]).round(2)}).to_string())
-    _say("\n".join(wrap("p(G2): order h-1 against h; p vs max: order h against 5, the "
-                        "p-value the test reads; rel NLL %: improvement of the log-likelihood "
-                        "over order 1, in-sample and (cv) on held-out people",
+    _say("\n".join(wrap("p(G2): order h-1 against h; p vs max: order h against "
+                        f"{DEMO_MAX_ORDER}, the p-value the test reads; rel NLL %: improvement "
+                        "of the log-likelihood over order 1, in-sample and (cv) on held-out "
+                        "people",
                         100, "   ", "   ")))
     names = {"aic": "AIC", "bic": "BIC", "test": "LR tests", "cv": "held-out"}
     _say("   selected order: " + ", ".join(f"{names.get(k, k)} {v}"
                                              for k, v in res.selected.items()))
-    _say("\n".join(wrap(verdict(res), 100, "   ", "   ")))
+    _say("\n".join(wrap(_demo_verdict(res), 100, "   ", "   ")))
     _save_plot(res.plot(), out / "markov_order.png", 110)
 
     _say("\n2. Forecasting engagement: TARI's forecaster (gradient boosting, h = 7) on "

@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from markovtest import fit_chain, select_order
@@ -98,14 +99,25 @@ def test_verdict_when_the_criteria_agree_and_when_they_split():
     assert f"Use order {sel['test']} to judge the Markov assumption" in text
 
 
-def test_verdict_says_to_raise_max_order_when_every_order_is_rejected():
-    res = select_order(_order2(3000, 0, 0.05), max_order=2)
-    assert res.selected["test"] == 2
-    if len(set(res.selected.values())) == 1:
-        assert "every criterion chooses order 2" in verdict(res)
-    res = select_order(_order2(3000, 0, 0.05), max_order=1)
-    if res.selected["bic"] != res.selected["test"]:
-        assert "raise max_order" in verdict(res)
+def test_verdict_says_how_to_test_higher_orders_where_it_is_read(tmp_path, capsys):
+    """Every order below the largest rejected, BIC for order 0: the advice to look beyond
+    order 2 names select_order's max_order in Python and --max-order on the command line."""
+    x = _order2(3000, 0, 0.46)
+    res = select_order(x, max_order=2)
+    assert res.selected == {"aic": 2, "bic": 0, "test": 2}
+    python = ("the dependence may reach beyond order 2; call select_order again with max_order "
+              "above 2. For prediction")
+    assert python in verdict(res) and python in " ".join(res.summary().split())
+    assert "the dependence may reach beyond order 2; do this. For" in verdict(res, "do this")
+    pd.DataFrame({"arm": 0, "t": range(len(x)), "s": x}).to_csv(tmp_path / "x.csv", index=False)
+    args = [str(tmp_path / "x.csv"), "--arm", "arm", "--time", "t", "--state", "s",
+            "--max-order", "2"]
+    command = "the dependence may reach beyond order 2; run again with --max-order above 2. For"
+    assert main(args) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert command in out and "max_order" not in out.split("verdict:")[1]
+    assert main([*args, "--format", "json"]) == 0
+    assert command in json.loads(capsys.readouterr().out)["verdict"]
 
 
 def test_summary_has_legend_probabilities_and_verdict():

@@ -1,3 +1,6 @@
+import json
+
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -132,3 +135,22 @@ def test_demo_explains_its_tables(tmp_path, capsys):
     assert ("the only ones where a relative improvement exists" in words) == (min(steps) < 20)
     assert {p.name for p in tmp_path.glob("*.png")} == {"markov_order.png", "forecasts.png",
                                                        "engagement.png"}
+
+
+def test_the_demo_verdict_names_a_command_that_tests_higher_orders(capsys):
+    """HeartSteps rejects every order below the demo's 5: the advice is a markovtest command
+    (which the demo cannot change), and that command is the demo's own step."""
+    from markovtest.cli import build_parser
+    from markovtest.cli import main as markovtest_main
+    from policy.cli import DEMO_MARKOVTEST, _demo_markov_order, _demo_verdict
+
+    res = _demo_markov_order()
+    text = " ".join(_demo_verdict(res).split())
+    assert ("the dependence may reach beyond order 5; run markovtest --dataset heartsteps "
+            "--threshold 100 --cv 5 --max-order 7 to test higher orders.") in text, text
+    assert "max_order" not in text
+    assert build_parser().parse_args(DEMO_MARKOVTEST.format(7).split()[1:]).max_order == 7
+    assert markovtest_main([*DEMO_MARKOVTEST.format(5).split()[1:], "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["selected"] == res.selected
+    np.testing.assert_allclose([r["llf"] for r in doc["table"]], res.table["llf"], rtol=1e-12)
