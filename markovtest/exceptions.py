@@ -64,7 +64,7 @@ class RareLabelWarning(UserWarning):
     not read as a number) is seen at most 3 times and in under 0.5 % of the observed states
     while another label is common (:func:`markovtest.parse.rare_labels`); the message names
     the label, where it is first seen, and the close common label
-    :func:`difflib.get_close_matches` finds, if any. The label stays a state of its own.
+    ``difflib.get_close_matches`` finds, if any. The label stays a state of its own.
 
     Examples
     --------

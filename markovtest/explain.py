@@ -268,7 +268,7 @@ def verdict(res: Any, further: str = LOOK_FURTHER["python"]) -> str:
     res : OrderSelectionResults
     further : str, default=LOOK_FURTHER["python"]
         How the reader tests higher orders when the test rejects every order below the
-        largest, ``{top}`` standing for it: :data:`LOOK_FURTHER` holds the Python and
+        largest, ``{top}`` standing for it: ``LOOK_FURTHER`` holds the Python and
         ``markovtest`` wordings; a program that fixes the largest order (``tari demo``)
         names its own way.
 

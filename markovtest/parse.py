@@ -298,10 +298,10 @@ def rare_labels(labels: Sequence[Any], codes: np.ndarray, positions: np.ndarray,
                 most: int = 3) -> str | None:
     """The categorical states seen so rarely beside common ones that they may be misspelt.
 
-    A label is rare when seen at most :data:`RARE_LABEL_COUNT` times and in under
-    :data:`RARE_LABEL_SHARE` of the observed states; rare words are named only when some
+    A label is rare when seen at most ``RARE_LABEL_COUNT`` (3) times and in under
+    ``RARE_LABEL_SHARE`` (0.5 %) of the observed states; rare words are named only when some
     label is not rare (numbers, also written as text, are codes, not words to misspell). A
-    close common label (:func:`difflib.get_close_matches`) is named as the one perhaps
+    close common label (``difflib.get_close_matches``) is named as the one perhaps
     meant.
 
     Parameters
