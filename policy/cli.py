@@ -269,8 +269,8 @@ def _rank(args: argparse.Namespace) -> int:
     if short is not None:
         held = (f"{out} holds the {calls.budget} that can be made" if calls.budget
                 else f"{out} is empty (its header only)")
-        sys.stderr.write(f"tari: error: {short}; {held}, {skipped_path(out)} says why each "
-                         "other arm cannot be called\n")
+        sys.stderr.write(f"{args.prog}: error: {short}; {held}, {skipped_path(out)} says why "
+                         "each other arm cannot be called\n")
         return 3
     return 0
 
@@ -453,12 +453,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     2
     """
     argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
     renamed = _renamed_flag(argv)
-    if renamed:
-        sys.stderr.write(f"tari: error: {renamed}\n")
+    if renamed:     # a usage error of the command: argparse's prefix, "tari fit: error:"
+        command = next(a for a in argv if not a.startswith("-"))
+        sys.stderr.write(f"{parser.prog} {command}: error: {renamed}\n")
         return 2
     try:
-        args = build_parser().parse_args(argv)
+        args = parser.parse_args(argv)
     except SystemExit as exc:
         return int(exc.code or 0)
     os.environ.setdefault("MPLBACKEND", "Agg")
@@ -469,7 +471,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         return reader_gone()
     except (ValueError, TypeError, OSError) as exc:
-        sys.stderr.write(f"tari: error: {command_message(exc, TARI_ADVICE, TARI_NAMES)}\n")
+        sys.stderr.write(f"{args.prog}: error: "
+                         f"{command_message(exc, TARI_ADVICE, TARI_NAMES)}\n")
         return 2
 
 

@@ -319,4 +319,6 @@ def build_parser() -> argparse.ArgumentParser:
                                       "and TARI against its baselines on 60 arms, with plots.")
     demo.add_argument("--output-dir", default="tari-demo", metavar="DIR",
                       help="folder of the three plots (default tari-demo)")
+    for command in sub.choices.values():     # errors from data begin as argparse's do
+        command.set_defaults(prog=command.prog)
     return p

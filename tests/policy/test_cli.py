@@ -154,3 +154,38 @@ def test_the_demo_verdict_names_a_command_that_tests_higher_orders(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["selected"] == res.selected
     np.testing.assert_allclose([r["llf"] for r in doc["table"]], res.table["llf"], rtol=1e-12)
+
+
+@pytest.mark.parametrize(("command", "usage", "data"), [
+    ("rank", ["--budget", "x"], ["--budget", "2", "--output", "calls.csv"]),
+    ("fit", ["--history", "x"], ["--arm", "id", "--time", "week", "--state", "secs",
+                                 "--action", "called", "--output", "m.skops"]),
+])
+def test_errors_from_data_begin_as_the_subcommands_argument_errors(tmp_path, capsys, command,
+                                                                   usage, data):
+    """One prefix per subcommand, argparse's own ("tari rank: error: "), one line, exit 2."""
+    missing = str(tmp_path / "none.csv")
+    first = [command, missing, *(["--model", str(tmp_path / "m.skops")] if command == "rank"
+                                 else [])]
+    assert main([*first, *usage]) == 2
+    argparse_err = capsys.readouterr().err
+    prefix = argparse_err.split("error: ")[0] + "error: "
+    assert prefix == f"tari {command}: error: " and argparse_err.count("\n") == 1
+    assert main([*first, *data]) == 2                   # the file does not exist: a data error
+    err = capsys.readouterr().err
+    assert err.startswith(prefix) and "does not exist" in err and err.count("\n") == 1, err
+    if command == "fit":                                # a flag renamed in 0.4.0
+        assert main([command, "--model", "x"]) == 2
+        assert capsys.readouterr().err.startswith(prefix)
+
+
+def test_markovtest_errors_from_data_and_arguments_share_its_prefix(tmp_path, capsys):
+    from markovtest.cli import main as markovtest_main
+
+    assert markovtest_main(["--max-order", "x"]) == 2
+    usage = capsys.readouterr().err
+    assert markovtest_main([str(tmp_path / "none.csv"), "--arm", "id", "--time", "t",
+                            "--state", "s"]) == 2
+    data = capsys.readouterr().err
+    assert usage.startswith("markovtest: error: argument --max-order"), usage
+    assert data.startswith("markovtest: error: ") and data.count("\n") == 1, data

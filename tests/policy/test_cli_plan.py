@@ -94,5 +94,5 @@ def test_a_plan_longer_than_the_horizon_is_refused_before_it_is_rolled_out(files
                  "1000000", "--no-progress", "--output", str(files / "unused.csv")])
     err = capsys.readouterr().err
     assert code == 2
-    assert err.strip() == ("tari: error: --max-calls 1000000 is more than 12, for a horizon "
+    assert err.strip() == ("tari rank: error: --max-calls 1000000 is more than 12, for a horizon "
                            "of 12 steps: a plan's calls must fall within the forecast")

@@ -106,7 +106,7 @@ def test_nothing_rankable_writes_the_skipped_list_and_exits_3(files, capsys, tmp
                           "--no-progress"], capsys)
     n = df.id.nunique()
     assert code == 3 and err.count("\n") == 1
-    assert err == (f"tari: error: budget 2 but none of the {n} arms can be called ({n} arms: "
+    assert err == (f"tari rank: error: budget 2 but none of the {n} arms can be called ({n} arms: "
                    f"fewer than 4 consecutive observed states ending at the last one); "
                    f"{tmp_path / 'c.csv'} is empty (its header only), "
                    f"{tmp_path / 'c_skipped.csv'} says why each other arm cannot be called\n")
@@ -199,6 +199,8 @@ def test_bad_input_one_line_exit_2_no_output(files, case, command, capsys, tmp_p
     }[command]
     code, _, err = run(args, capsys)
     assert code == 2 and err.count("\n") == 1 and message in err, err
+    line = err.split("\r")[-1]                 # what the terminal shows: the bar erased
+    assert line.startswith(f"tari {command}: error: "), err   # as argparse's errors begin
     assert "state_type" not in err and "time_step" not in err, err   # no Python names
     assert not out.exists() and not (tmp_path / "out_skipped.csv").exists()
 
@@ -262,6 +264,6 @@ def test_fit_refuses_a_model_file_name_that_is_not_skops(files, capsys, tmp_path
     code, out, err = run(["fit", str(d / "history.csv"), *COLS, "--output",
                           str(tmp_path / name)], capsys)
     assert code == 2 and out == "" and err == (
-        f"tari: error: --output {str(tmp_path / name)!r}: tari fit writes a skops model file "
+        f"tari fit: error: --output {str(tmp_path / name)!r}: tari fit writes a skops model file "
         "(no code runs when it is loaded, unlike a pickle); give a name ending in .skops\n")
     assert list(tmp_path.iterdir()) == []
