@@ -16,6 +16,7 @@ from .parse import (
     check_frame,
     is_missing,
     nested_rows,
+    odd_ones_out,
     parse_actions,
     parse_states,
     show,
@@ -487,6 +488,10 @@ class Panel:
         return codes, labels
 
 
+#: The symbols :func:`as_panel` reads as numbers.
+_NUMBERS = (int, float, np.integer, np.floating, bool, np.bool_)
+
+
 def as_panel(data: Any, actions: Any = None) -> Panel:
     """Turn any accepted input into a :class:`Panel`.
 
@@ -552,17 +557,20 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
     missing = is_missing(padded)
     padded[missing] = np.nan
     flat = padded[~missing]
-    if flat.size and all(isinstance(v, (int, float, np.integer, np.floating, bool, np.bool_))
-                         for v in flat.tolist()):
+    if flat.size and all(isinstance(v, _NUMBERS) for v in flat.tolist()):
         states, categories = padded.astype(float), None
     elif all(isinstance(v, str) for v in flat.tolist()):
         states, categories = parse_states(padded, "states", "categorical")
     else:
-        raise ValueError(
-            "states mix numbers and text (e.g. "
-            f"{next(v for v in flat.tolist() if isinstance(v, str))!r}); give all symbols "
-            "as numbers or all as labels"
-        )
+        numbers = np.array([isinstance(v, _NUMBERS) for v in flat.tolist()], dtype=bool)
+
+        def locate(mask: np.ndarray) -> str:
+            arm, step = np.argwhere(mask)[0]
+            return f"arm {arm}, position {step}"
+
+        raise ValueError("states mix numbers and text: " + odd_ones_out(
+            flat, numbers, np.flatnonzero(~missing.ravel()), padded.shape, locate,
+            labels="give every symbol as a label (a string)"))
     acts = None
     if actions is not None:
         arows = nested_rows(actions, "actions")

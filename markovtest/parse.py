@@ -181,7 +181,7 @@ def _where(locate: Locate | None, position: int, shape: tuple[int, ...]) -> str:
 
 def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray,
                  shape: tuple[int, ...], locate: Locate | None = None, most: int = 3,
-                 numeric: bool = False) -> str:
+                 numeric: bool = False, labels: str = ADVICE["categorical"]) -> str:
     """The values of a state column's minority kind (text or numbers), and what to do.
 
     Parameters
@@ -201,6 +201,8 @@ def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray
     numeric : bool, default=False
         The column must hold numbers (``state_type='numeric'``): the text values are named
         whatever their share.
+    labels : str, default=ADVICE["categorical"]
+        The advice when most values are text: how to read every value as a label.
 
     Returns
     -------
@@ -227,7 +229,7 @@ def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray
     examples = ", ".join(shown) + (", ..." if len(odd) > most else "")
     verb = "is" if len(odd) == 1 else "are"
     what = "text" if typos or numeric else ("a number" if len(odd) == 1 else "numbers")
-    advice = "fix these values" if typos else ADVICE["categorical"]
+    advice = "fix these values" if typos else labels
     return f"{len(odd):,} of {len(present):,} values {verb} {what}, {examples}; {advice}"
 
 

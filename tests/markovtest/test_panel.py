@@ -224,8 +224,13 @@ def test_as_panel_inputs():
         as_panel([])
     with pytest.raises(ValueError, match="mixes sequences and single symbols"):
         as_panel([[0, 1], 1])
-    with pytest.raises(ValueError, match="states mix numbers and text"):
+    with pytest.raises(ValueError, match=r"^states mix numbers and text: 1 of 3 values is "
+                       r"text, 'a' \(arm 0, position 1\); fix these values$"):
         as_panel([0, "a", 1])
+    with pytest.raises(ValueError, match=r"^states mix numbers and text: 2 of 6 values are "
+                       r"numbers, 1 \(arm 1, position 0\), 0 \(arm 1, position 2\); give every "
+                       r"symbol as a label \(a string\)$"):
+        as_panel([["a", "b", None, "a"], [1, "b", 0]])
     with pytest.raises(ValueError, match="actions must be 0 or 1"):
         as_panel([0, 1, 1], actions=[0, 1, 5])
     with pytest.raises(ValueError, match="same layout"):
