@@ -13,6 +13,7 @@ from ._typing import StateType
 from .parse import (
     ADVICE,
     MAX_INTEGER_SYMBOLS,
+    arm_time,
     check_frame,
     is_missing,
     nested_rows,
@@ -296,7 +297,7 @@ class Panel:
 
         def locate(mask: np.ndarray) -> str:
             i = int(np.flatnonzero(mask)[0])
-            return f"arm {show(where[0][arm_codes[i]])!r}, {time}={show(df[time].iloc[i])!r}"
+            return arm_time(where[0][arm_codes[i]], time, df[time].iloc[i])
 
         s_values, categories = parse_states(df[state].to_numpy(), f"state column {state!r}",
                                              state_type, locate)

@@ -18,8 +18,9 @@ from ._typing import StateType
 from .exceptions import RareLabelWarning
 
 __all__ = ["ACTION_SPELLINGS", "ADVICE", "MAX_INTEGER_SYMBOLS", "RARE_LABEL_COUNT",
-           "RARE_LABEL_SHARE", "check_keys", "duplicate_message", "odd_ones_out",
-           "parse_actions", "parse_states", "rare_labels", "rows_text", "show", "time_grid"]
+           "RARE_LABEL_SHARE", "arm_time", "check_keys", "duplicate_message", "mixed_message",
+           "odd_ones_out", "parse_actions", "parse_states", "rare_labels", "rows_text", "show",
+           "time_grid"]
 
 #: ``locate(mask)``: the arm and time of the first ``True`` cell of ``mask``, for messages.
 Locate = Callable[[np.ndarray], str]
@@ -179,10 +180,71 @@ def _where(locate: Locate | None, position: int, shape: tuple[int, ...]) -> str:
     return f" ({locate(mask.reshape(shape))})"
 
 
+def arm_time(arm: Any, time: str, value: Any) -> str:
+    """Where a row is, for messages: its arm and its time.
+
+    Examples
+    --------
+    >>> from markovtest.parse import arm_time
+    >>> arm_time("a25", "week", 34)
+    "arm 'a25', week=34"
+    """
+    return f"arm {show(arm)!r}, {time}={show(value)!r}"
+
+
+def _names_text(n_text: int, n_values: int, numeric: bool) -> bool:
+    """Whether a mixed column's message names its text values (else its numbers)."""
+    return numeric or n_text <= n_values - n_text
+
+
+def mixed_message(n_text: int, n_values: int, shown: Sequence[str], numeric: bool = False,
+                  labels: str = ADVICE["categorical"]) -> str:
+    """How many of a state column's values are of its minority kind, the first, and what to do.
+
+    Parameters
+    ----------
+    n_text : int
+        Values (not missing) that do not read as numbers.
+    n_values : int
+        Values not missing.
+    shown : sequence of str
+        The first values named, each with where it is: the text values when ``numeric`` or
+        when numbers are at least as many, else the numbers. ``...`` follows when there
+        are more.
+    numeric : bool, default=False
+        The column must hold numbers (``state_type='numeric'``): the text values are named
+        whatever their share.
+    labels : str, default=ADVICE["categorical"]
+        The advice when most values are text: how to read every value as a label.
+
+    Returns
+    -------
+    str
+        The count and the values named, then the advice that fits: fix these values when
+        most are numbers, ``labels`` when most are text.
+
+    Examples
+    --------
+    >>> from markovtest.parse import mixed_message
+    >>> mixed_message(1, 3840, ["'4O' (arm 'a25', week=34)"])
+    "1 of 3,840 values is text, '4O' (arm 'a25', week=34); fix these values"
+    >>> print(mixed_message(3839, 3840, ["5 (arm 'a00', week=3)"]))
+    1 of 3,840 values is a number, 5 (arm 'a00', week=3); pass state_type='categorical' to
+    treat every value as a label
+    """
+    text = _names_text(n_text, n_values, numeric)
+    n_odd = n_text if text else n_values - n_text
+    examples = ", ".join(shown) + (", ..." if n_odd > len(shown) else "")
+    verb = "is" if n_odd == 1 else "are"
+    what = "text" if text else ("a number" if n_odd == 1 else "numbers")
+    advice = "fix these values" if n_text <= n_values - n_text else labels
+    return f"{n_odd:,} of {n_values:,} values {verb} {what}, {examples}; {advice}"
+
+
 def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray,
                  shape: tuple[int, ...], locate: Locate | None = None, most: int = 3,
                  numeric: bool = False, labels: str = ADVICE["categorical"]) -> str:
-    """The values of a state column's minority kind (text or numbers), and what to do.
+    """:func:`mixed_message` of a column's values: the minority kind's first ``most`` named.
 
     Parameters
     ----------
@@ -198,19 +260,12 @@ def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray
         ``locate(mask)``: the arm and time of the first ``True`` cell of ``mask``.
     most : int, default=3
         Values shown; more are ``...``.
-    numeric : bool, default=False
-        The column must hold numbers (``state_type='numeric'``): the text values are named
-        whatever their share.
-    labels : str, default=ADVICE["categorical"]
-        The advice when most values are text: how to read every value as a label.
+    numeric, labels
+        As :func:`mixed_message`.
 
     Returns
     -------
     str
-        How many of the values are text (when numbers are at least as many, or
-        ``numeric``) or numbers (when text is the most), the first ``most`` of them with
-        their arm and time, and the advice that fits: fix these values when most are
-        numbers, ``state_type='categorical'`` when most are text.
 
     Examples
     --------
@@ -221,16 +276,9 @@ def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray
     "1 of 4 values is text, '4O'; fix these values"
     """
     text = int((~numbers).sum())
-    typos = text <= len(present) - text
-    odd = np.flatnonzero(~numbers if typos or numeric else numbers)
-    shown = []
-    for i in odd[:most]:
-        shown.append(f"{show(present[i])!r}{_where(locate, positions[i], shape)}")
-    examples = ", ".join(shown) + (", ..." if len(odd) > most else "")
-    verb = "is" if len(odd) == 1 else "are"
-    what = "text" if typos or numeric else ("a number" if len(odd) == 1 else "numbers")
-    advice = "fix these values" if typos else labels
-    return f"{len(odd):,} of {len(present):,} values {verb} {what}, {examples}; {advice}"
+    odd = np.flatnonzero(~numbers if _names_text(text, len(present), numeric) else numbers)
+    shown = [f"{show(present[i])!r}{_where(locate, positions[i], shape)}" for i in odd[:most]]
+    return mixed_message(text, len(present), shown, numeric, labels)
 
 
 def parse_states(

@@ -23,7 +23,7 @@ from __future__ import annotations
 import os
 import sys
 from collections import deque
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -34,7 +34,14 @@ from tqdm import tqdm
 
 from forecast import NextStateForecaster
 from markovtest import Panel
-from markovtest.parse import check_keys, duplicate_message, time_grid
+from markovtest.parse import (
+    arm_time,
+    check_keys,
+    duplicate_message,
+    mixed_message,
+    show,
+    time_grid,
+)
 from markovtest.seeds import RandomState
 from markovtest.tables import is_parquet, read_blocks, read_columns
 from policy.deploy.calls import CallList, TopCalls, resolve_budget, score_arms
@@ -204,8 +211,9 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
     Raises
     ------
     ValueError
-        If the file cannot be read, lacks the model's columns, is empty, or has a row
-        without an arm or a time (the row is named by its position in the file).
+        If the file cannot be read, lacks the model's columns, is empty, has a row
+        without an arm or a time (the row is named by its position in the file), or a state
+        that is not a number (counted over the whole file).
 
     Examples
     --------
@@ -232,12 +240,14 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
         arms, blocks, times, observed = [], [], [], []
         kinds: dict[str, set[Any]] = {c.arm: set(), c.time: set()}
         n_rows = 0
+        states: list[tuple[int, int, list[str]]] = []
         for b, df in enumerate(read_blocks(path, [c.arm, c.time, c.state], block_rows,
                                            dtype or None)):
             for col in (c.arm, c.time):
                 kinds[col].add(df[col].dtype)
             check_keys(df, (c.arm, c.time), n_rows)
             time_grid(df[c.time], c.time, None, df[c.arm], n_rows)
+            states.append(_text_states(df, deployment))
             uniq = pd.unique(df[c.arm])
             arms.append(pd.Series(uniq))
             blocks.append(np.full(len(uniq), b))
@@ -250,11 +260,40 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
         dtype = common
     if n_rows == 0:
         raise ValueError("the data are empty: no rows")
+    _refuse_text_states(states, deployment)
     codes, uniq_arms = pd.factorize(pd.concat(arms, ignore_index=True), sort=True)
     last_block = np.zeros(len(uniq_arms), dtype=np.int64)
     np.maximum.at(last_block, codes, np.concatenate(blocks))
     grid, latest = population_grid(pd.concat(times), pd.concat(observed), c.time)
     return FileIndex(pd.Index(uniq_arms), last_block, grid, latest, dtype, n_rows)
+
+
+def _text_states(df: pd.DataFrame, deployment: Deployment,
+                 most: int = 3) -> tuple[int, int, list[str]]:
+    """A block's states that are not missing, those that do not read as numbers (the rule
+    of :meth:`policy.Deployment.read`), and the first ``most`` of these with their arm and
+    time."""
+    c = deployment.columns
+    s = df[c.state]
+    present = s.notna().to_numpy()
+    if pd.api.types.is_numeric_dtype(s) or pd.api.types.is_bool_dtype(s):
+        return int(present.sum()), 0, []
+    text = present & pd.to_numeric(s, errors="coerce").isna().to_numpy()
+    shown = [f"{show(s.iloc[i])!r} ({arm_time(df[c.arm].iloc[i], c.time, df[c.time].iloc[i])})"
+             for i in np.flatnonzero(text)[:most]]
+    return int(present.sum()), int(text.sum()), shown
+
+
+def _refuse_text_states(blocks: Sequence[tuple[int, int, list[str]]], deployment: Deployment,
+                        most: int = 3) -> None:
+    """Refuse text among the states, counted over all ``blocks`` (in file order) of
+    :func:`_text_states`, not the block it is in."""
+    n_text = sum(b[1] for b in blocks)
+    if n_text:
+        shown = [s for b in blocks for s in b[2]][:most]
+        raise ValueError(f"state column {deployment.columns.state!r} must be numeric: "
+                         + mixed_message(n_text, sum(b[0] for b in blocks), shown,
+                                         numeric=True))
 
 
 def _check_duplicates(df: pd.DataFrame, arm: str, time: str) -> None:

@@ -96,3 +96,26 @@ def test_simulation_runs_on_dask_equal_one_process(cluster):
     for name in one.engagement:
         np.testing.assert_array_equal(one.engagement[name], far.engagement[name])
 
+
+
+def test_a_typo_in_a_state_is_counted_over_all_partitions(cluster, data, tmp_path, capsys):
+    """The message of one process, not of the partition the typo is in."""
+    c, _ = cluster
+    parts = tmp_path / "parts"
+    parts.mkdir()
+    for j, f in enumerate(sorted((data / "parts").glob("*.parquet"))):
+        df = pd.read_parquet(f)
+        df["secs"] = df.secs.map(lambda v: None if pd.isna(v) else str(v))   # text, as CSV
+        df.loc[[5, 9][: j + 1], "secs"] = "n/a"
+        df.to_parquet(parts / f.name, index=False)
+    args = ["rank", str(parts), "--model", str(data / "m.skops"), "--budget", "2",
+            "--output", str(tmp_path / "c.csv")]
+    errs = []
+    for engine in (["--no-progress"], ["--engine", "dask", "--scheduler", c.scheduler_address]):
+        assert main([*args, *engine]) == 2
+        errs.append(capsys.readouterr().err)
+    local, far = errs
+    assert local.startswith("tari rank: error: state column 'secs' must be numeric: 5 of 720 "
+                            "values are text, 'n/a' (arm "), local
+    assert far == local and far.count("\n") == 1
+    assert not (tmp_path / "c.csv").exists()

@@ -158,6 +158,28 @@ def test_a_bad_time_late_in_the_file_is_named_by_its_row(model, frame, tmp_path)
         rank_file(tmp_path / "t.csv", model, DEP, 2, 0.25, 12, block_rows=16)
 
 
+@pytest.mark.parametrize("typos", [[250], [3, 250, 351], [3, 80, 250, 351]])
+@pytest.mark.parametrize("block_rows", [16, 10_000])
+def test_a_typo_in_a_state_is_counted_over_the_whole_file(model, frame, tmp_path, typos,
+                                                          block_rows):
+    """Whatever the blocks, the message of the whole file read at once: every value counted,
+    the first three typos in file order, before any block is scored."""
+    df = frame.astype({"secs": object})
+    df.loc[typos, "secs"] = [f"{i}O" for i in range(len(typos))]
+    df.to_csv(tmp_path / "t.csv", index=False)
+    with pytest.raises(ValueError) as whole:
+        DEP.read(pd.read_csv(tmp_path / "t.csv"))
+    first = ", ".join(f"'{i}O' (arm '{df.id[r]}', week={df.week[r]})"
+                      for i, r in enumerate(typos[:3]))
+    assert str(whole.value) == (
+        f"state column 'secs' must be numeric: {len(typos)} of {df.secs.notna().sum()} values "
+        f"{'is' if len(typos) == 1 else 'are'} text, {first}{', ...' if len(typos) > 3 else ''}"
+        "; fix these values")
+    with pytest.raises(ValueError) as blocks:
+        rank_file(tmp_path / "t.csv", model, DEP, 2, 0.25, 12, block_rows=block_rows)
+    assert str(blocks.value) == str(whole.value)
+
+
 @pytest.mark.parametrize(("total", "step", "counts"), [
     (61, 20, ["0/61 arms", "20/61 arms", "40/61 arms", "60/61 arms", "61/61 arms"]),
     (1_000_000, 250_000, ["0/1,000,000 arms", "250,000/1,000,000 arms",
