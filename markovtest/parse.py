@@ -244,7 +244,7 @@ def mixed_message(n_text: int, n_values: int, shown: Sequence[str], numeric: boo
 def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray,
                  shape: tuple[int, ...], locate: Locate | None = None, most: int = 3,
                  numeric: bool = False, labels: str = ADVICE["categorical"]) -> str:
-    """:func:`mixed_message` of a column's values: the minority kind's first ``most`` named.
+    """:func:`~markovtest.parse.mixed_message` of a column: its minority kind's first named.
 
     Parameters
     ----------
@@ -261,7 +261,7 @@ def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray
     most : int, default=3
         Values shown; more are ``...``.
     numeric, labels
-        As :func:`mixed_message`.
+        As :func:`~markovtest.parse.mixed_message`.
 
     Returns
     -------
