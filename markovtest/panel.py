@@ -13,9 +13,11 @@ from ._typing import StateType
 from .parse import (
     ADVICE,
     MAX_INTEGER_SYMBOLS,
+    arm_time,
     check_frame,
     is_missing,
     nested_rows,
+    odd_ones_out,
     parse_actions,
     parse_states,
     show,
@@ -295,10 +297,10 @@ class Panel:
 
         def locate(mask: np.ndarray) -> str:
             i = int(np.flatnonzero(mask)[0])
-            return f"arm {show(where[0][arm_codes[i]])!r}, {time}={show(df[time].iloc[i])!r}"
+            return arm_time(where[0][arm_codes[i]], time, df[time].iloc[i])
 
         s_values, categories = parse_states(df[state].to_numpy(), f"state column {state!r}",
-                                             state_type)
+                                             state_type, locate)
         states = np.full((n_arms, n_steps), np.nan)
         states[arm_codes, step_codes] = s_values
         acts = None
@@ -487,6 +489,10 @@ class Panel:
         return codes, labels
 
 
+#: The symbols :func:`as_panel` reads as numbers.
+_NUMBERS = (int, float, np.integer, np.floating, bool, np.bool_)
+
+
 def as_panel(data: Any, actions: Any = None) -> Panel:
     """Turn any accepted input into a :class:`Panel`.
 
@@ -552,17 +558,20 @@ def as_panel(data: Any, actions: Any = None) -> Panel:
     missing = is_missing(padded)
     padded[missing] = np.nan
     flat = padded[~missing]
-    if flat.size and all(isinstance(v, (int, float, np.integer, np.floating, bool, np.bool_))
-                         for v in flat.tolist()):
+    if flat.size and all(isinstance(v, _NUMBERS) for v in flat.tolist()):
         states, categories = padded.astype(float), None
     elif all(isinstance(v, str) for v in flat.tolist()):
         states, categories = parse_states(padded, "states", "categorical")
     else:
-        raise ValueError(
-            "states mix numbers and text (e.g. "
-            f"{next(v for v in flat.tolist() if isinstance(v, str))!r}); give all symbols "
-            "as numbers or all as labels"
-        )
+        numbers = np.array([isinstance(v, _NUMBERS) for v in flat.tolist()], dtype=bool)
+
+        def locate(mask: np.ndarray) -> str:
+            arm, step = np.argwhere(mask)[0]
+            return f"arm {arm}, position {step}"
+
+        raise ValueError("states mix numbers and text: " + odd_ones_out(
+            flat, numbers, np.flatnonzero(~missing.ravel()), padded.shape, locate,
+            labels="give every symbol as a label (a string)"))
     acts = None
     if actions is not None:
         arows = nested_rows(actions, "actions")

@@ -6,17 +6,24 @@ The rules every reader of a long-format table applies (:meth:`markovtest.Panel.f
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import difflib
+import warnings
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
 from ._typing import StateType
+from .exceptions import RareLabelWarning
 
-__all__ = ["ACTION_SPELLINGS", "ADVICE", "MAX_INTEGER_SYMBOLS", "check_keys",
-           "duplicate_message", "parse_actions", "parse_states", "rows_text", "show",
+__all__ = ["ACTION_SPELLINGS", "ADVICE", "MAX_INTEGER_SYMBOLS", "RARE_LABEL_COUNT",
+           "RARE_LABEL_SHARE", "arm_time", "check_keys", "duplicate_message", "mixed_message",
+           "odd_ones_out", "parse_actions", "parse_states", "rare_labels", "rows_text", "show",
            "time_grid"]
+
+#: ``locate(mask)``: the arm and time of the first ``True`` cell of ``mask``, for messages.
+Locate = Callable[[np.ndarray], str]
 
 _TRUE = {"1", "true", "t", "yes"}
 _FALSE = {"0", "false", "f", "no"}
@@ -25,6 +32,10 @@ ACTION_SPELLINGS = "1/0, true/false, t/f, yes/no (any case), or booleans"
 #: Whole-number states with more distinct values than this are refused as symbols: they are
 #: counts or measurements (seconds, steps) to discretise, not the alphabet of a chain.
 MAX_INTEGER_SYMBOLS = 20
+#: A categorical state seen at most this many times, and in under this share of the observed
+#: states, beside a common one, is named by a RareLabelWarning (see :func:`rare_labels`).
+RARE_LABEL_COUNT = 3
+RARE_LABEL_SHARE = 0.005
 #: Advice in messages, by key; the command-line tools replace it with their own flags
 #: (see :func:`markovtest.cli.command_message`).
 ADVICE = {
@@ -121,7 +132,7 @@ def where_first(arms: np.ndarray, steps: np.ndarray, mask: np.ndarray) -> str:
     return f"arm {show(arms[i])!r}, time {show(steps[j])!r}"
 
 
-def parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarray:
+def parse_actions(values: np.ndarray, name: str, locate: Locate | None = None) -> np.ndarray:
     """Map bool / 0-1 numbers / 'True'-'False' text to int8 with -1 for missing."""
     values = np.asarray(values, dtype=object) if values.dtype.kind in "OUS" else np.asarray(values)
     missing = is_missing(values)
@@ -160,10 +171,125 @@ def parse_actions(values: np.ndarray, name: str, locate: Any = None) -> np.ndarr
     return res.reshape(values.shape)
 
 
+def _where(locate: Locate | None, position: int, shape: tuple[int, ...]) -> str:
+    """`` (arm ..., time ...)`` of the cell at ``position`` of the flattened column, or ``""``."""
+    if locate is None:
+        return ""
+    mask = np.zeros(int(np.prod(shape)), dtype=bool)
+    mask[position] = True
+    return f" ({locate(mask.reshape(shape))})"
+
+
+def arm_time(arm: Any, time: str, value: Any) -> str:
+    """Where a row is, for messages: its arm and its time.
+
+    Examples
+    --------
+    >>> from markovtest.parse import arm_time
+    >>> arm_time("a25", "week", 34)
+    "arm 'a25', week=34"
+    """
+    return f"arm {show(arm)!r}, {time}={show(value)!r}"
+
+
+def _names_text(n_text: int, n_values: int, numeric: bool) -> bool:
+    """Whether a mixed column's message names its text values (else its numbers)."""
+    return numeric or n_text <= n_values - n_text
+
+
+def mixed_message(n_text: int, n_values: int, shown: Sequence[str], numeric: bool = False,
+                  labels: str = ADVICE["categorical"]) -> str:
+    """How many of a state column's values are of its minority kind, the first, and what to do.
+
+    Parameters
+    ----------
+    n_text : int
+        Values (not missing) that do not read as numbers.
+    n_values : int
+        Values not missing.
+    shown : sequence of str
+        The first values named, each with where it is: the text values when ``numeric`` or
+        when numbers are at least as many, else the numbers. ``...`` follows when there
+        are more.
+    numeric : bool, default=False
+        The column must hold numbers (``state_type='numeric'``): the text values are named
+        whatever their share.
+    labels : str, default=ADVICE["categorical"]
+        The advice when most values are text: how to read every value as a label.
+
+    Returns
+    -------
+    str
+        The count and the values named, then the advice that fits: fix these values when
+        most are numbers, ``labels`` when most are text.
+
+    Examples
+    --------
+    >>> from markovtest.parse import mixed_message
+    >>> mixed_message(1, 3840, ["'4O' (arm 'a25', week=34)"])
+    "1 of 3,840 values is text, '4O' (arm 'a25', week=34); fix these values"
+    >>> print(mixed_message(3839, 3840, ["5 (arm 'a00', week=3)"]))
+    1 of 3,840 values is a number, 5 (arm 'a00', week=3); pass state_type='categorical' to
+    treat every value as a label
+    """
+    text = _names_text(n_text, n_values, numeric)
+    n_odd = n_text if text else n_values - n_text
+    examples = ", ".join(shown) + (", ..." if n_odd > len(shown) else "")
+    verb = "is" if n_odd == 1 else "are"
+    what = "text" if text else ("a number" if n_odd == 1 else "numbers")
+    advice = "fix these values" if n_text <= n_values - n_text else labels
+    return f"{n_odd:,} of {n_values:,} values {verb} {what}, {examples}; {advice}"
+
+
+def odd_ones_out(present: np.ndarray, numbers: np.ndarray, positions: np.ndarray,
+                 shape: tuple[int, ...], locate: Locate | None = None, most: int = 3,
+                 numeric: bool = False, labels: str = ADVICE["categorical"]) -> str:
+    """:func:`~markovtest.parse.mixed_message` of a column: its minority kind's first named.
+
+    Parameters
+    ----------
+    present : numpy.ndarray
+        The column's values that are not missing.
+    numbers : numpy.ndarray of bool
+        Which of ``present`` read as numbers.
+    positions : numpy.ndarray of int
+        Where each of ``present`` lies in the flattened column.
+    shape : tuple of int
+        The column's shape (of the masks given to ``locate``).
+    locate : callable, optional
+        ``locate(mask)``: the arm and time of the first ``True`` cell of ``mask``.
+    most : int, default=3
+        Values shown; more are ``...``.
+    numeric, labels
+        As :func:`~markovtest.parse.mixed_message`.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest.parse import odd_ones_out
+    >>> v = np.array([12, 40, "4O", 33], dtype=object)
+    >>> odd_ones_out(v, np.array([True, True, False, True]), np.arange(4), (4,))
+    "1 of 4 values is text, '4O'; fix these values"
+    """
+    text = int((~numbers).sum())
+    odd = np.flatnonzero(~numbers if _names_text(text, len(present), numeric) else numbers)
+    shown = [f"{show(present[i])!r}{_where(locate, positions[i], shape)}" for i in odd[:most]]
+    return mixed_message(text, len(present), shown, numeric, labels)
+
+
 def parse_states(
-    values: np.ndarray, name: str, state_type: StateType
+    values: np.ndarray, name: str, state_type: StateType, locate: Locate | None = None
 ) -> tuple[np.ndarray, tuple[Any, ...] | None]:
-    """Return float states (NaN missing) and, for categorical input, the labels."""
+    """Return float states (NaN missing) and, for categorical input, the labels.
+
+    A column mixing numbers and text (or text where numbers are required) is an error
+    naming the values of the minority kind (:func:`odd_ones_out`), each with its arm and
+    time when ``locate`` is given (``locate(mask)``: where the first ``True`` cell lies).
+    """
     if state_type not in ("auto", "numeric", "categorical"):
         raise ValueError(
             f"state_type must be 'auto', 'numeric' or 'categorical'; got {state_type!r}"
@@ -187,19 +313,97 @@ def parse_states(
             out[~missing] = parsed
             return out, None
         if state_type == "numeric" or ok.any():
-            bad = present[~ok][0]
             kind = "must be numeric" if state_type == "numeric" else "mixes numbers and text"
-            raise ValueError(
-                f"{name} {kind}: found {bad!r}; {ADVICE['categorical']}"
-            )
+            raise ValueError(f"{name} {kind}: "
+                             + odd_ones_out(present, ok, np.flatnonzero(~missing.ravel()),
+                                            values.shape, locate,
+                                            numeric=state_type == "numeric"))
     try:
         labels = tuple(sorted(set(present.tolist())))
     except TypeError:
         labels = tuple(sorted(set(present.tolist()), key=str))
     lookup = {lab: i for i, lab in enumerate(labels)}
+    codes = np.array([lookup[v] for v in present], dtype=np.int64)
+    rare = rare_labels(labels, codes, np.flatnonzero(~missing.ravel()), values.shape, locate)
+    if rare:
+        warnings.warn(f"{name}: {rare}", RareLabelWarning, stacklevel=3)
     out = np.full(values.shape, np.nan)
-    out[~missing] = [lookup[v] for v in present]
+    out[~missing] = codes
     return out, labels
+
+
+def _is_word(label: Any) -> bool:
+    """Text that does not read as a number: a label to misspell, not a code ('5', 2.0)."""
+    if not isinstance(label, str):
+        return False
+    try:
+        float(label)
+    except ValueError:
+        return True
+    return False
+
+
+def rare_labels(labels: Sequence[Any], codes: np.ndarray, positions: np.ndarray,
+                shape: tuple[int, ...], locate: Locate | None = None,
+                most: int = 3) -> str | None:
+    """The categorical states seen so rarely beside common ones that they may be misspelt.
+
+    A label is rare when seen at most ``RARE_LABEL_COUNT`` (3) times and in under
+    ``RARE_LABEL_SHARE`` (0.5 %) of the observed states; rare words are named only when some
+    label is not rare (numbers, also written as text, are codes, not words to misspell). A
+    close common label (``difflib.get_close_matches``) is named as the one perhaps
+    meant.
+
+    Parameters
+    ----------
+    labels : sequence
+        The distinct labels.
+    codes : numpy.ndarray of int
+        Each observed state's position in ``labels``.
+    positions : numpy.ndarray of int
+        Where each observed state lies in the flattened column.
+    shape : tuple of int
+        The column's shape (of the masks given to ``locate``).
+    locate : callable, optional
+        ``locate(mask)``: the arm and time of the first ``True`` cell of ``mask``.
+    most : int, default=3
+        Rare labels named; the others are counted.
+
+    Returns
+    -------
+    str or None
+        The message of a :class:`~markovtest.exceptions.RareLabelWarning`, or ``None``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from markovtest.parse import rare_labels
+    >>> codes = np.r_[np.zeros(500, int), np.ones(500, int), 2]
+    >>> print(rare_labels(["low", "mid", "lwo"], codes, np.arange(1001), (1001,)))
+    state 'lwo' is seen 1 time among 1,001 observed states; did you mean 'low'? Every
+    distinct label is a state of its own
+    """
+    seen = np.bincount(codes, minlength=len(labels))
+    rare = (seen <= RARE_LABEL_COUNT) & (seen < RARE_LABEL_SHARE * len(codes))
+    if rare.all():
+        return None
+    rare &= np.array([_is_word(lab) for lab in labels], dtype=bool)
+    if not rare.any():
+        return None
+    common = [lab for lab, r in zip(labels, rare, strict=True) if not r and isinstance(lab, str)]
+    parts = []
+    for k in np.flatnonzero(rare)[:most]:
+        label, n = labels[k], int(seen[k])
+        where = _where(locate, positions[np.argmax(codes == k)], shape)
+        close = difflib.get_close_matches(label, common, n=1) if isinstance(label, str) else []
+        guess = f"; did you mean {close[0]!r}?" if close else ""
+        parts.append(f"state {show(label)!r} is seen {n} time{'s' if n > 1 else ''} among "
+                     f"{len(codes):,} observed states{where}{guess}")
+    more = int(rare.sum()) - len(parts)
+    if more:
+        parts.append(f"{more:,} more state{'s are' if more > 1 else ' is'} as rare")
+    end = " Every" if parts[-1].endswith("?") else "; every"
+    return "; ".join(parts) + f"{end} distinct label is a state of its own"
 
 
 def time_grid(tcol: pd.Series, name: str, time_step: Any,

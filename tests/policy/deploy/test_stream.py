@@ -1,5 +1,7 @@
 """tari rank block by block (policy.deploy.stream) against the whole file read into one panel."""
 
+import re
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -8,7 +10,7 @@ from forecast import ARXForecaster, StateScale
 from policy import Columns, Deployment, rank_arms
 from policy.cli import main
 from policy.deploy.deployment import read_panel, save_deployment
-from policy.deploy.stream import _complete_arms, index_file, rank_file
+from policy.deploy.stream import _arms_bar, _complete_arms, index_file, rank_file
 
 from ..programme import history_frame
 
@@ -156,6 +158,47 @@ def test_a_bad_time_late_in_the_file_is_named_by_its_row(model, frame, tmp_path)
         rank_file(tmp_path / "t.csv", model, DEP, 2, 0.25, 12, block_rows=16)
 
 
+@pytest.mark.parametrize("typos", [[250], [3, 250, 351], [3, 80, 250, 351]])
+@pytest.mark.parametrize("block_rows", [16, 10_000])
+def test_a_typo_in_a_state_is_counted_over_the_whole_file(model, frame, tmp_path, typos,
+                                                          block_rows):
+    """Whatever the blocks, the message of the whole file read at once: every value counted,
+    the first three typos in file order, before any block is scored."""
+    df = frame.astype({"secs": object})
+    df.loc[typos, "secs"] = [f"{i}O" for i in range(len(typos))]
+    df.to_csv(tmp_path / "t.csv", index=False)
+    with pytest.raises(ValueError) as whole:
+        DEP.read(pd.read_csv(tmp_path / "t.csv"))
+    first = ", ".join(f"'{i}O' (arm '{df.id[r]}', week={df.week[r]})"
+                      for i, r in enumerate(typos[:3]))
+    assert str(whole.value) == (
+        f"state column 'secs' must be numeric: {len(typos)} of {df.secs.notna().sum()} values "
+        f"{'is' if len(typos) == 1 else 'are'} text, {first}{', ...' if len(typos) > 3 else ''}"
+        "; fix these values")
+    with pytest.raises(ValueError) as blocks:
+        rank_file(tmp_path / "t.csv", model, DEP, 2, 0.25, 12, block_rows=block_rows)
+    assert str(blocks.value) == str(whole.value)
+
+
+@pytest.mark.parametrize(("total", "step", "counts"), [
+    (61, 20, ["0/61 arms", "20/61 arms", "40/61 arms", "60/61 arms", "61/61 arms"]),
+    (1_000_000, 250_000, ["0/1,000,000 arms", "250,000/1,000,000 arms",
+                          "500,000/1,000,000 arms", "750,000/1,000,000 arms",
+                          "1,000,000/1,000,000 arms"]),
+])
+def test_the_progress_bar_shows_whole_arms_at_any_size(capsys, total, step, counts):
+    """Never "61.0/61.0" or "20.0/61.0": arms are whole; a million stays legible."""
+    bar = _arms_bar(total, True)
+    bar.mininterval = bar.miniters = 0          # draw on every update
+    while bar.n < total:
+        bar.update(min(step, total - bar.n))
+    bar.close()
+    states = capsys.readouterr().err.rstrip("\n").split("\r")
+    shown = [re.search(r"\| (\S+ arms) \[", s).group(1) for s in states if s]
+    assert list(dict.fromkeys(shown)) == counts, states     # close() draws the last again
+    assert states[-1].startswith("scoring: 100%") and "arms/s]" in states[-1], states
+
+
 def test_the_progress_bar_counts_the_arms_and_no_progress_leaves_stderr_empty(model, frame,
                                                                                tmp_path, capsys):
     frame.to_csv(tmp_path / "now.csv", index=False)
@@ -170,9 +213,9 @@ def test_the_progress_bar_counts_the_arms_and_no_progress_leaves_stderr_empty(mo
         errs.append(capsys.readouterr().err)
     bar, quiet = errs
     assert quiet == ""
-    # the bar's last state: every arm scored (tqdm's 3 digits: 40.0, 1.00M), with a rate
+    # the bar's last state: every arm scored, counted whole, with a rate
     last = bar.rstrip("\n").split("\r")[-1]
-    assert last.startswith("scoring: 100%") and f"{n_arms:.1f}/{n_arms:.1f}" in last, bar
+    assert last.startswith("scoring: 100%") and f"| {n_arms}/{n_arms} arms [" in last, bar
     assert "arms/s" in last and bar.endswith("\n") and bar.count("\n") == 1, bar
     assert (tmp_path / "bar.csv").read_bytes() == (tmp_path / "quiet.csv").read_bytes()
 
