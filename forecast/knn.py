@@ -171,23 +171,28 @@ def _compile_rollout(forecaster: NextStateForecaster, reg: Any,
             int(knn.n_neighbors), knn.weights == "distance", position)
 
 
+#: Arms the kNN rollout kernel takes in one call: each round of its loop moves every
+#: slot's window, which is faster while the slots stay in the processor's cache (20,000
+#: rollouts on one thread took 7.5 s in one call, 4.8 s in parts of 128; 800 took 0.33 s
+#: and 0.29 s: benchmarks/bench_tari.py's setting).
+KNN_PART_ROWS = 128
+
+
 def _knn_kernel(states: np.ndarray, actions: np.ndarray, plan: np.ndarray,
                 features: np.ndarray, step: np.ndarray, action_history: bool, step_index: bool,
                 change: bool, clip: bool, stop_below: float, paths: np.ndarray,
                 stopped: np.ndarray, *model: Any, n_train: int) -> None:
-    """rollout_knn on parts of the arms on several threads for a large batch (queries x
-    ``n_train`` training rows, :func:`markovtest.threads.in_parts`), in one call for a
-    small one; each arm's path is the same either way."""
+    """rollout_knn on parts of at most ``KNN_PART_ROWS`` arms, on several threads for a
+    large batch (queries x ``n_train`` training rows, :func:`markovtest.threads.in_parts`),
+    on one for a small one; each arm's path is the same either way."""
     def run(lo: int, hi: int) -> None:
         rollout_knn(states[lo:hi], actions[lo:hi], plan[lo:hi], features[lo:hi], step[lo:hi],
                     action_history, step_index, change, clip, stop_below, paths[lo:hi],
                     stopped[lo:hi], *model)
 
     n = states.shape[0]
-    if n * n_train >= PARALLEL_MIN_WORK:
-        in_parts(n, run)
-    else:
-        run(0, n)
+    in_parts(n, run, threads=None if n * n_train >= PARALLEL_MIN_WORK else 1,
+             max_rows=KNN_PART_ROWS)
 
 
 #: The nearest-neighbour kind (:data:`forecast.FORECASTERS`).

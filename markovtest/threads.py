@@ -58,7 +58,7 @@ def _pool() -> ThreadPoolExecutor:
 
 
 def in_parts(n: int, run: Callable[[int, int], None], threads: int | None = None,
-             parts_per_thread: int = 8) -> None:
+             parts_per_thread: int = 8, max_rows: int | None = None) -> None:
     """Call ``run(lo, hi)`` on every part of a partition of ``range(n)``, on several threads.
 
     The parts are contiguous, in order, of near-equal size (``n // parts`` or one more
@@ -75,9 +75,14 @@ def in_parts(n: int, run: Callable[[int, int], None], threads: int | None = None
         ``run(lo, hi)`` computes rows ``lo .. hi - 1`` (a ``nogil`` kernel on slices).
     threads : int, optional
         Threads to use, the calling one included (default :func:`n_threads`). With one
-        thread, or one row, ``run(0, n)`` is called directly.
+        thread the parts run one after the other on the calling thread: one part,
+        ``run(0, n)``, unless ``max_rows`` asks for more.
     parts_per_thread : int, default=8
         Parts per thread: more balance a busy machine better, fewer cost fewer calls.
+    max_rows : int, optional
+        Rows a part holds at most (more parts where ``n`` is large), on one thread too: for
+        a kernel whose working memory grows with its rows and is faster while it stays in
+        the processor's cache.
 
     Raises
     ------
@@ -99,10 +104,14 @@ def in_parts(n: int, run: Callable[[int, int], None], threads: int | None = None
     threads = n_threads() if threads is None else max(1, int(threads))
     if n <= 0:
         return
-    if threads == 1 or n == 1:
-        run(0, n)
+    n_parts = 1 if threads == 1 else threads * max(1, int(parts_per_thread))
+    if max_rows is not None:
+        n_parts = max(n_parts, -(-n // max(1, int(max_rows))))
+    n_parts = min(n, n_parts)
+    if threads == 1 or n_parts == 1:
+        for p in range(n_parts):     # one after the other, on the calling thread
+            run(p * n // n_parts, (p + 1) * n // n_parts)
         return
-    n_parts = min(n, threads * max(1, int(parts_per_thread)))
     lock = threading.Lock()
     taken = [0]
     errors: list[BaseException] = []

@@ -87,3 +87,21 @@ def test_n_threads_follows_numba(monkeypatch):
     assert 1 <= n_threads() <= numba.config.NUMBA_NUM_THREADS
     monkeypatch.setattr(numba, "get_num_threads", lambda: 1)
     assert n_threads() == 1
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_max_rows_bounds_every_part(threads):
+    seen, lock = [], threading.Lock()
+    caller = threading.current_thread().name
+    names = set()
+
+    def run(lo, hi):
+        with lock:
+            seen.append((lo, hi))
+            names.add(threading.current_thread().name)
+
+    in_parts(1000, run, threads=threads, parts_per_thread=2, max_rows=64)
+    assert len(seen) == 16 and max(hi - lo for lo, hi in seen) <= 64
+    assert sorted(seen)[0][0] == 0 and sorted(seen)[-1][1] == 1000
+    if threads == 1:        # one after the other, in order, on the calling thread
+        assert seen == sorted(seen) and names == {caller}
