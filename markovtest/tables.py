@@ -37,6 +37,13 @@ def _existing(source: str | os.PathLike[str]) -> str:
     path = os.fspath(source)
     if not os.path.exists(path):
         raise ValueError(f"file {path!r} does not exist")
+    if is_parquet(path):
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise ValueError(f"reading the Parquet file {path!r} needs pyarrow, which the "
+                             "parquet extra installs: pip install \"tari[parquet]\" (or pip "
+                             "install pyarrow)") from None
     return path
 
 
