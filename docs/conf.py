@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
-import runpy
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import markovtest
@@ -65,16 +67,34 @@ nitpick_ignore_regex = [
 linkcheck_ignore = [r"https?://.*"]  # offline: the link check covers the site's own links
 
 
+GENERATORS = ("forecast_experiments.py", "scheduling.py", "real_data.py", "tuning.py",
+              "repeat_calls_real.py", "own_data.py", "markov_heartsteps.py",
+              "covariates_mtd.py", "chain_uncertainty.py", "stationarity_fit.py")
+
+
+def _run_generator(script: str) -> tuple[str, int, str]:
+    """One generator in a process of its own: (script, exit status, the end of its stderr)."""
+    code = ("import runpy, sys; from pathlib import Path; "
+            "runpy.run_path(sys.argv[1], run_name='docs')['main'](Path(sys.argv[2]))")
+    run = subprocess.run([sys.executable, "-c", code, str(HERE / "scripts" / script),
+                          str(HERE / "_generated")], capture_output=True, text=True)
+    return script, run.returncode, run.stderr[-3000:]
+
+
 def _generate(app) -> None:  # noqa: ANN001 - sphinx hook
-    """Run the scripts whose output the user guide shows: every number is from this build."""
+    """Run the scripts whose output the user guide shows: every number is from this build.
+
+    Each script writes only its own files, so they run side by side, one process a core
+    (the longest first)."""
     if os.environ.get("TARI_DOCS_REUSE") == "1" and (HERE / "_generated" / "real_fit.txt").exists():
         return  # local iteration on the pages' layout only; CI always regenerates
-    for script in ("markov_heartsteps.py", "covariates_mtd.py", "chain_uncertainty.py",
-                   "stationarity_fit.py", "forecast_experiments.py", "scheduling.py",
-                   "real_data.py", "own_data.py", "tuning.py", "repeat_calls_real.py"):
-        runpy.run_path(str(HERE / "scripts" / script), run_name="docs")["main"](
-            HERE / "_generated"
-        )
+    (HERE / "_generated").mkdir(exist_ok=True)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    with ThreadPoolExecutor(max_workers=max(1, cores or 1)) as pool:
+        failed = [(s, rc, err) for s, rc, err in pool.map(_run_generator, GENERATORS) if rc]
+    if failed:
+        raise RuntimeError("docs generator(s) failed:\n" + "\n".join(
+            f"{s} (exit {rc}):\n{err}" for s, rc, err in failed))
 
 
 def setup(app) -> None:  # noqa: ANN001 - sphinx hook
