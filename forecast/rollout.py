@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,7 +15,8 @@ from .forecasters import NextStateForecaster
 from .registry import FORECASTERS
 from .windows import check_unit_states, feature_matrix, require_actions
 
-__all__ = ["StartWindows", "RolloutResults", "start_windows", "window_status", "rollout"]
+__all__ = ["StartWindows", "RolloutResults", "start_windows", "window_status", "rollout",
+           "compile_ahead"]
 
 
 @dataclass(frozen=True)
@@ -318,6 +320,62 @@ def rollout(
     return RolloutResults(paths, stopped, np.asarray(hist.arms))
 
 
+def compile_ahead(forecaster: NextStateForecaster) -> threading.Thread:
+    """Compile the forecaster's rollout kernel in a background thread, starting now.
+
+    The first :func:`rollout` in a process compiles the forecaster's numba kernel: seconds
+    on the first run after install (the ARX kernel about 4 s on this project's test
+    machine), a read of numba's cache later. A caller with other work before its first
+    rollout (reading a file, as ``tari rank`` does) calls this first: most of the compiling
+    (LLVM's, which releases the GIL) then runs beside that work, and the first rollout waits
+    only for the rest (numba compiles a kernel once in a process, under its own lock).
+
+    The thread makes one rollout of one made-up window (every state 0.5, no action, the
+    fitted layout's features 0) through the same kernel and argument types as every real
+    rollout of this forecaster, and keeps nothing from it. A forecaster without a compiled
+    kernel takes the loop on ``predict`` for that one window. An error there is not raised
+    (the real rollout raises its own).
+
+    Parameters
+    ----------
+    forecaster : NextStateForecaster
+        A fitted forecaster.
+
+    Returns
+    -------
+    threading.Thread
+        The started thread (a daemon: a process that stops does not wait for it).
+
+    Examples
+    --------
+    >>> from forecast import ARXForecaster
+    >>> from forecast.rollout import compile_ahead
+    >>> from policy.synthetic.agents import make_agents, simulate_agents
+    >>> f = ARXForecaster(history=3).fit(simulate_agents(make_agents(20, random_state=0),
+    ...                                                  random_state=0))
+    >>> thread = compile_ahead(f)
+    >>> thread.join()       # (a caller would do its other work instead)
+    >>> thread.is_alive()
+    False
+    """
+    check_is_fitted(forecaster, "layout_")
+    layout = forecaster.layout_
+    h = layout.history
+    window = StartWindows(np.full((1, h), 0.5), np.zeros((1, h - 1)),
+                          np.zeros((1, len(layout.features))) if layout.features else None,
+                          np.array([h - 1]), np.array([0]))
+
+    def run() -> None:
+        try:
+            rollout(forecaster, window, "act-once", 2, 0.0, keep_paths=False)
+        except Exception:  # noqa: BLE001 - the real rollout raises it
+            pass
+
+    thread = threading.Thread(target=run, name="tari-compile-ahead", daemon=True)
+    thread.start()
+    return thread
+
+
 def _compiled(forecaster: NextStateForecaster) -> tuple[Any, ...] | None:
     """The kernel and the model's arrays for the compiled rollout, or None where it cannot serve.
 
@@ -349,7 +407,8 @@ def _compiled_rollout(forecaster: NextStateForecaster, model: tuple[Any, ...], h
     kernel(np.ascontiguousarray(hist.states, dtype=float),
            np.ascontiguousarray(hist.actions, dtype=float).reshape(n, -1),
            np.ascontiguousarray(plan, dtype=float), f,
-           np.asarray(hist.step, dtype=float), layout.action_history, layout.step_index,
+           np.ascontiguousarray(hist.step, dtype=float), layout.action_history,
+           layout.step_index,
            forecaster.target == "change", bool(forecaster.clip),
            np.nan if stop_below is None else float(stop_below), paths, stopped, *arrays)
     bad = np.flatnonzero(stopped < 0)       # the kernels' mark of a NaN forecast

@@ -33,6 +33,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from forecast import NextStateForecaster
+from forecast.rollout import compile_ahead
 from markovtest import Panel
 from markovtest.parse import (
     arm_time,
@@ -386,6 +387,7 @@ def rank_file(source: str | os.PathLike[str], model: NextStateForecaster,
     if isinstance(block_rows, bool) or not isinstance(block_rows, (int, np.integer)) \
             or block_rows < 1:
         raise ValueError(f"block_rows must be a positive integer; got {block_rows!r}")
+    compile_ahead(model)    # beside the first pass: the first block's scoring then waits less
     ix = index_file(source, deployment, block_rows)
     top = TopCalls(len(ix.arms), resolve_budget(budget, len(ix.arms)), random_state, plan)
 
