@@ -369,7 +369,7 @@ def _render(res: OrderSelectionResults, fmt: str,
             written: Sequence[str] = ()) -> str:
     extra = extra or {}
     if fmt == "table":
-        text = res.summary(explain.LOOK_FURTHER["markovtest"]) + "\n"
+        text = res.summary("markovtest") + "\n"
         for table, info in extra.values():
             sparse = [str(h) for h, v in table["sparse"].items() if v is True]
             text += (f"\n{info['heading']}; {info['description']}\n"
@@ -399,8 +399,8 @@ def _render(res: OrderSelectionResults, fmt: str,
         "cv": res.cv, "cv_rule": res.cv_rule, "cv_criterion": res.cv_description() or None,
         "warnings": res.warnings, "table": table,
         "sample": dataclasses.asdict(res.facts) if res.facts else None,
-        "notes": explain.notes(res) if res.facts else [],
-        "verdict": explain.verdict(res, explain.LOOK_FURTHER["markovtest"]),
+        "notes": explain.notes(res, explain.WORDINGS["markovtest"]) if res.facts else [],
+        "verdict": explain.verdict(res, explain.WORDINGS["markovtest"].further),
         "chains": {str(h): _chain_records(res, h) for h in sorted(set(res.selected.values()))},
         "written": list(written),
     }

@@ -17,13 +17,51 @@ import numpy as np
 from .counts import Encoded, TransitionCounts, target_cells
 from .nested import COCHRAN_SHARE
 
-__all__ = ["LOOK_FURTHER", "SampleFacts", "legend", "notes", "probability_blocks", "sample_facts",
-           "verdict", "wrap"]
+__all__ = ["WORDINGS", "SampleFacts", "Wording", "legend", "notes", "probability_blocks",
+           "sample_facts", "verdict", "wrap"]
 
 #: Largest number of observed contexts whose transition probabilities the summary prints.
 MAX_PRINTED_CONTEXTS = 16
 #: Targets a context below which the in-sample criteria of an order are flagged.
 FEW_TARGETS = 5.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Wording:
+    """The advice of an order selection's notes and verdict, as its reader acts on it: in
+    Python (:meth:`~markovtest.OrderSelectionResults.summary`) or from the ``markovtest``
+    command (``WORDINGS`` holds both).
+
+    Attributes
+    ----------
+    further : str
+        How to test orders above the largest one fitted, ``{top}``.
+    fewer : str
+        How to keep more transitions in the common sample.
+    chain : str
+        Where to read the fitted chain of order ``{h}`` when it is too large to print.
+
+    Examples
+    --------
+    >>> from markovtest.explain import WORDINGS
+    >>> WORDINGS["markovtest"].further.format(top=3)
+    'run again with --max-order above 3'
+    """
+
+    further: str
+    fewer: str
+    chain: str
+
+
+#: The wordings of the Python reader and of the ``markovtest`` command.
+WORDINGS = {
+    "python": Wording(further="call select_order again with max_order above {top}",
+                      fewer="a lower max_order keeps more",
+                      chain="fit_chain(data, order={h}).params"),
+    "markovtest": Wording(further="run again with --max-order above {top}",
+                          fewer="a lower --max-order keeps more",
+                          chain="run again with --format json"),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,11 +152,21 @@ def kept_line(facts: SampleFacts, start: int) -> str:
             f"{why}")
 
 
-def notes(res: Any) -> list[str]:
+def notes(res: Any, wording: Wording = WORDINGS["python"]) -> list[str]:
     """Sentences on the sample and the tables a reader should know about (empty when none).
 
     The common sample when it drops transitions, the gaps in the series, arms that enter no
     row, and the orders whose tables are sparse or fitted from few targets a context.
+
+    Parameters
+    ----------
+    res : OrderSelectionResults
+    wording : Wording, default=WORDINGS["python"]
+        The reader's advice (how to keep more transitions).
+
+    Returns
+    -------
+    list of str
 
     Examples
     --------
@@ -136,7 +184,7 @@ def notes(res: Any) -> list[str]:
     f, t, start = res.facts, res.table, res.start
     lines: list[str] = []
     if f.n_targets < f.n_transitions:
-        lines.append(kept_line(f, start) + (" (a lower max_order keeps more)" if start else ""))
+        lines.append(kept_line(f, start) + (f" ({wording.fewer})" if start else ""))
     if f.n_gaps:
         after = (f"; no transition spans a gap, and after one the next {start} states are "
                  "context only" if start else "; no transition spans a gap")
@@ -201,10 +249,21 @@ def legend(res: Any) -> list[str]:
     return wrap(fit) + wrap(tests)
 
 
-def probability_blocks(res: Any) -> list[str]:
+def probability_blocks(res: Any, wording: Wording = WORDINGS["python"]) -> list[str]:
     """The fitted transition probabilities of each order a criterion chose, with the labels.
 
-    An order with more than ``MAX_PRINTED_CONTEXTS`` observed contexts is named, not printed.
+    An order with more than ``MAX_PRINTED_CONTEXTS`` observed contexts is named, not printed,
+    with where to read it.
+
+    Parameters
+    ----------
+    res : OrderSelectionResults
+    wording : Wording, default=WORDINGS["python"]
+        The reader's way to the chain that is not printed.
+
+    Returns
+    -------
+    list of str
 
     Examples
     --------
@@ -230,7 +289,7 @@ def probability_blocks(res: Any) -> list[str]:
         head = f"transition probabilities at order {h} (chosen by {', '.join(names)})"
         if len(c.contexts) > MAX_PRINTED_CONTEXTS:
             lines += wrap(f"{head}: {len(c.contexts)} contexts, not printed: "
-                           f"fit_chain(data, order={h}).params, or --format json")
+                           f"{wording.chain.format(h=h)}")
             continue
         lines += [f"{head}, states {labels}:", c.probabilities.round(3).to_string()]
     return lines
@@ -246,16 +305,7 @@ def _meaning(h: int, actions: bool) -> str:
     return f"the next state depends on the last {h} states{given}: not first-order Markov"
 
 
-#: How a reader tests orders above the largest one fitted (``{top}``), where the verdict is
-#: read: in Python (:meth:`~markovtest.OrderSelectionResults.summary`) or from the
-#: ``markovtest`` command.
-LOOK_FURTHER = {
-    "python": "call select_order again with max_order above {top}",
-    "markovtest": "run again with --max-order above {top}",
-}
-
-
-def verdict(res: Any, further: str = LOOK_FURTHER["python"]) -> str:
+def verdict(res: Any, further: str = WORDINGS["python"].further) -> str:
     """One or two sentences that reconcile the criteria of an order selection.
 
     The test criterion answers "is there dependence beyond order h?" (the Markov question);
@@ -266,9 +316,9 @@ def verdict(res: Any, further: str = LOOK_FURTHER["python"]) -> str:
     Parameters
     ----------
     res : OrderSelectionResults
-    further : str, default=LOOK_FURTHER["python"]
+    further : str, default=WORDINGS["python"].further
         How the reader tests higher orders when the test rejects every order below the
-        largest, ``{top}`` standing for it: ``LOOK_FURTHER`` holds the Python and
+        largest, ``{top}`` standing for it: ``WORDINGS`` holds the Python and
         ``markovtest`` wordings; a program that fixes the largest order (``tari demo``)
         names its own way.
 

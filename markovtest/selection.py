@@ -131,7 +131,7 @@ class OrderSelectionResults:
         return (f"OrderSelectionResults(max_order={self.counts.order}, nobs={self.nobs}, "
                 f"selected={self.selected})")
 
-    def summary(self, further: str = explain.LOOK_FURTHER["python"]) -> str:
+    def summary(self, wording: str | explain.Wording = "python") -> str:
         """A printable report: the sample, the table, the selected orders and a verdict.
 
         After the sample's description come notes on what the common sample dropped, gaps,
@@ -142,9 +142,9 @@ class OrderSelectionResults:
 
         Parameters
         ----------
-        further : str, default=markovtest.explain.LOOK_FURTHER["python"]
-            The verdict's advice for testing higher orders (see
-            :func:`markovtest.explain.verdict`).
+        wording : {"python", "markovtest"} or markovtest.explain.Wording, default="python"
+            The advice of the notes and the verdict as its reader acts on it (in Python, or
+            from the ``markovtest`` command: ``markovtest.explain.WORDINGS``).
 
         Returns
         -------
@@ -164,6 +164,10 @@ class OrderSelectionResults:
         verdict: every criterion chooses order 2: the next state depends on the last 2 states: not
         first-order Markov.
         """
+        if isinstance(wording, str) and wording not in explain.WORDINGS:
+            raise ValueError(f"wording must be one of {', '.join(map(repr, explain.WORDINGS))} "
+                             f"or a markovtest.explain.Wording; got {wording!r}")
+        words = explain.WORDINGS[wording] if isinstance(wording, str) else wording
         c = self.counts
         t = self.table
         head = [
@@ -182,11 +186,11 @@ class OrderSelectionResults:
             head.append(self.cv_description())
         head += [f"warning: {w}" for w in self.warnings]
         if self.facts is not None:
-            head += [line for note in explain.notes(self) for line in explain.wrap(note)]
+            head += [line for note in explain.notes(self, words) for line in explain.wrap(note)]
         sel = ", ".join(f"{k} {v}" for k, v in self.selected.items())
         return "\n".join([*head, format_table(t), "", *explain.legend(self), "",
-                          f"selected order: {sel}", *explain.probability_blocks(self), "",
-                          *explain.wrap(explain.verdict(self, further), indent="")])
+                          f"selected order: {sel}", *explain.probability_blocks(self, words), "",
+                          *explain.wrap(explain.verdict(self, words.further), indent="")])
 
     def to_frame(self) -> pd.DataFrame:
         """The order table, one row per order 0..max_order: ``table`` itself.

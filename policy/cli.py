@@ -140,7 +140,7 @@ def _reading_map(args: argparse.Namespace, t0: float) -> int:
                                    ("--sensitivity-runs", args.sensitivity_runs),
                                    ("--engine dask", args.engine == "dask")) if on]
     if given:
-        raise ValueError(f"tari reproduce map does not take {', '.join(given)}")
+        raise ValueError(f"map does not take {', '.join(given)} (synthetic only)")
     tab = reading_map(runs=args.runs or 3, random_state=args.seed, n_jobs=args.n_jobs,
                       progress=not args.no_progress)
     _say(write_reading_map(tab, Path(args.output_dir)))

@@ -8,7 +8,7 @@ import pytest
 
 from markovtest import fit_chain, select_order
 from markovtest.cli import main
-from markovtest.explain import notes, probability_blocks, verdict
+from markovtest.explain import WORDINGS, notes, probability_blocks, verdict
 
 
 def _panel_with_gaps(seed: int, n_arms: int = 12) -> list[list[float]]:
@@ -144,3 +144,40 @@ def test_json_carries_the_sample_the_verdict_and_the_chains(capsys, tmp_path):
     chain = doc["chains"][str(doc["selected"]["test"])]
     assert all(abs(sum(v for k, v in r.items() if k.startswith("p(")) - 1) < 1e-9
                for r in chain)
+
+
+def test_advice_is_worded_for_where_it_is_read(tmp_path, capsys):
+    """The note on the transitions the common sample drops and the name of a chain too large
+    to print: Python's names in ``summary()``, the command's options on the command line
+    (text and JSON), and no Python name in the command's output."""
+    rng = np.random.default_rng(7)
+    arms = []
+    for _ in range(30):         # 5 states, order 2 (25 contexts), with gaps
+        x = list(rng.integers(0, 5, 2))
+        for _ in range(60):
+            x.append((x[-1] + 2 * x[-2]) % 5 if rng.random() < 0.9 else int(rng.integers(5)))
+        arms.append([float(v) if rng.random() > 0.05 else np.nan for v in x])
+    res = select_order(arms, max_order=2)
+    assert res.selected["test"] == 2 and len(res.counts.contexts) > 16
+    text = " ".join(res.summary().split())
+    assert "(a lower max_order keeps more)" in text
+    assert "not printed: fit_chain(data, order=2).params" in text
+    assert " ".join(res.summary("markovtest").split()) == " ".join(
+        res.summary(WORDINGS["markovtest"]).split())
+    with pytest.raises(ValueError, match="wording must be one of 'python', 'markovtest'"):
+        res.summary("R")
+    rows = [{"id": a, "week": t, "s": int(v)} for a, x in enumerate(arms)
+            for t, v in enumerate(x) if not np.isnan(v)]
+    pd.DataFrame(rows).to_csv(tmp_path / "x.csv", index=False)
+    args = [str(tmp_path / "x.csv"), "--arm", "id", "--time", "week", "--state", "s",
+            "--max-order", "2"]
+    assert main(args) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "(a lower --max-order keeps more)" in out
+    assert "not printed: run again with --format json" in out
+    for name in ("max_order", "fit_chain", "select_order", ".params"):
+        assert name not in out, name
+    assert main([*args, "--format", "json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert any("(a lower --max-order keeps more)" in n for n in doc["notes"])
+    assert "max_order" not in " ".join(doc["notes"]) + doc["verdict"]

@@ -158,8 +158,8 @@ def test_reading_map_checks_before_simulating():
 def test_cli_map_refuses_what_it_does_not_take(capsys):
     assert main(["reproduce", "map", "--sensitivity", "--no-grid"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["tari reproduce: error: tari reproduce map does not take --no-grid, "
-                   "--sensitivity"]
+    assert err == ["tari reproduce: error: map does not take --no-grid, --sensitivity "
+                   "(synthetic only)"]
 
 
 def test_points_keep_their_types():
