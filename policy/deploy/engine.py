@@ -20,7 +20,7 @@ from forecast import NextStateForecaster
 from markovtest.tables import read_dask
 from policy.deploy.calls import SCORE_COLUMNS, score_arms
 from policy.deploy.deployment import Deployment
-from policy.deploy.stream import _refuse_text_states, _text_states, on_grid, population_grid
+from policy.deploy.stream import on_grid, population_grid, refuse_text_states, text_states
 
 __all__ = ["dask_client", "score_arms_dask"]
 
@@ -98,8 +98,8 @@ def _score_partition(df: pd.DataFrame, model: NextStateForecaster, deployment: D
 
 
 def _partition_text_states(df: pd.DataFrame, deployment: Deployment) -> pd.DataFrame:
-    """One row: the partition's :func:`policy.deploy.stream._text_states`."""
-    return pd.DataFrame({"counts": [_text_states(df, deployment)]})
+    """One row: the partition's :func:`policy.deploy.stream.text_states`."""
+    return pd.DataFrame({"counts": [text_states(df, deployment)]})
 
 
 def _meta(df: Any, deployment: Deployment) -> pd.DataFrame:
@@ -166,7 +166,7 @@ def score_arms_dask(source: str | os.PathLike[str], model: NextStateForecaster,
         sync=True)
     if len(distinct) == 0:
         raise ValueError("the data are empty: no rows")
-    _refuse_text_states(states["counts"].tolist(), deployment)   # the partitions in file order
+    refuse_text_states(states["counts"].tolist(), deployment)   # the partitions in file order
     times, latest = population_grid(distinct, observed, c.time)
     ddf = ddf.shuffle(on=c.arm)
     [model_f] = client.scatter([model], broadcast=True)

@@ -48,7 +48,8 @@ from markovtest.tables import is_parquet, read_blocks, read_columns
 from policy.deploy.calls import CallList, TopCalls, resolve_budget, score_arms
 from policy.deploy.deployment import Deployment
 
-__all__ = ["FileIndex", "index_file", "on_grid", "rank_file", "population_grid"]
+__all__ = ["FileIndex", "index_file", "on_grid", "rank_file", "population_grid",
+           "refuse_text_states", "text_states"]
 
 #: Rows per block when ``tari rank`` reads a file.
 BLOCK_ROWS = 500_000
@@ -248,7 +249,7 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
                 kinds[col].add(df[col].dtype)
             check_keys(df, (c.arm, c.time), n_rows)
             time_grid(df[c.time], c.time, None, df[c.arm], n_rows)
-            states.append(_text_states(df, deployment))
+            states.append(text_states(df, deployment))
             uniq = pd.unique(df[c.arm])
             arms.append(pd.Series(uniq))
             blocks.append(np.full(len(uniq), b))
@@ -261,7 +262,7 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
         dtype = common
     if n_rows == 0:
         raise ValueError("the data are empty: no rows")
-    _refuse_text_states(states, deployment)
+    refuse_text_states(states, deployment)
     codes, uniq_arms = pd.factorize(pd.concat(arms, ignore_index=True), sort=True)
     last_block = np.zeros(len(uniq_arms), dtype=np.int64)
     np.maximum.at(last_block, codes, np.concatenate(blocks))
@@ -269,11 +270,37 @@ def index_file(source: str | os.PathLike[str], deployment: Deployment,
     return FileIndex(pd.Index(uniq_arms), last_block, grid, latest, dtype, n_rows)
 
 
-def _text_states(df: pd.DataFrame, deployment: Deployment,
+def text_states(df: pd.DataFrame, deployment: Deployment,
                  most: int = 3) -> tuple[int, int, list[str]]:
     """A block's states that are not missing, those that do not read as numbers (the rule
     of :meth:`policy.Deployment.read`), and the first ``most`` of these with their arm and
-    time."""
+    time: one block's share of :func:`refuse_text_states`'s count over a whole file.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A block of the file, with the deployment's columns.
+    deployment : Deployment
+    most : int, default=3
+        Text values to show.
+
+    Returns
+    -------
+    tuple of (int, int, list of str)
+        The states present, those that are text, and the first ``most`` of those shown.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from forecast import StateScale
+    >>> from policy import Columns, Deployment
+    >>> from policy.deploy.stream import text_states
+    >>> dep = Deployment(Columns("arm", "week", "secs", "called"), StateScale(0, 120))
+    >>> df = pd.DataFrame({"arm": ["a", "a", "b"], "week": [1, 2, 1],
+    ...                    "secs": ["30", "4O", None], "called": [0, 0, 1]})
+    >>> text_states(df, dep)
+    (2, 1, ["'4O' (arm 'a', week=2)"])
+    """
     c = deployment.columns
     s = df[c.state]
     present = s.notna().to_numpy()
@@ -285,10 +312,37 @@ def _text_states(df: pd.DataFrame, deployment: Deployment,
     return int(present.sum()), int(text.sum()), shown
 
 
-def _refuse_text_states(blocks: Sequence[tuple[int, int, list[str]]], deployment: Deployment,
+def refuse_text_states(blocks: Sequence[tuple[int, int, list[str]]], deployment: Deployment,
                         most: int = 3) -> None:
     """Refuse text among the states, counted over all ``blocks`` (in file order) of
-    :func:`_text_states`, not the block it is in."""
+    :func:`text_states`, not the block it is in.
+
+    Parameters
+    ----------
+    blocks : sequence of tuple
+        :func:`text_states` of each block, in file order.
+    deployment : Deployment
+    most : int, default=3
+        Text values to name.
+
+    Raises
+    ------
+    ValueError
+        If a block holds a state that is text, with the count over all blocks.
+
+    Examples
+    --------
+    >>> from forecast import StateScale
+    >>> from policy import Columns, Deployment
+    >>> from policy.deploy.stream import refuse_text_states
+    >>> dep = Deployment(Columns("arm", "week", "secs", "called"), StateScale(0, 120))
+    >>> refuse_text_states([(2, 0, []), (3, 0, [])], dep)    # numbers only: no error
+    >>> refuse_text_states([(2, 0, []), (3, 1, ["'4O' (arm 'a', week=2)"])], dep)
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: state column 'secs' must be numeric: 1 of 5 values is text, '4O' (arm 'a', ...
+    """
     n_text = sum(b[1] for b in blocks)
     if n_text:
         shown = [s for b in blocks for s in b[2]][:most]
