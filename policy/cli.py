@@ -255,6 +255,11 @@ def _rank(args: argparse.Namespace) -> int:
         with pd.option_context("display.width", 100, "display.max_colwidth", 60):
             _say(calls.calls.drop(columns="reason").head(10).to_string(index=False))
         _say(f"reason of rank 1: {calls.calls['reason'].iloc[0]}")
+        drawn, tied, index = calls.drawn()
+        if drawn:
+            _say(f"note: the last {drawn:,} of the {calls.budget:,} calls were drawn by the "
+                 f"seed (--seed {args.seed}) among the {tied:,} arms tied at index {index:.3g}; "
+                 "another seed calls others among them")
     if len(calls.skipped):
         counts = reason_counts(calls.skipped)
         rest = (f"; {counts.iloc[3:].sum()} x other reasons ({skipped_path(out)})"

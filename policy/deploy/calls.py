@@ -96,6 +96,33 @@ class CallList:
         n = int((t < latest).sum())
         return (n, _plain(latest), _plain(oldest)) if n else (0, None, None)
 
+    def drawn(self) -> tuple[int, int, float | None]:
+        """The calls the seed chose: those at the lowest index called, when more ranked arms
+        share that index than the budget has calls left for them.
+
+        Returns
+        -------
+        tuple of (int, int, float or None)
+            The calls drawn, the ranked arms they were drawn among, and their index;
+            ``(0, 0, None)`` when no call was left to the seed (every arm tied with the
+            last call is called, or there is no call).
+
+        Examples
+        --------
+        >>> import numpy as np, pandas as pd
+        >>> from policy import CallList
+        >>> calls = pd.DataFrame({"rank": [1, 2, 3], "tari_index": [3.0, 1.0, 1.0]})
+        >>> CallList(calls, pd.DataFrame(), 3, 6, ranked=np.array([3, 1, 1, 1, 1, 0.5])).drawn()
+        (2, 4, 1.0)
+        """
+        if not len(self.calls):
+            return 0, 0, None
+        idx = self.calls["tari_index"].to_numpy(float)
+        last = idx[-1]
+        n_calls = int((idx == last).sum())
+        n_tied = int((np.asarray(self.ranked, dtype=float) == last).sum())
+        return (n_calls, n_tied, float(last)) if n_tied > n_calls else (0, 0, None)
+
     def reasons(self, horizon: int) -> pd.Series:
         """Why each arm is called, in plain words: its two forecasts, index, rank and ties.
 

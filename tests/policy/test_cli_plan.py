@@ -96,3 +96,34 @@ def test_a_plan_longer_than_the_horizon_is_refused_before_it_is_rolled_out(files
     assert code == 2
     assert err.strip() == ("tari rank: error: --max-calls 1000000 is more than 12, for a horizon "
                            "of 12 steps: a plan's calls must fall within the forecast")
+
+
+@pytest.mark.parametrize("index", ["tari", "plan"])
+def test_rank_says_how_many_calls_the_seed_drew(files, capsys, index):
+    """The note counts the calls at the lowest index called and the ranked arms tied there
+    (every arm's index from the scores of all arms, counted here), only when the seed chose."""
+    from policy import score_arms
+    from policy.core.plan_policy import PLAN_DEFAULTS
+    from policy.deploy.deployment import load_deployment
+
+    out = files / f"calls_{index}.csv"
+    args = ["rank", str(files / "now.csv"), "--model", str(files / "m.skops"), "--budget",
+            "12", "--horizon", "10", "--index", index, "--no-progress", "--output", str(out)]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    calls = pd.read_csv(out)
+    model, dep = load_deployment(files / "m.skops")
+    plan = dict(PLAN_DEFAULTS) if index == "plan" else None
+    scores = score_arms(model, dep.read(pd.read_csv(files / "now.csv")),
+                        dep.unit_threshold(0.25), 10, plan=plan)
+    ranked = scores["tari_index"].dropna()
+    last = calls["tari_index"].iloc[-1]
+    drawn, tied = int((calls["tari_index"] == last).sum()), int((ranked == last).sum())
+    line = [x for x in text.splitlines() if x.startswith("note: the last")]
+    if tied > drawn:
+        assert line == [f"note: the last {drawn} of the 12 calls were drawn by the seed "
+                        f"(--seed 0) among the {tied} arms tied at index {last:.3g}; another "
+                        "seed calls others among them"]
+    else:
+        assert line == []
+    assert index == "tari" or tied > drawn      # the plan index ties here; TARI need not
