@@ -257,9 +257,10 @@ def _rank(args: argparse.Namespace) -> int:
         _say(f"reason of rank 1: {calls.calls['reason'].iloc[0]}")
         drawn, tied, index = calls.drawn()
         if drawn:
-            _say(f"note: the last {drawn:,} of the {calls.budget:,} calls were drawn by the "
-                 f"seed (--seed {args.seed}) among the {tied:,} arms tied at index {index:.3g}; "
-                 "another seed calls others among them")
+            which = (f"all {drawn:,} calls were" if drawn == calls.budget else
+                     f"the last {drawn:,} of the {calls.budget:,} calls were")
+            _say(f"note: {which} drawn by the seed (--seed {args.seed}) among the {tied:,} "
+                 f"arms tied at index {index:.3g}; another seed calls others among them")
     if len(calls.skipped):
         counts = reason_counts(calls.skipped)
         rest = (f"; {counts.iloc[3:].sum()} x other reasons ({skipped_path(out)})"
@@ -268,8 +269,9 @@ def _rank(args: argparse.Namespace) -> int:
     behind, latest, oldest = calls.behind()
     if behind and args.max_age is None:
         _say(f"note: {behind} ranked arm{'s have' if behind > 1 else ' has'} no state at the "
-             f"latest time {latest} (the oldest last state is at {oldest}), scored as if its "
-             "last state were now; --max-age N skips arms more than N steps behind")
+             f"latest time {latest} (the oldest last state is at {oldest}), scored as if "
+             f"{'their' if behind > 1 else 'its'} last state were now; --max-age N skips arms "
+             "more than N steps behind")
     _say(f"written: {out}, {skipped_path(out)}")
     if short is not None:
         held = (f"{out} holds the {calls.budget} that can be made" if calls.budget

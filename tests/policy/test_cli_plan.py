@@ -121,9 +121,9 @@ def test_rank_says_how_many_calls_the_seed_drew(files, capsys, index):
     drawn, tied = int((calls["tari_index"] == last).sum()), int((ranked == last).sum())
     line = [x for x in text.splitlines() if x.startswith("note: the last")]
     if tied > drawn:
-        assert line == [f"note: the last {drawn} of the 12 calls were drawn by the seed "
-                        f"(--seed 0) among the {tied} arms tied at index {last:.3g}; another "
-                        "seed calls others among them"]
+        which = "all 12 calls were" if drawn == 12 else f"the last {drawn} of the 12 calls were"
+        assert line == [f"note: {which} drawn by the seed (--seed 0) among the {tied} arms "
+                        f"tied at index {last:.3g}; another seed calls others among them"]
     else:
         assert line == []
     assert index == "tari" or tied > drawn      # the plan index ties here; TARI need not
