@@ -245,9 +245,10 @@ def build_parser() -> argparse.ArgumentParser:
                            "latest (default: no limit)")
     rank.add_argument("--index", choices=["tari", "plan"], default="tari",
                       help="tari: the paper's u / v (default); plan: tari-plan's index over "
-                           "plans of repeat calls (--plan-form; tari_index then holds it, "
-                           "steps_if_called and steps_if_not the values of calling once "
-                           "now and of never calling, in --plan-value's terms)")
+                           "plans of repeat calls (--plan-form; CALLS.csv then has plan_index, "
+                           "value_if_called and value_if_never, the values of calling once "
+                           "now and of never calling in --plan-value's terms, in place of "
+                           "tari_index, steps_if_called and steps_if_not)")
     _plan_args(rank)
     rank.add_argument("--seed", type=int, default=0, help="breaks ties (default 0)")
     rank.add_argument("--output", required=True, metavar="CALLS.csv",

@@ -31,6 +31,11 @@ __all__ = ["CallList", "TooFewCallable", "TopCalls", "rank_arms", "reason_counts
 SCORE_COLUMNS = ["arm", "time", "state", "tari_index", "steps_if_called", "steps_if_not",
                  "reason"]
 
+#: The names ``tari rank --index plan`` writes for the index and its two values (the plan
+#: index, and the values of calling once now and of never calling, in the plan's terms).
+PLAN_COLUMNS = {"tari_index": "plan_index", "steps_if_called": "value_if_called",
+                "steps_if_not": "value_if_never"}
+
 
 @dataclass(frozen=True)
 class CallList:
@@ -117,7 +122,8 @@ class CallList:
         """
         if not len(self.calls):
             return 0, 0, None
-        idx = self.calls["tari_index"].to_numpy(float)
+        name = "tari_index" if "tari_index" in self.calls else PLAN_COLUMNS["tari_index"]
+        idx = self.calls[name].to_numpy(float)
         last = idx[-1]
         n_calls = int((idx == last).sum())
         n_tied = int((np.asarray(self.ranked, dtype=float) == last).sum())

@@ -22,7 +22,7 @@ from markovtest import Panel
 from markovtest.seeds import RandomState, as_seed
 from markovtest.tables import read_table
 from policy.core._typing import ForecasterKind
-from policy.deploy.calls import CallList
+from policy.deploy.calls import PLAN_COLUMNS, CallList
 
 __all__ = ["Columns", "Deployment", "fit_deployment", "load_deployment", "read_panel",
            "save_deployment", "select_deployment"]
@@ -200,6 +200,8 @@ class Deployment:
         deployment's names (the state back on its declared scale, to 12 significant
         digits: the arm's last recorded state), then ``tari_index``,
         ``steps_if_called``, ``steps_if_not`` and ``reason`` (:meth:`CallList.reasons`);
+        ranked by a plan index (``calls.plan``), the three are ``plan_index``,
+        ``value_if_called`` and ``value_if_never`` (``policy.deploy.calls.PLAN_COLUMNS``).
         ``skipped`` becomes the arm column under its own name and ``reason``.
 
         Parameters
@@ -236,7 +238,9 @@ class Deployment:
         ([60.0], ['id', 'reason'])
         """
         c = self.columns
-        ours = ("rank", "tari_index", "steps_if_called", "steps_if_not", "reason")
+        names = {} if calls.plan is None else PLAN_COLUMNS
+        ours = ("rank", *(names.get(k, k) for k in ("tari_index", "steps_if_called",
+                                                      "steps_if_not")), "reason")
         clash = [name for name in (c.arm, c.time, c.state) if name in ours]
         if clash:
             raise ValueError(f"column {clash[0]!r} of the data has the name of a column tari "
@@ -245,10 +249,10 @@ class Deployment:
         raw = self.scale.to_raw(calls.calls["state"].to_numpy(dtype=float))
         out = calls.calls.assign(state=[float(f"{x:.12g}") for x in raw],
                                  reason=calls.reasons(horizon))
-        out = out.rename(columns={"arm": c.arm, "time": c.time, "state": c.state})
+        out = out.rename(columns={"arm": c.arm, "time": c.time, "state": c.state, **names})
         skipped = calls.skipped.rename(columns={"arm": c.arm})
         return CallList(out, skipped, calls.budget, calls.n_arms, calls.ranked,
-                        calls.last_times)
+                        calls.last_times, calls.plan)
 
     def check_columns(self, present: Any) -> None:
         """Refuse data that lack a column the model was fitted on.

@@ -27,7 +27,9 @@ def test_rank_by_the_plan_index(files, capsys):
     text = capsys.readouterr().out
     assert code == 0
     calls = pd.read_csv(out)
-    assert len(calls) == 4 and calls["tari_index"].is_monotonic_decreasing
+    assert len(calls) == 4 and calls["plan_index"].is_monotonic_decreasing
+    assert list(calls.columns) == ["rank", "arm", "step", "state", "plan_index",
+                                   "value_if_called", "value_if_never", "reason"]
     assert calls["reason"].str.startswith("repeat index").all()
     assert "over plans of up to 3 calls (engaged value" in text
 
@@ -117,8 +119,9 @@ def test_rank_says_how_many_calls_the_seed_drew(files, capsys, index):
     scores = score_arms(model, dep.read(pd.read_csv(files / "now.csv")),
                         dep.unit_threshold(0.25), 10, plan=plan)
     ranked = scores["tari_index"].dropna()
-    last = calls["tari_index"].iloc[-1]
-    drawn, tied = int((calls["tari_index"] == last).sum()), int((ranked == last).sum())
+    col = "plan_index" if index == "plan" else "tari_index"
+    last = calls[col].iloc[-1]
+    drawn, tied = int((calls[col] == last).sum()), int((ranked == last).sum())
     line = [x for x in text.splitlines() if x.startswith("note: the last")]
     if tied > drawn:
         which = "all 12 calls were" if drawn == 12 else f"the last {drawn} of the 12 calls were"
