@@ -323,7 +323,7 @@ def rollout(
 def compile_ahead(forecaster: NextStateForecaster) -> threading.Thread:
     """Compile the forecaster's rollout kernel in a background thread, starting now.
 
-    The first :func:`rollout` in a process compiles the forecaster's numba kernel: seconds
+    The first :func:`~forecast.rollout` in a process compiles the forecaster's numba kernel: seconds
     on the first run after install (the ARX kernel about 4 s on this project's test
     machine), a read of numba's cache later. A caller with other work before its first
     rollout (reading a file, as ``tari rank`` does) calls this first: most of the compiling

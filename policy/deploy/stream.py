@@ -274,7 +274,8 @@ def text_states(df: pd.DataFrame, deployment: Deployment,
                  most: int = 3) -> tuple[int, int, list[str]]:
     """A block's states that are not missing, those that do not read as numbers (the rule
     of :meth:`policy.Deployment.read`), and the first ``most`` of these with their arm and
-    time: one block's share of :func:`refuse_text_states`'s count over a whole file.
+    time: one block's share of the count over a whole file
+    (:func:`~policy.deploy.stream.refuse_text_states`).
 
     Parameters
     ----------
@@ -315,12 +316,12 @@ def text_states(df: pd.DataFrame, deployment: Deployment,
 def refuse_text_states(blocks: Sequence[tuple[int, int, list[str]]], deployment: Deployment,
                         most: int = 3) -> None:
     """Refuse text among the states, counted over all ``blocks`` (in file order) of
-    :func:`text_states`, not the block it is in.
+    :func:`~policy.deploy.stream.text_states`, not the block it is in.
 
     Parameters
     ----------
     blocks : sequence of tuple
-        :func:`text_states` of each block, in file order.
+        :func:`~policy.deploy.stream.text_states` of each block, in file order.
     deployment : Deployment
     most : int, default=3
         Text values to name.
