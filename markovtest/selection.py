@@ -164,10 +164,13 @@ class OrderSelectionResults:
         verdict: every criterion chooses order 2: the next state depends on the last 2 states: not
         first-order Markov.
         """
-        if isinstance(wording, str) and wording not in explain.WORDINGS:
+        if isinstance(wording, explain.Wording):
+            words = wording
+        elif isinstance(wording, str) and wording in explain.WORDINGS:
+            words = explain.WORDINGS[wording]
+        else:
             raise ValueError(f"wording must be one of {', '.join(map(repr, explain.WORDINGS))} "
                              f"or a markovtest.explain.Wording; got {wording!r}")
-        words = explain.WORDINGS[wording] if isinstance(wording, str) else wording
         c = self.counts
         t = self.table
         head = [

@@ -101,6 +101,11 @@ class CallList:
         n = int((t < latest).sum())
         return (n, _plain(latest), _plain(oldest)) if n else (0, None, None)
 
+    def _column(self, name: str) -> str:
+        """Where ``calls`` holds the column ``name``: under ``PLAN_COLUMNS``'s name once a
+        plan-ranked list is in its file's terms (:meth:`policy.Deployment.in_own_terms`)."""
+        return name if name in self.calls or self.plan is None else PLAN_COLUMNS[name]
+
     def drawn(self) -> tuple[int, int, float | None]:
         """The calls the seed chose: those at the lowest index called, when more ranked arms
         share that index than the budget has calls left for them.
@@ -122,8 +127,7 @@ class CallList:
         """
         if not len(self.calls):
             return 0, 0, None
-        name = "tari_index" if "tari_index" in self.calls else PLAN_COLUMNS["tari_index"]
-        idx = self.calls[name].to_numpy(float)
+        idx = self.calls[self._column("tari_index")].to_numpy(float)
         last = idx[-1]
         n_calls = int((idx == last).sum())
         n_tied = int((np.asarray(self.ranked, dtype=float) == last).sum())
@@ -169,7 +173,8 @@ class CallList:
                 else str(steps - 1)
 
         spec = None if self.plan is None else {**PLAN_DEFAULTS, **self.plan}
-        cols = self.calls[["rank", "tari_index", "steps_if_called", "steps_if_not"]]
+        ours = ["tari_index", "steps_if_called", "steps_if_not"]
+        cols = self.calls[["rank", *map(self._column, ours)]].set_axis(["rank", *ours], axis=1)
         idx = cols["tari_index"].to_numpy(float)
         # every call's ties at once (two searches of the sorted indices, not two a call)
         n_ties = (np.searchsorted(ranked, idx, "right")

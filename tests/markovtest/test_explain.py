@@ -164,8 +164,9 @@ def test_advice_is_worded_for_where_it_is_read(tmp_path, capsys):
     assert "not printed: fit_chain(data, order=2).params" in text
     assert " ".join(res.summary("markovtest").split()) == " ".join(
         res.summary(WORDINGS["markovtest"]).split())
-    with pytest.raises(ValueError, match="wording must be one of 'python', 'markovtest'"):
-        res.summary("R")
+    for bad in ("R", 3, None):
+        with pytest.raises(ValueError, match="wording must be one of 'python', 'markovtest'"):
+            res.summary(bad)
     rows = [{"id": a, "week": t, "s": int(v)} for a, x in enumerate(arms)
             for t, v in enumerate(x) if not np.isnan(v)]
     pd.DataFrame(rows).to_csv(tmp_path / "x.csv", index=False)

@@ -130,3 +130,25 @@ def test_rank_says_how_many_calls_the_seed_drew(files, capsys, index):
     else:
         assert line == []
     assert index == "tari" or tied > drawn      # the plan index ties here; TARI need not
+
+
+def test_a_plan_list_in_its_files_terms_still_reads_itself():
+    """in_own_terms renames a plan-ranked list's columns (PLAN_COLUMNS); its reasons and the
+    seed's draw read the same from the renamed list as from the list before."""
+    import numpy as np
+
+    from forecast import StateScale
+    from policy import CallList, Columns, Deployment
+    from policy.core.plan_policy import PLAN_DEFAULTS
+
+    calls = pd.DataFrame({"rank": [1, 2], "arm": ["a", "b"], "time": [5, 5],
+                          "state": [0.5, 0.25], "tari_index": [3.0, 1.0],
+                          "steps_if_called": [4, 2], "steps_if_not": [1, 1]})
+    cl = CallList(calls, pd.DataFrame(columns=["arm", "reason"]), 2, 5,
+                  ranked=np.array([3.0, 1.0, 1.0, 1.0, 0.0]), plan=dict(PLAN_DEFAULTS))
+    dep = Deployment(Columns("id", "week", "secs", "called"), StateScale(0, 120))
+    own = dep.in_own_terms(cl, horizon=10)
+    assert list(own.calls.columns) == ["rank", "id", "week", "secs", "plan_index",
+                                       "value_if_called", "value_if_never", "reason"]
+    assert own.drawn() == cl.drawn() == (1, 3, 1.0)
+    assert own.reasons(10).tolist() == cl.reasons(10).tolist() == own.calls["reason"].tolist()
