@@ -6,19 +6,14 @@ fingerprint of any argument whose fingerprint was longer (numba pull request 911
 9097): two such tuples that differ there, a filter row in float32 in one and in float64 in
 the other, dispatched to one compiled overload, and the call failed with "can't unbox array
 from PyObject into native value" (or, where the item sizes agreed, ran the other overload's
-code on the array). The floor of numba is 0.61 for this (setup.cfg, .ci/oldest.txt).
+code on the array). numba's floor is 0.61 for this (``tests/test_floors.py``).
 """
-
-import configparser
-from pathlib import Path
 
 import numpy as np
 from numba._dispatcher import compute_fingerprint
 
 from forecast.regressors import FLOAT32_FILTER_MAX, KNNRegressor
 from markovtest.jit import njit
-
-ROOT = Path(__file__).parents[2]
 
 
 def _tuples():
@@ -57,10 +52,3 @@ def test_knn_queries_of_float32_and_float64_filters_alternate():
             for q in (X[:1], X[:7]):          # one row (the serial path) and several
                 dist, ind = model.kneighbors(q * scale)
                 assert (ind[:, 0] == np.arange(len(q))).all()
-
-
-def test_the_numba_floor_is_the_first_release_with_the_fix():
-    cfg = configparser.ConfigParser()
-    cfg.read(ROOT / "setup.cfg")
-    assert "numba>=0.61" in cfg["options"]["install_requires"].split()
-    assert "numba==0.61.0" in (ROOT / ".ci" / "oldest.txt").read_text().split()
