@@ -10,7 +10,7 @@ code on the array). numba's floor is 0.61 for this (``tests/test_floors.py``).
 """
 
 import numpy as np
-from numba._dispatcher import compute_fingerprint
+import pytest
 
 from forecast.regressors import FLOAT32_FILTER_MAX, KNNRegressor
 from markovtest.jit import njit
@@ -23,6 +23,11 @@ def _tuples():
 
 
 def test_a_long_tuples_fingerprint_keeps_its_first_items():
+    # numba's private C function; the dispatch test below checks the behaviour it serves
+    compute_fingerprint = getattr(pytest.importorskip("numba._dispatcher"),
+                                  "compute_fingerprint", None)
+    if compute_fingerprint is None:
+        pytest.skip("this numba has no numba._dispatcher.compute_fingerprint")
     t32, t64 = _tuples()
     assert len(compute_fingerprint(t32)) > 40        # past numba's 40-byte static buffer
     assert compute_fingerprint(t32) != compute_fingerprint(t64)
