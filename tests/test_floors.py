@@ -15,6 +15,12 @@ from packaging.version import Version
 ROOT = Path(__file__).parents[1]
 
 
+def _version(req, operator):
+    found = [Version(s.version) for s in req.specifier if s.operator == operator]
+    assert len(found) == 1, f"{req}: one {operator} version expected"
+    return found[0]
+
+
 def _floors():
     cfg = configparser.ConfigParser()
     cfg.read(ROOT / "setup.cfg")
@@ -23,8 +29,8 @@ def _floors():
     for line in (ROOT / ".ci" / "oldest.txt").read_text().splitlines():
         if line.strip() and not line.startswith("#"):
             r = Requirement(line)
-            pins[r.name] = Version(next(iter(r.specifier)).version)
-    return {r.name: Version(next(iter(r.specifier)).version) for r in reqs}, pins
+            pins[r.name] = _version(r, "==")
+    return {r.name: _version(r, ">=") for r in reqs}, pins
 
 
 def test_ci_tests_every_floor_and_numba_from_the_first_release_with_the_fix():
