@@ -222,7 +222,7 @@ def build_tree(X, leaf_size):  # pragma: no cover - jitted
             right[:n_nodes].copy(), lo, hi, max_depth)
 
 
-@inner
+@inner(refcounts=False)
 def _box_rdist(q, lo, hi, node):  # pragma: no cover - jitted
     """Squared distance from q to the bounding box of a node, shrunk by a relative 1e-12.
 
@@ -248,20 +248,20 @@ def _box_rdist(q, lo, hi, node):  # pragma: no cover - jitted
     return ((r0 + r1) + (r2 + r3)) * (1.0 - 1e-12)
 
 
-@inner
+@inner(refcounts=False)
 def _gap2(x, lo, hi):  # pragma: no cover - jitted
     """Squared distance from x to the interval [lo, hi]."""
     g = max(lo - x, 0.0) + max(x - hi, 0.0)
     return g * g
 
 
-@inner
+@inner(refcounts=False)
 def _worse(d_a, i_a, d_b, i_b):  # pragma: no cover - jitted
     """Whether pair a comes after pair b in (distance, index) order."""
     return d_a > d_b or (d_a == d_b and i_a > i_b)
 
 
-@inner
+@inner(refcounts=False)
 def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
     """Restore the max-heap (by (distance, index)) from the root."""
     p = 0
@@ -283,7 +283,7 @@ def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
             break
 
 
-@inner
+@inner(refcounts=False)
 def _offer(r, i, hd, hi_, k, unique):  # pragma: no cover - jitted
     """Put the pair (r, i) into the heap if it beats the worst pair there (with ``unique``:
     and row i is not there already, as when the heap was seeded)."""
@@ -297,7 +297,7 @@ def _offer(r, i, hd, hi_, k, unique):  # pragma: no cover - jitted
         _sift_down(hd, hi_, k)
 
 
-@inner
+@inner(refcounts=False)
 def coords(x, cols, rest, mean, axes, out):  # pragma: no cover - jitted
     """The tree coordinates of a row: see :func:`tree_coords`; ``cols`` empty: x itself."""
     m = cols.shape[0]
@@ -339,7 +339,7 @@ def tree_coords(X, cols, rest, mean, axes):  # pragma: no cover - jitted
     return out
 
 
-@inner
+@inner(refcounts=False)
 def _rdist(q, XR, p):  # pragma: no cover - jitted
     """Squared distance from q to training row p, summed over the columns in order."""
     r = 0.0
@@ -349,7 +349,7 @@ def _rdist(q, XR, p):  # pragma: no cover - jitted
     return r
 
 
-@inner
+@inner(refcounts=False)
 def _exact(q, XR, idx, cand, n_cand, hd, hi_, k, unique):  # pragma: no cover - jitted
     """Offer the training rows cand[:n_cand] with their exact squared distances.
 
@@ -387,7 +387,7 @@ def _exact(q, XR, idx, cand, n_cand, hd, hi_, k, unique):  # pragma: no cover - 
         c += 1
 
 
-@inner
+@inner(refcounts=False)
 def _leaf(q, qs, qf, XR, XS, RT, idx, p, e, limit, same, filt, unique, buf, cand, hd, hi_,
           k):  # pragma: no cover - jitted
     """Offer the rows p..e-1 of a leaf: those the filter keeps, with their exact distances.
@@ -428,7 +428,7 @@ def _leaf(q, qs, qf, XR, XS, RT, idx, p, e, limit, same, filt, unique, buf, cand
     _exact(qq, XX, idx, cand, n_cand, hd, hi_, k, unique)
 
 
-@inner
+@inner(refcounts=False)
 def _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, root, base, same,
             filt, unique, k, grow, eps, stack, bound, buf, cand, hd,
             hi_):  # pragma: no cover - jitted
@@ -468,7 +468,7 @@ def _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roo
             top += 1
 
 
-@inner
+@inner(refcounts=False)
 def _own_group(q, gcols, gvals):  # pragma: no cover - jitted
     """The group whose values q has exactly in the grouped columns (binary search over the
     groups in ascending order), or -1."""
@@ -510,7 +510,7 @@ def scratch(model):  # pragma: no cover - jitted
             np.empty(n_groups), np.zeros(n_groups, dtype=np.bool_))
 
 
-@inner
+@inner(refcounts=False)
 def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
     """The k smallest (squared distance, index) pairs of one query, sorted, into hd and hi_.
 
@@ -598,8 +598,13 @@ def query_one(q, model, k, seeds, work, hd, hi_):  # pragma: no cover - jitted
 @inner
 def _query_rows(Q, lo_row, hi_row, model, k, out_d, out_i):  # pragma: no cover - jitted
     """query_one for rows lo_row..hi_row-1 of Q, without seeds."""
-    work = scratch(model)
-    none = np.empty(0, dtype=np.int64)
+    _query_each(Q, lo_row, hi_row, model, k, np.empty(0, dtype=np.int64), scratch(model),
+                out_d, out_i)
+
+
+@inner(refcounts=False)
+def _query_each(Q, lo_row, hi_row, model, k, none, work, out_d, out_i):  # pragma: no cover
+    """The loop of :func:`_query_rows` (its views of the rows, uncounted)."""
     for i in range(lo_row, hi_row):
         query_one(Q[i], model, k, none, work, out_d[i], out_i[i])
 

@@ -36,7 +36,7 @@ jit = njit(cache=True, nogil=True)
 MAX_TERMS = 128
 
 
-@inner
+@inner(refcounts=False)
 def _finish(raw, s0, change, clip):  # pragma: no cover - jitted
     """The forecast from the regressor's output: the change target, then the clip."""
     pred = raw + s0 if change else raw
@@ -45,7 +45,7 @@ def _finish(raw, s0, change, clip):  # pragma: no cover - jitted
     return pred
 
 
-@inner
+@inner(refcounts=False)
 def _shape(states, actions, features, action_history, step_index):  # pragma: no cover
     """State lags, action lags, features, width of the design row, its columns of the current
     action and of the step index, and the number of slots."""
@@ -58,7 +58,7 @@ def _shape(states, actions, features, action_history, step_index):  # pragma: no
     return h, ha, nf, width, col_now, col_t, min(BLOCK, states.shape[0])
 
 
-@inner
+@inner(refcounts=False)
 def _pairwise_columns(X, coef, n, nb, acc, out):  # pragma: no cover - jitted
     """numpy's pairwise sum of ``X[:n, b] * coef[:n]`` for every column ``b < nb`` at once
     (the same operations in the same order for each column; the loops over the columns
@@ -108,7 +108,7 @@ def _start(states, actions, features, step, rows, nb, h, ha, nf, col_now, col_t,
     return X, out, J, R
 
 
-@inner
+@inner(refcounts=False)
 def _load_column(states, actions, features, step, i, X, J, R, b, h, ha, nf, col_now, col_t,
                  step_index):  # pragma: no cover - jitted
     """Arm ``i``'s window into column ``b`` of the design matrix ``X``."""
@@ -124,7 +124,7 @@ def _load_column(states, actions, features, step, i, X, J, R, b, h, ha, nf, col_
     R[b] = i
 
 
-@inner
+@inner(refcounts=False)
 def _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change,
                   clip):  # pragma: no cover - jitted
     """Every slot's forecast from the regressor's output ``out`` (in place), and its window
@@ -147,7 +147,7 @@ def _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change,
             X[col_t, b] += 1.0
 
 
-@inner
+@inner(refcounts=False)
 def _settle(states, actions, features, step, X, out, J, R, active, nxt, horizon, stop_below,
             paths, stopped, h, ha, nf, col_now, col_t, step_index):  # pragma: no cover
     """Record each slot's forecast; a slot whose arm stopped or reached the horizon takes the
@@ -249,7 +249,7 @@ def rollout_trees(states, actions, plan, features, step, action_history, step_in
                               col_t, step_index)
 
 
-@inner
+@inner(refcounts=False)
 def _knn_output(hd, hi_, y, k, distance, yk, w, acc, out):  # pragma: no cover - jitted
     """:meth:`forecast.KNNRegressor.predict` of one query from its k sorted pairs.
 
@@ -291,14 +291,24 @@ def _rollout_knn_arms(states, actions, plan, features, step, action_history, ste
                                                   step_index)
     X, out, J, R = _start(states, actions, features, step, width, nb, h, ha, nf, col_now,
                           col_t, step_index)
-    work = scratch(model)
-    q = np.empty(width)
-    hd = np.empty(k)
-    hi_ = np.empty(k, dtype=np.int64)
-    yk = np.empty((k, 2))
-    w = np.empty(k)
-    acc = np.empty((8, 2))
-    res = np.empty(2)
+    dims = (h, ha, nf, width, col_now, col_t, nb)
+    bufs = (scratch(model), np.empty(width), np.empty(k), np.empty(k, dtype=np.int64),
+            np.empty((k, 2)), np.empty(k), np.empty((8, 2)), np.empty(2))
+    _knn_rounds(states, actions, plan, features, step, step_index, change, clip, stop_below,
+                paths, stopped, smean, sscale, model, y, k, distance, position, seeds, dims,
+                (X, out, J, R), bufs)
+
+
+@inner(refcounts=False)
+def _knn_rounds(states, actions, plan, features, step, step_index, change, clip, stop_below,
+                paths, stopped, smean, sscale, model, y, k, distance, position, seeds, dims,
+                slots, bufs):  # pragma: no cover - jitted
+    """The loop of :func:`_rollout_knn_arms` over its slots' steps, on the arrays it made
+    (``dims`` from ``_shape``, ``slots`` from ``_start``, ``bufs`` the query's work arrays):
+    apart from it, so that the loop counts no references."""
+    h, ha, nf, width, col_now, col_t, nb = dims
+    X, out, J, R = slots
+    work, q, hd, hi_, yk, w, acc, res = bufs
     n_train = position.shape[0]
     active = nxt = nb
     while active > 0:

@@ -166,7 +166,7 @@ def _safe_cache(dispatcher: Any) -> Any:
     return dispatcher
 
 
-def inner(func: Callable[..., Any]) -> Any:
+def inner(func: Callable[..., Any] | None = None, *, refcounts: bool = True) -> Any:
     """A kernel's helper, compiled only into the kernels that call it (numba's
     :func:`~numba.extending.register_jitable`).
 
@@ -176,10 +176,23 @@ def inner(func: Callable[..., Any]) -> Any:
     made by ``inner`` has neither: jitted code calls it, and Python calling it runs the plain
     Python function (tests call a helper through a jitted caller, to test compiled code).
 
+    numba counts references to arrays: a helper that calls another increments the count of
+    each array it is passed when it starts and decrements it when it returns (numba prunes
+    such pairs only where no call in between could release a reference), two atomic
+    instructions an array a call, which stall the processor. The kNN search's helpers, one
+    call a leaf with 11 arrays, spent a fifth of a TARI rollout's time in them. With
+    ``refcounts=False`` a helper is compiled without reference counting (numba's
+    ``_nrt=False``), right for a helper that only reads and writes arrays its caller holds
+    for the whole call; numba refuses to compile such a helper if it allocates an array or
+    returns a view (``TypingError``), so nothing it does can free an array early, and its
+    callers need not count around it either.
+
     Parameters
     ----------
-    func : callable
-        The helper.
+    func : callable, optional
+        The helper; without it, a decorator is returned (``@inner(refcounts=False)``).
+    refcounts : bool, default=True
+        Whether the helper counts references to its arrays (it must, to allocate one).
 
     Returns
     -------
@@ -193,10 +206,20 @@ def inner(func: Callable[..., Any]) -> Any:
     >>> @inner
     ... def twice(x):
     ...     return 2 * x
+    >>> @inner(refcounts=False)
+    ... def add_into(out, a):
+    ...     for i in range(out.shape[0]):
+    ...         out[i] += a[i]
     >>> @njit
     ... def caller(a):
-    ...     return twice(a[0])
+    ...     out = np.zeros_like(a)
+    ...     add_into(out, a)
+    ...     return twice(out[0])
     >>> caller(np.array([1.5])), twice(3)
     (3.0, 6)
     """
-    return register_jitable(func)
+    if func is None:
+        return lambda f: inner(f, refcounts=refcounts)
+    if refcounts:
+        return register_jitable(func)
+    return register_jitable(_nrt=False)(func)

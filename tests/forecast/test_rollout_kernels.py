@@ -2,7 +2,9 @@
 ``predict``, bit for bit."""
 
 import importlib
+import re
 
+import numba
 import numpy as np
 import pandas as pd
 import pytest
@@ -124,6 +126,43 @@ def test_knn_kernel_equals_the_numpy_loop(kw, stop, parallel, monkeypatch):
         dist, _ = f.regressor_[-1].kneighbors(
             f.regressor_[0].transform(sliding_windows(now, f.layout_).X))
         assert (dist[:, 0] == 0).any()
+
+
+#: Functions of the kNN rollout that may count references: they allocate, once a call.
+ALLOCATING = {"rollout_knn", "_rollout_knn_arms", "_start", "scratch"}
+
+
+def _mangled_name(symbol):
+    """The function's own name in an Itanium-mangled numba symbol (``_ZN8forecast...``)."""
+    parts, i = [], symbol.index("_ZN") + 3
+    while i < len(symbol) and symbol[i].isdigit():
+        j = i
+        while symbol[j].isdigit():
+            j += 1
+        parts.append(symbol[j:j + int(symbol[i:j])])
+        i = j + int(symbol[i:j])
+    return parts[-1]
+
+
+def test_the_knn_rollout_counts_references_only_where_it_allocates(monkeypatch):
+    # each array a helper is passed costs two atomic instructions a call when the helper
+    # counts references (about a fifth of a rollout's time, once); compiled afresh (a cached
+    # kernel has no IR), on a small batch
+    fresh = numba.njit(knn_kind.rollout_knn.py_func)
+    monkeypatch.setattr(knn_kind, "rollout_knn", fresh)
+    f = KNNForecaster(history=3).fit(_panel(60, 0))
+    rollout(f, _panel(5, 1), "never", horizon=3)
+    ir = fresh.overloads[fresh.signatures[0]].library.get_llvm_str()
+    counting, name, seen = set(), None, set()
+    for line in ir.splitlines():
+        found = re.match(r"define [^@]*@(_ZN\S+?)\(", line)
+        if found:
+            name = _mangled_name(found.group(1))
+            seen.add(name)
+        elif name and re.search(r"call \w+ @NRT_(incref|decref)", line):
+            counting.add(name)
+    assert {"_knn_rounds", "query_one", "_search", "_leaf"} <= seen
+    assert counting <= ALLOCATING, counting - ALLOCATING
 
 
 def test_knn_with_many_neighbours_takes_the_loop():

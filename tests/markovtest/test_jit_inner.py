@@ -1,0 +1,70 @@
+"""``markovtest.jit.inner``: helpers with and without reference counting."""
+
+import re
+
+import numba
+import numpy as np
+import pytest
+
+from markovtest.jit import inner
+
+
+@inner
+def _counted(out, a):
+    for i in range(out.shape[0]):
+        out[i] += a[i]
+    _uncounted_add(out, a)       # a call: numba keeps the counts around it
+
+
+@inner(refcounts=False)
+def _uncounted_add(out, a):
+    for i in range(out.shape[0]):
+        out[i] += a[i]
+
+
+@inner(refcounts=False)
+def _uncounted_alloc(n):
+    return np.zeros(n).sum()
+
+
+@inner(refcounts=False)
+def _uncounted_view(a):
+    return a[1:]
+
+
+def _functions_counting(dispatcher):
+    """The functions of a compiled kernel's module that increment a reference count."""
+    ir = dispatcher.overloads[dispatcher.signatures[0]].library.get_llvm_str()
+    counting, name = set(), None
+    for line in ir.splitlines():
+        found = re.match(r"define [^@]*@(\S+?)\(", line)
+        if found:
+            name = found.group(1)
+        elif name and re.search(r"call \w+ @NRT_incref", line):
+            counting.add(name)
+    return counting
+
+
+def test_both_kinds_compute_the_same_and_run_as_python():
+    caller = numba.njit(lambda out, a: _counted(out, a))
+    out = np.zeros(3)
+    caller(out, np.arange(3.0))
+    np.testing.assert_array_equal(out, [0.0, 2.0, 4.0])
+    plain = np.zeros(3)
+    _uncounted_add(plain, np.ones(3))       # Python calling a helper runs it as Python
+    np.testing.assert_array_equal(plain, np.ones(3))
+
+
+def test_an_uncounted_helper_counts_no_reference_and_a_counted_one_does():
+    caller = numba.njit(lambda out, a: _counted(out, a))
+    caller(np.zeros(3), np.arange(3.0))
+    counting = _functions_counting(caller)
+    assert any("_counted" in f for f in counting)
+    assert not any("_uncounted_add" in f for f in counting)
+
+
+@pytest.mark.parametrize("helper, arg", [(_uncounted_alloc, 3), (_uncounted_view, np.ones(3))])
+def test_numba_refuses_an_uncounted_helper_that_allocates_or_returns_a_view(helper, arg):
+    caller = numba.njit(lambda x: helper(x))
+    with pytest.raises(numba.core.errors.TypingError):
+        caller(arg)
