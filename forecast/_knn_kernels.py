@@ -222,46 +222,13 @@ def build_tree(X, leaf_size):  # pragma: no cover - jitted
             right[:n_nodes].copy(), lo, hi, max_depth)
 
 
-@inner(refcounts=False)
-def _box_rdist(q, lo, hi, node):  # pragma: no cover - jitted
-    """Squared distance from q to the bounding box of a node, shrunk by a relative 1e-12.
-
-    A lower bound on the squared distance of every row in the box as the rows' sums are
-    computed: each column's gap is at most the row's difference there, and the shrinking
-    covers summing the gaps in another order (four partial sums, for speed).
-    """
-    d = q.shape[0]
-    r0 = 0.0
-    r1 = 0.0
-    r2 = 0.0
-    r3 = 0.0
-    j = 0
-    while j + 4 <= d:
-        r0 += _gap2(q[j], lo[node, j], hi[node, j])
-        r1 += _gap2(q[j + 1], lo[node, j + 1], hi[node, j + 1])
-        r2 += _gap2(q[j + 2], lo[node, j + 2], hi[node, j + 2])
-        r3 += _gap2(q[j + 3], lo[node, j + 3], hi[node, j + 3])
-        j += 4
-    while j < d:
-        r0 += _gap2(q[j], lo[node, j], hi[node, j])
-        j += 1
-    return ((r0 + r1) + (r2 + r3)) * (1.0 - 1e-12)
-
-
-@inner(refcounts=False)
-def _gap2(x, lo, hi):  # pragma: no cover - jitted
-    """Squared distance from x to the interval [lo, hi]."""
-    g = max(lo - x, 0.0) + max(x - hi, 0.0)
-    return g * g
-
-
-@inner(refcounts=False)
+@inner(refcounts=False, inline=True)
 def _worse(d_a, i_a, d_b, i_b):  # pragma: no cover - jitted
     """Whether pair a comes after pair b in (distance, index) order."""
-    return d_a > d_b or (d_a == d_b and i_a > i_b)
+    return (d_a > d_b) | ((d_a == d_b) & (i_a > i_b))    # (no branches: numba inlines it)
 
 
-@inner(refcounts=False)
+@inner(refcounts=False, inline=True)
 def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
     """Restore the max-heap (by (distance, index)) from the root."""
     p = 0
@@ -283,7 +250,7 @@ def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
             break
 
 
-@inner(refcounts=False)
+@inner(refcounts=False, inline=True)
 def _offer(r, i, hd, hi_, k, unique):  # pragma: no cover - jitted
     """Put the pair (r, i) into the heap if it beats the worst pair there (with ``unique``:
     and row i is not there already, as when the heap was seeded)."""
@@ -339,7 +306,7 @@ def tree_coords(X, cols, rest, mean, axes):  # pragma: no cover - jitted
     return out
 
 
-@inner(refcounts=False)
+@inner(refcounts=False, inline=True)
 def _rdist(q, XR, p):  # pragma: no cover - jitted
     """Squared distance from q to training row p, summed over the columns in order."""
     r = 0.0
@@ -414,18 +381,18 @@ def _leaf(q, qs, qf, XR, XS, RT, idx, p, e, limit, same, filt, unique, buf, cand
         kept = 0
         for t in range(n):     # a count numba vectorises: most leaves keep no row
             kept += not buf[t] > limit
-        if kept == 0:
-            return
-        for t in range(n):     # branch-free: the slot is overwritten unless the row is kept
-            cand[n_cand] = p + t
-            n_cand += not buf[t] > limit
+        if kept > 0:
+            for t in range(n):     # branch-free: the slot is overwritten unless it is kept
+                cand[n_cand] = p + t
+                n_cand += not buf[t] > limit
     else:
         for t in range(n):
             cand[t] = p + t
         n_cand = n
-    qq = qs if same else q      # one call site: the kernels compile one copy of _exact
-    XX = XS if same else XR
-    _exact(qq, XX, idx, cand, n_cand, hd, hi_, k, unique)
+    if n_cand > 0:
+        qq = qs if same else q      # one call site: the kernels compile one copy of _exact
+        XX = XS if same else XR
+        _exact(qq, XX, idx, cand, n_cand, hd, hi_, k, unique)
 
 
 @inner(refcounts=False)
@@ -439,7 +406,7 @@ def _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roo
     margin (relative ``grow``, absolute ``eps``); nearer children are searched first.
     """
     stack[0] = root
-    bound[0] = base + _box_rdist(qc, lo, hi, root)
+    bound[0] = base            # (the root's box holds every row of the group)
     top = 1
     while top > 0:
         top -= 1
@@ -452,8 +419,16 @@ def _search(q, qs, qc, qf, XR, XS, RT, idx, start, end, left, right, lo, hi, roo
             continue
         a = left[node]
         b = right[node]
-        ra = base + _box_rdist(qc, lo, hi, a)
-        rb = base + _box_rdist(qc, lo, hi, b)
+        ra = 0.0        # the squared distances from qc to the children's boxes (both in one
+        rb = 0.0        # loop: a helper's call cost more than its arithmetic)
+        for j in range(qc.shape[0]):
+            x = qc[j]
+            ga = max(lo[a, j] - x, 0.0) + max(x - hi[a, j], 0.0)
+            gb = max(lo[b, j] - x, 0.0) + max(x - hi[b, j], 0.0)
+            ra += ga * ga
+            rb += gb * gb
+        ra = base + ra * (1.0 - 1e-12)      # shrunk by a relative 1e-12: a lower bound on
+        rb = base + rb * (1.0 - 1e-12)      # every row's distance however its sum is ordered
         if ra > rb:         # push the farther child first so the nearer one is searched first
             a, b = b, a
             ra, rb = rb, ra

@@ -285,8 +285,8 @@ def _knn_output(hd, hi_, y, k, distance, yk, w, acc, out):  # pragma: no cover -
 def _rollout_knn_arms(states, actions, plan, features, step, action_history, step_index, change,
                       clip, stop_below, paths, stopped, smean, sscale, model, y, k, distance,
                       position, seeds):  # pragma: no cover - jitted
-    """:func:`rollout_linear` with the kNN regressor; ``seeds`` (n, 2k) the tree positions of
-    each arm's neighbours at its last step and of the training rows after them (-1: none)."""
+    """:func:`rollout_linear` with the kNN regressor; ``seeds`` (n, k) the tree positions of
+    each arm's neighbours at its last step (-1: none)."""
     h, ha, nf, width, col_now, col_t, nb = _shape(states, actions, features, action_history,
                                                   step_index)
     X, out, J, R = _start(states, actions, features, step, width, nb, h, ha, nf, col_now,
@@ -309,7 +309,6 @@ def _knn_rounds(states, actions, plan, features, step, step_index, change, clip,
     h, ha, nf, width, col_now, col_t, nb = dims
     X, out, J, R = slots
     work, q, hd, hi_, yk, w, acc, res = bufs
-    n_train = position.shape[0]
     active = nxt = nb
     while active > 0:
         for b in range(active):
@@ -318,9 +317,8 @@ def _knn_rounds(states, actions, plan, features, step, step_index, change, clip,
                 q[j] = (X[j, b] - smean[j]) / sscale[j]
             arm = R[b]
             query_one(q, model, k, seeds[arm], work, hd, hi_)
-            for m in range(k):      # next step's seeds: these neighbours and their successors
+            for m in range(k):      # next step's seeds: these neighbours
                 seeds[arm, m] = position[hi_[m]]
-                seeds[arm, k + m] = position[hi_[m] + 1] if hi_[m] + 1 < n_train else -1
             out[b] = _knn_output(hd, hi_, y, k, distance, yk, w, acc, res)
         _step_columns(X, out, active, h, ha, col_now, col_t, step_index, change, clip)
         active, nxt = _settle(states, actions, features, step, X, out, J, R, active, nxt,
@@ -338,10 +336,12 @@ def rollout_knn(states, actions, plan, features, step, action_history, step_inde
     ``smean``, ``sscale``: the scaler's ``mean_`` and ``scale_``; ``model``: the
     regressor's search structure (``forecast._knn_kernels.query_serial``); ``y`` its
     targets; ``distance``: inverse-distance weights; ``position``: the tree position of
-    each training row. Each query starts from the arm's neighbours at its last step and the
-    rows after them (``seeds``), which never changes an answer, only the search's length.
+    each training row. Each query starts from the arm's neighbours at its last step
+    (``seeds``), which never changes an answer, only the search's length (on
+    ``benchmarks/bench_tari.py``'s 400 arms they save a tenth of its time; seeding also the
+    training rows after those neighbours was 3 % slower).
     """
-    seeds = np.full((states.shape[0], 2 * k), -1, dtype=np.int64)
+    seeds = np.full((states.shape[0], k), -1, dtype=np.int64)
     _rollout_knn_arms(states, actions, plan, features, step, action_history, step_index, change,
                       clip, stop_below, paths, stopped, smean, sscale, model, y, k, distance,
                       position, seeds)

@@ -22,6 +22,12 @@ def _uncounted_add(out, a):
         out[i] += a[i]
 
 
+@inner(refcounts=False, inline=True)
+def _inlined_add(out, a):
+    for i in range(out.shape[0]):
+        out[i] += a[i]
+
+
 @inner(refcounts=False)
 def _uncounted_alloc(n):
     return np.zeros(n).sum()
@@ -32,17 +38,19 @@ def _uncounted_view(a):
     return a[1:]
 
 
-def _functions_counting(dispatcher):
-    """The functions of a compiled kernel's module that increment a reference count."""
+def _functions(dispatcher):
+    """The functions of a compiled kernel's module, and those that increment a reference
+    count."""
     ir = dispatcher.overloads[dispatcher.signatures[0]].library.get_llvm_str()
-    counting, name = set(), None
+    defined, counting, name = set(), set(), None
     for line in ir.splitlines():
         found = re.match(r"define [^@]*@(\S+?)\(", line)
         if found:
             name = found.group(1)
+            defined.add(name)
         elif name and re.search(r"call \w+ @NRT_incref", line):
             counting.add(name)
-    return counting
+    return defined, counting
 
 
 def test_both_kinds_compute_the_same_and_run_as_python():
@@ -58,9 +66,19 @@ def test_both_kinds_compute_the_same_and_run_as_python():
 def test_an_uncounted_helper_counts_no_reference_and_a_counted_one_does():
     caller = numba.njit(lambda out, a: _counted(out, a))
     caller(np.zeros(3), np.arange(3.0))
-    counting = _functions_counting(caller)
+    _, counting = _functions(caller)
     assert any("_counted" in f for f in counting)
     assert not any("_uncounted_add" in f for f in counting)
+
+
+def test_an_inlined_helper_is_no_function_of_its_own():
+    caller = numba.njit(lambda out, a: _inlined_add(out, a))
+    out = np.zeros(2)
+    caller(out, np.ones(2))
+    np.testing.assert_array_equal(out, [1.0, 1.0])
+    defined, counting = _functions(caller)
+    assert not any("_inlined_add" in f for f in defined)
+    assert not counting - {f for f in defined if "lambda" in f or "cpython" in f}
 
 
 @pytest.mark.parametrize("helper, arg", [(_uncounted_alloc, 3), (_uncounted_view, np.ones(3))])
