@@ -1,4 +1,8 @@
-"""``markovtest.jit.inner``: helpers with and without reference counting."""
+"""``markovtest.jit.inner``: helpers with and without reference counting, inlined or not.
+
+That the kNN rollout's loop counts no references is read from its compiled code in
+``tests/forecast/test_rollout_kernels.py`` (numba's pruning of a small helper's counts, or
+LLVM's inlining of it, varies with numba's version, so a toy helper proves little)."""
 
 import re
 
@@ -13,7 +17,7 @@ from markovtest.jit import inner
 def _counted(out, a):
     for i in range(out.shape[0]):
         out[i] += a[i]
-    _uncounted_add(out, a)       # a call: numba keeps the counts around it
+    _uncounted_add(out, a)
 
 
 @inner(refcounts=False)
@@ -61,14 +65,6 @@ def test_both_kinds_compute_the_same_and_run_as_python():
     plain = np.zeros(3)
     _uncounted_add(plain, np.ones(3))       # Python calling a helper runs it as Python
     np.testing.assert_array_equal(plain, np.ones(3))
-
-
-def test_an_uncounted_helper_counts_no_reference_and_a_counted_one_does():
-    caller = numba.njit(lambda out, a: _counted(out, a))
-    caller(np.zeros(3), np.arange(3.0))
-    _, counting = _functions(caller)
-    assert any("_counted" in f for f in counting)
-    assert not any("_uncounted_add" in f for f in counting)
 
 
 def test_an_inlined_helper_is_no_function_of_its_own():
