@@ -222,13 +222,13 @@ def build_tree(X, leaf_size):  # pragma: no cover - jitted
             right[:n_nodes].copy(), lo, hi, max_depth)
 
 
-@inner(refcounts=False, inline=True)
+@inner(refcounts=False)
 def _worse(d_a, i_a, d_b, i_b):  # pragma: no cover - jitted
     """Whether pair a comes after pair b in (distance, index) order."""
-    return (d_a > d_b) | ((d_a == d_b) & (i_a > i_b))    # (no branches: numba inlines it)
+    return d_a > d_b or (d_a == d_b and i_a > i_b)
 
 
-@inner(refcounts=False, inline=True)
+@inner(refcounts=False)
 def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
     """Restore the max-heap (by (distance, index)) from the root."""
     p = 0
@@ -250,7 +250,7 @@ def _sift_down(hd, hi_, k):  # pragma: no cover - jitted
             break
 
 
-@inner(refcounts=False, inline=True)
+@inner(refcounts=False)
 def _offer(r, i, hd, hi_, k, unique):  # pragma: no cover - jitted
     """Put the pair (r, i) into the heap if it beats the worst pair there (with ``unique``:
     and row i is not there already, as when the heap was seeded)."""
@@ -306,7 +306,7 @@ def tree_coords(X, cols, rest, mean, axes):  # pragma: no cover - jitted
     return out
 
 
-@inner(refcounts=False, inline=True)
+@inner(refcounts=False)
 def _rdist(q, XR, p):  # pragma: no cover - jitted
     """Squared distance from q to training row p, summed over the columns in order."""
     r = 0.0

@@ -166,8 +166,7 @@ def _safe_cache(dispatcher: Any) -> Any:
     return dispatcher
 
 
-def inner(func: Callable[..., Any] | None = None, *, refcounts: bool = True,
-          inline: bool = False) -> Any:
+def inner(func: Callable[..., Any] | None = None, *, refcounts: bool = True) -> Any:
     """A kernel's helper, compiled only into the kernels that call it (numba's
     :func:`~numba.extending.register_jitable`).
 
@@ -188,22 +187,12 @@ def inner(func: Callable[..., Any] | None = None, *, refcounts: bool = True,
     returns a view (``TypingError``), so nothing it does can free an array early, and its
     callers need not count around it either.
 
-    A helper that is not inlined is called with every array spelled out on the stack (its
-    data pointer, shape, strides and more: about eight words an array), which in the kNN
-    search cost more than the arithmetic of a small helper called a few times a node. With
-    ``inline=True`` numba copies the helper's code into each caller before compiling
-    (``inline='always'``); meant for small helpers on a hot path. (numba's check of the
-    inlined code warns of variables "not in scope" for some loops that carry a sum past their
-    end; a helper that does so is better written into its caller.)
-
     Parameters
     ----------
     func : callable, optional
         The helper; without it, a decorator is returned (``@inner(refcounts=False)``).
     refcounts : bool, default=True
         Whether the helper counts references to its arrays (it must, to allocate one).
-    inline : bool, default=False
-        Whether numba inlines the helper into its callers.
 
     Returns
     -------
@@ -230,8 +219,7 @@ def inner(func: Callable[..., Any] | None = None, *, refcounts: bool = True,
     (3.0, 6)
     """
     if func is None:
-        return lambda f: inner(f, refcounts=refcounts, inline=inline)
-    options: dict[str, Any] = {} if refcounts else {"_nrt": False}
-    if inline:
-        options["inline"] = "always"
-    return register_jitable(**options)(func) if options else register_jitable(func)
+        return lambda f: inner(f, refcounts=refcounts)
+    if refcounts:
+        return register_jitable(func)
+    return register_jitable(_nrt=False)(func)
